@@ -1,0 +1,177 @@
+//! Stage 1, ingest: modem logs, glider tracks and aligned ping tables, read
+//! into plain records with every input line accounted for in a ledger.
+//!
+//! The types here are what the align stage reads; nothing downstream looks at
+//! the raw text again. Times are `f64` seconds since the Unix epoch **in UTC**
+//! (GPS-time inputs are converted with [`GPS_MINUS_UTC_S`]); at 1.7e9 s an
+//! `f64` resolves 0.24 µs, i.e. 0.4 mm of sound travel.
+
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// GPS time minus UTC since 2017-01-01, seconds (IERS Bulletin C).
+pub const GPS_MINUS_UTC_S: f64 = 18.0;
+
+/// Receive statistics of one reception (`CRC:Pass MPD:03.2 SNR:31.3 ...`),
+/// the per-ping inputs of the error model (paper Eq. 4-6).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct RxStats {
+    /// Multipath delay spread, milliseconds (`MPD`).
+    pub mpd_ms: Option<f64>,
+    /// Signal-to-noise ratio, dB (`SNR`).
+    pub snr_db: Option<f64>,
+    /// Receiver gain setting (`AGC`), unitless.
+    pub agc: Option<f64>,
+    /// Relative speed from Doppler, knots (`SPD`).
+    pub spd_kn: Option<f64>,
+    /// Corrected errors (`CCERR`).
+    pub ccerr: Option<f64>,
+    /// Whether the CRC passed (`CRC:Pass`), when logged.
+    pub crc_pass: Option<bool>,
+}
+
+/// Which firmware family printed a range reply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum ReplyKind {
+    /// ATM-900 "CLAM" shell: `Range 1 to 2 : 1499.6 m (Round-trip 1999.5 ms) ...`.
+    Atm900,
+    /// Older ATM-88x firmware: `Range=1234.5 M`; no round-trip time is printed.
+    Atm88x,
+}
+
+/// One range reply from the modem log.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RangeRecord {
+    /// 1-based line number of the reply in the log.
+    pub line: usize,
+    /// Which reply format this was.
+    pub kind: ReplyKind,
+    /// Interrogating modem address (`Range <src> to <dst>`), when printed.
+    pub src_addr: Option<u32>,
+    /// Target modem address, when printed.
+    pub dst_addr: Option<u32>,
+    /// Two-way travel time, seconds, turn-around removed by the modem (ATM-900),
+    /// or derived from the range and the modem's sound speed (ATM-88x).
+    pub twtt_s: f64,
+    /// The range the modem printed with its own sound-speed setting, metres.
+    pub modem_range_m: f64,
+    /// Transmit time from the preceding `TX time` line (UTC Unix seconds,
+    /// clock offset not yet applied), when the log has one.
+    pub tx_time_s: Option<f64>,
+    /// Logger time-stamp of the reply line (UTC Unix seconds), when prefixed.
+    pub reply_time_s: Option<f64>,
+    /// Receive statistics belonging to this exchange.
+    pub stats: RxStats,
+}
+
+/// An interrogation that timed out (`Response Not Received.`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Timeout {
+    /// 1-based line number.
+    pub line: usize,
+    /// Logger time-stamp (UTC Unix seconds), when prefixed.
+    pub time_s: Option<f64>,
+    /// Target address, when known from the preceding command.
+    pub dst_addr: Option<u32>,
+}
+
+/// A line or row that was not used, with where and why (FORMATS.md §4 `skipped`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    /// The input file.
+    pub file: String,
+    /// 1-based line number.
+    pub line: usize,
+    /// Why it was skipped.
+    pub reason: String,
+}
+
+/// Where every line of a modem log went. The four buckets partition the
+/// lines: `ranges + timeouts + malformed + other == lines_total`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct LogLedger {
+    /// Lines in the file (a last line without a line end counts).
+    pub lines_total: usize,
+    /// Range replies that parsed.
+    pub ranges: usize,
+    /// Timeouts (lost pings).
+    pub timeouts: usize,
+    /// Lines that looked like a range reply but did not parse.
+    pub malformed: usize,
+    /// Everything else (TX time, statistics, console traffic, blank lines).
+    pub other: usize,
+    /// Of `other`: `TX time` lines.
+    pub tx_time_lines: usize,
+    /// Of `other`: receive-statistics lines.
+    pub stats_lines: usize,
+}
+
+/// A parsed modem log.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct ModemLog {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The prefix style detected (`iso`, `slashed`, `unix`, `sv2`, `none`).
+    pub prefix_style: String,
+    /// Range replies, in file order.
+    pub ranges: Vec<RangeRecord>,
+    /// Timeouts, in file order.
+    pub timeouts: Vec<Timeout>,
+    /// Turn-around time read from `@TAT=` (milliseconds), when present.
+    pub tat_ms: Option<f64>,
+    /// `@LocalAddr=` when present.
+    pub local_addr: Option<u32>,
+    /// Line accounting.
+    pub ledger: LogLedger,
+    /// Malformed or unusable lines with reasons.
+    pub skipped: Vec<Skipped>,
+}
+
+/// One GPS fix of the float, with the heading that rotates the lever arm.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Fix {
+    /// Time, UTC Unix seconds.
+    pub t_s: f64,
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Antenna height above the ellipsoid, metres, when the track has one.
+    pub height_m: Option<f64>,
+    /// Heading, degrees clockwise from true north: the sub's where the track
+    /// has it (the transducer hangs from the sub), else the float's.
+    pub heading_deg: Option<f64>,
+    /// 1-based line of the fix in its file.
+    pub line: usize,
+}
+
+/// Where every row of a track went (FORMATS.md §4 `ledger.track`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct TrackLedger {
+    /// Data rows (CSV rows after the header, or NMEA lines).
+    pub rows_total: usize,
+    /// Rows that became fixes.
+    pub fixes: usize,
+    /// Rows that could not be parsed or had invalid values.
+    pub malformed: usize,
+    /// Rows repeating the time of an earlier fix.
+    pub duplicates: usize,
+    /// Rows that parsed but carry no fix (e.g. NMEA sentences without a
+    /// position, header lines, blank lines).
+    pub other: usize,
+}
+
+/// A glider track, sorted by time, without duplicate times.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Track {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The export format detected.
+    pub format: String,
+    /// Fixes, strictly increasing in time.
+    pub fixes: Vec<Fix>,
+    /// Row accounting.
+    pub ledger: TrackLedger,
+    /// Rows not used, with reasons.
+    pub skipped: Vec<Skipped>,
+}
