@@ -1,1 +1,621 @@
-//! (stage under construction)
+//! Stage 4, solve: where the target is and how well that is known.
+//!
+//! 1. A closed-form start ([`init`]), so no guess is needed.
+//! 2. Levenberg-Marquardt on the two-leg model ([`model`]), each ping
+//!    weighted by 1/σ_i² from its predicted sigma.
+//! 3. Robust by default: Huber reweighting (k = 1.345 on the MAD scale of the
+//!    standardised residuals), then iterated rejection of pings beyond
+//!    `reject_k` scaled sigmas, re-admitting pings that come back inside, until
+//!    the used set stops changing; capped at `max_reject_share`.
+//! 4. Covariance: formal (J^T W J)⁻¹ from the predicted sigmas, and scaled by
+//!    the a-posteriori variance factor s₀² = Σ(r/σ)²/(n − p). The scaled one
+//!    is reported (it is honest when the model's sigma is off); both are kept.
+//!    The formal covariance at the solution with the predicted sigmas is the
+//!    Cramér-Rao bound of the geometry for Gaussian errors.
+
+pub mod geometry;
+pub mod init;
+pub mod model;
+pub mod uncertainty;
+
+use crate::align::PingTable;
+use crate::error::{Error, Result};
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use model::{Layout, Obs, State, UpFromHeight};
+use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use serde::Serialize;
+
+/// How rejection thresholds are scaled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RejectScale {
+    /// Threshold `k · s₀ · σ_i`: predicted sigmas scaled by the observed
+    /// weighted RMS (the a-posteriori scale), as GNSS-A processing does.
+    Aposteriori,
+    /// Threshold `k · σ_i`: trusts the predicted sigmas as they are.
+    Predicted,
+}
+
+/// Options of the solver.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveOptions {
+    /// Sound speed, m/s (the starting value when it is fitted).
+    pub sound_speed_mps: f64,
+    /// Known target depth below the sea surface, metres (positive down).
+    pub depth_m: Option<f64>,
+    /// Ellipsoidal height of the sea surface, metres: the reference of depth.
+    pub surface_height_m: f64,
+    /// Estimate a constant one-way range bias (the paper's b(r), Eq. 2).
+    pub fit_bias: bool,
+    /// Estimate the sound speed.
+    pub fit_sound_speed: bool,
+    /// Use Huber reweighting and outlier rejection.
+    pub robust: bool,
+    /// Rejection threshold in (scaled) sigmas.
+    pub reject_k: f64,
+    /// What the rejection threshold is scaled by.
+    pub reject_scale: RejectScale,
+    /// Largest share of pings that may be rejected before the data are
+    /// declared inconsistent.
+    pub max_reject_share: f64,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions {
+            sound_speed_mps: 1500.0,
+            depth_m: None,
+            surface_height_m: 0.0,
+            fit_bias: false,
+            fit_sound_speed: false,
+            robust: true,
+            reject_k: 3.0,
+            reject_scale: RejectScale::Aposteriori,
+            max_reject_share: 0.25,
+        }
+    }
+}
+
+/// The fit of one ping.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PingFit {
+    /// Measured one-way range c·TWTT/2, metres.
+    pub range_m: f64,
+    /// Modelled one-way range (|X0−P| + |P−X1|)/2 + b, metres (NaN when the
+    /// ping has no position).
+    pub predicted_m: f64,
+    /// `range_m − predicted_m`, metres.
+    pub residual_m: f64,
+    /// Sigma of this ping used as its weight, metres.
+    pub sigma_m: f64,
+    /// Whether the ping is in the final fit.
+    pub used: bool,
+    /// Why not, when not used.
+    pub reason: Option<String>,
+}
+
+/// The solution: the hand-over from the solver to statistics and report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Solution {
+    /// Target position in the table's local frame, ENU metres.
+    pub enu_m: [f64; 3],
+    /// Estimated constant range bias, metres (None when not fitted).
+    pub bias_m: Option<f64>,
+    /// Sound speed used (fitted or given), m/s.
+    pub sound_speed_mps: f64,
+    /// Whether the sound speed was fitted.
+    pub sound_speed_fitted: bool,
+    /// Whether the target height was held (known depth).
+    pub depth_fixed: bool,
+    /// Parameter names, in the order of `param_sigma`.
+    pub param_names: Vec<String>,
+    /// One-sigma of each parameter from the reported covariance.
+    pub param_sigma: Vec<f64>,
+    /// Reported ENU covariance (scaled by the variance factor), m².
+    pub cov_enu_m2: [[f64; 3]; 3],
+    /// Formal ENU covariance from the predicted sigmas, m² (the Cramér-Rao
+    /// bound of this geometry when the predicted sigmas are right).
+    pub cov_formal_enu_m2: [[f64; 3]; 3],
+    /// A-posteriori variance factor s₀² = Σ(r/σ)²/(n − p).
+    pub variance_factor: f64,
+    /// One row per ping of the table, in its order.
+    pub pings: Vec<PingFit>,
+    /// Pings in the final fit.
+    pub n_used: usize,
+    /// Pings rejected as outliers by the solver.
+    pub n_rejected: usize,
+    /// Pings excluded before the fit (no position, e.g. outside the track).
+    pub n_excluded: usize,
+    /// Rejection passes until the used set stopped changing.
+    pub iterations: usize,
+    /// Things the user should know about this solution.
+    pub warnings: Vec<String>,
+}
+
+/// The weighted least-squares problem handed to Levenberg-Marquardt.
+struct Problem<'a> {
+    obs: &'a [Obs],
+    /// sqrt(weight)/sigma per observation (0 drops it).
+    scale: Vec<f64>,
+    layout: Layout,
+    c_fixed_mps: f64,
+    x: DVector<f64>,
+}
+
+impl Problem<'_> {
+    fn rows(&self) -> (DVector<f64>, DMatrix<f64>) {
+        let p = self.layout.n_params();
+        let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
+        let mut r = DVector::zeros(self.obs.len());
+        let mut j = DMatrix::zeros(self.obs.len(), p);
+        let mut g = vec![0.0; p];
+        for (i, o) in self.obs.iter().enumerate() {
+            let w = self.scale[i];
+            if w == 0.0 {
+                continue;
+            }
+            let ri = o.residual_and_gradient(&s, &self.layout, &mut g);
+            r[i] = ri * w;
+            for k in 0..p {
+                j[(i, k)] = g[k] * w;
+            }
+        }
+        (r, j)
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+    fn params(&self) -> DVector<f64> {
+        self.x.clone()
+    }
+    fn residuals(&self) -> Option<DVector<f64>> {
+        let (r, _) = self.rows();
+        r.iter().all(|v| v.is_finite()).then_some(r)
+    }
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        let (_, j) = self.rows();
+        j.iter().all(|v| v.is_finite()).then_some(j)
+    }
+}
+
+/// Minimises with the given per-observation scales from `x0`.
+fn fit(
+    obs: &[Obs],
+    scale: Vec<f64>,
+    layout: Layout,
+    c_fixed_mps: f64,
+    x0: &[f64],
+) -> Result<DVector<f64>> {
+    let problem = Problem {
+        obs,
+        scale,
+        layout,
+        c_fixed_mps,
+        x: DVector::from_column_slice(x0),
+    };
+    let (solved, report) = LevenbergMarquardt::new()
+        .with_patience(200)
+        .minimize(problem);
+    if !report.termination.was_successful() {
+        return Err(Error::Analysis(format!(
+            "the least-squares fit did not converge ({:?}); the data cannot give a trustworthy position",
+            report.termination
+        )));
+    }
+    Ok(solved.x)
+}
+
+/// Residuals (metres) of all observations at a parameter vector.
+fn residuals_m(obs: &[Obs], layout: &Layout, c_fixed_mps: f64, x: &[f64]) -> Vec<f64> {
+    let s = layout.unpack(x, c_fixed_mps);
+    obs.iter()
+        .map(|o| o.measured_m(&s) - o.predicted_m(&s))
+        .collect()
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Normalised MAD of values (1.4826 · median |x − median x|).
+fn mad_scale(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    let m = median(&mut v);
+    let mut d: Vec<f64> = xs.iter().map(|x| (x - m).abs()).collect();
+    1.482_602_218_505_602 * median(&mut d)
+}
+
+/// Formal covariance (J^T W J)⁻¹ of the parameters over the used pings.
+fn formal_covariance(
+    obs: &[Obs],
+    sigma_m: &[f64],
+    used: &[bool],
+    layout: &Layout,
+    c_fixed_mps: f64,
+    x: &[f64],
+) -> Option<DMatrix<f64>> {
+    let scale: Vec<f64> = (0..obs.len())
+        .map(|i| if used[i] { 1.0 / sigma_m[i] } else { 0.0 })
+        .collect();
+    let pr = Problem {
+        obs,
+        scale,
+        layout: *layout,
+        c_fixed_mps,
+        x: DVector::from_column_slice(x),
+    };
+    let (_, j) = pr.rows();
+    let n = j.transpose() * &j;
+    n.try_inverse()
+        .filter(|m| m.iter().all(|v| v.is_finite()))
+}
+
+/// The ENU covariance (m²) of the target from a parameter covariance,
+/// carrying a fixed height's dependence on east and north.
+fn enu_covariance(cov: &DMatrix<f64>, layout: &Layout, state: &State) -> [[f64; 3]; 3] {
+    // Jacobian of (e, n, u) by the position parameters.
+    let np = if layout.fixed_height.is_some() { 2 } else { 3 };
+    let mut g = DMatrix::zeros(3, np);
+    g[(0, 0)] = 1.0;
+    g[(1, 1)] = 1.0;
+    if layout.fixed_height.is_some() {
+        g[(2, 0)] = state.dup_de;
+        g[(2, 1)] = state.dup_dn;
+    } else {
+        g[(2, 2)] = 1.0;
+    }
+    let sub = cov.view((0, 0), (np, np)).into_owned();
+    let c = &g * sub * g.transpose();
+    let mut out = [[0.0; 3]; 3];
+    for (i, row) in out.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = c[(i, j)];
+        }
+    }
+    out
+}
+
+/// Solves for the target from a ping table, given each ping's predicted
+/// sigma (metres, same order as `table.pings`).
+pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<Solution> {
+    if sigma_m.len() != table.pings.len() {
+        return Err(Error::Analysis(format!(
+            "internal: {} sigmas for {} pings",
+            sigma_m.len(),
+            table.pings.len()
+        )));
+    }
+    if !(opts.sound_speed_mps > 1300.0 && opts.sound_speed_mps < 1700.0) {
+        return Err(Error::Usage(format!(
+            "sound speed {} m/s is outside 1300-1700 m/s, which no sea water has",
+            opts.sound_speed_mps
+        )));
+    }
+    // Which pings can enter the fit at all.
+    let mut idx = Vec::new();
+    let mut obs = Vec::new();
+    let mut sig = Vec::new();
+    for (i, p) in table.pings.iter().enumerate() {
+        let finite = p
+            .tx_enu_m
+            .iter()
+            .chain(p.rx_enu_m.iter())
+            .all(|v| v.is_finite())
+            && p.twtt_s.is_finite()
+            && p.twtt_s > 0.0;
+        if p.excluded.is_none() && finite && sigma_m[i].is_finite() && sigma_m[i] > 0.0 {
+            idx.push(i);
+            obs.push(Obs {
+                x0: p.tx_enu_m,
+                x1: p.rx_enu_m,
+                twtt_s: p.twtt_s,
+            });
+            sig.push(sigma_m[i]);
+        }
+    }
+    let c0 = opts.sound_speed_mps;
+    let mut warnings = Vec::new();
+
+    // The layout: a known depth holds the target's ellipsoidal height.
+    let origin = table.frame.origin;
+    let fixed_height = opts.depth_m.map(|d| {
+        let h_target = opts.surface_height_m - d;
+        let lat = origin.lat_deg.to_radians();
+        let e2 = crate::geodesy::WGS84_E2;
+        let w = (1.0 - e2 * lat.sin().powi(2)).sqrt();
+        let n_r = crate::geodesy::WGS84_A_M / w;
+        let m_r = crate::geodesy::WGS84_A_M * (1.0 - e2) / w.powi(3);
+        UpFromHeight {
+            up0_m: h_target - origin.height_m,
+            radius_m: (m_r * n_r).sqrt(),
+        }
+    });
+    let base = Layout {
+        fixed_height,
+        fit_bias: false,
+        fit_sound_speed: false,
+    };
+    let full = Layout {
+        fit_bias: opts.fit_bias,
+        fit_sound_speed: opts.fit_sound_speed,
+        ..base
+    };
+    let typical_range = if obs.is_empty() {
+        0.0
+    } else {
+        obs.iter().map(|o| 0.5 * c0 * o.twtt_s).sum::<f64>() / obs.len() as f64
+    };
+    let horiz: Vec<[f64; 2]> = obs
+        .iter()
+        .map(|o| [0.5 * (o.x0[0] + o.x1[0]), 0.5 * (o.x0[1] + o.x1[1])])
+        .collect();
+    geometry::check(&horiz, full.n_params(), typical_range)?;
+
+    let fixed_up0 = fixed_height.map(|h| h.up0_m);
+    let p0 = init::closed_form(&obs, c0, fixed_up0).ok_or_else(|| {
+        Error::Analysis("the closed-form start is singular: the horizontal geometry cannot fix the target".into())
+    })?;
+    let start = State {
+        p_enu_m: p0,
+        dup_de: 0.0,
+        dup_dn: 0.0,
+        bias_m: 0.0,
+        c_mps: c0,
+    };
+
+    // Robust position-only fit first; extra terms are added once we know the
+    // geometry separates them.
+    let n = obs.len();
+    let mut weights = vec![1.0; n];
+    let mut x = base.pack(&start);
+    let mut layout = base;
+    let run_robust = |layout: Layout, mut x: Vec<f64>, weights: &mut Vec<f64>| -> Result<Vec<f64>> {
+        let huber_k = 1.345;
+        for _ in 0..if opts.robust { 20 } else { 1 } {
+            let scale: Vec<f64> = (0..n).map(|i| weights[i].sqrt() / sig[i]).collect();
+            let next = fit(&obs, scale, layout, c0, &x)?;
+            let moved = next
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            x = next.as_slice().to_vec();
+            if !opts.robust {
+                break;
+            }
+            let z: Vec<f64> = residuals_m(&obs, &layout, c0, &x)
+                .iter()
+                .zip(&sig)
+                .map(|(r, s)| r / s)
+                .collect();
+            let s = mad_scale(&z).max(1e-12);
+            for i in 0..n {
+                let a = (z[i] / s).abs();
+                weights[i] = if a <= huber_k { 1.0 } else { huber_k / a };
+            }
+            if moved < 1e-6 {
+                break;
+            }
+        }
+        Ok(x)
+    };
+    x = run_robust(layout, x, &mut weights)?;
+
+    if full != base {
+        // Check separability at the position-only solution.
+        let s = base.unpack(&x, c0);
+        let xf = full.pack(&s);
+        let used_all = vec![true; n];
+        let cov = formal_covariance(&obs, &sig, &used_all, &full, c0, &xf);
+        let names = full.names();
+        match cov.as_ref().and_then(geometry::worst_correlation) {
+            Some((i, j, rho)) if rho.abs() < 0.995 => {
+                let _ = (i, j);
+            }
+            Some((i, j, rho)) => {
+                return Err(Error::Analysis(format!(
+                    "this geometry cannot separate {} from {} (correlation {:.4}): on a single circle the slant range is the same from every ping, so {} and {} trade off; give one of them (--depth, --sound-speed) or add a circle of another radius",
+                    names[i], names[j], rho, names[i], names[j]
+                )))
+            }
+            None => {
+                return Err(Error::Analysis(format!(
+                    "the unknowns {} cannot all be estimated from this geometry (singular normal matrix)",
+                    names.join(", ")
+                )))
+            }
+        }
+        layout = full;
+        x = run_robust(layout, xf, &mut weights)?;
+    }
+
+    // Iterated rejection with re-admission.
+    let p = layout.n_params();
+    let mut used = vec![true; n];
+    let mut iterations = 0;
+    let mut scale_s0 = 1.0;
+    if opts.robust {
+        let z0: Vec<f64> = residuals_m(&obs, &layout, c0, &x)
+            .iter()
+            .zip(&sig)
+            .map(|(r, s)| r / s)
+            .collect();
+        scale_s0 = match opts.reject_scale {
+            RejectScale::Aposteriori => mad_scale(&z0).max(1e-12),
+            RejectScale::Predicted => 1.0,
+        };
+        let mut seen: Vec<Vec<bool>> = Vec::new();
+        loop {
+            iterations += 1;
+            let z: Vec<f64> = residuals_m(&obs, &layout, c0, &x)
+                .iter()
+                .zip(&sig)
+                .map(|(r, s)| r / s)
+                .collect();
+            let next: Vec<bool> = z
+                .iter()
+                .map(|zi| zi.abs() <= opts.reject_k * scale_s0)
+                .collect();
+            let n_next = next.iter().filter(|&&u| u).count();
+            if n_next < p + 1 {
+                return Err(Error::Analysis(format!(
+                    "rejection left {n_next} pings for {p} unknowns; the data are not consistent"
+                )));
+            }
+            if next == used && iterations > 1 {
+                break;
+            }
+            if seen.contains(&next) {
+                warnings.push(
+                    "outlier rejection cycled between two sets of pings; the last one is used"
+                        .into(),
+                );
+                used = next;
+                break;
+            }
+            seen.push(next.clone());
+            used = next;
+            let scale: Vec<f64> = (0..n)
+                .map(|i| if used[i] { 1.0 / sig[i] } else { 0.0 })
+                .collect();
+            x = fit(&obs, scale, layout, c0, &x)?.as_slice().to_vec();
+            if opts.reject_scale == RejectScale::Aposteriori {
+                let r = residuals_m(&obs, &layout, c0, &x);
+                let nu = used.iter().filter(|&&u| u).count();
+                let chi2: f64 = (0..n)
+                    .filter(|&i| used[i])
+                    .map(|i| (r[i] / sig[i]).powi(2))
+                    .sum();
+                scale_s0 = (chi2 / (nu.saturating_sub(p)).max(1) as f64).sqrt();
+            }
+            if iterations >= 50 {
+                warnings.push("outlier rejection stopped after 50 passes".into());
+                break;
+            }
+        }
+    } else {
+        let scale: Vec<f64> = sig.iter().map(|s| 1.0 / s).collect();
+        x = fit(&obs, scale, layout, c0, &x)?.as_slice().to_vec();
+    }
+    let n_used = used.iter().filter(|&&u| u).count();
+    let n_rej = n - n_used;
+    if n > 0 && n_rej as f64 > opts.max_reject_share * n as f64 {
+        return Err(Error::Analysis(format!(
+            "{} of {} pings ({:.0}%) are outliers beyond {} sigma, more than the {:.0}% cap: the data are not consistent with one target and one sound speed (check the sound speed, the lever arm, the clock offset, the target address)",
+            n_rej,
+            n,
+            100.0 * n_rej as f64 / n as f64,
+            opts.reject_k,
+            100.0 * opts.max_reject_share
+        )));
+    }
+
+    // Covariances.
+    let state = layout.unpack(&x, c0);
+    let r = residuals_m(&obs, &layout, c0, &x);
+    let chi2: f64 = (0..n)
+        .filter(|&i| used[i])
+        .map(|i| (r[i] / sig[i]).powi(2))
+        .sum();
+    let dof = n_used.saturating_sub(p);
+    let variance_factor = if dof > 0 {
+        chi2 / dof as f64
+    } else {
+        f64::NAN
+    };
+    let cov = formal_covariance(&obs, &sig, &used, &layout, c0, &x).ok_or_else(|| {
+        Error::Analysis("the normal matrix is singular at the solution: the geometry cannot fix the target".into())
+    })?;
+    let cov_formal = enu_covariance(&cov, &layout, &state);
+    let vf = if variance_factor.is_finite() {
+        variance_factor
+    } else {
+        1.0
+    };
+    let cov_scaled = cov.clone() * vf;
+    let cov_enu = enu_covariance(&cov_scaled, &layout, &state);
+    if dof < 10 {
+        warnings.push(format!(
+            "only {dof} degrees of freedom: the a-posteriori variance factor, and so the reported uncertainty, is itself uncertain"
+        ));
+    }
+    if state.p_enu_m[2] > obs.iter().map(|o| o.x0[2]).fold(f64::NEG_INFINITY, f64::max) {
+        warnings.push("the solution lies above the transducer: check the geometry and the sound speed".into());
+    }
+
+    // Per-ping rows for the whole table.
+    let mut pings: Vec<PingFit> = table
+        .pings
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let o = Obs {
+                x0: p.tx_enu_m,
+                x1: p.rx_enu_m,
+                twtt_s: p.twtt_s,
+            };
+            let range_m = o.measured_m(&state);
+            let predicted_m = o.predicted_m(&state);
+            PingFit {
+                range_m,
+                predicted_m,
+                residual_m: range_m - predicted_m,
+                sigma_m: sigma_m[i],
+                used: false,
+                reason: Some(
+                    p.excluded
+                        .clone()
+                        .unwrap_or_else(|| "no usable position or sigma".into()),
+                ),
+            }
+        })
+        .collect();
+    for (k, &i) in idx.iter().enumerate() {
+        if used[k] {
+            pings[i].used = true;
+            pings[i].reason = None;
+        } else {
+            pings[i].reason = Some(format!(
+                "outlier: |residual| {:.3} m > {} x {:.3} m",
+                r[k].abs(),
+                opts.reject_k,
+                scale_s0 * sig[k]
+            ));
+        }
+    }
+    let param_sigma = (0..p).map(|i| cov_scaled[(i, i)].max(0.0).sqrt()).collect();
+    Ok(Solution {
+        enu_m: state.p_enu_m,
+        bias_m: layout.fit_bias.then_some(state.bias_m),
+        sound_speed_mps: state.c_mps,
+        sound_speed_fitted: layout.fit_sound_speed,
+        depth_fixed: layout.fixed_height.is_some(),
+        param_names: layout.names().iter().map(|s| s.to_string()).collect(),
+        param_sigma,
+        cov_enu_m2: cov_enu,
+        cov_formal_enu_m2: cov_formal,
+        variance_factor,
+        n_used,
+        n_rejected: n_rej,
+        n_excluded: table.pings.len() - n,
+        pings,
+        iterations,
+        warnings,
+    })
+}
