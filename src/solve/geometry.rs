@@ -101,7 +101,9 @@ mod tests {
 
     #[test]
     fn line_is_refused() {
-        let pts: Vec<[f64; 2]> = (0..50).map(|k| [k as f64 * 20.0, k as f64 * 10.0]).collect();
+        let pts: Vec<[f64; 2]> = (0..50)
+            .map(|k| [k as f64 * 20.0, k as f64 * 10.0])
+            .collect();
         let e = check(&pts, 3, 4000.0).unwrap_err().to_string();
         assert!(e.contains("straight line"), "{e}");
     }

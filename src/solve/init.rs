@@ -100,9 +100,13 @@ mod tests {
         let obs: Vec<Obs> = (0..24)
             .map(|k| {
                 let a = k as f64 * std::f64::consts::TAU / 24.0;
-                let x = [1500.0 * a.cos(), 1500.0 * a.sin(), -7.0 + 0.3 * (3.0 * a).sin()];
-                let d = ((x[0] - p[0]).powi(2) + (x[1] - p[1]).powi(2) + (x[2] - p[2]).powi(2))
-                    .sqrt();
+                let x = [
+                    1500.0 * a.cos(),
+                    1500.0 * a.sin(),
+                    -7.0 + 0.3 * (3.0 * a).sin(),
+                ];
+                let d =
+                    ((x[0] - p[0]).powi(2) + (x[1] - p[1]).powi(2) + (x[2] - p[2]).powi(2)).sqrt();
                 Obs {
                     x0: x,
                     x1: x,

@@ -29,11 +29,30 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RejectScale {
-    /// Threshold `k · s₀ · σ_i`: predicted sigmas scaled by the observed
-    /// weighted RMS (the a-posteriori scale), as GNSS-A processing does.
-    Aposteriori,
+    /// Threshold `k · s · σ_i` with `s` the normalised MAD of the
+    /// standardised residuals: the observed scatter, estimated so that the
+    /// outliers themselves cannot inflate it (breakdown point 50%).
+    Mad,
+    /// Threshold `k · s₀ · σ_i` with `s₀` the weighted RMS of the used pings,
+    /// iterated: the convention of GNSS-A processing (e.g. the authors of the
+    /// survey in `data/sfg_gnssa_sw`). Outliers inflate it, so it rejects less.
+    Rms,
     /// Threshold `k · σ_i`: trusts the predicted sigmas as they are.
     Predicted,
+}
+
+impl std::str::FromStr for RejectScale {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "mad" => Ok(RejectScale::Mad),
+            "rms" => Ok(RejectScale::Rms),
+            "predicted" => Ok(RejectScale::Predicted),
+            _ => Err(Error::Usage(format!(
+                "--reject-scale {s}: expected mad, rms or predicted"
+            ))),
+        }
+    }
 }
 
 /// Options of the solver.
@@ -70,7 +89,7 @@ impl Default for SolveOptions {
             fit_sound_speed: false,
             robust: true,
             reject_k: 3.0,
-            reject_scale: RejectScale::Aposteriori,
+            reject_scale: RejectScale::Mad,
             max_reject_share: 0.25,
         }
     }
@@ -262,8 +281,7 @@ fn formal_covariance(
     };
     let (_, j) = pr.rows();
     let n = j.transpose() * &j;
-    n.try_inverse()
-        .filter(|m| m.iter().all(|v| v.is_finite()))
+    n.try_inverse().filter(|m| m.iter().all(|v| v.is_finite()))
 }
 
 /// The ENU covariance (m²) of the target from a parameter covariance,
@@ -369,7 +387,10 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
 
     let fixed_up0 = fixed_height.map(|h| h.up0_m);
     let p0 = init::closed_form(&obs, c0, fixed_up0).ok_or_else(|| {
-        Error::Analysis("the closed-form start is singular: the horizontal geometry cannot fix the target".into())
+        Error::Analysis(
+            "the closed-form start is singular: the horizontal geometry cannot fix the target"
+                .into(),
+        )
     })?;
     let start = State {
         p_enu_m: p0,
@@ -385,36 +406,37 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
     let mut weights = vec![1.0; n];
     let mut x = base.pack(&start);
     let mut layout = base;
-    let run_robust = |layout: Layout, mut x: Vec<f64>, weights: &mut Vec<f64>| -> Result<Vec<f64>> {
-        let huber_k = 1.345;
-        for _ in 0..if opts.robust { 20 } else { 1 } {
-            let scale: Vec<f64> = (0..n).map(|i| weights[i].sqrt() / sig[i]).collect();
-            let next = fit(&obs, scale, layout, c0, &x)?;
-            let moved = next
-                .iter()
-                .zip(&x)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            x = next.as_slice().to_vec();
-            if !opts.robust {
-                break;
+    let run_robust =
+        |layout: Layout, mut x: Vec<f64>, weights: &mut Vec<f64>| -> Result<Vec<f64>> {
+            let huber_k = 1.345;
+            for _ in 0..if opts.robust { 20 } else { 1 } {
+                let scale: Vec<f64> = (0..n).map(|i| weights[i].sqrt() / sig[i]).collect();
+                let next = fit(&obs, scale, layout, c0, &x)?;
+                let moved = next
+                    .iter()
+                    .zip(&x)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                x = next.as_slice().to_vec();
+                if !opts.robust {
+                    break;
+                }
+                let z: Vec<f64> = residuals_m(&obs, &layout, c0, &x)
+                    .iter()
+                    .zip(&sig)
+                    .map(|(r, s)| r / s)
+                    .collect();
+                let s = mad_scale(&z).max(1e-12);
+                for i in 0..n {
+                    let a = (z[i] / s).abs();
+                    weights[i] = if a <= huber_k { 1.0 } else { huber_k / a };
+                }
+                if moved < 1e-6 {
+                    break;
+                }
             }
-            let z: Vec<f64> = residuals_m(&obs, &layout, c0, &x)
-                .iter()
-                .zip(&sig)
-                .map(|(r, s)| r / s)
-                .collect();
-            let s = mad_scale(&z).max(1e-12);
-            for i in 0..n {
-                let a = (z[i] / s).abs();
-                weights[i] = if a <= huber_k { 1.0 } else { huber_k / a };
-            }
-            if moved < 1e-6 {
-                break;
-            }
-        }
-        Ok(x)
-    };
+            Ok(x)
+        };
     x = run_robust(layout, x, &mut weights)?;
 
     if full != base {
@@ -457,7 +479,7 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
             .map(|(r, s)| r / s)
             .collect();
         scale_s0 = match opts.reject_scale {
-            RejectScale::Aposteriori => mad_scale(&z0).max(1e-12),
+            RejectScale::Mad | RejectScale::Rms => mad_scale(&z0).max(1e-12),
             RejectScale::Predicted => 1.0,
         };
         let mut seen: Vec<Vec<bool>> = Vec::new();
@@ -495,7 +517,14 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
                 .map(|i| if used[i] { 1.0 / sig[i] } else { 0.0 })
                 .collect();
             x = fit(&obs, scale, layout, c0, &x)?.as_slice().to_vec();
-            if opts.reject_scale == RejectScale::Aposteriori {
+            if opts.reject_scale == RejectScale::Mad {
+                let z: Vec<f64> = residuals_m(&obs, &layout, c0, &x)
+                    .iter()
+                    .zip(&sig)
+                    .map(|(r, s)| r / s)
+                    .collect();
+                scale_s0 = mad_scale(&z).max(1e-12);
+            } else if opts.reject_scale == RejectScale::Rms {
                 let r = residuals_m(&obs, &layout, c0, &x);
                 let nu = used.iter().filter(|&&u| u).count();
                 let chi2: f64 = (0..n)
@@ -526,6 +555,31 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         )));
     }
 
+    if opts.robust && n > 0 {
+        // Observed scatter above the predicted one and many pings beyond k
+        // predicted sigmas: a scale estimate cannot be trusted to sort
+        // outliers from data when they are this many.
+        let r = residuals_m(&obs, &layout, c0, &x);
+        let beyond = (0..n)
+            .filter(|&i| (r[i] / sig[i]).abs() > opts.reject_k)
+            .count();
+        if scale_s0 > 1.0 && beyond as f64 > opts.max_reject_share * n as f64 {
+            return Err(Error::Analysis(format!(
+                "{} of {} pings ({:.0}%) lie beyond {} predicted sigmas and the robust scatter is {:.1} times the predicted sigma: either the error model's parameters do not describe this deployment (see `rangefit model`, --preset, --params) or the data are not consistent with one target and one sound speed",
+                beyond,
+                n,
+                100.0 * beyond as f64 / n as f64,
+                opts.reject_k,
+                scale_s0
+            )));
+        }
+        if !(0.33..=3.0).contains(&scale_s0) {
+            warnings.push(format!(
+                "the observed scatter is {scale_s0:.2} times the predicted sigma: the error model's parameters do not describe this deployment well"
+            ));
+        }
+    }
+
     // Covariances.
     let state = layout.unpack(&x, c0);
     let r = residuals_m(&obs, &layout, c0, &x);
@@ -534,13 +588,12 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         .map(|i| (r[i] / sig[i]).powi(2))
         .sum();
     let dof = n_used.saturating_sub(p);
-    let variance_factor = if dof > 0 {
-        chi2 / dof as f64
-    } else {
-        f64::NAN
-    };
+    let variance_factor = if dof > 0 { chi2 / dof as f64 } else { f64::NAN };
     let cov = formal_covariance(&obs, &sig, &used, &layout, c0, &x).ok_or_else(|| {
-        Error::Analysis("the normal matrix is singular at the solution: the geometry cannot fix the target".into())
+        Error::Analysis(
+            "the normal matrix is singular at the solution: the geometry cannot fix the target"
+                .into(),
+        )
     })?;
     let cov_formal = enu_covariance(&cov, &layout, &state);
     let vf = if variance_factor.is_finite() {
@@ -555,8 +608,15 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
             "only {dof} degrees of freedom: the a-posteriori variance factor, and so the reported uncertainty, is itself uncertain"
         ));
     }
-    if state.p_enu_m[2] > obs.iter().map(|o| o.x0[2]).fold(f64::NEG_INFINITY, f64::max) {
-        warnings.push("the solution lies above the transducer: check the geometry and the sound speed".into());
+    if state.p_enu_m[2]
+        > obs
+            .iter()
+            .map(|o| o.x0[2])
+            .fold(f64::NEG_INFINITY, f64::max)
+    {
+        warnings.push(
+            "the solution lies above the transducer: check the geometry and the sound speed".into(),
+        );
     }
 
     // Per-ping rows for the whole table.

@@ -159,7 +159,10 @@ mod tests {
         let text = include_str!("../../tests/data/cep_ref.txt");
         let mut n = 0;
         for line in text.lines() {
-            let v: Vec<f64> = line.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            let v: Vec<f64> = line
+                .split_whitespace()
+                .map(|x| x.parse().unwrap())
+                .collect();
             let got = cep(v[0], v[1], 0.5);
             assert!((got - v[2]).abs() < 1e-6 * v[2], "{v:?}: {got}");
             n += 1;
