@@ -20,6 +20,7 @@
 #![warn(missing_docs)]
 
 pub mod align;
+pub mod analysis;
 pub mod cmd;
 pub mod error;
 pub mod geodesy;

@@ -1,1 +1,7 @@
-//! (stage under construction)
+//! One file per subcommand, each with its own usage text and a `run`.
+
+pub mod analyse;
+pub mod compare;
+pub mod inspect;
+pub mod model;
+pub mod simulate;

@@ -1,0 +1,524 @@
+//! The whole `analyse` pipeline as a library call: configuration in, every
+//! stage's product out. The CLI (`cmd::analyse`) and the fuzz target call the
+//! same [`run`], so what is tested is what users run.
+//!
+//! Stages: ingest → align → (first) solve → sound speed and error model at the
+//! solved depth → per-ping sigmas → final solve → statistics. Plots and files
+//! are the report stage's business ([`crate::report`]).
+
+use crate::align::{self, AlignOptions, PingTable};
+use crate::error::{Error, Result};
+use crate::geodesy::Geodetic;
+use crate::ingest::{self, LogLedger, ModemLog, Skipped, Track, TrackLedger};
+use crate::model::{self, Budget, Params};
+use crate::solve::{self, RejectScale, Solution, SolveOptions};
+use crate::stats::{self, Descriptive, Normality};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Every option of an analysis; a mission TOML file (`--config`) holds the
+/// same keys, so a deployment is one reproducible file. Flags override it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// The modem log, or an aligned ping table (detected from content).
+    pub log: PathBuf,
+    /// The glider track (not needed with an aligned ping table).
+    pub track: Option<PathBuf>,
+    /// Sound speed, m/s; overrides everything below.
+    pub sound_speed_mps: Option<f64>,
+    /// Water temperature, °C, for a TEOS-10 sound speed at the target's depth.
+    pub temperature_c: Option<f64>,
+    /// Practical salinity, PSU, with `temperature_c`.
+    pub salinity_psu: Option<f64>,
+    /// A CTD cast (depth + T + S, or depth + sound speed): harmonic mean
+    /// between transducer and target.
+    pub ctd: Option<PathBuf>,
+    /// Known target depth below the sea surface, m (pressure sensor).
+    pub depth_m: Option<f64>,
+    /// Fit a constant range bias (the paper's systematic error b(r)).
+    pub fit_bias: bool,
+    /// Fit the sound speed.
+    pub fit_sound_speed: bool,
+    /// GPS antenna to transducer, vehicle frame: forward, starboard, down (m).
+    pub lever_arm_m: [f64; 3],
+    /// Turn-around time still inside the logged round trip, ms (removed).
+    pub tat_ms: f64,
+    /// Added to modem/logger times to put them on the track's clock, s.
+    pub clock_offset_s: f64,
+    /// Reply time-stamp latency of the logger, s (when there is no TX time).
+    pub latency_s: f64,
+    /// Longest track gap a ping may fall into, s.
+    pub max_gap_s: f64,
+    /// Frame origin `[lat_deg, lon_deg, height_m]` (default: mean track position).
+    pub origin: Option<[f64; 3]>,
+    /// Modem address of the target, when the log has several.
+    pub target_address: Option<u32>,
+    /// Date of a log without time-stamps (`YYYY-MM-DD`).
+    pub date: Option<String>,
+    /// Track times are GPS time rather than UTC.
+    pub track_gps_time: bool,
+    /// Column mapping of an unknown track CSV: `time=..,lat=..,lon=..[,heading=..]`.
+    pub track_columns: Option<String>,
+    /// Sound speed the modem assumed for ATM-88x `Range=` replies, m/s.
+    pub modem_sound_speed_mps: f64,
+    /// Error-model preset: `auto` (by solved depth), `deep` or `shallow`.
+    pub preset: String,
+    /// A TOML file of error-model parameters (overrides the preset).
+    pub params: Option<PathBuf>,
+    /// Outlier threshold in sigmas.
+    pub reject_k: f64,
+    /// What scales the threshold: `mad`, `rms` or `predicted`.
+    pub reject_scale: String,
+    /// Largest share of pings that may be outliers.
+    pub max_reject_share: f64,
+    /// Turn robust reweighting and rejection off.
+    pub no_robust: bool,
+    /// Significance level of the normality tests.
+    pub alpha: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            log: PathBuf::new(),
+            track: None,
+            sound_speed_mps: None,
+            temperature_c: None,
+            salinity_psu: None,
+            ctd: None,
+            depth_m: None,
+            fit_bias: false,
+            fit_sound_speed: false,
+            lever_arm_m: [0.0; 3],
+            tat_ms: 0.0,
+            clock_offset_s: 0.0,
+            latency_s: 0.0,
+            max_gap_s: 10.0,
+            origin: None,
+            target_address: None,
+            date: None,
+            track_gps_time: false,
+            track_columns: None,
+            modem_sound_speed_mps: 1500.0,
+            preset: "auto".into(),
+            params: None,
+            reject_k: 3.0,
+            reject_scale: "mad".into(),
+            max_reject_share: 0.25,
+            no_robust: false,
+            alpha: 0.05,
+        }
+    }
+}
+
+impl Config {
+    /// Reads a mission TOML file; errors name the file and line.
+    pub fn from_toml_file(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        toml::from_str(&text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
+                .unwrap_or(0);
+            Error::input(path, line, e.message().to_string())
+        })
+    }
+}
+
+/// Where the sound speed came from, for the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SoundSpeed {
+    /// The value used (or the start of the fit), m/s.
+    pub value_mps: f64,
+    /// `given`, `ctd`, `teos10`, `modem` or `default`.
+    pub source: String,
+    /// The modem's own setting recovered from its printed metres, m/s.
+    pub modem_mps: Option<f64>,
+}
+
+/// Inputs as read, for the ledger and the track map.
+#[derive(Debug, Clone)]
+pub enum Inputs {
+    /// A modem log and a track.
+    LogAndTrack {
+        /// The modem log.
+        log: ModemLog,
+        /// The track.
+        track: Track,
+    },
+    /// An aligned ping table (GNSS-A).
+    PingTable {
+        /// Path of the table.
+        path: PathBuf,
+        /// Line accounting of the table.
+        ledger: TrackLedger,
+        /// Rows skipped.
+        skipped: Vec<Skipped>,
+    },
+}
+
+/// Everything an analysis produced; the report stage writes it out.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    /// The effective configuration.
+    pub config: Config,
+    /// What was read.
+    pub inputs: Inputs,
+    /// The aligned pings.
+    pub table: PingTable,
+    /// The error-model parameters used.
+    pub params: Params,
+    /// The preset actually used (`deep`, `shallow`, or `file`).
+    pub preset_used: String,
+    /// The deployment's predicted budget at the median slant range.
+    pub budget: Budget,
+    /// Median slant range of the used pings, m.
+    pub median_range_m: f64,
+    /// Sound speed and its source.
+    pub sound_speed: SoundSpeed,
+    /// The solution.
+    pub solution: Solution,
+    /// The geometry bound: formal covariance with the predicted sigmas.
+    pub crb: solve::uncertainty::Uncertainty,
+    /// Reported uncertainty.
+    pub uncertainty: solve::uncertainty::Uncertainty,
+    /// The target, geodetic.
+    pub target: Geodetic,
+    /// Target depth below the sea surface, m.
+    pub target_depth_m: f64,
+    /// Ellipsoidal height of the sea surface used for depth, m.
+    pub surface_height_m: f64,
+    /// Statistics of the used residuals, metres.
+    pub residual_stats: Option<Descriptive>,
+    /// Statistics of the used residuals standardised by their sigma.
+    pub standardised_stats: Option<Descriptive>,
+    /// Normality tests on the used residuals (metres).
+    pub normality: Normality,
+    /// Normality tests on the standardised residuals.
+    pub normality_standardised: Normality,
+    /// Warnings for the report.
+    pub warnings: Vec<String>,
+}
+
+impl Analysis {
+    /// Used residuals, metres, in ping order.
+    pub fn used_residuals_m(&self) -> Vec<f64> {
+        self.solution
+            .pings
+            .iter()
+            .filter(|p| p.used)
+            .map(|p| p.residual_m)
+            .collect()
+    }
+
+    /// Used residuals divided by their sigma.
+    pub fn standardised_residuals(&self) -> Vec<f64> {
+        self.solution
+            .pings
+            .iter()
+            .filter(|p| p.used)
+            .map(|p| p.residual_m / p.sigma_m)
+            .collect()
+    }
+
+    /// The modem-log ledger, when the input was a log.
+    pub fn log_ledger(&self) -> Option<&LogLedger> {
+        match &self.inputs {
+            Inputs::LogAndTrack { log, .. } => Some(&log.ledger),
+            Inputs::PingTable { .. } => None,
+        }
+    }
+}
+
+fn parse_date(s: &str) -> Result<chrono::NaiveDate> {
+    chrono::NaiveDate::parse_from_str(s, "%Y-%m-%d")
+        .map_err(|_| Error::Usage(format!("--date {s}: expected YYYY-MM-DD")))
+}
+
+/// Reads the inputs and aligns them into a ping table.
+pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Inputs, PingTable)> {
+    let bytes = std::fs::read(&cfg.log).map_err(|e| Error::io(&cfg.log, e))?;
+    if ingest::detect_log_kind(&bytes) == ingest::LogKind::PingTable {
+        if cfg.track.is_some() {
+            warnings.push(format!(
+                "{} is an aligned ping table; the track file is not needed and was not read",
+                cfg.log.display()
+            ));
+        }
+        let (table, ledger, skipped) = ingest::gnssa::parse_ping_table(&bytes, &cfg.log)?;
+        return Ok((
+            Inputs::PingTable {
+                path: cfg.log.clone(),
+                ledger,
+                skipped,
+            },
+            table,
+        ));
+    }
+    let track_path = cfg.track.as_ref().ok_or_else(|| {
+        Error::Usage(format!(
+            "{} is a modem log: give the glider track too (rangefit analyse LOG TRACK)",
+            cfg.log.display()
+        ))
+    })?;
+    let log_opts = ingest::modem::LogOptions {
+        date: cfg.date.as_deref().map(parse_date).transpose()?,
+        modem_sound_speed_mps: cfg.modem_sound_speed_mps,
+        ..Default::default()
+    };
+    let log = ingest::modem::parse_log(&bytes, &cfg.log, &log_opts)?;
+    if log.ranges.is_empty() {
+        return Err(Error::input(
+            &cfg.log,
+            0,
+            format!(
+                "no range reply in {} lines ({} timeouts, {} malformed): nothing to solve",
+                log.ledger.lines_total, log.ledger.timeouts, log.ledger.malformed
+            ),
+        ));
+    }
+    let track_opts = ingest::track::TrackOptions {
+        columns: cfg
+            .track_columns
+            .as_deref()
+            .map(ingest::track::ColumnMap::parse)
+            .transpose()?,
+        time_scale: if cfg.track_gps_time {
+            ingest::timestamp::TimeScale::Gps
+        } else {
+            ingest::timestamp::TimeScale::Utc
+        },
+        ..Default::default()
+    };
+    let track = ingest::track::read_track(track_path, &track_opts)?;
+    let align_opts = AlignOptions {
+        lever_arm_m: cfg.lever_arm_m,
+        clock_offset_s: cfg.clock_offset_s,
+        tat_ms: cfg.tat_ms,
+        latency_s: cfg.latency_s,
+        max_gap_s: cfg.max_gap_s,
+        origin: cfg.origin.map(|o| Geodetic::new(o[0], o[1], o[2])),
+        target_address: cfg.target_address,
+    };
+    let table = align::align(&log, &track, &align_opts)?;
+    Ok((Inputs::LogAndTrack { log, track }, table))
+}
+
+/// Mean ellipsoidal height of the transducer at transmit: the reference for
+/// depth when the antenna height is unknown (an aligned table), m.
+fn transducer_mean_height_m(table: &PingTable) -> f64 {
+    let hs: Vec<f64> = table
+        .pings
+        .iter()
+        .filter(|p| p.excluded.is_none())
+        .map(|p| table.frame.to_geodetic(&p.tx_enu_m).height_m)
+        .collect();
+    if hs.is_empty() {
+        table.frame.origin.height_m
+    } else {
+        hs.iter().sum::<f64>() / hs.len() as f64
+    }
+}
+
+/// One-way line-of-sight sigma of a ping's transducer positions, m:
+/// ½√(Σ(û0ₖσ0ₖ)² + Σ(û1ₖσ1ₖ)²) for independent axis sigmas.
+fn position_sigma_m(p: &align::Ping, target: &[f64; 3]) -> Option<f64> {
+    let (s0, s1) = (p.tx_sigma_enu_m?, p.rx_sigma_enu_m?);
+    let unit = |x: &[f64; 3]| {
+        let d = [target[0] - x[0], target[1] - x[1], target[2] - x[2]];
+        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
+        [d[0] / r, d[1] / r, d[2] / r]
+    };
+    let (u0, u1) = (unit(&p.tx_enu_m), unit(&p.rx_enu_m));
+    let v: f64 = (0..3)
+        .map(|k| (u0[k] * s0[k]).powi(2) + (u1[k] * s1[k]).powi(2))
+        .sum();
+    Some(0.5 * v.sqrt())
+}
+
+/// Runs the pipeline up to statistics.
+pub fn run(cfg: &Config) -> Result<Analysis> {
+    let mut warnings = Vec::new();
+    let (inputs, table) = read_and_align(cfg, &mut warnings)?;
+    warnings.extend(table.warnings.iter().cloned());
+    let surface_height_m = match &inputs {
+        Inputs::LogAndTrack { track, .. } => {
+            let hs: Vec<f64> = track.fixes.iter().filter_map(|f| f.height_m).collect();
+            if hs.is_empty() {
+                0.0
+            } else {
+                hs.iter().sum::<f64>() / hs.len() as f64
+            }
+        }
+        Inputs::PingTable { .. } => transducer_mean_height_m(&table),
+    };
+
+    // Sound speed: given, else the modem's own as a start.
+    let modem_mps = table.modem_sound_speed_mps;
+    let mut sound = match (cfg.sound_speed_mps, modem_mps) {
+        (Some(c), _) => SoundSpeed {
+            value_mps: c,
+            source: "given".into(),
+            modem_mps,
+        },
+        (None, Some(c)) => SoundSpeed {
+            value_mps: c,
+            source: "modem".into(),
+            modem_mps,
+        },
+        (None, None) => SoundSpeed {
+            value_mps: 1500.0,
+            source: "default".into(),
+            modem_mps,
+        },
+    };
+    let ctd = cfg
+        .ctd
+        .as_ref()
+        .map(|p| model::sound_speed::read_ctd(p))
+        .transpose()?;
+    if cfg.temperature_c.is_some() != cfg.salinity_psu.is_some() {
+        return Err(Error::Usage(
+            "--temperature and --salinity go together (TEOS-10 needs both)".into(),
+        ));
+    }
+
+    let reject_scale: RejectScale = cfg.reject_scale.parse()?;
+    let mut opts = SolveOptions {
+        sound_speed_mps: sound.value_mps,
+        depth_m: cfg.depth_m,
+        surface_height_m,
+        fit_bias: cfg.fit_bias,
+        fit_sound_speed: cfg.fit_sound_speed,
+        robust: !cfg.no_robust,
+        reject_k: cfg.reject_k,
+        reject_scale,
+        max_reject_share: cfg.max_reject_share,
+    };
+
+    // Error-model parameters: a file, or a preset (auto picks by depth).
+    let file_params = cfg
+        .params
+        .as_ref()
+        .map(|p| Params::from_toml_file(p))
+        .transpose()?;
+    let choose_params = |depth_m: f64, range_m: f64| -> (Params, String) {
+        if let Some(p) = &file_params {
+            return (p.clone(), "file".into());
+        }
+        let name = match cfg.preset.as_str() {
+            "deep" => "deep",
+            "shallow" => "shallow",
+            _ if depth_m >= 1000.0 => "deep",
+            _ => "shallow",
+        };
+        let mut p = if name == "deep" {
+            Params::deep()
+        } else {
+            Params::shallow()
+        };
+        p.set_deployment(depth_m, range_m);
+        (p, name.into())
+    };
+
+    // First pass: constant sigma from the preset at the nominal geometry.
+    let n = table.pings.len();
+    let lat_deg = table.frame.origin.lat_deg;
+    let mut sigma = vec![1.0; n];
+    let mut sol = solve::solve(&table, &sigma, &opts)?;
+    let mut params = Params::deep();
+    let mut preset_used = String::new();
+    let mut budget = model::budget(&params, 1000.0);
+    let mut median_range_m = 0.0;
+    // Two refinements: sound speed at the solved depth, per-ping sigmas.
+    for _pass in 0..2 {
+        let target_h = table.frame.to_geodetic(&sol.enu_m).height_m;
+        let depth = (surface_height_m - target_h).max(0.0);
+        if cfg.sound_speed_mps.is_none() {
+            if let Some(cast) = &ctd {
+                let z_top = cfg.lever_arm_m[2].max(0.0);
+                sound.value_mps = cast.harmonic_mean_sound_speed_mps(z_top, depth, lat_deg)?;
+                sound.source = "ctd".into();
+            } else if let (Some(t), Some(s)) = (cfg.temperature_c, cfg.salinity_psu) {
+                sound.value_mps = model::sound_speed::teos10_sound_speed_mps(t, s, depth, lat_deg);
+                sound.source = "teos10".into();
+            }
+        }
+        opts.sound_speed_mps = if sol.sound_speed_fitted {
+            sol.sound_speed_mps
+        } else {
+            sound.value_mps
+        };
+        let mut ranges: Vec<f64> = sol
+            .pings
+            .iter()
+            .filter(|p| p.used)
+            .map(|p| p.predicted_m)
+            .collect();
+        ranges.sort_by(f64::total_cmp);
+        median_range_m = ranges.get(ranges.len() / 2).copied().unwrap_or(depth);
+        let (p, name) = choose_params(depth, median_range_m);
+        params = p;
+        preset_used = name;
+        budget = model::budget(&params, median_range_m);
+        for (i, ping) in table.pings.iter().enumerate() {
+            let r = sol.pings[i].predicted_m;
+            let r = if r.is_finite() { r } else { median_range_m };
+            let b = model::ping_budget(&params, r, &ping.stats);
+            sigma[i] = match position_sigma_m(ping, &sol.enu_m) {
+                // Measured GNSS sigmas replace the model's generic GPS term.
+                Some(sp) => (b.sigma_m.powi(2) - b.terms_m.gps_m.powi(2) + sp * sp)
+                    .max(1e-12)
+                    .sqrt(),
+                None => b.sigma_m,
+            };
+        }
+        sol = solve::solve(&table, &sigma, &opts)?;
+    }
+    if sound.source == "modem" {
+        warnings.push(format!(
+            "no sound speed given: using the modem's own setting {:.1} m/s recovered from its ranges; give --sound-speed, --temperature/--salinity or --ctd",
+            sound.value_mps
+        ));
+    } else if sound.source == "default" {
+        warnings.push("no sound speed given and none recoverable from the log: using 1500 m/s".into());
+    }
+    warnings.extend(sol.warnings.iter().cloned());
+
+    let target = table.frame.to_geodetic(&sol.enu_m);
+    let target_depth_m = surface_height_m - target.height_m;
+    let uncertainty = solve::uncertainty::Uncertainty::from_cov(&sol.cov_enu_m2);
+    let crb = solve::uncertainty::Uncertainty::from_cov(&sol.cov_formal_enu_m2);
+    let used: Vec<f64> = sol.pings.iter().filter(|p| p.used).map(|p| p.residual_m).collect();
+    let std_res: Vec<f64> = sol
+        .pings
+        .iter()
+        .filter(|p| p.used)
+        .map(|p| p.residual_m / p.sigma_m)
+        .collect();
+    Ok(Analysis {
+        config: cfg.clone(),
+        inputs,
+        params,
+        preset_used,
+        budget,
+        median_range_m,
+        sound_speed: SoundSpeed {
+            value_mps: sol.sound_speed_mps,
+            ..sound
+        },
+        crb,
+        uncertainty,
+        target,
+        target_depth_m,
+        surface_height_m,
+        residual_stats: Descriptive::of(&used),
+        standardised_stats: Descriptive::of(&std_res),
+        normality: stats::normality::normality(&used),
+        normality_standardised: stats::normality::normality(&std_res),
+        solution: sol,
+        table,
+        warnings,
+    })
+}

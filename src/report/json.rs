@@ -1,0 +1,351 @@
+//! `result.json`: the contract other programs read (FORMATS.md §4). Keys
+//! named there are kept exactly; everything added sits beside them.
+
+use crate::analysis::{Analysis, Inputs};
+use crate::ingest::Skipped;
+use crate::solve::uncertainty::{Ellipse, Uncertainty};
+use crate::stats::{Descriptive, Normality};
+use serde::Serialize;
+
+/// The whole `result.json`.
+#[derive(Debug, Serialize)]
+pub struct ResultJson<'a> {
+    /// Tool name and version, so a result can be traced to its code.
+    pub tool: Tool,
+    /// The target.
+    pub target: Target,
+    /// The local frame's origin.
+    pub origin: Origin,
+    /// Position uncertainty.
+    pub uncertainty: UncertaintyJson,
+    /// Residual statistics of the used pings.
+    pub residuals: Residuals,
+    /// Normality tests on the used residuals in metres.
+    pub normality: &'a Normality,
+    /// The same tests on residuals standardised by their predicted sigma.
+    pub normality_standardised: &'a Normality,
+    /// Plain-language verdict of the tests at `alpha`.
+    pub normality_verdict: String,
+    /// The error model's prediction for this deployment (`sigma_m`, `terms_m`).
+    pub model: ModelJson<'a>,
+    /// Solver settings and by-products.
+    pub solve: SolveJson,
+    /// Line accounting of the inputs.
+    pub ledger: LedgerJson,
+    /// What the user should know.
+    pub warnings: &'a [String],
+}
+
+/// Tool identification.
+#[derive(Debug, Serialize)]
+pub struct Tool {
+    /// `rangefit`.
+    pub name: &'static str,
+    /// Cargo package version.
+    pub version: &'static str,
+}
+
+/// `target` of FORMATS.md §4.
+#[derive(Debug, Serialize)]
+pub struct Target {
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Depth below the sea surface, m, positive down.
+    pub depth_m: f64,
+    /// East in the frame of `origin`, m.
+    pub east_m: f64,
+    /// North, m.
+    pub north_m: f64,
+    /// Up, m.
+    pub up_m: f64,
+    /// Ellipsoidal height, m.
+    pub height_m: f64,
+    /// Ellipsoidal height of the sea surface that `depth_m` is measured from, m.
+    pub surface_height_m: f64,
+}
+
+/// `origin` of FORMATS.md §4.
+#[derive(Debug, Serialize)]
+pub struct Origin {
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Ellipsoidal height, m.
+    pub height_m: f64,
+}
+
+/// `uncertainty` of FORMATS.md §4, plus the formal covariance and bound.
+#[derive(Debug, Serialize)]
+pub struct UncertaintyJson {
+    /// Reported ENU covariance, m², row-major.
+    pub cov_enu_m2: [[f64; 3]; 3],
+    /// 95% horizontal ellipse.
+    pub ellipse95: Ellipse,
+    /// DRMS, m.
+    pub drms_m: f64,
+    /// CEP50, m.
+    pub cep50_m: f64,
+    /// Sigma of up (and depth), m.
+    pub sigma_up_m: f64,
+    /// Which covariance is reported: `a_posteriori` (formal × variance factor).
+    pub covariance_basis: &'static str,
+    /// A-posteriori variance factor s₀².
+    pub variance_factor: f64,
+    /// Formal covariance from the predicted sigmas, m².
+    pub cov_enu_formal_m2: [[f64; 3]; 3],
+    /// The bound the geometry allows with the predicted sigmas.
+    pub geometry_bound: Bound,
+}
+
+/// The Cramér-Rao bound summaries.
+#[derive(Debug, Serialize)]
+pub struct Bound {
+    /// 95% ellipse of the bound.
+    pub ellipse95: Ellipse,
+    /// DRMS of the bound, m.
+    pub drms_m: f64,
+    /// CEP50 of the bound, m.
+    pub cep50_m: f64,
+    /// Sigma of up of the bound, m.
+    pub sigma_up_m: f64,
+    /// Reported DRMS over bound DRMS: how much worse than the geometry allows.
+    pub drms_ratio: f64,
+}
+
+/// `residuals` of FORMATS.md §4.
+#[derive(Debug, Serialize)]
+pub struct Residuals {
+    /// Pings in the table.
+    pub n_pings: usize,
+    /// Pings in the fit.
+    pub n_used: usize,
+    /// Pings rejected as outliers.
+    pub n_rejected: usize,
+    /// Pings excluded before the fit (outside the track, no position).
+    pub n_excluded: usize,
+    /// Mean, m.
+    pub mean_m: f64,
+    /// Sample standard deviation (n − 1), m.
+    pub std_m: f64,
+    /// RMS, m.
+    pub rms_m: f64,
+    /// Skewness (biased g1).
+    pub skewness: f64,
+    /// Excess kurtosis (biased g2).
+    pub excess_kurtosis: f64,
+    /// All descriptive statistics, metres.
+    pub stats_m: Option<Descriptive>,
+    /// The same on standardised residuals.
+    pub stats_standardised: Option<Descriptive>,
+    /// 95% chi-square confidence interval of the observed sigma, m.
+    pub std_ci95_m: Option<(f64, f64)>,
+}
+
+/// `model` of FORMATS.md §4.
+#[derive(Debug, Serialize)]
+pub struct ModelJson<'a> {
+    /// Predicted one-way sigma for the deployment, m.
+    pub sigma_m: f64,
+    /// Per-source terms, m.
+    pub terms_m: &'a crate::model::Terms,
+    /// Preset used (`deep`, `shallow`, `file`).
+    pub preset: &'a str,
+    /// Slant range the deployment prediction is evaluated at, m.
+    pub range_m: f64,
+    /// Per-ping sigmas: min, median, max, m.
+    pub ping_sigma_m: [f64; 3],
+    /// All parameters.
+    pub params: &'a crate::model::Params,
+}
+
+/// Solver by-products.
+#[derive(Debug, Serialize)]
+pub struct SolveJson {
+    /// Sound speed used, m/s.
+    pub sound_speed_mps: f64,
+    /// Where it came from.
+    pub sound_speed_source: String,
+    /// The modem's own setting, m/s.
+    pub modem_sound_speed_mps: Option<f64>,
+    /// Whether c was fitted.
+    pub sound_speed_fitted: bool,
+    /// Fitted range bias, m.
+    pub bias_m: Option<f64>,
+    /// Whether the depth was held.
+    pub depth_fixed: bool,
+    /// Parameter names and their sigmas.
+    pub param_sigma: Vec<(String, f64)>,
+    /// Rejection passes.
+    pub iterations: usize,
+    /// Threshold in sigmas.
+    pub reject_k: f64,
+    /// Threshold scaling.
+    pub reject_scale: String,
+}
+
+/// `ledger` of FORMATS.md §4.
+#[derive(Debug, Serialize)]
+pub struct LedgerJson {
+    /// Lines of the mission log (or ping table).
+    pub lines_total: usize,
+    /// Range replies that parsed (rows, for a ping table).
+    pub ranges: usize,
+    /// Timeouts.
+    pub timeouts: usize,
+    /// Lines that looked like a reply but did not parse.
+    pub malformed: usize,
+    /// Everything else.
+    pub other: usize,
+    /// Of other: TX time lines.
+    pub tx_time_lines: usize,
+    /// Of other: statistics lines.
+    pub stats_lines: usize,
+    /// Pings outside the track or in a gap.
+    pub pings_outside_track: usize,
+    /// Every skipped line, with file and reason.
+    pub skipped: Vec<Skipped>,
+    /// The track's own counts.
+    pub track: Option<crate::ingest::TrackLedger>,
+}
+
+fn bound(u: &Uncertainty, reported: &Uncertainty) -> Bound {
+    Bound {
+        ellipse95: u.ellipse95,
+        drms_m: u.drms_m,
+        cep50_m: u.cep50_m,
+        sigma_up_m: u.sigma_up_m,
+        drms_ratio: reported.drms_m / u.drms_m,
+    }
+}
+
+/// Builds the `result.json` object of an analysis.
+pub fn result_json(a: &Analysis) -> ResultJson<'_> {
+    let s = &a.solution;
+    let d = a.residual_stats.as_ref();
+    let mut sig: Vec<f64> = s.pings.iter().filter(|p| p.used).map(|p| p.sigma_m).collect();
+    sig.sort_by(f64::total_cmp);
+    let ping_sigma_m = if sig.is_empty() {
+        [f64::NAN; 3]
+    } else {
+        [sig[0], sig[sig.len() / 2], sig[sig.len() - 1]]
+    };
+    let ledger = match &a.inputs {
+        Inputs::LogAndTrack { log, track } => {
+            let mut sk = log.skipped.clone();
+            sk.extend(track.skipped.iter().cloned());
+            LedgerJson {
+                    lines_total: log.ledger.lines_total,
+                    ranges: log.ledger.ranges,
+                    timeouts: log.ledger.timeouts,
+                    malformed: log.ledger.malformed,
+                    other: log.ledger.other,
+                    tx_time_lines: log.ledger.tx_time_lines,
+                    stats_lines: log.ledger.stats_lines,
+                pings_outside_track: a.table.pings_outside_track,
+                skipped: sk,
+                track: Some(track.ledger.clone()),
+            }
+        }
+        Inputs::PingTable {
+            ledger, skipped, ..
+        } => LedgerJson {
+            lines_total: ledger.rows_total + ledger.other,
+            ranges: ledger.fixes,
+            timeouts: 0,
+            malformed: ledger.malformed,
+            other: ledger.other + ledger.duplicates,
+            tx_time_lines: 0,
+            stats_lines: 0,
+            pings_outside_track: a.table.pings_outside_track,
+            skipped: skipped.clone(),
+            track: None,
+        },
+    };
+    let nan = f64::NAN;
+    ResultJson {
+        tool: Tool {
+            name: "rangefit",
+            version: env!("CARGO_PKG_VERSION"),
+        },
+        target: Target {
+            lat_deg: a.target.lat_deg,
+            lon_deg: a.target.lon_deg,
+            depth_m: a.target_depth_m,
+            east_m: s.enu_m[0],
+            north_m: s.enu_m[1],
+            up_m: s.enu_m[2],
+            height_m: a.target.height_m,
+            surface_height_m: a.surface_height_m,
+        },
+        origin: Origin {
+            lat_deg: a.table.frame.origin.lat_deg,
+            lon_deg: a.table.frame.origin.lon_deg,
+            height_m: a.table.frame.origin.height_m,
+        },
+        uncertainty: UncertaintyJson {
+            cov_enu_m2: a.uncertainty.cov_enu_m2,
+            ellipse95: a.uncertainty.ellipse95,
+            drms_m: a.uncertainty.drms_m,
+            cep50_m: a.uncertainty.cep50_m,
+            sigma_up_m: a.uncertainty.sigma_up_m,
+            covariance_basis: "a_posteriori",
+            variance_factor: s.variance_factor,
+            cov_enu_formal_m2: s.cov_formal_enu_m2,
+            geometry_bound: bound(&a.crb, &a.uncertainty),
+        },
+        residuals: Residuals {
+            n_pings: s.pings.len(),
+            n_used: s.n_used,
+            n_rejected: s.n_rejected,
+            n_excluded: s.n_excluded,
+            mean_m: d.map_or(nan, |d| d.mean),
+            std_m: d.map_or(nan, |d| d.std),
+            rms_m: d.map_or(nan, |d| d.rms),
+            skewness: d.map_or(nan, |d| d.skewness),
+            excess_kurtosis: d.map_or(nan, |d| d.excess_kurtosis),
+            stats_m: a.residual_stats.clone(),
+            stats_standardised: a.standardised_stats.clone(),
+            std_ci95_m: d.map(|d| crate::stats::inference::sigma_confidence_interval(d.std, d.n, 0.95)),
+        },
+        normality: &a.normality,
+        normality_standardised: &a.normality_standardised,
+        normality_verdict: crate::stats::inference::verdict(&a.normality, a.config.alpha).text,
+        model: ModelJson {
+            sigma_m: a.budget.sigma_m,
+            terms_m: &a.budget.terms_m,
+            preset: &a.preset_used,
+            range_m: a.median_range_m,
+            ping_sigma_m,
+            params: &a.params,
+        },
+        solve: SolveJson {
+            sound_speed_mps: s.sound_speed_mps,
+            sound_speed_source: a.sound_speed.source.clone(),
+            modem_sound_speed_mps: a.sound_speed.modem_mps,
+            sound_speed_fitted: s.sound_speed_fitted,
+            bias_m: s.bias_m,
+            depth_fixed: s.depth_fixed,
+            param_sigma: s
+                .param_names
+                .iter()
+                .cloned()
+                .zip(s.param_sigma.iter().copied())
+                .collect(),
+            iterations: s.iterations,
+            reject_k: a.config.reject_k,
+            reject_scale: a.config.reject_scale.clone(),
+        },
+        ledger,
+        warnings: &a.warnings,
+    }
+}
+
+/// Serialises to pretty JSON. Non-finite numbers become `null` (JSON has no
+/// NaN); the contract's consumers must accept `null` where a statistic is
+/// undefined (e.g. too few pings).
+pub fn to_string(a: &Analysis) -> String {
+    serde_json::to_string_pretty(&result_json(a)).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
