@@ -1,1 +1,19 @@
-//! (stage under construction)
+//! Residual statistics: descriptive summaries, five normality tests and
+//! the inference a report needs (confidence interval of σ, variance tests,
+//! QQ plot positions and band, a plain-language verdict).
+//!
+//! Pure Rust on statrs' special functions; every number is validated against
+//! scipy/numpy/statsmodels or R nortest's published formulas by
+//! `tests/stats.rs` (reference values from `tests/ref_stats.py`).
+
+pub mod descriptive;
+pub(crate) mod dist;
+pub mod inference;
+pub mod normality;
+
+pub use descriptive::Descriptive;
+pub use inference::{
+    brown_forsythe, compare_sigma, f_test_variances, qq_band, qq_points, sigma_confidence_interval,
+    verdict, Verdict,
+};
+pub use normality::{normality, Normality, StatsError, TestResult};
