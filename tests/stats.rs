@@ -345,3 +345,38 @@ fn variance_tests_match_scipy() {
         );
     }
 }
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Any finite sample: no panic, probabilities in [0, 1], W in (0, 1],
+        /// and results unchanged by a shift and positive scale (all five
+        /// statistics are location-scale invariant).
+        #[test]
+        fn tests_are_safe_and_invariant(
+            xs in proptest::collection::vec(-1e3f64..1e3, 0..120),
+            shift in -1e4f64..1e4,
+            scale in 1e-3f64..1e3,
+        ) {
+            let n = normality(&xs);
+            let ys: Vec<f64> = xs.iter().map(|x| shift + scale * x).collect();
+            let m = normality(&ys);
+            for ((name, a), (_, b)) in n.named().iter().zip(m.named().iter()) {
+                prop_assert_eq!(a.is_some(), b.is_some(), "{}", name);
+                if let (Some(a), Some(b)) = (a, b) {
+                    prop_assert!((0.0..=1.0).contains(&a.p_value), "{} p={}", name, a.p_value);
+                    prop_assert!((a.statistic - b.statistic).abs() <= 1e-6 * a.statistic.abs().max(1e-3), "{} {} vs {}", name, a.statistic, b.statistic);
+                }
+            }
+            if let Some(sw) = n.shapiro_wilk {
+                prop_assert!(sw.statistic > 0.0 && sw.statistic <= 1.0 + 1e-12);
+            }
+            let _ = verdict(&n, 0.05);
+            let _ = qq_points(&xs);
+        }
+    }
+}
