@@ -1,1 +1,3 @@
-//! (stage under construction)
+//! One module per subcommand: its clap arguments and its `run`.
+
+pub mod simulate;

@@ -1,1 +1,326 @@
-//! (stage under construction)
+//! Synthetic missions with known truth, written in the real input formats
+//! (FORMATS.md §1-2), so that every stage of rangefit can be tested end to
+//! end against an answer known exactly.
+//!
+//! A [`Scenario`] (TOML-loadable; presets [`Scenario::paper_deep`] and
+//! [`Scenario::paper_shallow`] after the paper's sea trials) fixes the
+//! target, the glider's path and speed, the modem, the noise and the file
+//! formats; a seed makes it reproducible byte for byte (ChaCha8). The
+//! physics is in [`mission`], the text in [`writers`].
+//!
+//! [`simulate`] writes `mission.log`, `track.csv` (or `track.nmea`) and
+//! `truth.json`; [`simulate_pings_in_memory`] skips the text and returns
+//! the ping table an ideal aligner would build from those files, for Monte
+//! Carlo runs of thousands of missions.
+//!
+//! ```no_run
+//! use rangefit::simulate::{simulate, Scenario};
+//! let truth = simulate(&Scenario::paper_shallow(), std::path::Path::new("sim")).unwrap();
+//! println!("target at {} m depth, {} pings", truth.target.depth_m, truth.counts.pings);
+//! ```
+
+pub mod mission;
+pub mod path;
+pub mod scenario;
+pub mod writers;
+
+pub use mission::PingTruth;
+pub use scenario::{PathSpec, PrefixStyle, ReplyFormat, Scenario, StatsModel, TrackFormat};
+
+use crate::align::{Ping, PingTable};
+use crate::error::{Error, Result};
+use crate::geodesy::Geodetic;
+use crate::ingest::RxStats;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The target as `truth.json` states it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TargetTruth {
+    /// Latitude, degrees north.
+    pub lat_deg: f64,
+    /// Longitude, degrees east.
+    pub lon_deg: f64,
+    /// Depth below the sea surface, metres, positive down.
+    pub depth_m: f64,
+    /// Ellipsoidal height, metres (= −depth: sea surface = ellipsoid).
+    pub height_m: f64,
+    /// East of the origin, metres.
+    pub east_m: f64,
+    /// North of the origin, metres.
+    pub north_m: f64,
+    /// Up from the origin, metres.
+    pub up_m: f64,
+}
+
+/// The origin of the truth frame: the arithmetic mean of the written track's
+/// latitudes and longitudes, at height 0 (the sea surface).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OriginTruth {
+    /// Latitude, degrees north.
+    pub lat_deg: f64,
+    /// Longitude, degrees east.
+    pub lon_deg: f64,
+    /// Ellipsoidal height, metres.
+    pub height_m: f64,
+}
+
+/// What the mission contains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Counts {
+    /// Interrogations sent (`user:1>ATR2` lines) = pings + timeouts.
+    pub interrogations: usize,
+    /// Range replies.
+    pub pings: usize,
+    /// Interrogations that timed out.
+    pub timeouts: usize,
+    /// Replies that are late multipath arrivals.
+    pub outliers: usize,
+    /// Replies whose `t0` or `t1` falls in a GPS gap or outside the track.
+    pub pings_in_gps_gaps: usize,
+    /// Fixes written to the track.
+    pub fixes_written: usize,
+    /// Fixes removed by the gaps.
+    pub fixes_removed: usize,
+}
+
+/// The ledger a correct parser of `mission.log` must report (FORMATS.md §4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExpectedLedger {
+    /// Lines in the log.
+    pub lines_total: usize,
+    /// Range replies.
+    pub ranges: usize,
+    /// Timeouts.
+    pub timeouts: usize,
+    /// Malformed lines (the simulator writes none).
+    pub malformed: usize,
+    /// Everything else.
+    pub other: usize,
+    /// Of `other`: `TX time` lines.
+    pub tx_time_lines: usize,
+    /// Of `other`: statistics lines.
+    pub stats_lines: usize,
+}
+
+/// A timed-out interrogation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TimeoutTruth {
+    /// 1-based line of `Response Not Received.` in the log.
+    pub log_line: usize,
+    /// Transmit time, UTC Unix seconds.
+    pub t0_utc_s: f64,
+}
+
+/// Everything known about a synthetic mission: what `truth.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Truth {
+    /// The target.
+    pub target: TargetTruth,
+    /// The frame origin of every `*_enu_m` here.
+    pub origin: OriginTruth,
+    /// Counts.
+    pub counts: Counts,
+    /// The ledger expected of a parser.
+    pub ledger: ExpectedLedger,
+    /// The true sound speed, m/s.
+    pub sound_speed_mps: f64,
+    /// The sound speed of the modem's printed metres, m/s.
+    pub modem_sound_speed_mps: f64,
+    /// Turn-around time, ms.
+    pub tat_ms: f64,
+    /// Lever arm `[forward, starboard, down]`, metres.
+    pub lever_arm_m: [f64; 3],
+    /// Logger and modem clocks minus UTC, s.
+    pub log_clock_offset_s: f64,
+    /// Root-sum-square of the Gaussian range terms, one-way metres.
+    pub range_sigma_total_m: f64,
+    /// GPS gaps `[start, end)`, UTC Unix seconds.
+    pub gaps_utc_s: Vec<[f64; 2]>,
+    /// Files written, relative to the output folder.
+    pub files: Vec<String>,
+    /// Every scenario value.
+    pub scenario: Scenario,
+    /// Per reply truth, in log order.
+    pub pings: Vec<PingTruth>,
+    /// The timeouts, in log order.
+    pub timeouts: Vec<TimeoutTruth>,
+}
+
+/// Builds the truth of a generated mission.
+fn truth_of(sc: &Scenario, m: &mission::Mission) -> Truth {
+    let enu = m.frame.to_enu(&m.target);
+    let (mut tx, mut st) = (0, 0);
+    for l in &m.lines {
+        match l.kind {
+            mission::LineKind::TxTime { .. } => tx += 1,
+            mission::LineKind::Stats(_) => st += 1,
+            _ => {}
+        }
+    }
+    let (np, nt) = (m.pings.len(), m.timeouts.len());
+    Truth {
+        target: TargetTruth {
+            lat_deg: m.target.lat_deg,
+            lon_deg: m.target.lon_deg,
+            depth_m: sc.target_depth_m,
+            height_m: m.target.height_m,
+            east_m: enu[0],
+            north_m: enu[1],
+            up_m: enu[2],
+        },
+        origin: OriginTruth {
+            lat_deg: m.frame.origin.lat_deg,
+            lon_deg: m.frame.origin.lon_deg,
+            height_m: m.frame.origin.height_m,
+        },
+        counts: Counts {
+            interrogations: m.interrogations,
+            pings: np,
+            timeouts: nt,
+            outliers: m.pings.iter().filter(|p| p.multipath_extra_m > 0.0).count(),
+            pings_in_gps_gaps: m.pings.iter().filter(|p| p.in_gps_gap).count(),
+            fixes_written: m.fixes.len(),
+            fixes_removed: m.fixes_removed,
+        },
+        ledger: ExpectedLedger {
+            lines_total: m.lines.len(),
+            ranges: np,
+            timeouts: nt,
+            malformed: 0,
+            other: m.lines.len() - np - nt,
+            tx_time_lines: tx,
+            stats_lines: st,
+        },
+        sound_speed_mps: sc.sound_speed_mps,
+        modem_sound_speed_mps: sc.modem_sound_speed_mps,
+        tat_ms: sc.tat_ms,
+        lever_arm_m: sc.lever_arm_m,
+        log_clock_offset_s: sc.log_clock_offset_s,
+        range_sigma_total_m: sc
+            .range_sigma_terms_m
+            .iter()
+            .map(|(_, s)| s * s)
+            .sum::<f64>()
+            .sqrt(),
+        gaps_utc_s: m.gaps_utc_s.clone(),
+        files: vec![
+            "mission.log".into(),
+            sc.track_format.file_name().into(),
+            "truth.json".into(),
+        ],
+        scenario: sc.clone(),
+        pings: m.pings.clone(),
+        timeouts: m
+            .timeouts
+            .iter()
+            .map(|&(log_line, t0_utc_s)| TimeoutTruth { log_line, t0_utc_s })
+            .collect(),
+    }
+}
+
+/// Writes the mission of `scenario` into `out_dir` (created if missing):
+/// `mission.log`, the track, and `truth.json`. Refuses to overwrite.
+pub fn simulate(scenario: &Scenario, out_dir: &Path) -> Result<Truth> {
+    simulate_to(scenario, out_dir, false)
+}
+
+/// As [`simulate`], overwriting existing files when `force`. Every target
+/// is checked before anything is written, so a refusal leaves no partial
+/// mission behind; each file is written atomically.
+pub fn simulate_to(scenario: &Scenario, out_dir: &Path, force: bool) -> Result<Truth> {
+    let m = mission::generate(scenario, scenario.seed)?;
+    let truth = truth_of(scenario, &m);
+    std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
+    let paths: Vec<_> = truth.files.iter().map(|f| out_dir.join(f)).collect();
+    for p in &paths {
+        writers::check_free(p, force)?;
+    }
+    let json = serde_json::to_string_pretty(&truth)
+        .map_err(|e| Error::Usage(format!("cannot serialise the truth: {e}")))?;
+    let texts = [
+        writers::mission_log(scenario, &m),
+        writers::track_text(scenario, &m),
+        json + "\n",
+    ];
+    for (p, t) in paths.iter().zip(texts) {
+        writers::write_atomic(p, t.as_bytes(), force)?;
+    }
+    Ok(truth)
+}
+
+/// The ping table an ideal aligner builds from the files [`simulate`]
+/// would write with `seed`, without writing them: same physics, same
+/// rounding of the printed values and of the written track.
+///
+/// Per reply: `t0` = the `TX time` (clock offset removed), `t1 = t0 + TWTT
+/// + TAT` with the logged TWTT, and the transducer at both from the written
+/// fixes linearly interpolated (heading circularly), plus the lever arm
+/// rotated by the written sub heading in the truth frame. Pings whose `t0`
+/// or `t1` is not bracketed by fixes ≤ 1.5 intervals apart stay in the table
+/// with `excluded` set, and are counted in `pings_outside_track`. Position
+/// sigmas are `None`: a track export carries none.
+pub fn simulate_pings_in_memory(scenario: &Scenario, seed: u64) -> Result<(PingTable, Truth)> {
+    let mut sc = scenario.clone();
+    sc.seed = seed;
+    let m = mission::generate(&sc, seed)?;
+    let truth = truth_of(&sc, &m);
+    let fixes: Vec<([f64; 3], f64, f64)> = m
+        .fixes
+        .iter()
+        .map(|f| {
+            let (la, lo) = writers::written_lat_lon(&sc, f);
+            let enu = m.frame.to_enu(&Geodetic::new(la, lo, sc.antenna_height_m));
+            (enu, writers::written_heading_deg(f.sub_heading_deg), f.t_s)
+        })
+        .collect();
+    let times: Vec<f64> = fixes.iter().map(|f| f.2).collect();
+    let tat_s = sc.tat_ms / 1000.0;
+    let at = |t: f64| -> [f64; 3] {
+        let i = times.partition_point(|&x| x <= t).clamp(1, times.len() - 1);
+        let (a, b) = (&fixes[i - 1], &fixes[i]);
+        let w = ((t - a.2) / (b.2 - a.2)).clamp(0.0, 1.0);
+        let dh = (b.1 - a.1 + 540.0).rem_euclid(360.0) - 180.0;
+        let h = a.1 + w * dh;
+        let l = mission::lever_enu_m(sc.lever_arm_m, h);
+        [
+            a.0[0] + w * (b.0[0] - a.0[0]) + l[0],
+            a.0[1] + w * (b.0[1] - a.0[1]) + l[1],
+            a.0[2] + w * (b.0[2] - a.0[2]) + l[2],
+        ]
+    };
+    let mut pings = Vec::with_capacity(m.pings.len());
+    for (p, stats) in m.pings.iter().zip(&m.ping_stats) {
+        let t0_s = p.t0_utc_s;
+        let t1_s = t0_s + p.twtt_logged_s + tat_s;
+        pings.push(Ping {
+            line: p.log_line,
+            t0_s,
+            t1_s,
+            twtt_s: p.twtt_logged_s,
+            tx_enu_m: at(t0_s),
+            rx_enu_m: at(t1_s),
+            tx_sigma_enu_m: None,
+            rx_sigma_enu_m: None,
+            // The statistics are known to an aligner only if the log prints them.
+            stats: if sc.stats_lines {
+                *stats
+            } else {
+                RxStats::default()
+            },
+            excluded: p
+                .in_gps_gap
+                .then(|| "t0 or t1 in a GPS gap or outside the track".to_string()),
+        });
+    }
+    let table = PingTable {
+        frame: m.frame,
+        pings_outside_track: truth.counts.pings_in_gps_gaps,
+        pings,
+        modem_sound_speed_mps: match sc.reply_kind {
+            ReplyFormat::Atm900 => Some(sc.modem_sound_speed_mps),
+            ReplyFormat::Atm88x => None,
+        },
+    };
+    Ok((table, truth))
+}

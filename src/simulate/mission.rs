@@ -1,0 +1,570 @@
+//! The physics of a synthetic mission, before any text is written: the
+//! glider's true positions, each exchange solved for its arrival time, the
+//! noisy GPS fixes, and the log as a list of typed lines.
+//!
+//! A ping transmitted at `t0` from the transducer at `X(t0)` reaches the
+//! target `P`, which answers after its turn-around time; the answer reaches
+//! the transducer at `X(t1)`, so (FORMATS.md §2)
+//!
+//! `t1 = t0 + (|X(t0) − P| + |P − X(t1)|) / c_true + TAT`,
+//!
+//! solved by fixed-point iteration on `t1` (the glider moves < 1 cm per
+//! millisecond, so each step gains ~6 digits; five steps are exact to
+//! rounding). The measured two-way time adds twice the one-way noise:
+//! `TWTT = path / c_true + 2·n / c_true`, with `n` the sum of independent
+//! Gaussian terms plus, for a late multipath arrival, a uniform extra range.
+//!
+//! Randomness comes from one ChaCha8 generator per purpose (same seed,
+//! different streams), so that turning one knob — say GPS noise — leaves the
+//! range noise of every ping unchanged.
+
+use super::scenario::{ReplyFormat, Scenario};
+use super::{path::Path, writers};
+use crate::error::{Error, Result};
+use crate::geodesy::{Geodetic, LocalFrame};
+use crate::ingest::RxStats;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+/// Generator streams, one per purpose.
+const STREAM_FIXES: u64 = 1;
+const STREAM_GAPS: u64 = 2;
+const STREAM_PINGS: u64 = 3;
+const STREAM_STATS: u64 = 4;
+
+/// Metres per second in one knot (1852 m per hour).
+pub const MPS_PER_KNOT: f64 = 1852.0 / 3600.0;
+
+/// One GPS fix as the track export writes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimFix {
+    /// Fix time, UTC Unix seconds.
+    pub t_s: f64,
+    /// Noisy antenna latitude, degrees (not yet rounded for writing).
+    pub lat_deg: f64,
+    /// Noisy antenna longitude, degrees.
+    pub lon_deg: f64,
+    /// The true heading (direction of motion), degrees.
+    pub true_heading_deg: f64,
+    /// Sub compass reading, degrees in [0, 360).
+    pub sub_heading_deg: f64,
+    /// Float compass reading, degrees in [0, 360).
+    pub float_heading_deg: f64,
+    /// Speed over ground, m/s.
+    pub speed_mps: f64,
+}
+
+/// What one line of the mission log says (formatted by the writer).
+#[derive(Debug, Clone, PartialEq)]
+pub enum LineKind {
+    /// Console traffic, written as is.
+    Console(String),
+    /// `user:1>ATR2`.
+    Command,
+    /// `TX time HH:MM:SS.fff`, with the modem-clock time of transmission.
+    TxTime {
+        /// Modem-clock time, Unix seconds.
+        modem_s: f64,
+    },
+    /// `CRC:Pass MPD:... SNR:...`.
+    Stats(RxStats),
+    /// The range reply.
+    Range {
+        /// Round-trip ms as printed (already rounded).
+        round_trip_ms: f64,
+        /// Metres as printed (already rounded to 0.1 m).
+        modem_range_m: f64,
+        /// Relative speed, m/s (range rate, + opening).
+        speed_mps: f64,
+    },
+    /// `Response Not Received.`
+    Timeout,
+}
+
+/// One line of the log, with the logger-clock time of its prefix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogLine {
+    /// Logger-clock time, Unix seconds (UTC + clock offset).
+    pub logger_s: f64,
+    /// The content.
+    pub kind: LineKind,
+}
+
+/// The truth of one range reply.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PingTruth {
+    /// 1-based line of the range reply in `mission.log`.
+    pub log_line: usize,
+    /// Transmit time, UTC Unix seconds.
+    pub t0_utc_s: f64,
+    /// Physical arrival time at the transducer, UTC Unix seconds.
+    pub t1_utc_s: f64,
+    /// Noise-free two-way travel time, s (turn-around excluded).
+    pub twtt_true_s: f64,
+    /// The two-way travel time the log carries (after rounding), s.
+    pub twtt_logged_s: f64,
+    /// True one-way legs `|X(t0) − P|` and `|P − X(t1)|`, metres.
+    pub legs_m: [f64; 2],
+    /// Total one-way range error, metres (Gaussian terms + multipath extra).
+    pub noise_one_way_m: f64,
+    /// Extra one-way range of a late multipath arrival, metres (0 if none).
+    pub multipath_extra_m: f64,
+    /// True transducer position at `t0`, ENU metres in the truth frame.
+    pub tx_enu_m: [f64; 3],
+    /// True transducer position at `t1`.
+    pub rx_enu_m: [f64; 3],
+    /// Whether `t0` or `t1` falls in a GPS gap or outside the track.
+    pub in_gps_gap: bool,
+    /// The receive statistics printed for this reply.
+    pub mpd_ms: f64,
+    /// SNR printed, dB.
+    pub snr_db: f64,
+    /// Doppler speed printed, knots.
+    pub spd_kn: f64,
+}
+
+/// A whole mission in memory.
+#[derive(Debug, Clone)]
+pub struct Mission {
+    /// The truth frame: at the mean written track position, height 0.
+    pub frame: LocalFrame,
+    /// The target.
+    pub target: Geodetic,
+    /// The fixes that are written (gaps removed), in time order.
+    pub fixes: Vec<SimFix>,
+    /// Fixes removed by the gaps.
+    pub fixes_removed: usize,
+    /// The gaps, `[start, end)` UTC Unix seconds.
+    pub gaps_utc_s: Vec<[f64; 2]>,
+    /// The log lines, in order.
+    pub lines: Vec<LogLine>,
+    /// The replies.
+    pub pings: Vec<PingTruth>,
+    /// The receive statistics of each reply (whether printed or not).
+    pub ping_stats: Vec<RxStats>,
+    /// 1-based log lines of the timeouts, with their transmit times.
+    pub timeouts: Vec<(usize, f64)>,
+    /// Interrogations sent (replies + timeouts).
+    pub interrogations: usize,
+}
+
+/// The glider's state at a time: antenna, true heading, transducer ECEF.
+struct Kinematics<'a> {
+    sc: &'a Scenario,
+    path: Path,
+    /// Frame at the sea surface above the target: the path is laid in it.
+    frame: LocalFrame,
+    start_s: f64,
+}
+
+impl Kinematics<'_> {
+    /// True antenna position and heading at UTC `t_s`.
+    fn antenna(&self, t_s: f64) -> (Geodetic, f64) {
+        let (en, heading_deg) = self
+            .path
+            .at(self.sc.glider_speed_mps * (t_s - self.start_s));
+        let [ce, cn] = self.sc.center_offset_m;
+        let g = self.frame.to_geodetic(&[ce + en[0], cn + en[1], 0.0]);
+        // Dropped along the normal onto the sea surface (the ellipsoid).
+        (
+            Geodetic::new(g.lat_deg, g.lon_deg, self.sc.antenna_height_m),
+            heading_deg,
+        )
+    }
+
+    /// True transducer position (ECEF metres) at UTC `t_s`: the lever arm
+    /// rotated by the true heading in the local frame at the antenna.
+    fn transducer_ecef(&self, t_s: f64) -> [f64; 3] {
+        let (ant, heading_deg) = self.antenna(t_s);
+        LocalFrame::new(ant).enu_to_ecef(&lever_enu_m(self.sc.lever_arm_m, heading_deg))
+    }
+}
+
+/// The lever arm `[forward, starboard, down]` in East-North-Up for a heading
+/// (degrees clockwise from north): forward = (sin h, cos h, 0), starboard =
+/// (cos h, −sin h, 0), down = (0, 0, −1).
+pub fn lever_enu_m(lever_m: [f64; 3], heading_deg: f64) -> [f64; 3] {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    let [f, r, d] = lever_m;
+    [f * s + r * c, f * c - r * s, -d]
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Rounds to a number of decimals.
+pub fn round_to(v: f64, decimals: u32) -> f64 {
+    let k = 10f64.powi(decimals as i32);
+    (v * k).round() / k
+}
+
+/// Rounds a time to whole milliseconds (the resolution every log prints).
+pub fn round_ms(t_s: f64) -> f64 {
+    (t_s * 1000.0).round() / 1000.0
+}
+
+fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(stream);
+    r
+}
+
+fn normal(r: &mut ChaCha8Rng) -> f64 {
+    r.sample(StandardNormal)
+}
+
+/// One interrogation before line layout.
+struct Exchange {
+    t0_s: f64,
+    reply: Option<Reply>,
+    /// Time the exchange ends (reply or timeout printed), UTC.
+    end_s: f64,
+    timeout_s: f64,
+}
+
+struct Reply {
+    t1_true_s: f64,
+    t1_meas_s: f64,
+    twtt_true_s: f64,
+    legs_m: [f64; 2],
+    tx_ecef: [f64; 3],
+    rx_ecef: [f64; 3],
+    noise_m: f64,
+    extra_m: f64,
+    round_trip_ms: f64,
+    modem_range_m: f64,
+    twtt_logged_s: f64,
+    speed_mps: f64,
+    stats: RxStats,
+}
+
+/// Builds the mission of a scenario with `seed` (overriding the scenario's).
+pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
+    sc.validate()?;
+    let start_s = sc.start_unix_s()?;
+    let kin = Kinematics {
+        sc,
+        path: Path::new(&sc.path)?,
+        frame: LocalFrame::new(Geodetic::new(sc.target_lat_deg, sc.target_lon_deg, 0.0)),
+        start_s,
+    };
+    let target = Geodetic::new(sc.target_lat_deg, sc.target_lon_deg, -sc.target_depth_m);
+    let p_ecef = target.to_ecef();
+    let c = sc.sound_speed_mps;
+    let tat_s = sc.tat_ms / 1000.0;
+
+    // 1. Interrogations and their physics.
+    let mut rp = rng(seed, STREAM_PINGS);
+    let mut rs = rng(seed, STREAM_STATS);
+    let first_s = round_ms(start_s + sc.track_lead_s.max(2.0));
+    let mut exchanges: Vec<Exchange> = Vec::new();
+    let mut replies = 0usize;
+    for k in 0usize.. {
+        let since_s = k as f64 * sc.ping_interval_s;
+        let more = match (sc.n_pings, sc.duration_s) {
+            (Some(n), _) => replies < n,
+            (None, Some(d)) => since_s <= d,
+            (None, None) => false,
+        };
+        if !more {
+            break;
+        }
+        let t0_s = round_ms(first_s + since_s);
+        let tx_ecef = kin.transducer_ecef(t0_s);
+        let d0 = dist(&tx_ecef, &p_ecef);
+        let mut t1 = t0_s + 2.0 * d0 / c + tat_s;
+        let mut rx_ecef = tx_ecef;
+        for _ in 0..5 {
+            rx_ecef = kin.transducer_ecef(t1);
+            t1 = t0_s + (d0 + dist(&p_ecef, &rx_ecef)) / c + tat_s;
+        }
+        let d1 = dist(&p_ecef, &rx_ecef);
+        // The modem waits about one expected round trip and a second more.
+        let timeout_s = t0_s + 2.0 * d0 / c + tat_s + 1.0;
+        let timed_out = rp.gen::<f64>() < sc.timeout_probability;
+        let reply = if timed_out {
+            None
+        } else {
+            let mut noise_m = 0.0;
+            for (_, sigma_m) in &sc.range_sigma_terms_m {
+                noise_m += sigma_m * normal(&mut rp);
+            }
+            let u_mp: f64 = rp.gen();
+            let u_extra: f64 = rp.gen();
+            let [lo, hi] = sc.multipath_extra_m;
+            let extra_m = if u_mp < sc.multipath_probability {
+                lo + (hi - lo) * u_extra
+            } else {
+                0.0
+            };
+            noise_m += extra_m;
+            let twtt_true_s = (d0 + d1) / c;
+            let twtt_meas_s = (twtt_true_s + 2.0 * noise_m / c).max(0.0);
+            let round_trip_ms = round_to(twtt_meas_s * 1000.0, sc.round_trip_decimals);
+            let modem_range_m = round_to(sc.modem_sound_speed_mps * twtt_meas_s / 2.0, 1);
+            let twtt_logged_s = match sc.reply_kind {
+                ReplyFormat::Atm900 => round_trip_ms / 1000.0,
+                ReplyFormat::Atm88x => 2.0 * modem_range_m / sc.modem_sound_speed_mps,
+            };
+            let rate_mps = dist(&kin.transducer_ecef(t0_s + 0.5), &p_ecef)
+                - dist(&kin.transducer_ecef(t0_s - 0.5), &p_ecef);
+            let st = &sc.stats;
+            let snr_db = (st.snr_db_mean + st.snr_db_sigma * normal(&mut rs)).clamp(0.0, 99.9);
+            let mpd_clean = (st.mpd_ms_mean + st.mpd_ms_sigma * normal(&mut rs)).abs();
+            let u_mpd: f64 = rs.gen();
+            let mpd_ms = if extra_m > 0.0 {
+                st.mpd_outlier_ms[0] + (st.mpd_outlier_ms[1] - st.mpd_outlier_ms[0]) * u_mpd
+            } else {
+                mpd_clean
+            }
+            .min(99.9);
+            let agc = (st.agc_mean + 5.0 * normal(&mut rs))
+                .round()
+                .clamp(0.0, 255.0);
+            // More corrected errors at low SNR.
+            let cc_mean = st.ccerr_mean * (1.0 + (st.snr_db_mean - snr_db).max(0.0) / 10.0);
+            let ccerr = (cc_mean + cc_mean.sqrt() * normal(&mut rs))
+                .round()
+                .clamp(0.0, 999.0);
+            let spd_kn = rate_mps / MPS_PER_KNOT + st.spd_sigma_kn * normal(&mut rs);
+            let stats = RxStats {
+                mpd_ms: Some(round_to(mpd_ms, 1)),
+                snr_db: Some(round_to(snr_db, 1)),
+                agc: Some(agc),
+                spd_kn: Some(round_to(spd_kn, 1)),
+                ccerr: Some(ccerr),
+                crc_pass: Some(true),
+            };
+            Some(Reply {
+                t1_true_s: t1,
+                t1_meas_s: t0_s + twtt_meas_s + tat_s,
+                twtt_true_s,
+                legs_m: [d0, d1],
+                tx_ecef,
+                rx_ecef,
+                noise_m,
+                extra_m,
+                round_trip_ms,
+                modem_range_m,
+                twtt_logged_s,
+                speed_mps: round_to(rate_mps, 1),
+                stats,
+            })
+        };
+        let end_s = match &reply {
+            Some(r) => r.t1_meas_s.max(r.t1_true_s) + 0.03,
+            None => timeout_s,
+        };
+        if reply.is_some() {
+            replies += 1;
+        }
+        if let Some(prev) = exchanges.last() {
+            if prev.end_s + 0.05 >= t0_s - 0.05 {
+                return Err(Error::Usage(format!(
+                    "ping_interval_s {} is too short: an exchange lasts up to {:.3} s",
+                    sc.ping_interval_s,
+                    prev.end_s - prev.t0_s
+                )));
+            }
+        }
+        exchanges.push(Exchange {
+            t0_s,
+            reply,
+            end_s,
+            timeout_s,
+        });
+    }
+    let last_s = exchanges.last().map(|e| e.end_s).unwrap_or(first_s);
+    let end_track_s = last_s + sc.track_lead_s;
+
+    // 2. The log, as typed lines (line numbers fall out of the order).
+    let off = sc.log_clock_offset_s;
+    let mut lines: Vec<LogLine> = Vec::new();
+    let console = [
+        "user:1>".to_string(),
+        "@Verbose=3".to_string(),
+        "OK".to_string(),
+        "@LocalAddr=1".to_string(),
+        format!("@TAT={}", (sc.tat_ms * 10.0).round() as i64),
+        "P1EchoChar      | Dis".to_string(),
+        "user:1>".to_string(),
+    ];
+    for (i, text) in console.into_iter().enumerate() {
+        lines.push(LogLine {
+            logger_s: first_s - 1.5 + 0.1 * i as f64 + off,
+            kind: LineKind::Console(text),
+        });
+    }
+    let mut pings = Vec::new();
+    let mut timeouts = Vec::new();
+    let mut tx_rx_ecef = Vec::new();
+    let mut ping_stats = Vec::new();
+    for ex in &exchanges {
+        lines.push(LogLine {
+            logger_s: ex.t0_s - 0.05 + off,
+            kind: LineKind::Command,
+        });
+        if sc.tx_time_lines {
+            lines.push(LogLine {
+                logger_s: ex.t0_s + 0.002 + off,
+                kind: LineKind::TxTime {
+                    modem_s: ex.t0_s + off,
+                },
+            });
+        }
+        match &ex.reply {
+            None => {
+                lines.push(LogLine {
+                    logger_s: ex.timeout_s + off,
+                    kind: LineKind::Timeout,
+                });
+                timeouts.push((lines.len(), ex.t0_s));
+            }
+            Some(r) => {
+                let t = r.t1_meas_s + off;
+                let stats = LogLine {
+                    logger_s: t + 0.01,
+                    kind: LineKind::Stats(r.stats),
+                };
+                let range = LogLine {
+                    logger_s: t + 0.02,
+                    kind: LineKind::Range {
+                        round_trip_ms: r.round_trip_ms,
+                        modem_range_m: r.modem_range_m,
+                        speed_mps: r.speed_mps,
+                    },
+                };
+                let range_line;
+                if !sc.stats_lines {
+                    lines.push(range);
+                    range_line = lines.len();
+                } else if sc.stats_after_range {
+                    lines.push(LogLine {
+                        logger_s: t + 0.01,
+                        ..range
+                    });
+                    range_line = lines.len();
+                    lines.push(LogLine {
+                        logger_s: t + 0.02,
+                        ..stats
+                    });
+                } else {
+                    lines.push(stats);
+                    lines.push(range);
+                    range_line = lines.len();
+                }
+                tx_rx_ecef.push((r.tx_ecef, r.rx_ecef));
+                ping_stats.push(r.stats);
+                pings.push(PingTruth {
+                    log_line: range_line,
+                    t0_utc_s: ex.t0_s,
+                    t1_utc_s: r.t1_true_s,
+                    twtt_true_s: r.twtt_true_s,
+                    twtt_logged_s: r.twtt_logged_s,
+                    legs_m: r.legs_m,
+                    noise_one_way_m: r.noise_m,
+                    multipath_extra_m: r.extra_m,
+                    tx_enu_m: [0.0; 3],
+                    rx_enu_m: [0.0; 3],
+                    in_gps_gap: false,
+                    mpd_ms: r.stats.mpd_ms.unwrap_or(0.0),
+                    snr_db: r.stats.snr_db.unwrap_or(0.0),
+                    spd_kn: r.stats.spd_kn.unwrap_or(0.0),
+                });
+            }
+        }
+    }
+
+    // 3. The GPS fixes, the gaps, and the noise.
+    let res_s = sc.track_format.time_resolution_s();
+    let on_grid = |t: f64| round_ms((t / res_s).round() * res_s);
+    let track_start_s = round_ms((start_s / res_s).ceil() * res_s);
+    let mut rg = rng(seed, STREAM_GAPS);
+    let span_s = (end_track_s - track_start_s - sc.gps_gap_duration_s).max(0.0);
+    let mut gaps_utc_s: Vec<[f64; 2]> = (0..sc.gps_gaps)
+        .map(|_| {
+            let g0 = track_start_s + span_s * rg.gen::<f64>();
+            [g0, g0 + sc.gps_gap_duration_s]
+        })
+        .collect();
+    gaps_utc_s.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let mut rf = rng(seed, STREAM_FIXES);
+    let mut fixes = Vec::new();
+    let mut fixes_removed = 0;
+    for k in 0usize.. {
+        let t_s = on_grid(track_start_s + k as f64 * sc.fix_interval_s);
+        if t_s > end_track_s {
+            break;
+        }
+        // Draw first, so a gap does not shift the noise of later fixes.
+        let (ne, nn) = (normal(&mut rf), normal(&mut rf));
+        let (nh, nf) = (normal(&mut rf), normal(&mut rf));
+        if gaps_utc_s.iter().any(|g| g[0] <= t_s && t_s < g[1]) {
+            fixes_removed += 1;
+            continue;
+        }
+        let (ant, heading_deg) = kin.antenna(t_s);
+        let noisy =
+            LocalFrame::new(ant).to_geodetic(&[sc.gps_sigma_m * ne, sc.gps_sigma_m * nn, 0.0]);
+        fixes.push(SimFix {
+            t_s,
+            lat_deg: noisy.lat_deg,
+            lon_deg: noisy.lon_deg,
+            true_heading_deg: heading_deg,
+            sub_heading_deg: (heading_deg + sc.heading_sigma_deg * nh).rem_euclid(360.0),
+            float_heading_deg: (heading_deg + sc.float_heading_sigma_deg * nf).rem_euclid(360.0),
+            speed_mps: sc.glider_speed_mps,
+        });
+    }
+    if fixes.len() < 2 {
+        return Err(Error::Usage(
+            "the track would have fewer than 2 fixes: shorten the gaps".into(),
+        ));
+    }
+
+    // 4. The truth frame at the mean written position, and the gap flags.
+    let n = fixes.len() as f64;
+    let (mut lat, mut lon) = (0.0, 0.0);
+    for f in &fixes {
+        let (la, lo) = writers::written_lat_lon(sc, f);
+        lat += la;
+        lon += lo;
+    }
+    let frame = LocalFrame::new(Geodetic::new(lat / n, lon / n, 0.0));
+    let times: Vec<f64> = fixes.iter().map(|f| f.t_s).collect();
+    for (p, (tx, rx)) in pings.iter_mut().zip(&tx_rx_ecef) {
+        p.tx_enu_m = frame.ecef_to_enu(tx);
+        p.rx_enu_m = frame.ecef_to_enu(rx);
+        let t1_logged = p.t0_utc_s + p.twtt_logged_s + tat_s;
+        p.in_gps_gap = !bracketed(&times, p.t0_utc_s, sc.fix_interval_s)
+            || !bracketed(&times, t1_logged, sc.fix_interval_s);
+    }
+    Ok(Mission {
+        frame,
+        target,
+        fixes,
+        fixes_removed,
+        gaps_utc_s,
+        lines,
+        pings,
+        ping_stats,
+        timeouts,
+        interrogations: exchanges.len(),
+    })
+}
+
+/// Whether `t` lies between two fixes no more than 1.5 fix intervals apart
+/// (farther apart means a gap in which interpolation is a guess).
+pub fn bracketed(times: &[f64], t: f64, interval_s: f64) -> bool {
+    let i = times.partition_point(|&x| x <= t);
+    if i == 0 {
+        return false;
+    }
+    if i == times.len() {
+        return times.last().is_some_and(|&x| x == t);
+    }
+    times[i] - times[i - 1] <= 1.5 * interval_s + 1e-9
+}

@@ -1,0 +1,630 @@
+//! What a synthetic mission looks like: the [`Scenario`], loadable from TOML,
+//! and the two presets modelled on the paper's sea trials.
+//!
+//! Conventions (they are the truth the analysis must recover):
+//! - The sea surface is taken to be the WGS84 ellipsoid (geoid separation 0),
+//!   so a target `depth_m` below the surface sits at ellipsoidal height
+//!   `-depth_m`, and the GPS antenna at `antenna_height_m` (default 0).
+//! - All times are UTC; the logger and modem clocks may run
+//!   `log_clock_offset_s` ahead of UTC (FORMATS.md §1, time semantics).
+//! - Headings are degrees clockwise from true north.
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The glider's planned path, in metres, centred on the target (plus
+/// [`Scenario::center_offset_m`]). Paths start east of the centre and run
+/// anticlockwise (seen from above), as a circle's parametrisation does.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PathSpec {
+    /// One circle, repeated if the mission outlasts it.
+    Circle {
+        /// Circle radius, metres.
+        radius_m: f64,
+    },
+    /// Concentric circles flown one after the other, joined by radial legs
+    /// along the east axis (the paper's "two paths" around one target).
+    Circles {
+        /// Radii, metres, in flying order.
+        radii_m: Vec<f64>,
+    },
+    /// A square, corners first, sides parallel to east and north.
+    Square {
+        /// Side length, metres.
+        side_m: f64,
+    },
+    /// An Archimedean spiral r(θ) = r_start + (r_end − r_start)·θ/(2π·turns).
+    Spiral {
+        /// Radius at the start, metres.
+        r_start_m: f64,
+        /// Radius at the end, metres.
+        r_end_m: f64,
+        /// Number of turns.
+        turns: f64,
+    },
+}
+
+/// The logger's time-stamp prefix on each mission-log line (FORMATS.md §1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PrefixStyle {
+    /// `2016-03-14T18:22:10.530Z `
+    Iso,
+    /// `2016-03-14 18:22:10.530 ` (space, no `Z`)
+    IsoSpace,
+    /// `2016/03/14 18:22:10.530 `
+    Slashed,
+    /// `1457979730.530 `
+    Unix,
+    /// `1457979730.530,`
+    UnixComma,
+    /// `1888,152547,1457979730,2016/03/14 18:22:10.530 ` (GPS week, GPS
+    /// seconds of week, Unix seconds, UTC date-time).
+    Sv2,
+    /// No prefix: times come from the modem's `TX time` lines only.
+    None,
+}
+
+impl PrefixStyle {
+    /// Every style, for tests and help text.
+    pub const ALL: [PrefixStyle; 7] = [
+        PrefixStyle::Iso,
+        PrefixStyle::IsoSpace,
+        PrefixStyle::Slashed,
+        PrefixStyle::Unix,
+        PrefixStyle::UnixComma,
+        PrefixStyle::Sv2,
+        PrefixStyle::None,
+    ];
+
+    /// The kebab-case name used in TOML and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PrefixStyle::Iso => "iso",
+            PrefixStyle::IsoSpace => "iso-space",
+            PrefixStyle::Slashed => "slashed",
+            PrefixStyle::Unix => "unix",
+            PrefixStyle::UnixComma => "unix-comma",
+            PrefixStyle::Sv2 => "sv2",
+            PrefixStyle::None => "none",
+        }
+    }
+
+    /// Parses a kebab-case name.
+    pub fn parse(s: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| Error::Usage(format!("unknown prefix style {s:?}")))
+    }
+}
+
+/// Which firmware's range reply the log carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReplyFormat {
+    /// `Range 1 to 2 : 1499.6 m  (Round-trip  1999.5 ms) speed  0.0 m/s`
+    Atm900,
+    /// `Range=1234.5 M` (no round-trip time).
+    Atm88x,
+}
+
+/// The track export written next to the log (FORMATS.md §2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrackFormat {
+    /// WGMS "Vehicle/Telemetry 6 Report" CSV, display names, `%m/%d/%Y %H:%M:%S`.
+    WgmsDisplay,
+    /// WGMS "Telemetry 6 Report by WGMS Datetime" CSV, API names, ISO 8601.
+    WgmsApi,
+    /// MBARI tracking database CSV, newest first, Unix seconds.
+    Mbari,
+    /// Generic `time,lat,lon,heading` CSV, ISO 8601.
+    Generic,
+    /// NMEA 0183: `$GPGGA`, `$GPRMC`, `$HEHDT` per fix.
+    Nmea,
+}
+
+impl TrackFormat {
+    /// Every format, for tests and help text.
+    pub const ALL: [TrackFormat; 5] = [
+        TrackFormat::WgmsDisplay,
+        TrackFormat::WgmsApi,
+        TrackFormat::Mbari,
+        TrackFormat::Generic,
+        TrackFormat::Nmea,
+    ];
+
+    /// The kebab-case name used in TOML and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackFormat::WgmsDisplay => "wgms-display",
+            TrackFormat::WgmsApi => "wgms-api",
+            TrackFormat::Mbari => "mbari",
+            TrackFormat::Generic => "generic",
+            TrackFormat::Nmea => "nmea",
+        }
+    }
+
+    /// Parses a kebab-case name.
+    pub fn parse(s: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| Error::Usage(format!("unknown track format {s:?}")))
+    }
+
+    /// The file name of the track in the output folder.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            TrackFormat::Nmea => "track.nmea",
+            _ => "track.csv",
+        }
+    }
+
+    /// Whether the export's time-stamps have whole-second resolution only,
+    /// so that fixes must fall on whole seconds to be written exactly.
+    pub fn whole_seconds(self) -> bool {
+        matches!(self, TrackFormat::WgmsDisplay | TrackFormat::Mbari)
+    }
+
+    /// Resolution of the export's time-stamps, s: fix times are placed on
+    /// it so that the file states them exactly.
+    pub fn time_resolution_s(self) -> f64 {
+        match self {
+            TrackFormat::WgmsDisplay | TrackFormat::Mbari => 1.0,
+            TrackFormat::Nmea => 0.01,
+            TrackFormat::WgmsApi | TrackFormat::Generic => 0.001,
+        }
+    }
+}
+
+/// How the receive-statistics line's values are drawn (plausible values, not
+/// a physical model: the error model reads them, so they must vary).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StatsModel {
+    /// Mean signal-to-noise ratio, dB.
+    pub snr_db_mean: f64,
+    /// Spread of the SNR, dB (1 sigma).
+    pub snr_db_sigma: f64,
+    /// Mean multipath delay spread of a clean reception, ms.
+    pub mpd_ms_mean: f64,
+    /// Spread of the clean MPD, ms (1 sigma, folded at zero).
+    pub mpd_ms_sigma: f64,
+    /// MPD range of a multipath outlier, ms, uniform `[lo, hi]`.
+    pub mpd_outlier_ms: [f64; 2],
+    /// Mean AGC gain, unitless (0-255).
+    pub agc_mean: f64,
+    /// Mean corrected-error count.
+    pub ccerr_mean: f64,
+    /// Noise on the Doppler speed, knots (1 sigma).
+    pub spd_sigma_kn: f64,
+}
+
+impl Default for StatsModel {
+    fn default() -> Self {
+        StatsModel {
+            snr_db_mean: 22.0,
+            snr_db_sigma: 3.0,
+            mpd_ms_mean: 0.5,
+            mpd_ms_sigma: 0.3,
+            mpd_outlier_ms: [5.0, 20.0],
+            agc_mean: 90.0,
+            ccerr_mean: 12.0,
+            spd_sigma_kn: 0.1,
+        }
+    }
+}
+
+/// Everything that defines a synthetic mission. Every quantity carries its
+/// unit in its name; TOML files name the same fields (see
+/// [`Scenario::from_toml_str`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A label, copied into `truth.json`.
+    pub name: String,
+    /// Seed of the ChaCha8 generator: same seed, same bytes.
+    pub seed: u64,
+    /// Target latitude, degrees north.
+    pub target_lat_deg: f64,
+    /// Target longitude, degrees east.
+    pub target_lon_deg: f64,
+    /// Target depth below the sea surface, metres, positive down; the
+    /// target's ellipsoidal height is `-target_depth_m` (module docs).
+    pub target_depth_m: f64,
+    /// The path the glider flies.
+    pub path: PathSpec,
+    /// Path centre relative to the target, metres `[east, north]`.
+    pub center_offset_m: [f64; 2],
+    /// Glider speed over ground along the path, m/s.
+    pub glider_speed_mps: f64,
+    /// Start of the track, UTC, RFC 3339 (e.g. `2016-03-14T18:00:00Z`).
+    pub start_utc: String,
+    /// Track time before the first ping and after the last reply, s.
+    pub track_lead_s: f64,
+    /// Time between interrogations, s.
+    pub ping_interval_s: f64,
+    /// Range replies wanted; interrogations continue until this many
+    /// replied (timeouts are extra interrogations). Exclusive with `duration_s`.
+    pub n_pings: Option<usize>,
+    /// Alternatively, interrogate every `ping_interval_s` for this long, s.
+    pub duration_s: Option<f64>,
+    /// Interval of the GPS fixes in the track, s.
+    pub fix_interval_s: f64,
+    /// Antenna-to-transducer offset in the vehicle frame, metres
+    /// `[forward, starboard, down]` (the sub hangs ~7 m below the float).
+    pub lever_arm_m: [f64; 3],
+    /// GPS antenna height above the ellipsoid, metres.
+    pub antenna_height_m: f64,
+    /// The true (uniform) sound speed of the water, m/s.
+    pub sound_speed_mps: f64,
+    /// The sound speed the modem assumes for its printed metres, m/s.
+    pub modem_sound_speed_mps: f64,
+    /// The target's turn-around time, ms (removed from the printed round trip).
+    pub tat_ms: f64,
+    /// Decimals of the printed round-trip ms. The ATM-900 prints 1, i.e.
+    /// 0.1 ms = 7.5 cm of one-way range at 1500 m/s: a uniform quantisation
+    /// error of σ = 7.5/√12 ≈ 2.2 cm.
+    pub round_trip_decimals: u32,
+    /// Independent zero-mean Gaussian range errors, one per source, as
+    /// `[name, sigma]` pairs: one-way metres.
+    pub range_sigma_terms_m: Vec<(String, f64)>,
+    /// Probability that a reply is a late multipath arrival.
+    pub multipath_probability: f64,
+    /// Extra one-way range of a late arrival, metres, uniform `[lo, hi]`.
+    pub multipath_extra_m: [f64; 2],
+    /// Probability that an interrogation times out.
+    pub timeout_probability: f64,
+    /// GPS position noise per fix and per horizontal axis, metres (1 sigma).
+    pub gps_sigma_m: f64,
+    /// Sub compass noise per fix, degrees (1 sigma).
+    pub heading_sigma_deg: f64,
+    /// Float compass noise per fix, degrees (1 sigma); the float yaws in waves.
+    pub float_heading_sigma_deg: f64,
+    /// Number of telemetry gaps (fixes removed from the track).
+    pub gps_gaps: usize,
+    /// Length of each gap, s.
+    pub gps_gap_duration_s: f64,
+    /// The logger's prefix style.
+    pub log_prefix: PrefixStyle,
+    /// Logger and modem clocks minus UTC, s.
+    pub log_clock_offset_s: f64,
+    /// Which range reply the modem prints.
+    pub reply_kind: ReplyFormat,
+    /// Which track export is written.
+    pub track_format: TrackFormat,
+    /// Write receive-statistics lines (`CRC:Pass MPD:...`).
+    pub stats_lines: bool,
+    /// Print the statistics after the range reply instead of before it.
+    pub stats_after_range: bool,
+    /// Write `TX time` lines (modem verbose level 3).
+    pub tx_time_lines: bool,
+    /// Decimals of latitude and longitude in CSV tracks (8 ≈ 1 mm).
+    pub latlon_decimals: u32,
+    /// `platformName` of MBARI exports.
+    pub platform_name: String,
+    /// Receive statistics.
+    #[serde(default)]
+    pub stats: StatsModel,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario::paper_deep()
+    }
+}
+
+impl Scenario {
+    /// The paper's deep trial (Masmitja et al., §V.A): a Benthic Rover at
+    /// 4000 m off Monterey, two paths of 63 ranges each, flown here as two
+    /// laps of a 1000 m circle with a ping every 1/63 of a lap. Range noise:
+    /// one 0.5 m term (the field σ was 0.5-0.6 m).
+    pub fn paper_deep() -> Self {
+        let radius_m: f64 = 1000.0;
+        let speed_mps = 0.75;
+        let lap_s = 2.0 * std::f64::consts::PI * radius_m / speed_mps;
+        Scenario {
+            name: "paper_deep".into(),
+            seed: 1,
+            target_lat_deg: 36.7,
+            target_lon_deg: -122.4,
+            target_depth_m: 4000.0,
+            path: PathSpec::Circles {
+                radii_m: vec![radius_m, radius_m],
+            },
+            center_offset_m: [0.0, 0.0],
+            glider_speed_mps: speed_mps,
+            start_utc: "2016-03-14T18:00:00Z".into(),
+            track_lead_s: 30.0,
+            ping_interval_s: (lap_s / 63.0 * 1000.0).round() / 1000.0,
+            n_pings: Some(126),
+            duration_s: None,
+            fix_interval_s: 1.0,
+            lever_arm_m: [0.0, 0.0, 7.0],
+            antenna_height_m: 0.0,
+            sound_speed_mps: 1490.0,
+            modem_sound_speed_mps: 1500.0,
+            tat_ms: 50.0,
+            round_trip_decimals: 1,
+            range_sigma_terms_m: vec![("total".into(), 0.5)],
+            multipath_probability: 0.0,
+            multipath_extra_m: [5.0, 40.0],
+            timeout_probability: 0.03,
+            gps_sigma_m: 0.5,
+            heading_sigma_deg: 2.0,
+            float_heading_sigma_deg: 5.0,
+            gps_gaps: 0,
+            gps_gap_duration_s: 120.0,
+            log_prefix: PrefixStyle::Iso,
+            log_clock_offset_s: 0.0,
+            reply_kind: ReplyFormat::Atm900,
+            track_format: TrackFormat::WgmsApi,
+            stats_lines: true,
+            stats_after_range: false,
+            tx_time_lines: true,
+            latlon_decimals: 8,
+            platform_name: "wgTiny".into(),
+            stats: StatsModel::default(),
+        }
+    }
+
+    /// The paper's shallow trial (§V.B): a modem at 40 m in 80 m of water,
+    /// 70 ranges over two paths (circles of 60 m and 90 m here), with heavy
+    /// multipath: a 3.9 m Gaussian term and 3 % late arrivals, which with
+    /// GPS noise gives the paper's ~4 m σ.
+    pub fn paper_shallow() -> Self {
+        let radii_m = vec![60.0, 90.0];
+        let speed_mps = 0.75;
+        let length_m = crate::simulate::path::Path::new(&PathSpec::Circles {
+            radii_m: radii_m.clone(),
+        })
+        .map(|p| p.length_m())
+        .unwrap_or(1000.0);
+        let interval_s = length_m / speed_mps / 70.0;
+        Scenario {
+            name: "paper_shallow".into(),
+            target_depth_m: 40.0,
+            path: PathSpec::Circles { radii_m },
+            ping_interval_s: (interval_s * 1000.0).round() / 1000.0,
+            n_pings: Some(70),
+            range_sigma_terms_m: vec![("multipath".into(), 3.9)],
+            multipath_probability: 0.03,
+            track_lead_s: 10.0,
+            stats: StatsModel {
+                snr_db_mean: 30.0,
+                mpd_ms_mean: 5.0,
+                mpd_ms_sigma: 2.0,
+                mpd_outlier_ms: [15.0, 40.0],
+                ..StatsModel::default()
+            },
+            ..Scenario::paper_deep()
+        }
+    }
+
+    /// A scenario from TOML text laid over `base`: every top-level key in
+    /// the text replaces the base's, sub-tables (`stats`) merge key by key,
+    /// except `path`, which is replaced whole. Unknown keys are errors (a
+    /// typo must not silently fall back to a preset value).
+    pub fn from_toml_str(text: &str, base: &Scenario, path: &Path) -> Result<Scenario> {
+        let over: toml::Table = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
+        let mut merged = toml::Table::try_from(base)
+            .map_err(|e| Error::Usage(format!("cannot serialise the base scenario: {e}")))?;
+        // n_pings and duration_s are alternatives: giving one drops the base's other.
+        if over.contains_key("duration_s") && !over.contains_key("n_pings") {
+            merged.remove("n_pings");
+        }
+        if over.contains_key("n_pings") && !over.contains_key("duration_s") {
+            merged.remove("duration_s");
+        }
+        for (k, v) in over {
+            match (merged.get_mut(&k), v) {
+                (Some(toml::Value::Table(dst)), toml::Value::Table(src)) if k != "path" => {
+                    for (k2, v2) in src {
+                        dst.insert(k2, v2);
+                    }
+                }
+                (_, v) => {
+                    merged.insert(k, v);
+                }
+            }
+        }
+        let sc: Scenario = toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e: toml::de::Error| Error::input(path, 0, e.message().to_string()))?;
+        sc.validate()
+            .map_err(|e| Error::input(path, 0, e.to_string()))?;
+        Ok(sc)
+    }
+
+    /// Reads a TOML scenario file laid over `base` (see [`Scenario::from_toml_str`]).
+    pub fn from_toml_file(path: &Path, base: &Scenario) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Scenario::from_toml_str(&text, base, path)
+    }
+
+    /// The start time as UTC Unix seconds.
+    pub fn start_unix_s(&self) -> Result<f64> {
+        let t = chrono::DateTime::parse_from_rfc3339(self.start_utc.trim()).map_err(|e| {
+            Error::Usage(format!(
+                "start_utc {:?} is not RFC 3339 (e.g. 2016-03-14T18:00:00Z): {e}",
+                self.start_utc
+            ))
+        })?;
+        Ok(t.timestamp_millis() as f64 / 1000.0)
+    }
+
+    /// Checks every value for physical sense, so that generation cannot
+    /// produce nonsense or loop for ever.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Usage(m));
+        let pos = |name: &str, v: f64| -> Result<()> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::Usage(format!("{name} must be > 0, got {v}")))
+            }
+        };
+        let nonneg = |name: &str, v: f64| -> Result<()> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(Error::Usage(format!("{name} must be >= 0, got {v}")))
+            }
+        };
+        let prob = |name: &str, v: f64, max: f64| -> Result<()> {
+            if (0.0..=max).contains(&v) {
+                Ok(())
+            } else {
+                Err(Error::Usage(format!(
+                    "{name} must be in [0, {max}], got {v}"
+                )))
+            }
+        };
+        if !(-90.0..=90.0).contains(&self.target_lat_deg) || self.target_lat_deg.abs() > 89.0 {
+            return bad(format!(
+                "target_lat_deg must be within ±89°, got {}",
+                self.target_lat_deg
+            ));
+        }
+        if !(-180.0..=360.0).contains(&self.target_lon_deg) {
+            return bad(format!(
+                "target_lon_deg out of range: {}",
+                self.target_lon_deg
+            ));
+        }
+        nonneg("target_depth_m", self.target_depth_m)?;
+        pos("glider_speed_mps", self.glider_speed_mps)?;
+        pos("ping_interval_s", self.ping_interval_s)?;
+        pos("fix_interval_s", self.fix_interval_s)?;
+        nonneg("track_lead_s", self.track_lead_s)?;
+        pos("sound_speed_mps", self.sound_speed_mps)?;
+        pos("modem_sound_speed_mps", self.modem_sound_speed_mps)?;
+        nonneg("tat_ms", self.tat_ms)?;
+        nonneg("gps_sigma_m", self.gps_sigma_m)?;
+        nonneg("heading_sigma_deg", self.heading_sigma_deg)?;
+        nonneg("float_heading_sigma_deg", self.float_heading_sigma_deg)?;
+        nonneg("gps_gap_duration_s", self.gps_gap_duration_s)?;
+        if !self.antenna_height_m.is_finite() || !self.log_clock_offset_s.is_finite() {
+            return bad("antenna_height_m and log_clock_offset_s must be finite".into());
+        }
+        if self.lever_arm_m.iter().any(|v| !v.is_finite()) {
+            return bad("lever_arm_m must be finite".into());
+        }
+        if self.center_offset_m.iter().any(|v| !v.is_finite()) {
+            return bad("center_offset_m must be finite".into());
+        }
+        for (name, s) in &self.range_sigma_terms_m {
+            nonneg(&format!("range_sigma_terms_m[{name}]"), *s)?;
+        }
+        prob("multipath_probability", self.multipath_probability, 1.0)?;
+        prob("timeout_probability", self.timeout_probability, 0.9)?;
+        let [lo, hi] = self.multipath_extra_m;
+        if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi) {
+            return bad(format!(
+                "multipath_extra_m must be 0 <= lo <= hi, got {lo}, {hi}"
+            ));
+        }
+        let [lo, hi] = self.stats.mpd_outlier_ms;
+        if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi) {
+            return bad(format!(
+                "stats.mpd_outlier_ms must be 0 <= lo <= hi, got {lo}, {hi}"
+            ));
+        }
+        if self.round_trip_decimals > 6 || self.latlon_decimals > 12 {
+            return bad("round_trip_decimals <= 6 and latlon_decimals <= 12".into());
+        }
+        match (self.n_pings, self.duration_s) {
+            (Some(0), _) => return bad("n_pings must be >= 1".into()),
+            (Some(n), None) if n > 1_000_000 => return bad(format!("n_pings {n} is too many")),
+            (Some(_), None) => {}
+            (None, Some(d)) => {
+                pos("duration_s", d)?;
+                if d / self.ping_interval_s > 1e6 {
+                    return bad("duration_s / ping_interval_s exceeds 1e6 pings".into());
+                }
+            }
+            _ => return bad("give exactly one of n_pings and duration_s".into()),
+        }
+        if self.track_format.whole_seconds() && self.fix_interval_s.fract() != 0.0 {
+            return bad(format!(
+                "track format {} has whole-second times: fix_interval_s must be whole, got {}",
+                self.track_format.name(),
+                self.fix_interval_s
+            ));
+        }
+        if self.fix_interval_s < self.track_format.time_resolution_s() {
+            return bad(format!(
+                "fix_interval_s {} is finer than the {} format's time resolution {} s",
+                self.fix_interval_s,
+                self.track_format.name(),
+                self.track_format.time_resolution_s()
+            ));
+        }
+        if self.log_prefix == PrefixStyle::None && !self.tx_time_lines {
+            return bad("log_prefix none needs tx_time_lines: the log would carry no time".into());
+        }
+        crate::simulate::path::Path::new(&self.path)?;
+        self.start_unix_s()?;
+        Ok(())
+    }
+}
+
+/// A TOML error at its line.
+fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
+    let line = e
+        .span()
+        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+        .unwrap_or(0);
+    Error::input(path, line, e.message().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_validate() {
+        Scenario::paper_deep().validate().unwrap();
+        Scenario::paper_shallow().validate().unwrap();
+    }
+
+    #[test]
+    fn toml_overrides_and_rejects_typos() {
+        let base = Scenario::paper_deep();
+        let text = "seed = 9\nlog_prefix = \"sv2\"\nrange_sigma_terms_m = [[\"snr\", 0.3], [\"gps\", 0.4]]\n\
+                    [path]\nkind = \"spiral\"\nr_start_m = 100.0\nr_end_m = 500.0\nturns = 2.0\n\
+                    [stats]\nsnr_db_mean = 10.0\n";
+        let sc = Scenario::from_toml_str(text, &base, Path::new("x.toml")).unwrap();
+        assert_eq!(sc.seed, 9);
+        assert_eq!(sc.log_prefix, PrefixStyle::Sv2);
+        assert_eq!(sc.range_sigma_terms_m[1], ("gps".to_string(), 0.4));
+        assert_eq!(sc.stats.snr_db_mean, 10.0);
+        assert_eq!(sc.stats.agc_mean, base.stats.agc_mean);
+        assert!(matches!(sc.path, PathSpec::Spiral { turns, .. } if turns == 2.0));
+        let err = Scenario::from_toml_str("sede = 3\n", &base, Path::new("x.toml")).unwrap_err();
+        assert!(err.to_string().contains("x.toml"), "{err}");
+        let err = Scenario::from_toml_str("seed = \n", &base, Path::new("y.toml")).unwrap_err();
+        assert!(err.to_string().starts_with("y.toml:1"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_are_refused() {
+        let mut sc = Scenario::paper_deep();
+        sc.timeout_probability = 1.0;
+        assert!(sc.validate().is_err());
+        let mut sc = Scenario::paper_deep();
+        sc.duration_s = Some(100.0);
+        assert!(sc.validate().is_err());
+        let mut sc = Scenario::paper_deep();
+        sc.track_format = TrackFormat::Mbari;
+        sc.fix_interval_s = 0.5;
+        assert!(sc.validate().is_err());
+        let mut sc = Scenario::paper_deep();
+        sc.start_utc = "yesterday".into();
+        assert!(sc.validate().is_err());
+    }
+}

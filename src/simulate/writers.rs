@@ -1,0 +1,388 @@
+//! Text writers: the mission log and every track export, byte for byte as
+//! FORMATS.md §1-2 shows them, and atomic file output.
+//!
+//! Choices the formats leave open, made here once:
+//! - Log prefixes and `TX time` print milliseconds; the SV2 prefix's GPS week
+//!   and seconds of week are GPS time (UTC + leap seconds at that date, IERS
+//!   Bulletin C), its Unix seconds are whole UTC seconds.
+//! - The ATM-900 reply is `Range 1 to 2 : %.1f m  (Round-trip %7.1f ms) speed %4.1f m/s`
+//!   (the spacing of the FORMATS.md example, whose numbers are right-aligned).
+//! - CSV latitudes and longitudes carry [`Scenario::latlon_decimals`]
+//!   decimals; NMEA positions carry minutes to 6 decimals (≈ 2 mm); headings
+//!   0.1°. The WGMS API export's `gliderTimeStamp` is the fix time + 1 s
+//!   (the record is stamped after the fix), so a reader that prefers it to
+//!   `lastLocationFix` is off by one second, visibly.
+//! - NMEA altitude is the antenna height with geoid separation 0 (sea surface
+//!   = ellipsoid, see [`super::scenario`]).
+
+use super::mission::{LineKind, Mission, SimFix, MPS_PER_KNOT};
+use super::scenario::{PrefixStyle, ReplyFormat, Scenario, TrackFormat};
+use crate::error::{Error, Result};
+use chrono::{DateTime, Datelike, NaiveDate, Timelike, Utc};
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
+
+/// A UTC date-time at whole milliseconds.
+fn utc(t_s: f64) -> DateTime<Utc> {
+    DateTime::from_timestamp_millis((t_s * 1000.0).round() as i64).unwrap_or_default()
+}
+
+/// GPS − UTC in seconds at a UTC Unix time (leap seconds since 1980-01-06).
+pub fn gps_minus_utc_s(t_s: f64) -> i64 {
+    const STEPS: [(i32, u32); 18] = [
+        (1981, 7),
+        (1982, 7),
+        (1983, 7),
+        (1985, 7),
+        (1988, 1),
+        (1990, 1),
+        (1991, 1),
+        (1992, 7),
+        (1993, 7),
+        (1994, 7),
+        (1996, 1),
+        (1997, 7),
+        (1999, 1),
+        (2006, 1),
+        (2009, 1),
+        (2012, 7),
+        (2015, 7),
+        (2017, 1),
+    ];
+    STEPS
+        .iter()
+        .filter(|(y, m)| {
+            NaiveDate::from_ymd_opt(*y, *m, 1)
+                .and_then(|d| d.and_hms_opt(0, 0, 0))
+                .is_some_and(|d| d.and_utc().timestamp() as f64 <= t_s)
+        })
+        .count() as i64
+}
+
+/// GPS week and whole seconds of week of a UTC Unix time.
+pub fn gps_week_sow(t_s: f64) -> (i64, i64) {
+    const GPS_EPOCH_UNIX_S: i64 = 315_964_800; // 1980-01-06T00:00:00Z
+    let gps_s = t_s.floor() as i64 + gps_minus_utc_s(t_s) - GPS_EPOCH_UNIX_S;
+    (gps_s.div_euclid(604_800), gps_s.rem_euclid(604_800))
+}
+
+/// The logger prefix of a line stamped at logger time `t_s` (with its
+/// separator from the console text).
+pub fn prefix(style: PrefixStyle, t_s: f64) -> String {
+    let d = utc(t_s);
+    let ms = (t_s * 1000.0).round() / 1000.0;
+    match style {
+        PrefixStyle::Iso => d.format("%Y-%m-%dT%H:%M:%S%.3fZ ").to_string(),
+        PrefixStyle::IsoSpace => d.format("%Y-%m-%d %H:%M:%S%.3f ").to_string(),
+        PrefixStyle::Slashed => d.format("%Y/%m/%d %H:%M:%S%.3f ").to_string(),
+        PrefixStyle::Unix => format!("{ms:.3} "),
+        PrefixStyle::UnixComma => format!("{ms:.3},"),
+        PrefixStyle::Sv2 => {
+            let (week, sow) = gps_week_sow(ms);
+            format!(
+                "{week},{sow},{},{}",
+                d.timestamp(),
+                d.format("%Y/%m/%d %H:%M:%S%.3f ")
+            )
+        }
+        PrefixStyle::None => String::new(),
+    }
+}
+
+/// The console text of one log line (no prefix).
+pub fn line_text(sc: &Scenario, kind: &LineKind) -> String {
+    match kind {
+        LineKind::Console(s) => s.clone(),
+        LineKind::Command => "user:1>ATR2".into(),
+        LineKind::TxTime { modem_s } => utc(*modem_s).format("TX time %H:%M:%S%.3f").to_string(),
+        LineKind::Stats(st) => format!(
+            "CRC:Pass MPD:{:04.1} SNR:{:04.1} AGC:{:02} SPD:{:+05.1} CCERR:{:03}",
+            st.mpd_ms.unwrap_or(0.0),
+            st.snr_db.unwrap_or(0.0),
+            st.agc.unwrap_or(0.0) as i64,
+            st.spd_kn.unwrap_or(0.0),
+            st.ccerr.unwrap_or(0.0) as i64
+        ),
+        LineKind::Range {
+            round_trip_ms,
+            modem_range_m,
+            speed_mps,
+        } => match sc.reply_kind {
+            ReplyFormat::Atm900 => format!(
+                "Range 1 to 2 : {modem_range_m:.1} m  (Round-trip {round_trip_ms:>7.prec$} ms) speed {speed_mps:>4.1} m/s",
+                prec = sc.round_trip_decimals as usize
+            ),
+            ReplyFormat::Atm88x => format!("Range={modem_range_m:.1} M"),
+        },
+        LineKind::Timeout => match sc.reply_kind {
+            ReplyFormat::Atm900 => "Response Not Received.".into(),
+            ReplyFormat::Atm88x => "Not Received".into(),
+        },
+    }
+}
+
+/// The whole mission log, CR LF line ends as a serial capture has them.
+pub fn mission_log(sc: &Scenario, m: &Mission) -> String {
+    let mut out = String::with_capacity(m.lines.len() * 60);
+    for l in &m.lines {
+        out.push_str(&prefix(sc.log_prefix, l.logger_s));
+        out.push_str(&line_text(sc, &l.kind));
+        out.push_str("\r\n");
+    }
+    out
+}
+
+/// A heading as written (0.1°, in [0, 360)).
+pub fn written_heading_deg(h: f64) -> f64 {
+    let r = (h * 10.0).round() / 10.0;
+    if r >= 360.0 {
+        r - 360.0
+    } else {
+        r
+    }
+}
+
+/// Degrees and minutes (6 decimals) of |v|, minutes never 60.
+fn deg_min(v: f64) -> (u32, f64) {
+    let a = v.abs();
+    let mut deg = a.floor();
+    let mut min = ((a - deg) * 60.0 * 1e6).round() / 1e6;
+    if min >= 60.0 {
+        deg += 1.0;
+        min -= 60.0;
+    }
+    (deg as u32, min)
+}
+
+/// Latitude and longitude exactly as the scenario's track export writes
+/// them (what a reader of the file gets back).
+pub fn written_lat_lon(sc: &Scenario, f: &SimFix) -> (f64, f64) {
+    match sc.track_format {
+        TrackFormat::Nmea => {
+            let back = |v: f64| {
+                let (d, m) = deg_min(v);
+                v.signum() * (d as f64 + m / 60.0)
+            };
+            (back(f.lat_deg), back(f.lon_deg))
+        }
+        _ => {
+            let k = 10f64.powi(sc.latlon_decimals as i32);
+            ((f.lat_deg * k).round() / k, (f.lon_deg * k).round() / k)
+        }
+    }
+}
+
+/// The XOR checksum of an NMEA sentence body (between `$` and `*`).
+pub fn nmea_checksum(body: &str) -> u8 {
+    body.bytes().fold(0u8, |a, b| a ^ b)
+}
+
+fn nmea(body: String) -> String {
+    format!("${body}*{:02X}\r\n", nmea_checksum(&body))
+}
+
+/// The track export of the mission.
+pub fn track_text(sc: &Scenario, m: &Mission) -> String {
+    let dp = sc.latlon_decimals as usize;
+    let mut out = String::new();
+    let kn = |mps: f64| mps / MPS_PER_KNOT;
+    match sc.track_format {
+        TrackFormat::WgmsDisplay => {
+            out.push_str("TimeStamp,Lat (deg),Lon (deg),Ground Speed(kt),Desired Heading (deg),Sub Heading,POG (deg)\r\n");
+            for f in &m.fixes {
+                let (la, lo) = written_lat_lon(sc, f);
+                let _ = write!(
+                    out,
+                    "{},{la:.dp$},{lo:.dp$},{:.2},{:.1},{:.1},{:.1}\r\n",
+                    utc(f.t_s).format("%m/%d/%Y %H:%M:%S"),
+                    kn(f.speed_mps),
+                    written_heading_deg(f.true_heading_deg),
+                    written_heading_deg(f.sub_heading_deg),
+                    written_heading_deg(f.true_heading_deg),
+                );
+            }
+        }
+        TrackFormat::WgmsApi => {
+            out.push_str("gliderTimeStamp,lastLocationFix,latitude,longitude,headingFloatDegrees,headingSubDegrees,speedOverGround\r\n");
+            for f in &m.fixes {
+                let (la, lo) = written_lat_lon(sc, f);
+                let _ = write!(
+                    out,
+                    "{},{},{la:.dp$},{lo:.dp$},{:.1},{:.1},{:.2}\r\n",
+                    utc(f.t_s + 1.0).format("%Y-%m-%dT%H:%M:%S%.3fZ"),
+                    utc(f.t_s).format("%Y-%m-%dT%H:%M:%S%.3fZ"),
+                    written_heading_deg(f.float_heading_deg),
+                    written_heading_deg(f.sub_heading_deg),
+                    kn(f.speed_mps),
+                );
+            }
+        }
+        TrackFormat::Mbari => {
+            out.push_str("platformName,epochSeconds,latitude,longitude\r\n");
+            for f in m.fixes.iter().rev() {
+                let (la, lo) = written_lat_lon(sc, f);
+                let _ = write!(
+                    out,
+                    "{},{},{la:.dp$},{lo:.dp$}\r\n",
+                    sc.platform_name,
+                    f.t_s.round() as i64
+                );
+            }
+        }
+        TrackFormat::Generic => {
+            out.push_str("time,lat,lon,heading\r\n");
+            for f in &m.fixes {
+                let (la, lo) = written_lat_lon(sc, f);
+                let _ = write!(
+                    out,
+                    "{},{la:.dp$},{lo:.dp$},{:.1}\r\n",
+                    utc(f.t_s).format("%Y-%m-%dT%H:%M:%S%.3fZ"),
+                    written_heading_deg(f.sub_heading_deg),
+                );
+            }
+        }
+        TrackFormat::Nmea => {
+            for f in &m.fixes {
+                let d = utc(f.t_s);
+                let hms = format!(
+                    "{:02}{:02}{:02}.{:02}",
+                    d.hour(),
+                    d.minute(),
+                    d.second(),
+                    d.timestamp_subsec_millis() / 10
+                );
+                let (lad, lam) = deg_min(f.lat_deg);
+                let (lod, lom) = deg_min(f.lon_deg);
+                let ns = if f.lat_deg < 0.0 { 'S' } else { 'N' };
+                let ew = if f.lon_deg < 0.0 { 'W' } else { 'E' };
+                let lat = format!("{lad:02}{lam:09.6},{ns}");
+                let lon = format!("{lod:03}{lom:09.6},{ew}");
+                out.push_str(&nmea(format!(
+                    "GPGGA,{hms},{lat},{lon},1,12,0.8,{:.3},M,0.000,M,,",
+                    sc.antenna_height_m
+                )));
+                out.push_str(&nmea(format!(
+                    "GPRMC,{hms},A,{lat},{lon},{:.2},{:.1},{:02}{:02}{:02},,,A",
+                    kn(f.speed_mps),
+                    written_heading_deg(f.true_heading_deg),
+                    d.day(),
+                    d.month(),
+                    d.year().rem_euclid(100)
+                )));
+                out.push_str(&nmea(format!(
+                    "HEHDT,{:.1},T",
+                    written_heading_deg(f.sub_heading_deg)
+                )));
+            }
+        }
+    }
+    out
+}
+
+/// Refuses to overwrite `path` unless `force`.
+pub fn check_free(path: &Path, force: bool) -> Result<()> {
+    if !force && path.exists() {
+        return Err(Error::Usage(format!(
+            "{} exists; pass --force to overwrite it",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and
+/// a rename, so a reader never sees half a file.
+pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
+    check_free(path, force)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path, e)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sv2_prefix_matches_the_formats_example() {
+        // FORMATS.md §1: 1888,152547,1457979730,2016/03/14 18:22:10.530
+        let p = prefix(PrefixStyle::Sv2, 1_457_979_730.53);
+        assert_eq!(p, "1888,152547,1457979730,2016/03/14 18:22:10.530 ");
+        assert_eq!(
+            prefix(PrefixStyle::Iso, 1_457_979_730.53),
+            "2016-03-14T18:22:10.530Z "
+        );
+        assert_eq!(
+            prefix(PrefixStyle::UnixComma, 1_457_979_730.53),
+            "1457979730.530,"
+        );
+    }
+
+    #[test]
+    fn leap_seconds() {
+        assert_eq!(gps_minus_utc_s(1_457_979_730.0), 17); // 2016
+        assert_eq!(gps_minus_utc_s(1_483_228_800.0), 18); // 2017-01-01
+        assert_eq!(gps_minus_utc_s(1_483_228_799.0), 17);
+        assert_eq!(gps_minus_utc_s(315_964_800.0), 0);
+    }
+
+    #[test]
+    fn atm900_line_matches_the_formats_example() {
+        let sc = Scenario::paper_deep();
+        let s = line_text(
+            &sc,
+            &LineKind::Range {
+                round_trip_ms: 1999.5,
+                modem_range_m: 1499.6,
+                speed_mps: 0.0,
+            },
+        );
+        assert_eq!(
+            s,
+            "Range 1 to 2 : 1499.6 m  (Round-trip  1999.5 ms) speed  0.0 m/s"
+        );
+        let st = crate::ingest::RxStats {
+            mpd_ms: Some(3.2),
+            snr_db: Some(31.3),
+            agc: Some(91.0),
+            spd_kn: Some(0.0),
+            ccerr: Some(13.0),
+            crc_pass: Some(true),
+        };
+        assert_eq!(
+            line_text(&sc, &LineKind::Stats(st)),
+            "CRC:Pass MPD:03.2 SNR:31.3 AGC:91 SPD:+00.0 CCERR:013"
+        );
+    }
+
+    #[test]
+    fn nmea_checksum_of_a_known_sentence() {
+        // The widely quoted example sentence from the NMEA 0183 standard's
+        // GGA description, checksum 47.
+        let body = "GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,";
+        assert_eq!(nmea_checksum(body), 0x47);
+    }
+
+    #[test]
+    fn deg_min_carries() {
+        let (d, m) = deg_min(36.999_999_999_9);
+        assert_eq!((d, m), (37, 0.0));
+        let (d, m) = deg_min(-122.5);
+        assert_eq!(d, 122);
+        assert!((m - 30.0).abs() < 1e-12);
+    }
+}
