@@ -195,10 +195,11 @@ fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// Rounds to a number of decimals.
+/// Rounds to a number of decimals; a negative zero becomes +0 so that no
+/// file prints `-0.0`.
 pub fn round_to(v: f64, decimals: u32) -> f64 {
     let k = 10f64.powi(decimals as i32);
-    (v * k).round() / k
+    (v * k).round() / k + 0.0
 }
 
 /// Rounds a time to whole milliseconds (the resolution every log prints).

@@ -168,7 +168,7 @@ impl Path {
             starts_m.push(total);
             total += s.length_m();
         }
-        if !(total > 0.0) {
+        if total.is_nan() || total <= 0.0 {
             return bad("the path has zero length".into());
         }
         Ok(Path {
@@ -202,7 +202,7 @@ impl Path {
 /// Compass heading of an (east, north) direction, degrees in [0, 360).
 pub fn heading_deg_of(d: [f64; 2]) -> f64 {
     let h = d[0].atan2(d[1]).to_degrees();
-    let h = h.rem_euclid(360.0);
+    let h = h.rem_euclid(360.0) + 0.0; // no negative zero
     if h >= 360.0 {
         0.0
     } else {

@@ -135,7 +135,7 @@ pub fn mission_log(sc: &Scenario, m: &Mission) -> String {
 
 /// A heading as written (0.1°, in [0, 360)).
 pub fn written_heading_deg(h: f64) -> f64 {
-    let r = (h * 10.0).round() / 10.0;
+    let r = (h.rem_euclid(360.0) * 10.0).round() / 10.0 + 0.0;
     if r >= 360.0 {
         r - 360.0
     } else {
@@ -375,6 +375,13 @@ mod tests {
         // GGA description, checksum 47.
         let body = "GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,";
         assert_eq!(nmea_checksum(body), 0x47);
+    }
+
+    #[test]
+    fn no_negative_zero_headings() {
+        assert_eq!(format!("{:.1}", written_heading_deg(-0.0)), "0.0");
+        assert_eq!(format!("{:.1}", written_heading_deg(359.96)), "0.0");
+        assert_eq!(format!("{:.1}", written_heading_deg(-10.0)), "350.0");
     }
 
     #[test]
