@@ -777,3 +777,81 @@ fn command_line_layers_flags_over_file_over_preset() {
     assert!(bad.args.scenario().is_err());
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn duration_mode_square_spiral_and_switches() {
+    // duration_s: interrogations every 15 s for 150 s → 11 (both ends).
+    let sc = Scenario {
+        n_pings: None,
+        duration_s: Some(150.0),
+        timeout_probability: 0.2,
+        stats_lines: false,
+        tx_time_lines: false,
+        path: PathSpec::Square { side_m: 200.0 },
+        round_trip_decimals: 2,
+        ..small(1)
+    };
+    let dir = tmpdir("duration");
+    let truth = simulate(&sc, &dir).unwrap();
+    assert_eq!(truth.counts.interrogations, 11);
+    let log = read(&dir.join("mission.log"));
+    assert!(!log.contains("CRC:") && !log.contains("TX time"));
+    assert_eq!(truth.ledger.stats_lines + truth.ledger.tx_time_lines, 0);
+    for line in log.split("\r\n").filter(|l| l.contains("Round-trip")) {
+        let rt = line.split("Round-trip").nth(1).unwrap().trim_start();
+        let num = rt.split(' ').next().unwrap();
+        assert_eq!(num.split('.').nth(1).unwrap().len(), 2, "{line}");
+    }
+    // Every fix on the square's outline (GPS noise 0.5 m: within 3 m).
+    let rows = read_track(sc.track_format, &read(&dir.join("track.csv")));
+    let centre = LocalFrame::new(Geodetic::new(sc.target_lat_deg, sc.target_lon_deg, 0.0));
+    for r in &rows {
+        let e = centre.to_enu(&Geodetic::new(r.lat_deg, r.lon_deg, 0.0));
+        let cheb = e[0].abs().max(e[1].abs());
+        assert!((cheb - 100.0).abs() < 3.0, "{e:?}");
+    }
+    let (table, _) = simulate_pings_in_memory(&sc, 3).unwrap();
+    assert!(table.pings.iter().all(|p| p.stats.snr_db.is_none()));
+    // A spiral from 50 m to 400 m: radii of the fixes span it.
+    let sp = Scenario {
+        path: PathSpec::Spiral {
+            r_start_m: 50.0,
+            r_end_m: 400.0,
+            turns: 1.0,
+        },
+        gps_sigma_m: 0.0,
+        ping_interval_s: 60.0,
+        ..small(40)
+    };
+    let d2 = tmpdir("spiral");
+    simulate(&sp, &d2).unwrap();
+    let rows = read_track(sp.track_format, &read(&d2.join("track.csv")));
+    let radii: Vec<f64> = rows
+        .iter()
+        .map(|r| {
+            let e = centre.to_enu(&Geodetic::new(r.lat_deg, r.lon_deg, 0.0));
+            e[0].hypot(e[1])
+        })
+        .collect();
+    let (lo, hi) = radii
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    // Fixes 0.75 m apart along the path: the extremes are within 0.4 m.
+    assert!(
+        (lo - 50.0).abs() < 0.4 && (hi - 400.0).abs() < 0.4,
+        "{lo} {hi}"
+    );
+    for d in [dir, d2] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn too_short_a_ping_interval_is_refused() {
+    let sc = Scenario {
+        ping_interval_s: 0.5,
+        ..small(5)
+    };
+    let err = simulate_pings_in_memory(&sc, 1).unwrap_err();
+    assert!(err.to_string().contains("ping_interval_s"), "{err}");
+}

@@ -338,6 +338,8 @@ mod tests {
         assert_eq!(gps_minus_utc_s(1_483_228_800.0), 18); // 2017-01-01
         assert_eq!(gps_minus_utc_s(1_483_228_799.0), 17);
         assert_eq!(gps_minus_utc_s(315_964_800.0), 0);
+        // 2021-07-23T00:00:00Z is a Friday: 5 days + 18 leap seconds into GPS week 2167.
+        assert_eq!(gps_week_sow(1_626_998_400.0), (2167, 5 * 86_400 + 18));
     }
 
     #[test]
