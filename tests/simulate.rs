@@ -855,3 +855,43 @@ fn too_short_a_ping_interval_is_refused() {
     let err = simulate_pings_in_memory(&sc, 1).unwrap_err();
     assert!(err.to_string().contains("ping_interval_s"), "{err}");
 }
+
+#[test]
+fn example_toml_loads_and_runs() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/simulate_example.toml");
+    let sc = Scenario::from_toml_file(&p, &Scenario::paper_deep()).unwrap();
+    assert_eq!(sc.name, "example_spiral");
+    assert_eq!(sc.range_sigma_terms_m.len(), 3);
+    assert_eq!(sc.track_format, TrackFormat::Mbari);
+    let (table, truth) = simulate_pings_in_memory(&sc, sc.seed).unwrap();
+    assert_eq!(table.pings.len(), 50);
+    // 2021: the SV2 prefix is not used here, but TX times are in 2021.
+    assert!(truth.pings[0].t0_utc_s > 1_627_041_600.0);
+    assert!((truth.range_sigma_total_m - (0.09f64 + 0.16 + 0.01).sqrt()).abs() < 1e-12);
+}
+
+#[test]
+fn in_memory_residuals_have_the_scenario_sigma() {
+    // Residuals of the in-memory table against the true target, as the
+    // solver will form them (FORMATS.md §4): σ ≈ the 0.5 m range term,
+    // plus GPS noise seen along the steep line of sight (~0.1 m).
+    let sc = Scenario::paper_deep();
+    let mut res = Vec::new();
+    for seed in 0..8 {
+        let (t, truth) = simulate_pings_in_memory(&sc, seed).unwrap();
+        let p = [truth.target.east_m, truth.target.north_m, truth.target.up_m];
+        for q in t.pings.iter().filter(|q| q.excluded.is_none()) {
+            res.push(
+                sc.sound_speed_mps * q.twtt_s / 2.0
+                    - (dist(q.tx_enu_m, p) + dist(p, q.rx_enu_m)) / 2.0,
+            );
+        }
+    }
+    let n = res.len() as f64;
+    let mean = res.iter().sum::<f64>() / n;
+    let sd = (res.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    eprintln!("deep residuals: n {n} mean {mean:.4} sd {sd:.4}");
+    assert!(n > 900.0);
+    assert!(mean.abs() < 0.06, "{mean}");
+    assert!(sd > 0.48 && sd < 0.58, "{sd}");
+}
