@@ -9,6 +9,38 @@
 use serde::Serialize;
 use std::path::PathBuf;
 
+pub mod gnssa;
+pub mod modem;
+pub mod nmea;
+mod text;
+pub mod timestamp;
+pub mod track;
+
+pub use gnssa::{parse_ping_table, read_ping_table, PingTableFile};
+pub use modem::{parse_log, read_log, LogOptions};
+pub use timestamp::{PrefixStyle, TimeScale};
+pub use track::{parse_track, read_track, ColumnMap, TrackFormat, TrackOptions};
+
+/// What kind of file a "log" argument is, judged from its content.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum LogKind {
+    /// A Benthos modem console capture: read with [`read_log`].
+    ModemLog,
+    /// An aligned GNSS-A ping table (FORMATS.md §3): read with [`read_ping_table`].
+    PingTable,
+}
+
+/// Tell a modem log from an aligned ping table by content, so `analyse`
+/// needs no extra flag: a ping table has a `Lat0=`/`Lon0=` comment header
+/// or rows of exactly 15 numbers; a modem log has neither.
+pub fn detect_log_kind(bytes: &[u8]) -> LogKind {
+    if gnssa::looks_like_ping_table(bytes) {
+        LogKind::PingTable
+    } else {
+        LogKind::ModemLog
+    }
+}
+
 /// GPS time minus UTC since 2017-01-01, seconds (IERS Bulletin C).
 pub const GPS_MINUS_UTC_S: f64 = 18.0;
 

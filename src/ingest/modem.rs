@@ -1,0 +1,720 @@
+//! Teledyne Benthos modem logs (FORMATS.md §1) into a [`ModemLog`].
+//!
+//! Every line lands in exactly one ledger bucket: a range reply that
+//! parsed, a timeout, a malformed range reply (listed in `skipped` with its
+//! reason), or `other`. The parser works line by line on borrowed bytes, so
+//! a file costs its own size in memory plus at most one lossy copy of one
+//! line (only when that line is not valid UTF-8), and time linear in its size.
+//!
+//! ## Which statistics belong to which reply
+//!
+//! An *exchange* starts at an interrogation (`ATR<n>`) or a `TX time` line.
+//! Statistics lines (`CRC:Pass MPD:03.2 SNR:31.3 ...`) between the start of
+//! an exchange and its `Range` reply belong to that reply. Statistics right
+//! after a reply (before the next interrogation, `TX time`, timeout or reply)
+//! also belong to it, but only if it had none from before it; otherwise they
+//! are held for the next reply. Several statistics lines for one reply are
+//! merged as long as they set different fields (`CRC:Pass MPD:03.2` then
+//! `SNR:31.3 AGC:91`); a line repeating a field already set starts the next
+//! reception (and, before a reply, replaces the earlier one: the last
+//! reception before a reply is the reply's). Statistics pending when a
+//! timeout arrives belong to the lost ping and are dropped with it (they are
+//! still counted in `ledger.stats_lines`).
+//!
+//! ## Transmit times
+//!
+//! A `TX time hh:mm:ss[.fff]` line carries the modem clock at transmission of
+//! the ping the next reply (or timeout) answers. Its date is the UTC date of
+//! the line's own prefix (or of the latest prefixed line, or
+//! [`LogOptions::date`]); the result is then moved by ±1 day when it is more
+//! than 12 h from the reply's time-stamp (midnight roll-over between modem and
+//! logger clocks). In logs without prefixes, a modem clock that goes back by
+//! more than 12 h between `TX time` lines advances the date by one day.
+
+use super::text::{excerpt, lines, starts_with_ci, strip_bom, Scan};
+use super::timestamp::{
+    detect_prefix_style, parse_prefix, roll_to, scan_clock, unix_day, PrefixStyle,
+};
+use super::{LogLedger, ModemLog, RangeRecord, ReplyKind, RxStats, Skipped, Timeout};
+use crate::error::{Error, Result};
+use chrono::NaiveDate;
+use std::borrow::Cow;
+use std::path::Path;
+
+/// Largest range accepted, metres: the ATM-900 series is specified to a few
+/// km and no deployment of rangefit's kind exceeds 15 km; beyond it a value
+/// is a garbled line, not a measurement.
+pub const MAX_RANGE_M: f64 = 15_000.0;
+
+/// How many leading lines prefix-style detection looks at.
+const DETECT_LINES: usize = 64;
+
+/// Half a day, seconds: the window for midnight roll-over decisions.
+const HALF_DAY_S: f64 = 43_200.0;
+
+/// How to read a modem log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogOptions {
+    /// The prefix style, overriding detection from the content.
+    pub format: Option<PrefixStyle>,
+    /// The UTC date of a log without date prefixes (`--date`), for its
+    /// `TX time` clock readings.
+    pub date: Option<NaiveDate>,
+    /// The sound speed the modem used for ATM-88x replies, which print only
+    /// a range: their travel time is `2 · range / speed`. m/s.
+    pub modem_sound_speed_mps: f64,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        LogOptions {
+            format: None,
+            date: None,
+            modem_sound_speed_mps: 1500.0,
+        }
+    }
+}
+
+impl ModemLog {
+    /// Whether the log holds at least one range reply that parsed. A log
+    /// without any is still returned (it may be worth inspecting), but
+    /// nothing can be located from it.
+    pub fn has_ranges(&self) -> bool {
+        !self.ranges.is_empty()
+    }
+}
+
+/// Read and parse the modem log at `path`.
+pub fn read_log(path: &Path, opts: &LogOptions) -> Result<ModemLog> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    parse_log(&bytes, path, opts)
+}
+
+/// A `TX time` reading waiting for the reply it belongs to.
+#[derive(Debug, Clone, Copy)]
+struct PendingTx {
+    /// Absolute time before roll-over correction, UTC Unix seconds.
+    t_s: f64,
+    /// The time-stamp to judge roll-over against when the reply has none.
+    fallback_ref_s: Option<f64>,
+}
+
+/// What one line's text (after the prefix) is.
+enum LineKind {
+    Blank,
+    Range(std::result::Result<ParsedRange, String>),
+    Timeout,
+    TxTime(Option<TxClock>),
+    Stats(RxStats, Vec<String>),
+    Tat(Option<f64>),
+    LocalAddr(Option<u32>),
+    Interrogation(Option<u32>),
+    Other,
+}
+
+/// A parsed reply before its time context is attached.
+struct ParsedRange {
+    kind: ReplyKind,
+    src_addr: Option<u32>,
+    dst_addr: Option<u32>,
+    twtt_s: f64,
+    modem_range_m: f64,
+}
+
+/// A `TX time` reading: a full date-time, or the modem clock alone.
+#[derive(Clone, Copy)]
+enum TxClock {
+    Absolute(f64),
+    SecondsOfDay(f64),
+}
+
+/// Parse a modem log held in memory (the path is only used in messages).
+/// Never panics, whatever the bytes.
+pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLog> {
+    let c_mps = opts.modem_sound_speed_mps;
+    if !(c_mps.is_finite() && c_mps > 0.0) {
+        return Err(Error::Usage(format!(
+            "modem sound speed must be a positive number of m/s, got {c_mps}"
+        )));
+    }
+    let body = strip_bom(bytes);
+    if body.is_empty() {
+        return Err(Error::input(path, 0, "empty file: no modem log lines"));
+    }
+    let style = opts.format.unwrap_or_else(|| {
+        // Only the start of each line matters for a prefix, so a huge line
+        // is not copied for detection.
+        let heads: Vec<Cow<str>> = lines(body)
+            .filter(|(_, l)| !l.iter().all(|b| b.is_ascii_whitespace()))
+            .take(DETECT_LINES)
+            .map(|(_, l)| String::from_utf8_lossy(l.get(..l.len().min(96)).unwrap_or(l)))
+            .collect();
+        detect_prefix_style(heads.iter().map(|s| s.as_ref()))
+    });
+    let file = path.display().to_string();
+    let mut log = ModemLog {
+        path: path.to_path_buf(),
+        prefix_style: style.name().to_string(),
+        ..ModemLog::default()
+    };
+    let mut ledger = LogLedger::default();
+
+    let mut last_stamp_s: Option<f64> = None;
+    let mut pending_tx: Option<PendingTx> = None;
+    let mut pending_stats: Option<RxStats> = None;
+    // Index of the last reply that may still take statistics after it.
+    let mut open_reply: Option<usize> = None;
+    let mut last_dst: Option<u32> = None;
+    // No-prefix logs: the modem clock's day count since `opts.date`.
+    let mut prev_sod: Option<f64> = None;
+    let mut day_offset: i64 = 0;
+
+    for (line_no, raw) in lines(body) {
+        ledger.lines_total += 1;
+        let text_cow = String::from_utf8_lossy(raw);
+        let text: &str = &text_cow;
+        let (stamp, rest) = match parse_prefix(text, style) {
+            Some((t, r)) => (Some(t), r),
+            None => (None, text),
+        };
+        if stamp.is_some() {
+            last_stamp_s = stamp;
+        }
+        let rest = rest.trim_matches(|c| c == ' ' || c == '\t');
+        match classify(rest, c_mps) {
+            LineKind::Range(Ok(p)) => {
+                ledger.ranges += 1;
+                let tx_time_s = pending_tx
+                    .take()
+                    .map(|tx| match stamp.or(tx.fallback_ref_s) {
+                        Some(r) => roll_to(tx.t_s, r),
+                        None => tx.t_s,
+                    });
+                let had_stats = pending_stats.is_some();
+                log.ranges.push(RangeRecord {
+                    line: line_no,
+                    kind: p.kind,
+                    src_addr: p.src_addr,
+                    dst_addr: p.dst_addr,
+                    twtt_s: p.twtt_s,
+                    modem_range_m: p.modem_range_m,
+                    tx_time_s,
+                    reply_time_s: stamp,
+                    stats: pending_stats.take().unwrap_or_default(),
+                });
+                open_reply = (!had_stats).then(|| log.ranges.len() - 1);
+                last_dst = None;
+            }
+            LineKind::Range(Err(reason)) => {
+                ledger.malformed += 1;
+                log.skipped.push(Skipped {
+                    file: file.clone(),
+                    line: line_no,
+                    reason: format!("malformed range reply ({reason}): '{}'", excerpt(rest, 80)),
+                });
+            }
+            LineKind::Timeout => {
+                ledger.timeouts += 1;
+                log.timeouts.push(Timeout {
+                    line: line_no,
+                    time_s: stamp,
+                    dst_addr: last_dst.take(),
+                });
+                pending_tx = None;
+                pending_stats = None;
+                open_reply = None;
+            }
+            LineKind::TxTime(clock) => {
+                ledger.other += 1;
+                ledger.tx_time_lines += 1;
+                pending_stats = None;
+                open_reply = None;
+                pending_tx = None;
+                match clock {
+                    Some(TxClock::Absolute(t_s)) => {
+                        pending_tx = Some(PendingTx {
+                            t_s,
+                            fallback_ref_s: stamp.or(last_stamp_s),
+                        })
+                    }
+                    Some(TxClock::SecondsOfDay(sod)) => {
+                        let day = match stamp.or(last_stamp_s) {
+                            Some(s) => Some((s / 86_400.0).floor() as i64),
+                            None => opts.date.map(|d| {
+                                if prev_sod.is_some_and(|p| sod < p - HALF_DAY_S) {
+                                    day_offset += 1;
+                                }
+                                prev_sod = Some(sod);
+                                unix_day(d) + day_offset
+                            }),
+                        };
+                        let Some(day) = day else {
+                            return Err(Error::input(
+                                path,
+                                line_no,
+                                "`TX time` gives only a clock time and the log has no date \
+                                 (no time-stamp prefix): give the log's UTC date (--date YYYY-MM-DD)",
+                            ));
+                        };
+                        pending_tx = Some(PendingTx {
+                            t_s: day as f64 * 86_400.0 + sod,
+                            fallback_ref_s: stamp.or(last_stamp_s),
+                        });
+                    }
+                    None => log.skipped.push(Skipped {
+                        file: file.clone(),
+                        line: line_no,
+                        reason: format!(
+                            "`TX time` line without a readable hh:mm:ss clock (counted as other; \
+                             the next reply gets no transmit time): '{}'",
+                            excerpt(rest, 80)
+                        ),
+                    }),
+                }
+            }
+            LineKind::Stats(stats, problems) => {
+                ledger.other += 1;
+                ledger.stats_lines += 1;
+                for p in problems {
+                    log.skipped.push(Skipped {
+                        file: file.clone(),
+                        line: line_no,
+                        reason: format!("statistics line: {p} (other fields kept)"),
+                    });
+                }
+                match open_reply.and_then(|i| log.ranges.get_mut(i)) {
+                    Some(r) if !collides(&r.stats, &stats) => r.stats = merge(r.stats, stats),
+                    _ => {
+                        // A field seen twice means a new reception.
+                        open_reply = None;
+                        pending_stats = Some(match pending_stats {
+                            Some(p) if !collides(&p, &stats) => merge(p, stats),
+                            _ => stats,
+                        });
+                    }
+                }
+            }
+            LineKind::Tat(v) => {
+                ledger.other += 1;
+                match v {
+                    Some(ms) => log.tat_ms = Some(ms),
+                    None => log.skipped.push(Skipped {
+                        file: file.clone(),
+                        line: line_no,
+                        reason: format!("unreadable turn-around time: '{}'", excerpt(rest, 80)),
+                    }),
+                }
+            }
+            LineKind::LocalAddr(v) => {
+                ledger.other += 1;
+                match v {
+                    Some(a) => log.local_addr = Some(a),
+                    None => log.skipped.push(Skipped {
+                        file: file.clone(),
+                        line: line_no,
+                        reason: format!("unreadable local address: '{}'", excerpt(rest, 80)),
+                    }),
+                }
+            }
+            LineKind::Interrogation(dst) => {
+                ledger.other += 1;
+                pending_stats = None;
+                open_reply = None;
+                last_dst = dst;
+            }
+            LineKind::Blank | LineKind::Other => ledger.other += 1,
+        }
+    }
+    log.ledger = ledger;
+    Ok(log)
+}
+
+/// `a` with the fields it lacks taken from `b`.
+fn merge(a: RxStats, b: RxStats) -> RxStats {
+    RxStats {
+        mpd_ms: a.mpd_ms.or(b.mpd_ms),
+        snr_db: a.snr_db.or(b.snr_db),
+        agc: a.agc.or(b.agc),
+        spd_kn: a.spd_kn.or(b.spd_kn),
+        ccerr: a.ccerr.or(b.ccerr),
+        crc_pass: a.crc_pass.or(b.crc_pass),
+    }
+}
+
+/// Whether `b` sets a field that `a` already has: then `b` is another
+/// reception, not the rest of `a`'s.
+fn collides(a: &RxStats, b: &RxStats) -> bool {
+    (a.mpd_ms.is_some() && b.mpd_ms.is_some())
+        || (a.snr_db.is_some() && b.snr_db.is_some())
+        || (a.agc.is_some() && b.agc.is_some())
+        || (a.spd_kn.is_some() && b.spd_kn.is_some())
+        || (a.ccerr.is_some() && b.ccerr.is_some())
+        || (a.crc_pass.is_some() && b.crc_pass.is_some())
+}
+
+/// The receive-statistics keys.
+const STATS_KEYS: [&str; 6] = ["crc", "mpd", "snr", "agc", "spd", "ccerr"];
+
+/// What the text of a line (prefix removed, trimmed) is.
+fn classify(text: &str, c_mps: f64) -> LineKind {
+    if text.is_empty() {
+        return LineKind::Blank;
+    }
+    let mut c = Scan::new(text);
+    if c.keyword_ci("range") {
+        c.skip_ws();
+        if matches!(c.peek(), Some(b'0'..=b'9' | b'=')) {
+            return LineKind::Range(parse_range(text, c_mps));
+        }
+    }
+    if starts_with_ci(text, "response not received") || starts_with_ci(text, "not received") {
+        return LineKind::Timeout;
+    }
+    let mut c = Scan::new(text);
+    if c.keyword_ci("tx") {
+        c.skip_ws();
+        if c.keyword_ci("time") {
+            return LineKind::TxTime(parse_tx_clock(c));
+        }
+    }
+    if is_stats_line(text) {
+        let (s, problems) = parse_stats(text);
+        return LineKind::Stats(s, problems);
+    }
+    let mut c = Scan::new(text);
+    if c.keyword_ci("@tat") {
+        return LineKind::Tat(setting_value(c).filter(|v| *v >= 0.0).map(|v| v / 10.0));
+    }
+    let mut c = Scan::new(text);
+    if c.keyword_ci("@localaddr") {
+        return LineKind::LocalAddr(
+            setting_value(c)
+                .filter(|v| *v >= 0.0 && v.fract() == 0.0 && *v <= f64::from(u32::MAX))
+                .map(|v| v as u32),
+        );
+    }
+    // An interrogation: `ATR2`, or after a prompt such as `user:1>ATR2`.
+    // Only a short prompt is looked through, so this is bounded per line.
+    let head = text.get(..text.len().min(32)).unwrap_or("");
+    let cmd = match head.find('>') {
+        Some(i) => text.get(i + 1..).unwrap_or(""),
+        None => text,
+    };
+    let mut c = Scan::new(cmd.trim_start());
+    if c.keyword_ci("atr") {
+        if let Some(d) = c.uint() {
+            return LineKind::Interrogation(Some(d));
+        }
+    }
+    LineKind::Other
+}
+
+/// The number after `=` (or `:`) in a setting line such as `@TAT=50`.
+fn setting_value(mut c: Scan) -> Option<f64> {
+    c.skip_ws();
+    c.eat_any(b"=:")?;
+    c.skip_ws();
+    c.number().filter(|v| v.is_finite())
+}
+
+/// The clock of a `TX time` line (cursor after `time`).
+fn parse_tx_clock(mut c: Scan) -> Option<TxClock> {
+    while matches!(c.peek(), Some(b' ' | b'\t' | b':' | b'=')) {
+        c.pos += 1;
+    }
+    let rest = c.rest();
+    if let Some((t, _)) =
+        parse_prefix(rest, PrefixStyle::Iso).or_else(|| parse_prefix(rest, PrefixStyle::Slashed))
+    {
+        return Some(TxClock::Absolute(t));
+    }
+    scan_clock(&mut c).map(TxClock::SecondsOfDay)
+}
+
+/// A statistics line starts with one of the keys followed by `:` or `=`.
+fn is_stats_line(text: &str) -> bool {
+    let mut c = Scan::new(text);
+    STATS_KEYS.iter().any(|k| {
+        let mut d = c;
+        if d.keyword_ci(k) {
+            d.skip_ws();
+            if matches!(d.peek(), Some(b':' | b'=')) {
+                c = d;
+                return true;
+            }
+        }
+        false
+    })
+}
+
+/// The fields of a statistics line, and the problems met reading it.
+fn parse_stats(text: &str) -> (RxStats, Vec<String>) {
+    let mut s = RxStats::default();
+    let mut problems = Vec::new();
+    for token in KeyValues::new(text) {
+        let (key, value) = token;
+        let key = key.to_ascii_lowercase();
+        if !STATS_KEYS.contains(&key.as_str()) {
+            continue;
+        }
+        if key == "crc" {
+            let v = value.to_ascii_lowercase();
+            s.crc_pass = match v.as_str() {
+                "pass" | "ok" | "good" => Some(true),
+                "fail" | "failed" | "bad" | "err" | "error" => Some(false),
+                _ => {
+                    problems.push(format!("unreadable CRC value '{}'", excerpt(value, 20)));
+                    None
+                }
+            };
+            continue;
+        }
+        let mut c = Scan::new(value);
+        let v = c.number().filter(|v| v.is_finite() && c.at_end());
+        if v.is_none() {
+            problems.push(format!(
+                "unreadable {} value '{}'",
+                key.to_ascii_uppercase(),
+                excerpt(value, 20)
+            ));
+        }
+        match key.as_str() {
+            "mpd" => s.mpd_ms = v,
+            "snr" => s.snr_db = v,
+            "agc" => s.agc = v,
+            "spd" => s.spd_kn = v,
+            _ => s.ccerr = v,
+        }
+    }
+    (s, problems)
+}
+
+/// `KEY:VALUE` pairs of a statistics line, blanks allowed around the colon.
+struct KeyValues<'a> {
+    c: Scan<'a>,
+}
+
+impl<'a> KeyValues<'a> {
+    fn new(text: &'a str) -> Self {
+        KeyValues { c: Scan::new(text) }
+    }
+}
+
+impl<'a> Iterator for KeyValues<'a> {
+    type Item = (&'a str, &'a str);
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            self.c.skip_ws();
+            if self.c.at_end() {
+                return None;
+            }
+            let rest = self.c.rest();
+            let key_len = rest.bytes().take_while(|b| b.is_ascii_alphabetic()).count();
+            self.c.pos += key_len;
+            let key = rest.get(..key_len).unwrap_or("");
+            self.c.skip_ws();
+            if key_len == 0 || self.c.eat_any(b":=").is_none() {
+                // Not a pair: skip this token.
+                let r = self.c.rest();
+                let n = r.find([' ', '\t']).unwrap_or(r.len()).max(1);
+                self.c.pos += r.get(..n).map_or(r.len(), |x| x.len());
+                continue;
+            }
+            self.c.skip_ws();
+            let r = self.c.rest();
+            let n = r.find([' ', '\t']).unwrap_or(r.len());
+            let value = r.get(..n).unwrap_or("");
+            self.c.pos += n;
+            return Some((key, value));
+        }
+    }
+}
+
+/// A range reply: ATM-900 (`Range 1 to 2 : 1499.6 m (Round-trip 1999.5 ms)
+/// ...`) or ATM-88x (`Range=1234.5 M`). The reason when it does not parse.
+fn parse_range(text: &str, c_mps: f64) -> std::result::Result<ParsedRange, String> {
+    let mut c = Scan::new(text);
+    c.keyword_ci("range");
+    c.skip_ws();
+    if c.eat(b'=') {
+        // ATM-88x: metres when `M` follows, kilometres otherwise.
+        c.skip_ws();
+        let v = c.number().ok_or("no number after 'Range='")?;
+        c.skip_ws();
+        let metres = matches!(c.peek(), Some(b'm' | b'M'));
+        let range_m = if metres { v } else { v * 1000.0 };
+        check_range(range_m)?;
+        return Ok(ParsedRange {
+            kind: ReplyKind::Atm88x,
+            src_addr: None,
+            dst_addr: None,
+            twtt_s: 2.0 * range_m / c_mps,
+            modem_range_m: range_m,
+        });
+    }
+    let src = c.uint().ok_or("no source address after 'Range'")?;
+    c.skip_ws();
+    if !c.keyword_ci("to") {
+        return Err("expected 'to' after the source address".into());
+    }
+    c.skip_ws();
+    let dst = c.uint().ok_or("no destination address after 'to'")?;
+    c.skip_ws();
+    if !c.eat(b':') {
+        return Err("expected ':' after the destination address".into());
+    }
+    c.skip_ws();
+    let range_m = c.number().ok_or("no range in metres after ':'")?;
+    c.skip_ws();
+    if !c.eat_any(b"mM").is_some() {
+        return Err("expected 'm' after the range".into());
+    }
+    check_range(range_m)?;
+    c.skip_ws();
+    if !c.eat(b'(') {
+        return Err("no '(Round-trip ... ms)' after the range".into());
+    }
+    c.skip_ws();
+    if !c.keyword_ci("round") {
+        return Err("expected 'Round-trip' after '('".into());
+    }
+    c.eat(b'-');
+    c.skip_ws();
+    if !c.keyword_ci("trip") {
+        return Err("expected 'Round-trip' after '('".into());
+    }
+    c.skip_ws();
+    c.eat_any(b":=");
+    c.skip_ws();
+    let rtt_ms = c.number().ok_or("no round-trip time after 'Round-trip'")?;
+    c.skip_ws();
+    if !c.keyword_ci("ms") {
+        return Err("expected 'ms' after the round-trip time".into());
+    }
+    if !(rtt_ms.is_finite() && rtt_ms > 0.0) {
+        return Err(format!("round-trip time {rtt_ms} ms is not positive"));
+    }
+    Ok(ParsedRange {
+        kind: ReplyKind::Atm900,
+        src_addr: Some(src),
+        dst_addr: Some(dst),
+        twtt_s: rtt_ms / 1000.0,
+        modem_range_m: range_m,
+    })
+}
+
+/// A range must be positive, finite and at most [`MAX_RANGE_M`].
+fn check_range(range_m: f64) -> std::result::Result<(), String> {
+    if range_m.is_finite() && range_m > 0.0 && range_m <= MAX_RANGE_M {
+        Ok(())
+    } else {
+        Err(format!("range {range_m} m outside (0, {MAX_RANGE_M}] m"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> ModemLog {
+        parse_log(s.as_bytes(), Path::new("t.log"), &LogOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn atm900_reply() {
+        let log = parse("Range 1 to 2 : 1499.6 m  (Round-trip  1999.5 ms) speed  0.0 m/s\n");
+        assert_eq!(log.ledger.ranges, 1);
+        let r = &log.ranges[0];
+        assert_eq!((r.src_addr, r.dst_addr), (Some(1), Some(2)));
+        assert!((r.twtt_s - 1.9995).abs() < 1e-12);
+        assert_eq!(r.modem_range_m, 1499.6);
+        assert_eq!(log.prefix_style, "none");
+    }
+
+    #[test]
+    fn tolerant_spacing_and_case() {
+        let log = parse("RANGE\t1 TO 2:1499.6M(round trip 1999.5MS)\r\n");
+        assert_eq!(log.ledger.ranges, 1, "{:?}", log.skipped);
+    }
+
+    #[test]
+    fn atm88x_units() {
+        let log = parse("Range=1234.5 M\nRange=1.2345 K\nrange = 1.5\n");
+        assert_eq!(log.ledger.ranges, 3);
+        assert!((log.ranges[0].twtt_s - 2.0 * 1234.5 / 1500.0).abs() < 1e-12);
+        assert!((log.ranges[1].modem_range_m - 1234.5).abs() < 1e-9);
+        assert!((log.ranges[2].modem_range_m - 1500.0).abs() < 1e-9);
+        assert_eq!(log.ranges[0].kind, ReplyKind::Atm88x);
+    }
+
+    #[test]
+    fn malformed_replies_are_listed() {
+        let text = "Range 1 to 2 : garbage\nRange 1 to 2 : -5 m (Round-trip 1 ms)\n\
+                    Range 1 to 2 : 16000 m (Round-trip 1 ms)\nRange 1 to 2 : 1 m (Round-trip 0 ms)\n\
+                    Range=NaN M\nRanger is not a reply\n";
+        let log = parse(text);
+        assert_eq!(log.ledger.malformed, 5);
+        assert_eq!(log.ledger.other, 1);
+        assert_eq!(log.skipped.len(), 5);
+        assert_eq!(log.skipped[0].line, 1);
+        assert!(log.skipped[3].reason.contains("not positive"));
+    }
+
+    #[test]
+    fn empty_file_is_an_error() {
+        let e = parse_log(b"", Path::new("e.log"), &LogOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("empty file"), "{e}");
+        assert!(parse_log(b"\xEF\xBB\xBF", Path::new("e.log"), &LogOptions::default()).is_err());
+    }
+
+    #[test]
+    fn stats_before_and_after() {
+        // Exchange 1: stats between TX and reply. Exchange 2: stats after the
+        // reply. Exchange 3: no TX lines, stats before.
+        let text = "TX time 00:00:01\nCRC:Pass SNR:30.0\nRange 1 to 2 : 1.5 m (Round-trip 2 ms)\n\
+                    TX time 00:00:11\nRange 1 to 2 : 1.5 m (Round-trip 2 ms)\nMPD:01.5 SNR:20\n\
+                    SNR:10 ccerr:3\nRange 1 to 2 : 1.5 m (Round-trip 2 ms)\n";
+        let opts = LogOptions {
+            date: NaiveDate::from_ymd_opt(2016, 3, 14),
+            ..LogOptions::default()
+        };
+        let log = parse_log(text.as_bytes(), Path::new("s"), &opts).unwrap();
+        assert_eq!(log.ranges[0].stats.snr_db, Some(30.0));
+        assert_eq!(log.ranges[0].stats.crc_pass, Some(true));
+        assert_eq!(log.ranges[1].stats.snr_db, Some(20.0));
+        assert_eq!(log.ranges[1].stats.mpd_ms, Some(1.5));
+        // SNR repeats, so `SNR:10 ccerr:3` is the next reception: range 3's.
+        assert_eq!(log.ranges[1].stats.ccerr, None);
+        assert_eq!(log.ranges[2].stats.snr_db, Some(10.0));
+        assert_eq!(log.ranges[2].stats.ccerr, Some(3.0));
+        assert_eq!(log.ledger.stats_lines, 3);
+        assert_eq!(log.ledger.tx_time_lines, 2);
+    }
+
+    #[test]
+    fn tx_time_without_date_is_an_error() {
+        let e = parse_log(
+            b"TX time 18:00:00\nRange 1 to 2 : 1.5 m (Round-trip 2 ms)\n",
+            Path::new("n.log"),
+            &LogOptions::default(),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("n.log:1:"), "{e}");
+    }
+
+    #[test]
+    fn roll_over() {
+        assert_eq!(roll_to(86_399.0 + 86_400.0, 86_401.0), 86_399.0);
+        assert_eq!(roll_to(1.0, 86_399.0), 86_401.0);
+        assert_eq!(roll_to(5.0, 6.0), 5.0);
+    }
+
+    #[test]
+    fn non_utf8_and_huge_line_do_not_panic() {
+        let mut b = b"\xff\xfeRange 1 to 2 : \xff m\n".to_vec();
+        b.extend(std::iter::repeat(b'x').take(1_000_000));
+        let log = parse_log(&b, Path::new("x"), &LogOptions::default()).unwrap();
+        assert_eq!(log.ledger.lines_total, 2);
+        assert_eq!(log.ledger.other, 2);
+    }
+}

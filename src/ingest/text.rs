@@ -1,0 +1,274 @@
+//! Byte-level helpers shared by the ingest parsers: line splitting that
+//! accepts LF and CRLF and a leading UTF-8 byte-order mark, and a small
+//! forward-only cursor over ASCII tokens.
+//!
+//! Everything here is linear in its input and never panics on any bytes: the
+//! cursor only ever advances over ASCII bytes, so every position it hands out
+//! is a UTF-8 character boundary, and slicing goes through `str::get`.
+
+/// The UTF-8 byte-order mark some Windows loggers write first.
+const BOM: &[u8] = b"\xEF\xBB\xBF";
+
+/// `bytes` without a leading UTF-8 byte-order mark.
+pub(crate) fn strip_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(BOM).unwrap_or(bytes)
+}
+
+/// The lines of `body` as `(1-based line number, bytes without line end)`.
+///
+/// A final line without a line end counts; the empty piece after a final
+/// `\n` does not. Trailing `\r` (CRLF files) are removed.
+pub(crate) fn lines(body: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
+    let ends_with_newline = body.last() == Some(&b'\n');
+    let n_pieces = body.split(|&b| b == b'\n').count();
+    let n_lines = if ends_with_newline {
+        n_pieces.saturating_sub(1)
+    } else {
+        n_pieces
+    };
+    body.split(|&b| b == b'\n')
+        .take(n_lines)
+        .enumerate()
+        .map(|(i, l)| {
+            let mut end = l.len();
+            while end > 0 && l.get(end - 1) == Some(&b'\r') {
+                end -= 1;
+            }
+            (i + 1, l.get(..end).unwrap_or(l))
+        })
+}
+
+/// Number of lines [`lines`] yields, without materialising them.
+pub(crate) fn count_lines(body: &[u8]) -> usize {
+    if body.is_empty() {
+        return 0;
+    }
+    let n = body.iter().filter(|&&b| b == b'\n').count();
+    if body.last() == Some(&b'\n') {
+        n
+    } else {
+        n + 1
+    }
+}
+
+/// A short, printable excerpt of a line for error messages and `skipped`
+/// reasons: at most `max` characters, so a 100 MB line never ends up in a
+/// report.
+pub(crate) fn excerpt(line: &str, max: usize) -> String {
+    let mut out: String = line.chars().take(max).collect();
+    if line.chars().nth(max).is_some() {
+        out.push('…');
+    }
+    out
+}
+
+/// Whether `s` starts with `prefix`, ignoring ASCII case.
+pub(crate) fn starts_with_ci(s: &str, prefix: &str) -> bool {
+    s.as_bytes()
+        .get(..prefix.len())
+        .is_some_and(|h| h.eq_ignore_ascii_case(prefix.as_bytes()))
+}
+
+/// A forward-only cursor over the ASCII tokens of a line.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Scan<'a> {
+    s: &'a str,
+    /// Byte offset of the next unread byte (always a char boundary).
+    pub pos: usize,
+}
+
+impl<'a> Scan<'a> {
+    /// A cursor at the start of `s`.
+    pub fn new(s: &'a str) -> Self {
+        Scan { s, pos: 0 }
+    }
+
+    /// The next byte, if any.
+    pub fn peek(&self) -> Option<u8> {
+        self.s.as_bytes().get(self.pos).copied()
+    }
+
+    /// The unread rest of the line.
+    pub fn rest(&self) -> &'a str {
+        self.s.get(self.pos..).unwrap_or("")
+    }
+
+    /// Whether everything has been read.
+    pub fn at_end(&self) -> bool {
+        self.pos >= self.s.len()
+    }
+
+    /// Consume `b` (an ASCII byte) if it is next.
+    pub fn eat(&mut self, b: u8) -> bool {
+        if self.peek() == Some(b) {
+            self.pos += 1;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// Consume one of the ASCII bytes in `set` if it is next.
+    pub fn eat_any(&mut self, set: &[u8]) -> Option<u8> {
+        match self.peek() {
+            Some(b) if set.contains(&b) => {
+                self.pos += 1;
+                Some(b)
+            }
+            _ => None,
+        }
+    }
+
+    /// Skip spaces and tabs; returns how many.
+    pub fn skip_ws(&mut self) -> usize {
+        let start = self.pos;
+        while matches!(self.peek(), Some(b' ' | b'\t')) {
+            self.pos += 1;
+        }
+        self.pos - start
+    }
+
+    /// Consume an ASCII keyword, ignoring case.
+    pub fn keyword_ci(&mut self, kw: &str) -> bool {
+        if starts_with_ci(self.rest(), kw) {
+            self.pos += kw.len();
+            true
+        } else {
+            false
+        }
+    }
+
+    /// Consume between `min` and `max` decimal digits; their value.
+    pub fn digits(&mut self, min: usize, max: usize) -> Option<u64> {
+        let start = self.pos;
+        let mut v: u64 = 0;
+        while self.pos - start < max {
+            match self.peek() {
+                Some(b @ b'0'..=b'9') => {
+                    v = v.checked_mul(10)?.checked_add(u64::from(b - b'0'))?;
+                    self.pos += 1;
+                }
+                _ => break,
+            }
+        }
+        if self.pos - start < min {
+            self.pos = start;
+            None
+        } else {
+            Some(v)
+        }
+    }
+
+    /// Consume a decimal fraction `.ddd` (the dot included); its value in
+    /// [0, 1). Returns 0 and consumes nothing when no dot follows.
+    pub fn fraction(&mut self) -> Option<f64> {
+        if self.peek() != Some(b'.') {
+            return Some(0.0);
+        }
+        let start = self.pos;
+        self.pos += 1;
+        while matches!(self.peek(), Some(b'0'..=b'9')) {
+            self.pos += 1;
+        }
+        if self.pos == start + 1 {
+            // A lone dot is not a fraction; leave it for the caller.
+            self.pos = start;
+            return Some(0.0);
+        }
+        self.s.get(start..self.pos)?.parse::<f64>().ok()
+    }
+
+    /// Consume a decimal number `[+-]digits[.digits][e[+-]digits]`; no
+    /// `nan` or `inf` (a log that prints those is malformed, not infinite).
+    pub fn number(&mut self) -> Option<f64> {
+        let start = self.pos;
+        self.eat_any(b"+-");
+        let int_start = self.pos;
+        while matches!(self.peek(), Some(b'0'..=b'9')) {
+            self.pos += 1;
+        }
+        let mut n_digits = self.pos - int_start;
+        if self.peek() == Some(b'.') {
+            self.pos += 1;
+            let f = self.pos;
+            while matches!(self.peek(), Some(b'0'..=b'9')) {
+                self.pos += 1;
+            }
+            n_digits += self.pos - f;
+        }
+        if n_digits == 0 {
+            self.pos = start;
+            return None;
+        }
+        if matches!(self.peek(), Some(b'e' | b'E')) {
+            let save = self.pos;
+            self.pos += 1;
+            self.eat_any(b"+-");
+            if self.digits(1, 4).is_none() {
+                self.pos = save;
+            }
+        }
+        match self.s.get(start..self.pos).and_then(|t| t.parse().ok()) {
+            Some(v) => Some(v),
+            None => {
+                self.pos = start;
+                None
+            }
+        }
+    }
+
+    /// Consume an unsigned integer address or count.
+    pub fn uint(&mut self) -> Option<u32> {
+        self.digits(1, 9).and_then(|v| u32::try_from(v).ok())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_lf_crlf_and_unterminated_last() {
+        let v: Vec<_> = lines(b"a\r\nb\n\nc").collect();
+        assert_eq!(
+            v,
+            vec![
+                (1, &b"a"[..]),
+                (2, &b"b"[..]),
+                (3, &b""[..]),
+                (4, &b"c"[..])
+            ]
+        );
+        assert_eq!(count_lines(b"a\r\nb\n\nc"), 4);
+        assert_eq!(lines(b"a\n").count(), 1);
+        assert_eq!(count_lines(b"a\n"), 1);
+        assert_eq!(count_lines(b""), 0);
+        assert_eq!(lines(b"\n\n").count(), 2);
+    }
+
+    #[test]
+    fn bom_is_stripped() {
+        assert_eq!(strip_bom(b"\xEF\xBB\xBFx"), b"x");
+        assert_eq!(strip_bom(b"x"), b"x");
+    }
+
+    #[test]
+    fn numbers() {
+        let mut s = Scan::new("+00.0 1e3 -2.5x nan");
+        assert_eq!(s.number(), Some(0.0));
+        s.skip_ws();
+        assert_eq!(s.number(), Some(1000.0));
+        s.skip_ws();
+        assert_eq!(s.number(), Some(-2.5));
+        assert!(s.eat(b'x'));
+        s.skip_ws();
+        assert_eq!(s.number(), None);
+        assert_eq!(s.rest(), "nan");
+    }
+
+    #[test]
+    fn excerpt_is_bounded_and_char_safe() {
+        assert_eq!(excerpt("ééééé", 3), "ééé…");
+        assert_eq!(excerpt("ab", 3), "ab");
+    }
+}

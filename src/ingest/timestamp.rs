@@ -1,0 +1,510 @@
+//! Time-stamps: the logger prefixes of modem logs (FORMATS.md §1) and the
+//! time columns of glider tracks (FORMATS.md §2), to UTC Unix seconds.
+//!
+//! The prefixes are tokenised by hand because the parser must know exactly
+//! where the prefix ends (the rest of the line is the modem's text) and must
+//! accept any run of blanks; the calendar arithmetic is chrono's, so leap
+//! years and month lengths are not re-implemented here.
+//!
+//! ```
+//! use rangefit::ingest::timestamp::{parse_prefix, PrefixStyle};
+//! let (t_s, rest) = parse_prefix("2016-03-14T18:22:10.530Z Range 1 to 2", PrefixStyle::Iso).unwrap();
+//! assert!((t_s - 1_457_979_730.530).abs() < 1e-6);
+//! assert_eq!(rest, "Range 1 to 2");
+//! ```
+
+use super::text::Scan;
+use super::GPS_MINUS_UTC_S;
+use chrono::{NaiveDate, NaiveDateTime};
+use serde::Serialize;
+use std::fmt;
+use std::str::FromStr;
+
+/// Which clock a track's or log's time-stamps are in.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub enum TimeScale {
+    /// Coordinated Universal Time (what loggers and WGMS exports write).
+    #[default]
+    Utc,
+    /// GPS time, ahead of UTC by [`GPS_MINUS_UTC_S`] (18 s since 2017).
+    Gps,
+}
+
+impl TimeScale {
+    /// A time-stamp read in this scale as UTC Unix seconds.
+    pub fn to_utc_s(self, t_s: f64) -> f64 {
+        match self {
+            TimeScale::Utc => t_s,
+            TimeScale::Gps => t_s - GPS_MINUS_UTC_S,
+        }
+    }
+}
+
+impl FromStr for TimeScale {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "utc" => Ok(TimeScale::Utc),
+            "gps" => Ok(TimeScale::Gps),
+            other => Err(format!(
+                "unknown time scale '{other}' (expected utc or gps)"
+            )),
+        }
+    }
+}
+
+/// The logger time-stamp prefix styles of FORMATS.md §1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PrefixStyle {
+    /// `2016-03-14T18:22:10.530Z` (or a space for `T`, no `Z`, an offset).
+    Iso,
+    /// `2016/03/14 18:22:10.530`.
+    Slashed,
+    /// `1457979730.530` followed by a blank or a comma.
+    Unix,
+    /// Wave Glider SV2 payload: `week,sow,unix,YYYY/MM/DD hh:mm:ss.fff`.
+    Sv2,
+    /// No prefix: the console text alone.
+    None,
+}
+
+impl PrefixStyle {
+    /// The name used in `ModemLog::prefix_style` and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PrefixStyle::Iso => "iso",
+            PrefixStyle::Slashed => "slashed",
+            PrefixStyle::Unix => "unix",
+            PrefixStyle::Sv2 => "sv2",
+            PrefixStyle::None => "none",
+        }
+    }
+}
+
+impl fmt::Display for PrefixStyle {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for PrefixStyle {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "iso" | "iso8601" => Ok(PrefixStyle::Iso),
+            "slashed" => Ok(PrefixStyle::Slashed),
+            "unix" => Ok(PrefixStyle::Unix),
+            "sv2" => Ok(PrefixStyle::Sv2),
+            "none" => Ok(PrefixStyle::None),
+            other => Err(format!(
+                "unknown log prefix style '{other}' (expected iso, slashed, unix, sv2 or none)"
+            )),
+        }
+    }
+}
+
+/// Unix seconds of a calendar date and time of day (UTC), via chrono.
+fn unix_s(y: u64, mo: u64, d: u64, h: u64, mi: u64, s: u64, frac: f64) -> Option<f64> {
+    let date = NaiveDate::from_ymd_opt(
+        i32::try_from(y).ok()?,
+        u32::try_from(mo).ok()?,
+        u32::try_from(d).ok()?,
+    )?;
+    // Seconds 0-60: a leap second (60) is the next minute's 0, which is what
+    // a Unix clock shows for it.
+    if s > 60 {
+        return None;
+    }
+    let dt: NaiveDateTime = date.and_hms_opt(u32::try_from(h).ok()?, u32::try_from(mi).ok()?, 0)?;
+    Some(dt.and_utc().timestamp() as f64 + s as f64 + frac)
+}
+
+/// Days since 1970-01-01 of a date (for combining with a modem clock).
+pub fn unix_day(date: NaiveDate) -> i64 {
+    date.and_hms_opt(0, 0, 0)
+        .map(|dt| dt.and_utc().timestamp().div_euclid(86_400))
+        .unwrap_or(0)
+}
+
+/// `t_s` moved by whole days to within half a day of `reference_s`: a
+/// clock reading that carries only the time of day, dated with a nearby
+/// date, lands on the right side of midnight.
+pub fn roll_to(t_s: f64, reference_s: f64) -> f64 {
+    const HALF_DAY_S: f64 = 43_200.0;
+    let d = t_s - reference_s;
+    if d > HALF_DAY_S {
+        t_s - 86_400.0 * ((d + HALF_DAY_S) / 86_400.0).floor()
+    } else if d < -HALF_DAY_S {
+        t_s + 86_400.0 * ((-d + HALF_DAY_S) / 86_400.0).floor()
+    } else {
+        t_s
+    }
+}
+
+/// `hh:mm:ss[.fff]` at the cursor: seconds of the day.
+pub(crate) fn scan_clock(c: &mut Scan) -> Option<f64> {
+    let save = c.pos;
+    let r = (|| {
+        let h = c.digits(1, 2)?;
+        if !c.eat(b':') {
+            return None;
+        }
+        let mi = c.digits(2, 2)?;
+        if !c.eat(b':') {
+            return None;
+        }
+        let s = c.digits(2, 2)?;
+        let f = c.fraction()?;
+        if h > 23 || mi > 59 || s > 60 {
+            return None;
+        }
+        Some((h * 3600 + mi * 60 + s) as f64 + f)
+    })();
+    if r.is_none() {
+        c.pos = save;
+    }
+    r
+}
+
+/// Parse `Y sep M sep D` then the date-time separator then the clock.
+fn scan_date_time(c: &mut Scan, sep: u8, allow_t: bool, zone: bool) -> Option<f64> {
+    let save = c.pos;
+    let r = (|| {
+        let y = c.digits(4, 4)?;
+        if !c.eat(sep) {
+            return None;
+        }
+        let mo = c.digits(1, 2)?;
+        if !c.eat(sep) {
+            return None;
+        }
+        let d = c.digits(1, 2)?;
+        let t = allow_t && c.eat_any(b"Tt").is_some();
+        if !t && c.skip_ws() == 0 {
+            return None;
+        }
+        let h = c.digits(1, 2)?;
+        if !c.eat(b':') {
+            return None;
+        }
+        let mi = c.digits(2, 2)?;
+        if !c.eat(b':') {
+            return None;
+        }
+        let s = c.digits(2, 2)?;
+        let f = c.fraction()?;
+        let mut t_s = unix_s(y, mo, d, h, mi, s, f)?;
+        if zone {
+            t_s -= scan_zone(c)?;
+        }
+        Some(t_s)
+    })();
+    if r.is_none() {
+        c.pos = save;
+    }
+    r
+}
+
+/// An ISO 8601 zone designator (`Z`, `+hh:mm`, `+hhmm`, `+hh`, or none):
+/// its offset from UTC in seconds.
+fn scan_zone(c: &mut Scan) -> Option<f64> {
+    if c.eat_any(b"Zz").is_some() {
+        return Some(0.0);
+    }
+    let save = c.pos;
+    let sign = match c.eat_any(b"+-") {
+        Some(b'+') => 1.0,
+        Some(_) => -1.0,
+        None => return Some(0.0),
+    };
+    let Some(h) = c.digits(2, 2) else {
+        // A '-' that is not an offset (e.g. "...:10 -x"): not ours.
+        c.pos = save;
+        return Some(0.0);
+    };
+    c.eat(b':');
+    let m = c.digits(2, 2).unwrap_or(0);
+    if h > 23 || m > 59 {
+        return None;
+    }
+    Some(sign * (h * 3600 + m * 60) as f64)
+}
+
+/// Unix seconds `ddddddddd[d][.fff]` (9-10 integer digits, i.e. 2001-2286:
+/// shorter numbers are far more likely to be something else).
+fn scan_unix(c: &mut Scan) -> Option<f64> {
+    let save = c.pos;
+    let r = (|| {
+        let i = c.digits(9, 10)?;
+        if matches!(c.peek(), Some(b'0'..=b'9')) {
+            return None;
+        }
+        let f = c.fraction()?;
+        Some(i as f64 + f)
+    })();
+    if r.is_none() {
+        c.pos = save;
+    }
+    r
+}
+
+/// After a prefix: it must end here (blank, comma, `]` or end of line);
+/// the rest of the line, with the separator removed.
+fn finish_prefix<'a>(c: &mut Scan<'a>, bracketed: bool) -> Option<&'a str> {
+    if bracketed && !c.eat(b']') {
+        return None;
+    }
+    let at_boundary = c.at_end() || matches!(c.peek(), Some(b' ' | b'\t' | b',' | b';'));
+    if !at_boundary {
+        return None;
+    }
+    c.skip_ws();
+    if c.eat_any(b",;").is_some() {
+        c.skip_ws();
+    }
+    Some(c.rest())
+}
+
+/// Split a logger prefix of the given style off a line: the time-stamp as
+/// UTC Unix seconds and the rest of the line. `None` when the line does not
+/// start with such a prefix (and always for [`PrefixStyle::None`]).
+///
+/// A prefix may be wrapped in square brackets (`[2016-03-14 18:22:10]`).
+pub fn parse_prefix(line: &str, style: PrefixStyle) -> Option<(f64, &str)> {
+    let mut c = Scan::new(line);
+    c.skip_ws();
+    let bracketed = c.eat(b'[');
+    let t_s = match style {
+        PrefixStyle::Iso => scan_date_time(&mut c, b'-', true, true)?,
+        PrefixStyle::Slashed => scan_date_time(&mut c, b'/', false, false)?,
+        PrefixStyle::Unix => scan_unix(&mut c)?,
+        PrefixStyle::Sv2 => scan_sv2(&mut c)?,
+        PrefixStyle::None => return None,
+    };
+    let rest = finish_prefix(&mut c, bracketed)?;
+    Some((t_s, rest))
+}
+
+/// `week,sow,unix,YYYY/MM/DD hh:mm:ss.fff`. The UTC date-time is used
+/// because it carries the milliseconds; when it is missing the Unix field is.
+fn scan_sv2(c: &mut Scan) -> Option<f64> {
+    let save = c.pos;
+    let r = (|| {
+        c.digits(1, 5)?; // GPS week
+        c.skip_ws();
+        if !c.eat(b',') {
+            return None;
+        }
+        c.skip_ws();
+        c.number()?; // seconds of week
+        c.skip_ws();
+        if !c.eat(b',') {
+            return None;
+        }
+        c.skip_ws();
+        let unix = scan_unix(c)?;
+        c.skip_ws();
+        if !c.eat(b',') {
+            return None;
+        }
+        c.skip_ws();
+        Some(scan_date_time(c, b'/', false, false).unwrap_or(unix))
+    })();
+    if r.is_none() {
+        c.pos = save;
+    }
+    r
+}
+
+/// Split off whichever prefix style the line carries, trying the most
+/// specific first.
+pub fn parse_any_prefix(line: &str) -> Option<(PrefixStyle, f64, &str)> {
+    [
+        PrefixStyle::Sv2,
+        PrefixStyle::Iso,
+        PrefixStyle::Slashed,
+        PrefixStyle::Unix,
+    ]
+    .into_iter()
+    .find_map(|s| parse_prefix(line, s).map(|(t, r)| (s, t, r)))
+}
+
+/// The prefix style of a log from its first lines: the style that most
+/// non-blank lines carry, or [`PrefixStyle::None`] when no line has one.
+pub fn detect_prefix_style<'a>(lines: impl IntoIterator<Item = &'a str>) -> PrefixStyle {
+    let mut counts = [0usize; 4];
+    let styles = [
+        PrefixStyle::Sv2,
+        PrefixStyle::Iso,
+        PrefixStyle::Slashed,
+        PrefixStyle::Unix,
+    ];
+    for line in lines {
+        if let Some((s, _, _)) = parse_any_prefix(line) {
+            if let Some(i) = styles.iter().position(|x| *x == s) {
+                counts[i] += 1;
+            }
+        }
+    }
+    let mut best = PrefixStyle::None;
+    let mut best_n = 0;
+    for (s, n) in styles.iter().zip(counts) {
+        if n > best_n {
+            best = *s;
+            best_n = n;
+        }
+    }
+    best
+}
+
+/// A whole field that is an ISO 8601 date-time (`T` or blank separator,
+/// optional fraction, optional `Z` or offset): UTC Unix seconds.
+pub fn parse_iso8601(s: &str) -> Option<f64> {
+    let mut c = Scan::new(s.trim());
+    let t = scan_date_time(&mut c, b'-', true, true)?;
+    c.at_end().then_some(t)
+}
+
+/// A whole field `%m/%d/%Y %H:%M:%S` (WGMS display exports; one- or
+/// two-digit month and day, optional fraction of a second): UTC Unix seconds.
+pub fn parse_us_date_time(s: &str) -> Option<f64> {
+    let mut c = Scan::new(s.trim());
+    let mo = c.digits(1, 2)?;
+    if !c.eat(b'/') {
+        return None;
+    }
+    let d = c.digits(1, 2)?;
+    if !c.eat(b'/') {
+        return None;
+    }
+    let y = c.digits(4, 4)?;
+    if c.skip_ws() == 0 {
+        return None;
+    }
+    let sod = scan_clock(&mut c)?;
+    if !c.at_end() {
+        return None;
+    }
+    Some(unix_s(y, mo, d, 0, 0, 0, 0.0)? + sod)
+}
+
+/// A whole field of plain Unix seconds (any number of digits, optional
+/// fraction; non-negative).
+pub fn parse_unix_seconds(s: &str) -> Option<f64> {
+    let mut c = Scan::new(s.trim());
+    let v = c.number()?;
+    (c.at_end() && v.is_finite() && v >= 0.0).then_some(v)
+}
+
+/// A track time field in any of the known forms: ISO 8601,
+/// `%m/%d/%Y %H:%M:%S`, `YYYY/MM/DD hh:mm:ss`, or Unix seconds. The result
+/// is in the scale the file uses; apply [`TimeScale::to_utc_s`].
+pub fn parse_track_time(s: &str) -> Option<f64> {
+    let s = s.trim();
+    parse_iso8601(s)
+        .or_else(|| parse_us_date_time(s))
+        .or_else(|| {
+            let mut c = Scan::new(s);
+            let t = scan_date_time(&mut c, b'/', false, false)?;
+            c.at_end().then_some(t)
+        })
+        .or_else(|| parse_unix_seconds(s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // 2016-03-14T18:22:10Z = 1457979730 (Python: datetime(2016,3,14,18,22,10,
+    // tzinfo=timezone.utc).timestamp()).
+    const T0: f64 = 1_457_979_730.0;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-6
+    }
+
+    #[test]
+    fn iso_variants() {
+        for l in [
+            "2016-03-14T18:22:10.530Z Range",
+            "2016-03-14 18:22:10.530 Range",
+            "2016-03-14T18:22:10.530  \tRange",
+            "[2016-03-14T18:22:10.530Z] Range",
+            "2016-03-14T19:22:10.530+01:00 Range",
+            "2016-03-14t18:22:10.530z,Range",
+        ] {
+            let (t, rest) = parse_prefix(l, PrefixStyle::Iso).unwrap_or_else(|| panic!("{l}"));
+            assert!(close(t, T0 + 0.53), "{l}: {t}");
+            assert_eq!(rest, "Range", "{l}");
+        }
+        let (t, _) = parse_prefix("2016-03-14T18:22:10 x", PrefixStyle::Iso).unwrap();
+        assert!(close(t, T0));
+    }
+
+    #[test]
+    fn other_styles() {
+        let (t, r) = parse_prefix("2016/03/14 18:22:10.530 Range", PrefixStyle::Slashed).unwrap();
+        assert!(close(t, T0 + 0.53));
+        assert_eq!(r, "Range");
+        let (t, r) = parse_prefix("1457979730.530,Range ...", PrefixStyle::Unix).unwrap();
+        assert!(close(t, T0 + 0.53));
+        assert_eq!(r, "Range ...");
+        let (t, r) = parse_prefix("1457979730 Range", PrefixStyle::Unix).unwrap();
+        assert!(close(t, T0));
+        assert_eq!(r, "Range");
+        let (t, r) = parse_prefix(
+            "1888,152547,1457979730,2016/03/14 18:22:10.530 Range",
+            PrefixStyle::Sv2,
+        )
+        .unwrap();
+        assert!(close(t, T0 + 0.53));
+        assert_eq!(r, "Range");
+    }
+
+    #[test]
+    fn rejects_non_prefixes() {
+        assert!(parse_prefix("Range 1 to 2", PrefixStyle::Iso).is_none());
+        assert!(parse_prefix("12345 Range", PrefixStyle::Unix).is_none());
+        assert!(parse_prefix("1457979730x Range", PrefixStyle::Unix).is_none());
+        assert!(parse_prefix("2016-02-30T00:00:00Z x", PrefixStyle::Iso).is_none());
+        assert!(parse_prefix("2016-03-14T25:00:00Z x", PrefixStyle::Iso).is_none());
+        assert!(parse_prefix("anything", PrefixStyle::None).is_none());
+    }
+
+    #[test]
+    fn detection() {
+        let lines = ["", "1888,152547,1457979730,2016/03/14 18:22:10.530 OK"];
+        assert_eq!(detect_prefix_style(lines), PrefixStyle::Sv2);
+        assert_eq!(
+            detect_prefix_style(["Range 1 to 2", "OK"]),
+            PrefixStyle::None
+        );
+        assert_eq!(
+            detect_prefix_style(["1457979730.5 OK", "1457979731.5 x"]),
+            PrefixStyle::Unix
+        );
+    }
+
+    #[test]
+    fn track_times() {
+        assert!(close(parse_track_time("03/14/2016 18:22:10").unwrap(), T0));
+        assert!(close(parse_track_time("3/14/2016 18:22:10").unwrap(), T0));
+        assert!(close(parse_track_time("2016-03-14T18:22:10Z").unwrap(), T0));
+        assert!(close(
+            parse_track_time(" 1457979730.25 ").unwrap(),
+            T0 + 0.25
+        ));
+        assert!(parse_track_time("yesterday").is_none());
+        assert!(parse_track_time("13/14/2016 18:22:10").is_none());
+        assert!(close(TimeScale::Gps.to_utc_s(T0 + 18.0), T0));
+    }
+
+    #[test]
+    fn leap_year_day() {
+        // 2016-02-29T00:00:00Z = 1456704000.
+        assert!(close(
+            parse_iso8601("2016-02-29T00:00:00Z").unwrap(),
+            1_456_704_000.0
+        ));
+    }
+}
