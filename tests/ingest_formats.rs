@@ -167,7 +167,10 @@ fn no_prefix_log_with_date_and_midnight() {
     // Without --date the TX clock cannot be dated: a clear error.
     let e = read_log(&data("ingest_log_none.log"), &LogOptions::default()).unwrap_err();
     let m = e.to_string();
-    assert!(m.contains("ingest_log_none.log:4:") && m.contains("--date"), "{m}");
+    assert!(
+        m.contains("ingest_log_none.log:4:") && m.contains("--date"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -255,8 +258,12 @@ fn wgms_display_export() {
         .iter()
         .map(|s| (s.line, s.reason.as_str()))
         .collect();
-    assert!(reasons.iter().any(|(l, r)| *l == 5 && r.contains("duplicate")));
-    assert!(reasons.iter().any(|(l, r)| *l == 6 && r.contains("latitude")));
+    assert!(reasons
+        .iter()
+        .any(|(l, r)| *l == 5 && r.contains("duplicate")));
+    assert!(reasons
+        .iter()
+        .any(|(l, r)| *l == 6 && r.contains("latitude")));
     assert!(reasons.iter().any(|(l, r)| *l == 7 && r.contains("time")));
 }
 
@@ -319,7 +326,11 @@ fn nmea_with_bad_checksum_midnight_and_duplicates() {
     // 13 lines: 5 GGA fixes of which one duplicate time, one bad checksum,
     // one GGA without fix; RMC, 2 HDT, GSV, ZDA and a blank line are other.
     assert_eq!(tledger(&t), [13, 4, 2, 1, 6]);
-    for (f, key) in t.fixes.iter().zip(["nmea_t1", "nmea_t2", "nmea_t3", "nmea_t4"]) {
+    for (f, key) in t
+        .fixes
+        .iter()
+        .zip(["nmea_t1", "nmea_t2", "nmea_t3", "nmea_t4"])
+    {
         assert_time(Some(f.t_s), key);
         assert!((f.lat_deg - reference("nmea_lat1")).abs() < 1e-12);
         assert!((f.lon_deg - reference("nmea_lon1")).abs() < 1e-12);
@@ -387,7 +398,10 @@ fn real_gnssa_ping_table() {
     assert_eq!(t.ledger.other, 3);
     assert!(t.skipped.is_empty());
     let o = t.table.frame.origin;
-    assert_eq!((o.lat_deg, o.lon_deg, o.height_m), (32.8668445, -117.2701205, -88.738));
+    assert_eq!(
+        (o.lat_deg, o.lon_deg, o.height_m),
+        (32.8668445, -117.2701205, -88.738)
+    );
     // First row: 49231669.0 55.7853 115.8632 53.3079 0.0168 0.0150 0.0177
     // 49231669.3857999 55.8253 115.8985 53.2556 0.0168 0.0150 0.0177 0.1858
     let p0 = &t.table.pings[0];

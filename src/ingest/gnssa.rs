@@ -15,7 +15,7 @@
 //! a modem log (`ranges` = pings read, `malformed` = bad rows, `other` =
 //! comments and blank lines, `timeouts` = 0), and the bad rows' reasons.
 
-use super::text::{count_lines, excerpt, lines, strip_bom, Scan};
+use super::text::{count_lines, excerpt, head, lines, strip_bom, Scan, MAX_LINE_BYTES};
 use super::{LogLedger, Skipped};
 use crate::align::{Ping, PingTable};
 use crate::error::{Error, Result};
@@ -89,8 +89,19 @@ pub fn parse_ping_table(bytes: &[u8], path: &Path) -> Result<PingTableFile> {
     let t_epoch = epoch_2020_unix_s();
     for (line_no, raw) in lines(body) {
         ledger.lines_total += 1;
-        let text = String::from_utf8_lossy(raw);
+        let (raw_head, overlong) = head(raw);
+        let text = String::from_utf8_lossy(raw_head);
         let t = text.trim();
+        if overlong && !t.starts_with('#') {
+            data_rows += 1;
+            ledger.malformed += 1;
+            skipped.push(Skipped {
+                file: file.clone(),
+                line: line_no,
+                reason: format!("line of {} bytes, longer than {MAX_LINE_BYTES}", raw.len()),
+            });
+            continue;
+        }
         if t.is_empty() {
             ledger.other += 1;
             continue;

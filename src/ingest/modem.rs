@@ -31,7 +31,7 @@
 //! logger clocks). In logs without prefixes, a modem clock that goes back by
 //! more than 12 h between `TX time` lines advances the date by one day.
 
-use super::text::{excerpt, lines, starts_with_ci, strip_bom, Scan};
+use super::text::{excerpt, head, lines, starts_with_ci, strip_bom, Scan, MAX_LINE_BYTES};
 use super::timestamp::{
     detect_prefix_style, parse_prefix, roll_to, scan_clock, unix_day, PrefixStyle,
 };
@@ -171,7 +171,8 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
 
     for (line_no, raw) in lines(body) {
         ledger.lines_total += 1;
-        let text_cow = String::from_utf8_lossy(raw);
+        let (raw_head, overlong) = head(raw);
+        let text_cow = String::from_utf8_lossy(raw_head);
         let text: &str = &text_cow;
         let (stamp, rest) = match parse_prefix(text, style) {
             Some((t, r)) => (Some(t), r),
@@ -181,7 +182,23 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
             last_stamp_s = stamp;
         }
         let rest = rest.trim_matches(|c| c == ' ' || c == '\t');
-        match classify(rest, c_mps) {
+        let mut kind = classify(rest, c_mps);
+        if overlong {
+            let note = format!(
+                "line of {} bytes, longer than {MAX_LINE_BYTES}: only its start was read",
+                raw.len()
+            );
+            if matches!(kind, LineKind::Range(_)) {
+                kind = LineKind::Range(Err(note));
+            } else {
+                log.skipped.push(Skipped {
+                    file: file.clone(),
+                    line: line_no,
+                    reason: note,
+                });
+            }
+        }
+        match kind {
             LineKind::Range(Ok(p)) => {
                 ledger.ranges += 1;
                 let tx_time_s = pending_tx
@@ -716,5 +733,14 @@ mod tests {
         let log = parse_log(&b, Path::new("x"), &LogOptions::default()).unwrap();
         assert_eq!(log.ledger.lines_total, 2);
         assert_eq!(log.ledger.other, 2);
+        assert!(log.skipped[0].reason.contains("only its start"));
+        // A reply-like line longer than MAX_LINE_BYTES is malformed even if
+        // its start would parse.
+        let mut b = b"Range 1 to 2 : 1499.6 m (Round-trip 1999.5 ms) ".to_vec();
+        b.extend(std::iter::repeat(b' ').take(MAX_LINE_BYTES));
+        b.extend(b"x\nRange 1 to 2 : 1499.6 m (Round-trip 1999.5 ms)");
+        let log = parse_log(&b, Path::new("x"), &LogOptions::default()).unwrap();
+        assert_eq!((log.ledger.malformed, log.ledger.ranges), (1, 1));
+        assert_eq!(log.ranges[0].line, 2);
     }
 }

@@ -20,7 +20,7 @@
 //!
 //! Lines may carry a logger prefix before the `$`; it is ignored.
 
-use super::text::{excerpt, lines, Scan};
+use super::text::{excerpt, head, lines, Scan, MAX_LINE_BYTES};
 use super::timestamp::{roll_to, unix_day, TimeScale};
 use super::{Fix, Skipped, Track, TrackLedger};
 use crate::error::Result;
@@ -248,7 +248,13 @@ pub(crate) fn parse_nmea(body: &[u8], path: &Path, scale: TimeScale) -> Result<T
     };
     for (line_no, raw) in lines(body) {
         ledger.rows_total += 1;
-        let text = String::from_utf8_lossy(raw);
+        let (raw_head, overlong) = head(raw);
+        if overlong {
+            let reason = format!("line of {} bytes, longer than {MAX_LINE_BYTES}", raw.len());
+            malformed(&mut skipped, &mut ledger, line_no, reason);
+            continue;
+        }
+        let text = String::from_utf8_lossy(raw_head);
         let Some(s) = sentence_start(&text) else {
             ledger.other += 1;
             continue;

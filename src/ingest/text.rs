@@ -38,6 +38,20 @@ pub(crate) fn lines(body: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
         })
 }
 
+/// Longest line the parsers read, bytes. Real modem, track and table lines
+/// are under 1 KiB; a longer one is garbage (a binary dump, a missing line
+/// end), and reading only its head keeps memory and time bounded whatever
+/// the file holds (a 100 MB line costs a scan for its end, nothing more).
+pub(crate) const MAX_LINE_BYTES: usize = 64 * 1024;
+
+/// The part of a line the parsers read, and whether it was cut.
+pub(crate) fn head(raw: &[u8]) -> (&[u8], bool) {
+    match raw.get(..MAX_LINE_BYTES) {
+        Some(h) if raw.len() > MAX_LINE_BYTES => (h, true),
+        _ => (raw, false),
+    }
+}
+
 /// Number of lines [`lines`] yields, without materialising them.
 pub(crate) fn count_lines(body: &[u8]) -> usize {
     if body.is_empty() {

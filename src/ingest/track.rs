@@ -17,7 +17,7 @@
 //! current's drift and is not used).
 
 use super::nmea;
-use super::text::{excerpt, lines, strip_bom};
+use super::text::{excerpt, head, lines, strip_bom, MAX_LINE_BYTES};
 use super::timestamp::{parse_track_time, TimeScale};
 use super::{Fix, Skipped, Track, TrackLedger};
 use crate::error::{Error, Result};
@@ -381,7 +381,7 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
     let (header_line, header) = loop {
         match it.next() {
             Some((n, raw)) => {
-                let h = String::from_utf8_lossy(raw).into_owned();
+                let h = String::from_utf8_lossy(head(raw).0).into_owned();
                 if h.trim().is_empty() {
                     ledger.rows_total += 1;
                     ledger.other += 1;
@@ -434,12 +434,22 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
     let mut data_rows = 0usize;
     for (line_no, raw) in it {
         ledger.rows_total += 1;
-        let text = String::from_utf8_lossy(raw);
-        if text.trim().is_empty() {
+        let (raw_head, overlong) = head(raw);
+        let text = String::from_utf8_lossy(raw_head);
+        if text.trim().is_empty() && !overlong {
             ledger.other += 1;
             continue;
         }
         data_rows += 1;
+        if overlong {
+            ledger.malformed += 1;
+            skipped.push(Skipped {
+                file: file.clone(),
+                line: line_no,
+                reason: format!("line of {} bytes, longer than {MAX_LINE_BYTES}", raw.len()),
+            });
+            continue;
+        }
         let fields = split_csv(&text, delim);
         match row_fix(&fields, &cols, line_no, opts.time_scale) {
             Ok((fix, notes)) => {
