@@ -583,7 +583,7 @@ fn parse_range(text: &str, c_mps: f64) -> std::result::Result<ParsedRange, Strin
     c.skip_ws();
     let range_m = c.number().ok_or("no range in metres after ':'")?;
     c.skip_ws();
-    if !c.eat_any(b"mM").is_some() {
+    if c.eat_any(b"mM").is_none() {
         return Err("expected 'm' after the range".into());
     }
     check_range(range_m)?;
@@ -729,7 +729,7 @@ mod tests {
     #[test]
     fn non_utf8_and_huge_line_do_not_panic() {
         let mut b = b"\xff\xfeRange 1 to 2 : \xff m\n".to_vec();
-        b.extend(std::iter::repeat(b'x').take(1_000_000));
+        b.extend(std::iter::repeat_n(b'x', 1_000_000));
         let log = parse_log(&b, Path::new("x"), &LogOptions::default()).unwrap();
         assert_eq!(log.ledger.lines_total, 2);
         assert_eq!(log.ledger.other, 2);
@@ -737,7 +737,7 @@ mod tests {
         // A reply-like line longer than MAX_LINE_BYTES is malformed even if
         // its start would parse.
         let mut b = b"Range 1 to 2 : 1499.6 m (Round-trip 1999.5 ms) ".to_vec();
-        b.extend(std::iter::repeat(b' ').take(MAX_LINE_BYTES));
+        b.extend(std::iter::repeat_n(b' ', MAX_LINE_BYTES));
         b.extend(b"x\nRange 1 to 2 : 1499.6 m (Round-trip 1999.5 ms)");
         let log = parse_log(&b, Path::new("x"), &LogOptions::default()).unwrap();
         assert_eq!((log.ledger.malformed, log.ledger.ranges), (1, 1));
