@@ -9,7 +9,7 @@
 use crate::align::{self, AlignOptions, PingTable};
 use crate::error::{Error, Result};
 use crate::geodesy::Geodetic;
-use crate::ingest::{self, LogLedger, ModemLog, Skipped, Track, TrackLedger};
+use crate::ingest::{self, LogLedger, ModemLog, Skipped, Track};
 use crate::model::{self, Budget, Params};
 use crate::solve::{self, RejectScale, Solution, SolveOptions};
 use crate::stats::{self, Descriptive, Normality};
@@ -151,8 +151,8 @@ pub enum Inputs {
     PingTable {
         /// Path of the table.
         path: PathBuf,
-        /// Line accounting of the table.
-        ledger: TrackLedger,
+        /// Line accounting of the table (ranges = pings, other = comments).
+        ledger: LogLedger,
         /// Rows skipped.
         skipped: Vec<Skipped>,
     },
@@ -222,11 +222,11 @@ impl Analysis {
             .collect()
     }
 
-    /// The modem-log ledger, when the input was a log.
-    pub fn log_ledger(&self) -> Option<&LogLedger> {
+    /// The line ledger of the mission log or ping table.
+    pub fn log_ledger(&self) -> &LogLedger {
         match &self.inputs {
-            Inputs::LogAndTrack { log, .. } => Some(&log.ledger),
-            Inputs::PingTable { .. } => None,
+            Inputs::LogAndTrack { log, .. } => &log.ledger,
+            Inputs::PingTable { ledger, .. } => ledger,
         }
     }
 }
@@ -246,14 +246,14 @@ pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Input
                 cfg.log.display()
             ));
         }
-        let (table, ledger, skipped) = ingest::gnssa::parse_ping_table(&bytes, &cfg.log)?;
+        let file = ingest::gnssa::parse_ping_table(&bytes, &cfg.log)?;
         return Ok((
             Inputs::PingTable {
                 path: cfg.log.clone(),
-                ledger,
-                skipped,
+                ledger: file.ledger,
+                skipped: file.skipped,
             },
-            table,
+            file.table,
         ));
     }
     let track_path = cfg.track.as_ref().ok_or_else(|| {

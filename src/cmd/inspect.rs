@@ -101,8 +101,8 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
             let _ = writeln!(s, "table    {} (aligned GNSS-A ping table)", path.display());
             let _ = writeln!(
                 s,
-                "         {} rows = {} pings + {} malformed + {} duplicates; {} comment lines",
-                ledger.rows_total, ledger.fixes, ledger.malformed, ledger.duplicates, ledger.other
+                "         {} lines = {} pings + {} malformed + {} other (comments, blank)",
+                ledger.lines_total, ledger.ranges, ledger.malformed, ledger.other
             );
             skipped.clone()
         }

@@ -232,37 +232,25 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
     } else {
         [sig[0], sig[sig.len() / 2], sig[sig.len() - 1]]
     };
-    let ledger = match &a.inputs {
-        Inputs::LogAndTrack { log, track } => {
-            let mut sk = log.skipped.clone();
-            sk.extend(track.skipped.iter().cloned());
-            LedgerJson {
-                    lines_total: log.ledger.lines_total,
-                    ranges: log.ledger.ranges,
-                    timeouts: log.ledger.timeouts,
-                    malformed: log.ledger.malformed,
-                    other: log.ledger.other,
-                    tx_time_lines: log.ledger.tx_time_lines,
-                    stats_lines: log.ledger.stats_lines,
-                pings_outside_track: a.table.pings_outside_track,
-                skipped: sk,
-                track: Some(track.ledger.clone()),
-            }
-        }
-        Inputs::PingTable {
-            ledger, skipped, ..
-        } => LedgerJson {
-            lines_total: ledger.rows_total + ledger.other,
-            ranges: ledger.fixes,
-            timeouts: 0,
-            malformed: ledger.malformed,
-            other: ledger.other + ledger.duplicates,
-            tx_time_lines: 0,
-            stats_lines: 0,
-            pings_outside_track: a.table.pings_outside_track,
-            skipped: skipped.clone(),
-            track: None,
-        },
+    let l = a.log_ledger();
+    let (skipped, track) = match &a.inputs {
+        Inputs::LogAndTrack { log, track } => (
+            log.skipped.iter().chain(&track.skipped).cloned().collect(),
+            Some(track.ledger.clone()),
+        ),
+        Inputs::PingTable { skipped, .. } => (skipped.clone(), None),
+    };
+    let ledger = LedgerJson {
+        lines_total: l.lines_total,
+        ranges: l.ranges,
+        timeouts: l.timeouts,
+        malformed: l.malformed,
+        other: l.other,
+        tx_time_lines: l.tx_time_lines,
+        stats_lines: l.stats_lines,
+        pings_outside_track: a.table.pings_outside_track,
+        skipped,
+        track,
     };
     let nan = f64::NAN;
     ResultJson {

@@ -255,12 +255,11 @@ pub fn report_md(a: &Analysis) -> String {
         Inputs::PingTable { path, ledger, .. } => {
             let _ = writeln!(
                 m,
-                "Aligned ping table `{}`: {} rows = {} pings + {} malformed + {} duplicates; {} comment lines.\n",
+                "Aligned ping table `{}`: {} lines = {} pings + {} malformed + {} other (comments, blank).\n",
                 path.display(),
-                ledger.rows_total,
-                ledger.fixes,
+                ledger.lines_total,
+                ledger.ranges,
                 ledger.malformed,
-                ledger.duplicates,
                 ledger.other
             );
         }
