@@ -28,7 +28,7 @@
 //!   delay (`c t_s / 2` = 0.375 m) gives 1.04 m instead, outside 0.98 ± 0.03.
 //! * **`a_T`, `a_S`, `a_z` are half the squared errors**, as the text under
 //!   Eq. 7 says: `a_T = 0.1²/2`. Taking Table I's 0.1 as `a_T` itself gives
-//!   `u(c)` = 1.03 m/s and σ ≈ 2.9 m, far from 0.98 m.
+//!   `u(c)` = 1.03 m/s and σ ≈ 2.84 m, far from 0.98 m.
 //! * **The sound-speed term scales with range**, `δr = r δc / c`, evaluated
 //!   at Table I's transmission distance 4 km.
 //! * **Modem resolution** is 1 m at and above 1000 m and 0.1 m below
@@ -37,7 +37,7 @@
 //!   SL = 170.8 + 10 log10(η P) with P = 20 W and a stated efficiency η = 0.5,
 //!   transmission loss `10 k log10 r + α r` (Francois-Garrison by default,
 //!   Thorp optional), and the four-part noise spectrum integrated over
-//!   `f_c ± B/2`. At Table I this gives SNR ≈ 55 dB, so the term is
+//!   `f_c ± B/2`. At Table I this gives SNR ≈ 61 dB, so the term is
 //!   negligible, as the paper's Fig. 2 suggests; Eq. 4 is a Cramér-Rao
 //!   *bound*, used here with equality.
 //!

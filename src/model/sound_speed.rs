@@ -56,7 +56,8 @@ fn ct_from_t(sa_g_per_kg: f64, t_c: f64, p_dbar: f64) -> Option<f64> {
 /// salinity (PSU), depth (m, positive down) and latitude (degrees):
 /// pressure from depth (`p_from_z`), SP → SA (= SR, see the module notes),
 /// t → Θ, then the 75-term `sound_speed`. NaN when the inputs are outside
-/// TEOS-10's range (gsw refuses them), so a caller can check `is_finite`.
+/// TEOS-10's oceanographic range (−2.5..40 °C, 0..42 PSU, 0..11 km),
+/// so a caller can check `is_finite`.
 ///
 /// ```
 /// let c = rangefit::model::sound_speed::teos10_sound_speed_mps(15.0, 35.0, 40.0, 36.7);
@@ -69,11 +70,13 @@ pub fn teos10_sound_speed_mps(
     lat_deg: f64,
 ) -> f64 {
     let go = || -> Option<f64> {
-        if !(temperature_c.is_finite()
-            && salinity_psu.is_finite()
-            && depth_m.is_finite()
-            && lat_deg.is_finite())
-        {
+        // TEOS-10's oceanographic range; gsw-rs itself only refuses a
+        // negative salinity. (NaN fails every `contains`.)
+        let valid = (-2.5..=40.0).contains(&temperature_c)
+            && (0.0..=42.0).contains(&salinity_psu)
+            && (-5.0..=11_000.0).contains(&depth_m)
+            && (-90.0..=90.0).contains(&lat_deg);
+        if !valid {
             return None;
         }
         let p_dbar = gsw::conversions::p_from_z(-depth_m, lat_deg, None, None).ok()?;
