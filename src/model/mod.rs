@@ -61,6 +61,13 @@
 //!   reading reproduces both, and rangefit keeps the one that reproduces the
 //!   paper's stated Table I value.
 //!
+//! * Eq. 9 adds the GPS precision to the range one-to-one, as printed; a
+//!   horizontal position error really projects onto the range by the
+//!   horizontal part of the line of sight (small for a steep 4 km geometry),
+//!   so the term is conservative there.
+//! * Eq. 8 treats the modem's display resolution as Gaussian with
+//!   `u = ε/2`, as printed (GUM would use a rectangular `ε/√12`).
+//!
 //! Beyond the paper: [`ping_budget`] evaluates the range-dependent terms at a
 //! ping's range with the modem's own logged MPD, SNR and SPD; [`invert`]
 //! finds the value of one parameter that explains an observed sigma;

@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use std::path::Path;
 
 /// TEOS-10 `c_p0`, J/(kg K) (the constant that defines Conservative Temperature).
-const CP0_J_PER_KG_K: f64 = 3991.867_957_119_63;
+const CP0_J_PER_KG_K: f64 = 3_991.867_957_119_63;
 /// Celsius zero in kelvin.
 const T0_K: f64 = 273.15;
 
