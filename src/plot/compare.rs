@@ -1,0 +1,219 @@
+//! Overlaid residual distributions of several deployments, in metres against
+//! each model's prediction or standardised against N(0, 1).
+
+use super::bins::{self, Bins, Window};
+use super::histogram::curve;
+use super::render::*;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+struct Group {
+    label: String,
+    values: Vec<f64>,
+    /// Predicted sigma (metres figure only), when drawable.
+    predicted: Option<f64>,
+}
+
+pub(crate) struct Compare {
+    title: String,
+    groups: Vec<Group>,
+    standardised: bool,
+    window: Window,
+    bins: Bins,
+    notes: Vec<String>,
+}
+
+impl Compare {
+    pub(crate) fn metres(groups: &[(&str, &[f64], f64)], title: &str) -> Self {
+        let g = groups
+            .iter()
+            .map(|&(l, v, s)| (l, v, Some(s)))
+            .collect::<Vec<_>>();
+        Self::build(&g, title, false)
+    }
+
+    pub(crate) fn standardised(groups: &[(&str, &[f64])], title: &str) -> Self {
+        let g = groups
+            .iter()
+            .map(|&(l, v)| (l, v, None))
+            .collect::<Vec<_>>();
+        Self::build(&g, title, true)
+    }
+
+    fn build(groups: &[(&str, &[f64], Option<f64>)], title: &str, standardised: bool) -> Self {
+        let mut notes = Vec::new();
+        let mut out = Vec::new();
+        for &(label, vals, sigma) in groups {
+            let (values, skipped) = bins::finite(vals);
+            notes.extend(skipped_note(skipped, &format!("values in “{label}”")));
+            let predicted = sigma.filter(|s| s.is_finite() && *s > 0.0);
+            if let Some(s) = sigma.filter(|_| predicted.is_none()) {
+                notes.push(format!(
+                    "“{label}”: predicted sigma {} m not drawable, curve omitted",
+                    fmt_num(s)
+                ));
+            }
+            out.push(Group {
+                label: label.to_string(),
+                values,
+                predicted,
+            });
+        }
+        let pooled: Vec<f64> = out.iter().flat_map(|g| g.values.iter().copied()).collect();
+        let scale = if standardised {
+            1.0
+        } else {
+            out.iter().filter_map(|g| g.predicted).fold(0.01, f64::max)
+        };
+        let data_window = Window::of(&pooled, scale);
+        let mut window = data_window;
+        if standardised {
+            window = window.include(-4.0, 4.0, 6.0);
+        }
+        for s in out.iter().filter_map(|g| g.predicted) {
+            window = window.include(-3.5 * s, 3.5 * s, 6.0);
+        }
+        if window.outside > 0 {
+            notes.push(format!(
+                "{} value(s) beyond {} .. {}{} are outside the axes",
+                window.outside,
+                fmt_num(window.lo),
+                fmt_num(window.hi),
+                if standardised { "" } else { " m" }
+            ));
+        }
+        let bins = Bins::freedman_diaconis(&pooled, data_window);
+        Compare {
+            title: title.to_string(),
+            groups: out,
+            standardised,
+            window,
+            bins,
+            notes,
+        }
+    }
+}
+
+impl Figure for Compare {
+    fn size(&self) -> (u32, u32) {
+        (1000, 680)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> FigResult<DB> {
+        let body = frame(root, &self.title, &self.notes)?;
+        if self.groups.iter().all(|g| g.values.is_empty()) {
+            return placeholder(&body, "no finite residuals in any group");
+        }
+        let (lo, hi) = (self.window.lo, self.window.hi);
+        let densities: Vec<Vec<f64>> = self
+            .groups
+            .iter()
+            .map(|g| self.bins.density(&g.values))
+            .collect();
+        let bar_max = densities.iter().flatten().copied().fold(0.0, f64::max);
+        let curve_max = self
+            .groups
+            .iter()
+            .filter_map(|g| g.predicted)
+            .map(|s| bins::normal_pdf(0.0, 0.0, s))
+            .chain(self.standardised.then(|| bins::normal_pdf(0.0, 0.0, 1.0)))
+            .fold(0.0, f64::max)
+            .min(3.0 * bar_max.max(1e-300));
+        let y_max = bar_max.max(curve_max) * 1.35;
+        let y_max = if y_max > 0.0 && y_max.is_finite() {
+            y_max
+        } else {
+            1.0
+        };
+
+        let mut chart = ChartBuilder::on(&body)
+            .margin_left(10)
+            .margin_right(30)
+            .margin_top(5)
+            .x_label_area_size(55)
+            .y_label_area_size(80)
+            .build_cartesian_2d(lo..hi, 0.0..y_max)?;
+        let xf = tick_formatter(hi - lo);
+        let yf = tick_formatter(y_max);
+        let (x_desc, y_desc) = if self.standardised {
+            (
+                "Standardised residual, residual / predicted σ (dimensionless)",
+                "Probability density (dimensionless)",
+            )
+        } else {
+            ("Range residual (m)", "Probability density (1/m)")
+        };
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .axis_desc_style(font(DESC_PX))
+            .label_style(font(TICK_PX))
+            .x_label_formatter(&xf)
+            .y_label_formatter(&yf)
+            .light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(215, 215, 215))
+            .draw()?;
+
+        let unit = if self.standardised { "" } else { " m" };
+        for (i, (g, d)) in self.groups.iter().zip(&densities).enumerate() {
+            let c = series_colour(i);
+            let outline = self.bins.step_outline(d);
+            let stats = match bins::mean_sd(&g.values) {
+                Some((m, s)) => format!(
+                    "n = {}, mean {}{unit}, sd {}{unit}",
+                    g.values.len(),
+                    fmt_num(m),
+                    fmt_num(s)
+                ),
+                None => "no finite values".to_string(),
+            };
+            chart
+                .draw_series(
+                    AreaSeries::new(outline, 0.0, c.mix(0.18)).border_style(c.stroke_width(2)),
+                )?
+                .label(format!("{}: {stats}", g.label))
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x, y))
+                        + Rectangle::new([(0, -6), (20, 6)], c.mix(0.35).filled())
+                        + Rectangle::new([(0, -6), (20, 6)], c.stroke_width(2))
+                });
+            if let Some(s) = g.predicted {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        curve(0.0, s, lo, hi),
+                        10,
+                        6,
+                        c.stroke_width(2),
+                    ))?
+                    .label(format!("{}: model N(0, σ²), σ = {} m", g.label, fmt_num(s)))
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, 0), (8, 0)], c.stroke_width(2))
+                            + PathElement::new(vec![(12, 0), (20, 0)], c.stroke_width(2))
+                    });
+            }
+        }
+        if self.standardised {
+            chart
+                .draw_series(LineSeries::new(
+                    curve(0.0, 1.0, lo, hi),
+                    BLACK.stroke_width(3),
+                ))?
+                .label("N(0, 1): what a correct error model gives")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .margin(12)
+            .legend_area_size(30)
+            .label_font(font(LEGEND_PX))
+            .background_style(WHITE.mix(0.9))
+            .border_style(RGBColor(120, 120, 120))
+            .draw()?;
+        Ok(())
+    }
+}

@@ -1,0 +1,219 @@
+//! Residual histogram with the fitted and the predicted normal (paper Figs. 3-4).
+
+use super::bins::{self, Bins, Window};
+use super::render::*;
+use super::Normal1;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// Figure data, checked and binned once for both backends.
+pub(crate) struct Histogram {
+    title: String,
+    values: Vec<f64>,
+    bins: Bins,
+    window: Window,
+    fitted: Option<Normal1>,
+    predicted_sigma_m: f64,
+    notes: Vec<String>,
+}
+
+/// Points of the N(mean, sigma²) density across `[lo, hi]`.
+pub(crate) fn curve(mean: f64, sigma: f64, lo: f64, hi: f64) -> Vec<(f64, f64)> {
+    const N: usize = 400;
+    (0..=N)
+        .map(|i| {
+            let x = lo + (hi - lo) * i as f64 / N as f64;
+            (x, bins::normal_pdf(x, mean, sigma))
+        })
+        .collect()
+}
+
+impl Histogram {
+    pub(crate) fn new(
+        residuals_m: &[f64],
+        fitted: Normal1,
+        predicted_sigma_m: f64,
+        title: &str,
+    ) -> Self {
+        let (values, skipped) = bins::finite(residuals_m);
+        let mut notes: Vec<String> = skipped_note(skipped, "residuals").into_iter().collect();
+        let fit_ok =
+            fitted.mean_m.is_finite() && fitted.sigma_m.is_finite() && fitted.sigma_m > 0.0;
+        let pred_ok = predicted_sigma_m.is_finite() && predicted_sigma_m > 0.0;
+        // Scale for widening a degenerate window: a sigma we know, else 1 cm.
+        let scale = [fitted.sigma_m, predicted_sigma_m]
+            .into_iter()
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .fold(f64::NAN, f64::max);
+        let scale = if scale.is_finite() { scale } else { 0.01 };
+        let data_window = Window::of(&values, scale);
+        let mut window = data_window;
+        if fit_ok {
+            let (m, s) = (fitted.mean_m, fitted.sigma_m);
+            window = window.include(m - 3.5 * s, m + 3.5 * s, 6.0);
+        }
+        if pred_ok {
+            let s = predicted_sigma_m;
+            window = window.include(-3.5 * s, 3.5 * s, 6.0);
+        }
+        if window.outside > 0 {
+            notes.push(format!(
+                "{} residual(s) beyond {} .. {} m are outside the axes (included in the density normalisation)",
+                window.outside,
+                fmt_num(window.lo),
+                fmt_num(window.hi)
+            ));
+        }
+        if !fit_ok && !values.is_empty() {
+            notes.push(format!(
+                "fitted normal not drawn: mean {} m, sigma {} m",
+                fmt_num(fitted.mean_m),
+                fmt_num(fitted.sigma_m)
+            ));
+        }
+        if !pred_ok {
+            notes.push(format!(
+                "model-predicted normal not drawn: sigma {} m",
+                fmt_num(predicted_sigma_m)
+            ));
+        }
+        let bins = Bins::freedman_diaconis(&values, data_window);
+        Histogram {
+            title: title.to_string(),
+            values,
+            bins,
+            window,
+            fitted: fit_ok.then_some(fitted),
+            predicted_sigma_m: if pred_ok { predicted_sigma_m } else { f64::NAN },
+            notes,
+        }
+    }
+}
+
+impl Figure for Histogram {
+    fn size(&self) -> (u32, u32) {
+        (1000, 680)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> FigResult<DB> {
+        let body = frame(root, &self.title, &self.notes)?;
+        if self.values.is_empty() {
+            return placeholder(&body, "no finite residuals to plot");
+        }
+        draw_histogram(self, &body)
+    }
+}
+
+fn draw_histogram<DB: DrawingBackend>(
+    h: &Histogram,
+    area: &DrawingArea<DB, Shift>,
+) -> FigResult<DB> {
+    let density = h.bins.density(&h.values);
+    let (lo, hi) = (h.window.lo, h.window.hi);
+    let bar_max = density.iter().copied().fold(0.0, f64::max);
+    let fit_curve = h
+        .fitted
+        .map(|f| curve(f.mean_m, f.sigma_m, lo, hi))
+        .unwrap_or_default();
+    let pred_curve = if h.predicted_sigma_m.is_finite() {
+        curve(0.0, h.predicted_sigma_m, lo, hi)
+    } else {
+        Vec::new()
+    };
+    // A very narrow curve may tower over the bars; let it leave the top
+    // rather than flatten the histogram.
+    let peak = |c: &[(f64, f64)]| c.iter().map(|p| p.1).fold(0.0, f64::max);
+    let curve_max = peak(&fit_curve)
+        .max(peak(&pred_curve))
+        .min(3.0 * bar_max.max(1e-300));
+    let y_max = bar_max.max(curve_max) * 1.32;
+    let y_max = if y_max > 0.0 && y_max.is_finite() {
+        y_max
+    } else {
+        1.0
+    };
+
+    let mut chart = ChartBuilder::on(area)
+        .margin_left(10)
+        .margin_right(30)
+        .margin_top(5)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
+        .build_cartesian_2d(lo..hi, 0.0..y_max)?;
+    let xf = tick_formatter(hi - lo);
+    let yf = tick_formatter(y_max);
+    chart
+        .configure_mesh()
+        .x_desc("Range residual (m)")
+        .y_desc("Probability density (1/m)")
+        .axis_desc_style(font(DESC_PX))
+        .label_style(font(TICK_PX))
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()?;
+
+    let bar = RGBColor(150, 180, 210);
+    let edge = RGBColor(70, 100, 140);
+    let n = h.values.len();
+    chart
+        .draw_series(density.iter().enumerate().map(|(i, &d)| {
+            Rectangle::new(
+                [(h.bins.edge(i), 0.0), (h.bins.edge(i + 1), d)],
+                bar.filled(),
+            )
+        }))?
+        .label(format!(
+            "Residuals (n = {n}, bin width {} m)",
+            fmt_num(h.bins.width())
+        ))
+        .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], bar.filled()));
+    chart.draw_series(density.iter().enumerate().map(|(i, &d)| {
+        Rectangle::new(
+            [(h.bins.edge(i), 0.0), (h.bins.edge(i + 1), d)],
+            ShapeStyle::from(&edge).stroke_width(1),
+        )
+    }))?;
+
+    let fit_colour = PALETTE[1];
+    if let Some(f) = h.fitted {
+        chart
+            .draw_series(LineSeries::new(fit_curve, fit_colour.stroke_width(3)))?
+            .label(format!(
+                "Fitted normal: mean {} m, σ = {} m",
+                fmt_num(f.mean_m),
+                fmt_num(f.sigma_m)
+            ))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], fit_colour.stroke_width(3))
+            });
+    }
+    let pred_colour = BLACK;
+    if !pred_curve.is_empty() {
+        chart
+            .draw_series(DashedLineSeries::new(
+                pred_curve,
+                10,
+                6,
+                pred_colour.stroke_width(2),
+            ))?
+            .label(format!(
+                "Model prediction: mean 0 m, σ = {} m",
+                fmt_num(h.predicted_sigma_m)
+            ))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], pred_colour.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .margin(12)
+        .legend_area_size(30)
+        .label_font(font(LEGEND_PX))
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(120, 120, 120))
+        .draw()?;
+    Ok(())
+}
