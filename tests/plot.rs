@@ -376,6 +376,7 @@ fn awkward_inputs_still_give_figures() {
         ("one", vec![0.3]),
         ("equal", vec![1.5; 50]),
         ("nan", vec![0.1, nan, -0.2, f64::INFINITY, 0.05]),
+        ("extreme", vec![1e308, -1e308, 0.0, 1e140, -1e140, 5e-324]),
         ("huge", {
             let mut v = normals(7, 100, 0.0, 0.5);
             v.push(1e12);
@@ -472,6 +473,49 @@ fn awkward_inputs_still_give_figures() {
     )
     .unwrap();
     check(&d.join("map_far"), (1320, 920), "far", &[]);
+    // Magnitudes that overflow spans and densities are skipped and reported.
+    let extreme = [(1e308, -1e308), (0.0, 0.0), (1e140, 1e140)];
+    let ping = MapPing {
+        east_m: 1e300,
+        north_m: 0.0,
+        residual_m: 1e300,
+        used: true,
+    };
+    let big_e = Ellipse {
+        semi_major_m: 1e140,
+        semi_minor_m: 1e-300,
+        azimuth_deg: 1e300,
+    };
+    plot::track_map(
+        &d.join("map_extreme"),
+        &extreme,
+        &[ping],
+        (0.0, 0.0),
+        big_e,
+        "extreme",
+    )
+    .unwrap();
+    let svg = check(&d.join("map_extreme"), (1320, 920), "extreme", &[]);
+    assert!(
+        svg.contains("1 non-finite track points"),
+        "extreme track point not reported"
+    );
+    let huge = ResidualPoint {
+        t_s: 1e140,
+        horizontal_range_m: -1e140,
+        residual_m: 1e140,
+        used: false,
+    };
+    plot::residual_series(&d.join("series_extreme"), &[one, huge], 1e140, "extreme").unwrap();
+    check(&d.join("series_extreme"), (1100, 900), "extreme", &[]);
+    plot::error_budget(
+        &d.join("budget_extreme"),
+        &[("x", 1e140), ("y", 5e-324)],
+        1e140,
+        "extreme",
+    )
+    .unwrap();
+    check(&d.join("budget_extreme"), (1000, 680), "extreme", &[]);
 }
 
 #[test]

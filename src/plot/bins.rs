@@ -21,9 +21,17 @@ pub const MIN_BINS: usize = 5;
 /// Most bins drawn, however long the tails.
 pub const MAX_BINS: usize = 80;
 
-/// The finite values of `xs`, and how many were not finite.
+/// Largest magnitude drawn: beyond it spans and densities overflow f64.
+pub const PLOTTABLE_MAX: f64 = 1e150;
+
+/// Whether `x` can be placed on an axis: finite and within ±[`PLOTTABLE_MAX`].
+pub fn plottable(x: f64) -> bool {
+    x.is_finite() && x.abs() <= PLOTTABLE_MAX
+}
+
+/// The plottable values of `xs` (see [`plottable`]), and how many were not.
 pub fn finite(xs: &[f64]) -> (Vec<f64>, usize) {
-    let v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    let v: Vec<f64> = xs.iter().copied().filter(|&x| plottable(x)).collect();
     let skipped = xs.len() - v.len();
     (v, skipped)
 }
@@ -107,7 +115,7 @@ impl Window {
             }
         }
         let half = min_half_width.abs().max(f64::MIN_POSITIVE);
-        if !(hi - lo > 0.0) {
+        if hi - lo <= 0.0 || (hi - lo).is_nan() {
             let mid = 0.5 * (lo + hi);
             let half = half.max(mid.abs() * 1e-6);
             lo = mid - half;
@@ -142,6 +150,9 @@ impl Window {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bins {
     lo: f64,
+    /// Right edge, kept exactly: `lo + count·width` can round below the
+    /// largest value and drop it.
+    hi: f64,
     width: f64,
     count: usize,
 }
@@ -164,6 +175,7 @@ impl Bins {
                 let w = window.width() / 20.0;
                 return Bins {
                     lo: mid - 0.5 * w,
+                    hi: mid + 0.5 * w,
                     width: w,
                     count: 1,
                 };
@@ -174,7 +186,7 @@ impl Bins {
             _ => 0.0,
         };
         let mut h = 2.0 * iqr / n.cbrt();
-        if !(h > 0.0) {
+        if h <= 0.0 || h.is_nan() {
             let sd = mean_sd(&s).map(|(_, sd)| sd).unwrap_or(0.0);
             h = 3.49 * sd / n.cbrt();
         }
@@ -188,6 +200,7 @@ impl Bins {
         };
         Bins {
             lo,
+            hi,
             width: span / count as f64,
             count,
         }
@@ -205,15 +218,18 @@ impl Bins {
 
     /// Left edge of bin `i`.
     pub fn edge(&self, i: usize) -> f64 {
-        self.lo + i as f64 * self.width
+        if i >= self.count {
+            self.hi
+        } else {
+            self.lo + i as f64 * self.width
+        }
     }
 
     /// Values per bin; values outside the bins are not counted.
     pub fn counts(&self, xs: &[f64]) -> Vec<usize> {
         let mut c = vec![0usize; self.count];
-        let hi = self.edge(self.count);
         for &x in xs {
-            if x < self.lo || x > hi {
+            if x < self.lo || x > self.hi {
                 continue;
             }
             let i = (((x - self.lo) / self.width) as usize).min(self.count - 1);

@@ -69,7 +69,7 @@ impl Figure for Budget {
             .map(|t| t.1)
             .chain(self.total_sigma_m)
             .fold(0.0, f64::max);
-        if !(widest > 0.0) {
+        if widest <= 0.0 || widest.is_nan() {
             return placeholder(&body, "no error source with a positive, finite sigma");
         }
         // x spans ±4 of the widest sigma (the total, normally).
@@ -104,7 +104,7 @@ impl Figure for Budget {
             .label_style(font(TICK_PX))
             .x_label_formatter(&xf)
             .y_label_formatter(&yf)
-            .light_line_style(RGBColor(235, 235, 235))
+            .light_line_style(TRANSPARENT)
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()?;
         for (i, (name, s)) in self.terms.iter().enumerate() {

@@ -12,6 +12,9 @@ struct Group {
     values: Vec<f64>,
     /// Predicted sigma (metres figure only), when drawable.
     predicted: Option<f64>,
+    /// The group's own Freedman–Diaconis bins: deployments differ in spread
+    /// by an order of magnitude, and densities compare whatever the width.
+    bins: Bins,
 }
 
 pub(crate) struct Compare {
@@ -19,7 +22,6 @@ pub(crate) struct Compare {
     groups: Vec<Group>,
     standardised: bool,
     window: Window,
-    bins: Bins,
     notes: Vec<String>,
 }
 
@@ -43,6 +45,7 @@ impl Compare {
     fn build(groups: &[(&str, &[f64], Option<f64>)], title: &str, standardised: bool) -> Self {
         let mut notes = Vec::new();
         let mut out = Vec::new();
+        let mut windows = Vec::new();
         for &(label, vals, sigma) in groups {
             let (values, skipped) = bins::finite(vals);
             notes.extend(skipped_note(skipped, &format!("values in “{label}”")));
@@ -53,26 +56,43 @@ impl Compare {
                     fmt_num(s)
                 ));
             }
+            let scale = if standardised {
+                1.0
+            } else {
+                predicted.unwrap_or(0.01)
+            };
+            let own = Window::of(&values, scale);
             out.push(Group {
                 label: label.to_string(),
+                bins: Bins::freedman_diaconis(&values, own),
                 values,
                 predicted,
             });
+            if !out.last().is_some_and(|g| g.values.is_empty()) {
+                windows.push(own);
+            }
         }
-        let pooled: Vec<f64> = out.iter().flat_map(|g| g.values.iter().copied()).collect();
-        let scale = if standardised {
-            1.0
-        } else {
-            out.iter().filter_map(|g| g.predicted).fold(0.01, f64::max)
+        // The axes cover every group's own window (each robust to its own
+        // outliers), so a narrow deep group cannot clip a wide shallow one.
+        let mut window = match windows.first() {
+            Some(&w) => windows.iter().skip(1).fold(w, |acc, o| Window {
+                lo: acc.lo.min(o.lo),
+                hi: acc.hi.max(o.hi),
+                outside: 0,
+            }),
+            None => Window::of(&[], 1.0),
         };
-        let data_window = Window::of(&pooled, scale);
-        let mut window = data_window;
         if standardised {
             window = window.include(-4.0, 4.0, 6.0);
         }
         for s in out.iter().filter_map(|g| g.predicted) {
             window = window.include(-3.5 * s, 3.5 * s, 6.0);
         }
+        window.outside = out
+            .iter()
+            .flat_map(|g| g.values.iter())
+            .filter(|&&x| x < window.lo || x > window.hi)
+            .count();
         if window.outside > 0 {
             notes.push(format!(
                 "{} value(s) beyond {} .. {}{} are outside the axes",
@@ -82,13 +102,11 @@ impl Compare {
                 if standardised { "" } else { " m" }
             ));
         }
-        let bins = Bins::freedman_diaconis(&pooled, data_window);
         Compare {
             title: title.to_string(),
             groups: out,
             standardised,
             window,
-            bins,
             notes,
         }
     }
@@ -108,7 +126,7 @@ impl Figure for Compare {
         let densities: Vec<Vec<f64>> = self
             .groups
             .iter()
-            .map(|g| self.bins.density(&g.values))
+            .map(|g| g.bins.density(&g.values))
             .collect();
         let bar_max = densities.iter().flatten().copied().fold(0.0, f64::max);
         let curve_max = self
@@ -119,7 +137,15 @@ impl Figure for Compare {
             .chain(self.standardised.then(|| bins::normal_pdf(0.0, 0.0, 1.0)))
             .fold(0.0, f64::max)
             .min(3.0 * bar_max.max(1e-300));
-        let y_max = bar_max.max(curve_max) * 1.35;
+        // Head room for the legend (upper right), which grows with the groups.
+        let rows = self
+            .groups
+            .iter()
+            .map(|g| 1 + g.predicted.is_some() as usize)
+            .sum::<usize>()
+            + self.standardised as usize;
+        let legend_frac = ((rows as f64 * 21.0 + 40.0) / 560.0).min(0.6);
+        let y_max = bar_max.max(curve_max) * 1.05 / (1.0 - legend_frac);
         let y_max = if y_max > 0.0 && y_max.is_finite() {
             y_max
         } else {
@@ -151,14 +177,14 @@ impl Figure for Compare {
             .label_style(font(TICK_PX))
             .x_label_formatter(&xf)
             .y_label_formatter(&yf)
-            .light_line_style(RGBColor(235, 235, 235))
+            .light_line_style(TRANSPARENT)
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()?;
 
         let unit = if self.standardised { "" } else { " m" };
         for (i, (g, d)) in self.groups.iter().zip(&densities).enumerate() {
             let c = series_colour(i);
-            let outline = self.bins.step_outline(d);
+            let outline = g.bins.step_outline(d);
             let stats = match bins::mean_sd(&g.values) {
                 Some((m, s)) => format!(
                     "n = {}, mean {}{unit}, sd {}{unit}",

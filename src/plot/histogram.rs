@@ -19,7 +19,7 @@ pub(crate) struct Histogram {
 
 /// Points of the N(mean, sigma²) density across `[lo, hi]`.
 pub(crate) fn curve(mean: f64, sigma: f64, lo: f64, hi: f64) -> Vec<(f64, f64)> {
-    const N: usize = 400;
+    const N: usize = 240;
     (0..=N)
         .map(|i| {
             let x = lo + (hi - lo) * i as f64 / N as f64;
@@ -150,7 +150,7 @@ fn draw_histogram<DB: DrawingBackend>(
         .label_style(font(TICK_PX))
         .x_label_formatter(&xf)
         .y_label_formatter(&yf)
-        .light_line_style(RGBColor(235, 235, 235))
+        .light_line_style(TRANSPARENT)
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()?;
 

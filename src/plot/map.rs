@@ -1,7 +1,7 @@
 //! Track map: glider track, pings coloured by residual, target and its 95 %
 //! ellipse, at equal aspect in local metres.
 
-use super::bins;
+use super::bins::{self, plottable};
 use super::colormap::diverging;
 use super::render::*;
 use super::{Ellipse, MapPing};
@@ -67,17 +67,17 @@ impl TrackMap {
         ellipse95: Ellipse,
         title: &str,
     ) -> Self {
-        let fin = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+        let fin = |p: &(f64, f64)| plottable(p.0) && plottable(p.1);
         let track: Vec<(f64, f64)> = track_en_m.iter().copied().filter(fin).collect();
         let ping_ok: Vec<MapPing> = pings
             .iter()
             .copied()
-            .filter(|p| p.east_m.is_finite() && p.north_m.is_finite())
+            .filter(|p| plottable(p.east_m) && plottable(p.north_m))
             .collect();
         let mut notes: Vec<String> = Vec::new();
         notes.extend(skipped_note(track_en_m.len() - track.len(), "track points"));
         notes.extend(skipped_note(pings.len() - ping_ok.len(), "ping positions"));
-        let n_nan_res = ping_ok.iter().filter(|p| !p.residual_m.is_finite()).count();
+        let n_nan_res = ping_ok.iter().filter(|p| !plottable(p.residual_m)).count();
         if n_nan_res > 0 {
             notes.push(format!(
                 "{n_nan_res} ping(s) with a non-finite residual drawn grey"
@@ -89,8 +89,8 @@ impl TrackMap {
         }
         let e = ellipse95;
         let ellipse = (target.is_some()
-            && e.semi_major_m.is_finite()
-            && e.semi_minor_m.is_finite()
+            && plottable(e.semi_major_m)
+            && plottable(e.semi_minor_m)
             && e.azimuth_deg.is_finite()
             && e.semi_major_m > 0.0
             && e.semi_minor_m >= 0.0)
@@ -120,12 +120,12 @@ impl TrackMap {
         };
         let used_abs: Vec<f64> = ping_ok
             .iter()
-            .filter(|p| p.used && p.residual_m.is_finite())
+            .filter(|p| p.used && plottable(p.residual_m))
             .map(|p| p.residual_m.abs())
             .collect();
         let all_abs: Vec<f64> = ping_ok
             .iter()
-            .filter(|p| p.residual_m.is_finite())
+            .filter(|p| plottable(p.residual_m))
             .map(|p| p.residual_m.abs())
             .collect();
         let pick = if used_abs.is_empty() {
@@ -237,7 +237,7 @@ fn draw_map<DB: DrawingBackend>(
         .label_style(font(TICK_PX))
         .x_label_formatter(&xf)
         .y_label_formatter(&yf)
-        .light_line_style(RGBColor(242, 242, 242))
+        .light_line_style(TRANSPARENT)
         .bold_line_style(RGBColor(222, 222, 222))
         .draw()?;
 
@@ -255,7 +255,7 @@ fn draw_map<DB: DrawingBackend>(
     }
     let outline = RGBColor(60, 60, 60);
     let colour_of = |r: f64| {
-        if r.is_finite() {
+        if plottable(r) {
             let (cr, cg, cb) = diverging(r / m.vmax_m);
             RGBColor(cr, cg, cb)
         } else {
@@ -397,7 +397,7 @@ fn draw_inset<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, e: &Ellipse) ->
         .y_label_formatter(&f)
         .x_labels(5)
         .y_labels(5)
-        .light_line_style(RGBColor(245, 245, 245))
+        .light_line_style(TRANSPARENT)
         .bold_line_style(RGBColor(225, 225, 225))
         .draw()?;
     let ell_colour = ELLIPSE_COLOUR;

@@ -1,5 +1,6 @@
 //! Normal Q-Q plot with the y = x line and a pointwise confidence band.
 
+use super::bins::plottable;
 use super::render::*;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -35,13 +36,13 @@ impl Qq {
         let n_pairs = pairs.len();
         let points: Vec<(f64, f64)> = pairs
             .into_iter()
-            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .filter(|&(x, y)| plottable(x) && plottable(y))
             .collect();
         notes.extend(skipped_note(n_pairs - points.len(), "quantile pairs"));
         let mut b: Vec<(f64, f64, f64)> = band
             .iter()
             .copied()
-            .filter(|(x, l, u)| x.is_finite() && l.is_finite() && u.is_finite())
+            .filter(|&(x, l, u)| plottable(x) && plottable(l) && plottable(u))
             .collect();
         notes.extend(skipped_note(band.len() - b.len(), "band rows"));
         b.sort_by(|p, q| p.0.total_cmp(&q.0));
@@ -97,7 +98,7 @@ impl Figure for Qq {
             .label_style(font(TICK_PX))
             .x_label_formatter(&xf)
             .y_label_formatter(&yf)
-            .light_line_style(RGBColor(235, 235, 235))
+            .light_line_style(TRANSPARENT)
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()?;
 

@@ -272,9 +272,11 @@ pub(crate) fn tick_formatter(span: f64) -> impl Fn(&f64) -> String {
     }
 }
 
-/// A note for `n` skipped non-finite inputs, or nothing when `n == 0`.
+/// A note for `n` skipped unplottable inputs, or nothing when `n == 0`.
 pub(crate) fn skipped_note(n: usize, what: &str) -> Option<String> {
-    (n > 0).then(|| format!("{n} non-finite {what} (NaN or infinite) skipped, not plotted"))
+    (n > 0).then(|| {
+        format!("{n} non-finite {what} (NaN, infinite or beyond ±1e150) skipped, not plotted")
+    })
 }
 
 /// What a legend entry shows next to its text.

@@ -1,5 +1,6 @@
 //! Residuals against time and against horizontal range, two panels.
 
+use super::bins::plottable;
 use super::render::*;
 use super::ResidualPoint;
 use plotters::coord::Shift;
@@ -22,7 +23,7 @@ impl Series {
             .iter()
             .copied()
             .filter(|p| {
-                p.t_s.is_finite() && p.horizontal_range_m.is_finite() && p.residual_m.is_finite()
+                plottable(p.t_s) && plottable(p.horizontal_range_m) && plottable(p.residual_m)
             })
             .collect();
         let mut notes: Vec<String> = skipped_note(points.len() - finite.len(), "pings")
@@ -161,7 +162,7 @@ fn panel<DB: DrawingBackend>(
         .label_style(font(TICK_PX))
         .x_label_formatter(&xf)
         .y_label_formatter(&yf)
-        .light_line_style(RGBColor(240, 240, 240))
+        .light_line_style(TRANSPARENT)
         .bold_line_style(RGBColor(220, 220, 220))
         .draw()?;
 
