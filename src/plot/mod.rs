@@ -23,6 +23,8 @@ mod map;
 mod qq;
 mod render;
 mod series;
+mod report_set;
+pub use report_set::report_figures;
 
 use crate::error::Result;
 use std::path::Path;

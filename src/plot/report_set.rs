@@ -1,0 +1,144 @@
+//! The figure set of an `analyse` report: turns an [`Analysis`] into the
+//! plain inputs of each figure.
+
+use super::{Ellipse, MapPing, Normal1, ResidualPoint};
+use crate::analysis::{Analysis, Inputs};
+use crate::error::Result;
+use crate::stats::inference;
+use std::path::Path;
+
+/// Writes every figure of a report into `dir` (PNG and SVG each).
+pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
+    let used = a.used_residuals_m();
+    let (mean, std) = a
+        .residual_stats
+        .as_ref()
+        .map_or((0.0, f64::NAN), |d| (d.mean, d.std));
+    let label = a
+        .config
+        .log
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    super::histogram(
+        &dir.join("residual_histogram"),
+        &used,
+        Normal1 {
+            mean_m: mean,
+            sigma_m: std,
+        },
+        a.budget.sigma_m,
+        &format!("Range residuals, {label}"),
+    )?;
+
+    let z = a.standardised_residuals();
+    let pts = inference::qq_points(&z);
+    let (theo, samp): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
+    let band = inference::qq_band(theo.len(), 0.95);
+    super::qq(
+        &dir.join("qq"),
+        &theo,
+        &samp,
+        &band,
+        &format!("Normal Q-Q of standardised residuals, {label}"),
+    )?;
+
+    let t_start = a
+        .table
+        .pings
+        .iter()
+        .map(|p| p.t0_s)
+        .filter(|t| t.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    let p_enu = a.solution.enu_m;
+    let series: Vec<ResidualPoint> = a
+        .table
+        .pings
+        .iter()
+        .zip(&a.solution.pings)
+        .filter(|(_, f)| f.residual_m.is_finite())
+        .map(|(p, f)| ResidualPoint {
+            t_s: p.t0_s - t_start,
+            horizontal_range_m: (p.tx_enu_m[0] - p_enu[0]).hypot(p.tx_enu_m[1] - p_enu[1]),
+            residual_m: f.residual_m,
+            used: f.used,
+        })
+        .collect();
+    super::residual_series(
+        &dir.join("residual_series"),
+        &series,
+        a.budget.sigma_m,
+        &format!("Residuals against time and range, {label}"),
+    )?;
+
+    let track: Vec<(f64, f64)> = match &a.inputs {
+        Inputs::LogAndTrack { track, .. } => {
+            // Decimate very long tracks: a figure needs no more than ~20k vertices.
+            let step = (track.fixes.len() / 20_000).max(1);
+            track
+                .fixes
+                .iter()
+                .step_by(step)
+                .map(|f| {
+                    let e = a.table.frame.to_enu(&crate::geodesy::Geodetic::new(
+                        f.lat_deg,
+                        f.lon_deg,
+                        f.height_m.unwrap_or(a.table.frame.origin.height_m),
+                    ));
+                    (e[0], e[1])
+                })
+                .collect()
+        }
+        Inputs::PingTable { .. } => a
+            .table
+            .pings
+            .iter()
+            .map(|p| (p.tx_enu_m[0], p.tx_enu_m[1]))
+            .collect(),
+    };
+    let pings: Vec<MapPing> = a
+        .table
+        .pings
+        .iter()
+        .zip(&a.solution.pings)
+        .filter(|(p, f)| p.tx_enu_m[0].is_finite() && f.residual_m.is_finite())
+        .map(|(p, f)| MapPing {
+            east_m: p.tx_enu_m[0],
+            north_m: p.tx_enu_m[1],
+            residual_m: f.residual_m,
+            used: f.used,
+        })
+        .collect();
+    let e = a.uncertainty.ellipse95;
+    super::track_map(
+        &dir.join("track"),
+        &track,
+        &pings,
+        (p_enu[0], p_enu[1]),
+        Ellipse {
+            semi_major_m: e.semi_major_m,
+            semi_minor_m: e.semi_minor_m,
+            azimuth_deg: e.azimuth_deg,
+        },
+        &format!("Track, pings and target, {label}"),
+    )?;
+
+    let t = &a.budget.terms_m;
+    super::error_budget(
+        &dir.join("error_budget"),
+        &[
+            ("SNR (Eq. 4)", t.snr_m),
+            ("multipath (Eq. 5)", t.multipath_m),
+            ("Doppler (Eq. 6)", t.doppler_m),
+            ("sound speed (Eq. 7)", t.sound_speed_m),
+            ("modem resolution (Eq. 8)", t.modem_resolution_m),
+            ("GPS (Eq. 9)", t.gps_m),
+        ],
+        a.budget.sigma_m,
+        &format!(
+            "Predicted range error by source ({} preset, {:.0} m range)",
+            a.preset_used, a.median_range_m
+        ),
+    )?;
+    Ok(())
+}
