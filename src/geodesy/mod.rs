@@ -75,10 +75,9 @@ impl Geodetic {
             return Geodetic::new(lat, 0.0, z.abs() - b);
         }
         let mut lat = z.atan2(p * (1.0 - WGS84_E2));
-        let mut h = 0.0;
         for _ in 0..20 {
             let n = prime_vertical_radius_m(lat);
-            h = p / lat.cos() - n;
+            let h = p / lat.cos() - n;
             let next = z.atan2(p * (1.0 - WGS84_E2 * n / (n + h)));
             let done = (next - lat).abs() < 1e-14;
             lat = next;
@@ -88,7 +87,7 @@ impl Geodetic {
         }
         let n = prime_vertical_radius_m(lat);
         // Height from the formula that stays well-conditioned at all latitudes.
-        h = p * lat.cos() + z * lat.sin() - WGS84_A_M * WGS84_A_M / n;
+        let h = p * lat.cos() + z * lat.sin() - WGS84_A_M * WGS84_A_M / n;
         Geodetic::new(lat.to_degrees(), lon.to_degrees(), h)
     }
 }

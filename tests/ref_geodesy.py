@@ -1,0 +1,87 @@
+#!/usr/bin/env python3
+"""Reference values for src/geodesy: WGS84 geodetic -> ECEF and -> local ENU.
+
+Generated with pyproj (PROJ), independently of the Rust code:
+  * ECEF: Transformer EPSG:4979 (WGS84 3-D geographic) -> EPSG:4978 (WGS84 geocentric);
+  * ENU : the PROJ pipeline  +proj=cart +ellps=WGS84  then  +proj=topocentric
+          +ellps=WGS84 +lat_0 +lon_0 +h_0  (PROJ's rigorous topocentric frame).
+The points sit around several origins (the SW survey's, Monterey, high latitude,
+the equator and the antimeridian), up to ~10 km away and from +30 m to -4000 m.
+
+Run:  pip install pyproj && python3 tests/ref_geodesy.py
+Writes tests/data/geodesy_ref.json (committed; cargo test never runs Python).
+"""
+import json
+import math
+import os
+import random
+
+import pyproj
+from pyproj import Transformer
+
+ORIGINS = [
+    # name, lat_deg, lon_deg, height_m
+    ("survey_sw", 32.8668445, -117.2701205, -88.738),
+    ("monterey", 36.7, -122.0, 0.0),
+    ("svalbard", 78.9, 11.9, 30.0),
+    ("equator_greenwich", 0.0, 0.0, 0.0),
+    ("antimeridian_south", -45.0, 179.98, 10.0),
+]
+
+POINTS_PER_ORIGIN = 8
+
+
+def main():
+    rng = random.Random(20240611)
+    to_ecef = Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
+    cases = []
+    for name, lat0, lon0, h0 in ORIGINS:
+        topo = Transformer.from_pipeline(
+            "+proj=pipeline +step +proj=cart +ellps=WGS84 "
+            f"+step +proj=topocentric +ellps=WGS84 +lat_0={lat0!r} +lon_0={lon0!r} +h_0={h0!r}"
+        )
+        # the origin itself (ENU must be 0) and the point 4000 m below it
+        pts = [(lat0, lon0, h0), (lat0, lon0, -4000.0)]
+        if lon0 > 179.9:
+            # across the antimeridian: longitude wraps from +180 to -180
+            pts.append((lat0 - 0.01, -179.95, -3000.0))
+        m_per_deg_lat = 111_000.0
+        m_per_deg_lon = 111_000.0 * math.cos(math.radians(lat0))
+        for i in range(POINTS_PER_ORIGIN):
+            # distance up to 10 km in a random direction, depth up to 4000 m
+            dist = 10_000.0 * rng.random() if i else 10_000.0
+            az = rng.uniform(0, 2 * math.pi)
+            h = rng.choice([rng.uniform(-4000.0, 30.0), -4000.0, 0.0, 2.0])
+            lat = lat0 + dist * math.cos(az) / m_per_deg_lat
+            lon = lon0 + dist * math.sin(az) / m_per_deg_lon
+            if lon > 180.0:
+                lon -= 360.0
+            pts.append((lat, lon, h))
+        for lat, lon, h in pts:
+            x, y, z = to_ecef.transform(lon, lat, h, errcheck=True)
+            # the pipeline's input is geographic (lon, lat, h): +proj=cart makes ECEF
+            e, n, u = topo.transform(lon, lat, h, errcheck=True)
+            cases.append(
+                {
+                    "origin_name": name,
+                    "origin": [lat0, lon0, h0],
+                    "geodetic": [lat, lon, h],
+                    "ecef_m": [x, y, z],
+                    "enu_m": [e, n, u],
+                }
+            )
+    out = {
+        "generator": "tests/ref_geodesy.py",
+        "pyproj": pyproj.__version__,
+        "proj": pyproj.proj_version_str,
+        "cases": cases,
+    }
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "geodesy_ref.json")
+    with open(path, "w") as f:
+        json.dump(out, f, indent=1)
+        f.write("\n")
+    print(f"wrote {len(cases)} cases to {path}")
+
+
+if __name__ == "__main__":
+    main()
