@@ -70,8 +70,22 @@ def main():
                     "enu_m": [e, n, u],
                 }
             )
+    # Projected CRS -> WGS84 (the `proj` feature's --track-crs): UTM zones of
+    # the two survey areas, a southern zone, and a NAD83 UTM zone.
+    projected = []
+    for crs, pts in [
+        ("EPSG:32610", [(36.7, -122.0), (36.85, -121.9), (36.6, -122.3)]),
+        ("EPSG:32611", [(32.8668445, -117.2701205), (32.9, -117.35)]),
+        ("EPSG:32759", [(-45.0, 170.5)]),
+        ("EPSG:26910", [(36.7, -122.0)]),
+    ]:
+        fwd = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+        for lat, lon in pts:
+            e, n = fwd.transform(lon, lat, errcheck=True)
+            projected.append({"crs": crs, "easting_m": e, "northing_m": n, "lat_deg": lat, "lon_deg": lon})
     out = {
         "generator": "tests/ref_geodesy.py",
+        "projected": projected,
         "pyproj": pyproj.__version__,
         "proj": pyproj.proj_version_str,
         "cases": cases,

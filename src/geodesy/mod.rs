@@ -18,6 +18,9 @@
 
 use serde::{Deserialize, Serialize};
 
+#[cfg(feature = "proj")]
+pub mod projected;
+
 /// WGS84 semi-major axis, metres (NIMA TR8350.2).
 pub const WGS84_A_M: f64 = 6_378_137.0;
 /// WGS84 flattening.
