@@ -95,7 +95,9 @@ fn projected_crs_inverse_matches_pyproj() {
     assert!(r.projected.len() >= 5);
     for c in &r.projected {
         let crs = ProjectedCrs::new(&c.crs).expect("known CRS");
-        let g = crs.to_geodetic(c.easting_m, c.northing_m).expect("converts");
+        let g = crs
+            .to_geodetic(c.easting_m, c.northing_m)
+            .expect("converts");
         let dn_m = (g.lat_deg - c.lat_deg).to_radians() * 6.36e6;
         let de_m = (g.lon_deg - c.lon_deg).to_radians() * 6.40e6 * c.lat_deg.to_radians().cos();
         assert!(

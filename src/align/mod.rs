@@ -5,9 +5,15 @@
 //! glider moves up to a few metres during a deep ping, so the two legs are
 //! kept apart and the transducer is placed at `t0` and at `t1` separately.
 
-use crate::geodesy::LocalFrame;
-use crate::ingest::RxStats;
+use crate::error::{Error, Result};
+use crate::geodesy::{Geodetic, LocalFrame};
+use crate::ingest::{ModemLog, RangeRecord, ReplyKind, RxStats, Track};
 use serde::Serialize;
+use std::collections::BTreeMap;
+
+pub mod track;
+
+use track::{Place, TrackModel};
 
 /// One aligned ping: what the solver needs, and nothing it must re-derive.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -20,9 +26,10 @@ pub struct Ping {
     pub t1_s: f64,
     /// Two-way travel time, seconds, turn-around removed.
     pub twtt_s: f64,
-    /// Transducer position at transmit, local ENU metres.
+    /// Transducer position at transmit, local ENU metres; NaN when the track
+    /// cannot place it (then `excluded` says why): no position is invented.
     pub tx_enu_m: [f64; 3],
-    /// Transducer position at receive, local ENU metres.
+    /// Transducer position at receive, local ENU metres; NaN as for `tx_enu_m`.
     pub rx_enu_m: [f64; 3],
     /// 1-sigma of the transmit position (E, N, U metres), when known.
     pub tx_sigma_enu_m: Option<[f64; 3]>,
@@ -48,4 +55,426 @@ pub struct PingTable {
     pub modem_sound_speed_mps: Option<f64>,
     /// Pings dropped because `t0` or `t1` falls outside the track or in a gap.
     pub pings_outside_track: usize,
+    /// What the alignment had to assume or leave out (course over ground for
+    /// a missing heading, filled-in heights, replies to other addresses), in
+    /// words for the report.
+    pub warnings: Vec<String>,
+}
+
+/// How to turn modem and logger times into transmit and receive instants,
+/// and where the transducer sits relative to the GPS antenna.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignOptions {
+    /// Antenna-to-transducer offset in the vehicle frame: forward, starboard,
+    /// down, metres (FORMATS.md §2). A sub hanging 7 m below is `[0, 0, 7]`.
+    pub lever_arm_m: [f64; 3],
+    /// Added to every modem and logger time to get GPS-aligned UTC, seconds.
+    pub clock_offset_s: f64,
+    /// The remote modem's turn-around time, milliseconds: it waits this long
+    /// between hearing the interrogation and replying, so the reply reaches
+    /// the glider at `t1 = t0 + twtt + tat` (FORMATS.md §1) while the
+    /// acoustic legs add up to `twtt` only. Used as given; a differing
+    /// `@TAT` in the log is reported, not silently applied.
+    pub tat_ms: f64,
+    /// Whether the logged round trip still includes the turn-around time
+    /// (firmware configured not to remove it). Then `twtt = logged − tat`
+    /// and `t1 = t0 + logged`; the ATM-900 removes it, so the default is no.
+    pub tat_in_twtt: bool,
+    /// Delay between the reply's arrival and the logger's time-stamp of the
+    /// `Range` line, seconds; used only for pings without a `TX time` line.
+    pub latency_s: f64,
+    /// Longest time between two fixes to interpolate across, seconds; a ping
+    /// in a longer gap is excluded rather than placed on a guessed path.
+    pub max_gap_s: f64,
+    /// Origin of the local frame; `None` takes the track's mean position.
+    pub origin: Option<Geodetic>,
+    /// The modem address of the target (`Range <src> to <dst>`); needed when
+    /// the log interrogates several.
+    pub target_address: Option<u32>,
+}
+
+impl Default for AlignOptions {
+    fn default() -> Self {
+        AlignOptions {
+            lever_arm_m: [0.0; 3],
+            clock_offset_s: 0.0,
+            tat_ms: 0.0,
+            tat_in_twtt: false,
+            latency_s: 0.0,
+            max_gap_s: 10.0,
+            origin: None,
+            target_address: None,
+        }
+    }
+}
+
+/// The lever arm (forward, starboard, down) in the East-North-Up frame
+/// tangent at the antenna, for a heading clockwise from true north:
+/// forward = (sin h, cos h, 0), starboard = heading + 90° = (cos h, −sin h, 0),
+/// down = −up. Pitch and roll are not in the track and are taken as zero.
+///
+/// ```
+/// use rangefit::align::lever_arm_local_enu_m;
+/// let d = lever_arm_local_enu_m(&[1.0, 2.0, 0.0], 0.0);
+/// assert!((d[0] - 2.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-12);
+/// ```
+pub fn lever_arm_local_enu_m(lever_arm_m: &[f64; 3], heading_deg: f64) -> [f64; 3] {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    let [fwd, stbd, down] = *lever_arm_m;
+    [fwd * s + stbd * c, fwd * c - stbd * s, -down]
+}
+
+/// The transducer's position in `frame` for an antenna at `antenna_enu_m`.
+///
+/// The lever arm is rotated with the heading in the tangent frame *at the
+/// antenna* (its north and its vertical, along which the umbilical hangs),
+/// then carried through ECEF into `frame`. Using the origin's axes instead
+/// would tilt a 7 m drop by d/R: 1 cm at 10 km from the origin.
+pub fn transducer_enu_m(
+    frame: &LocalFrame,
+    antenna_enu_m: &[f64; 3],
+    lever_arm_m: &[f64; 3],
+    heading_deg: f64,
+) -> [f64; 3] {
+    let local = lever_arm_local_enu_m(lever_arm_m, heading_deg);
+    if local == [0.0; 3] {
+        return *antenna_enu_m;
+    }
+    let at = LocalFrame::new(frame.to_geodetic(antenna_enu_m)).rotation_enu_rows();
+    // ECEF vector of the offset: Rᵀ·local (rows of R are the local axes).
+    let mut ecef = [0.0; 3];
+    for (axis, v) in at.iter().zip(local) {
+        for (e, a) in ecef.iter_mut().zip(axis) {
+            *e += a * v;
+        }
+    }
+    let r = frame.rotation_enu_rows();
+    let mut out = *antenna_enu_m;
+    for (o, row) in out.iter_mut().zip(r) {
+        *o += row[0] * ecef[0] + row[1] * ecef[1] + row[2] * ecef[2];
+    }
+    out
+}
+
+/// The default frame origin: the mean of the fixes' ECEF positions, put
+/// back on the ellipsoid's normal (latitude and longitude of the mean
+/// point), at the mean antenna height (0 m when the track has none).
+/// Averaging in ECEF has no trouble at ±180° longitude.
+pub fn mean_track_origin(track: &Track) -> Result<Geodetic> {
+    if track.fixes.is_empty() {
+        return Err(Error::input(&track.path, 0, "the track has no fixes"));
+    }
+    let (heights_m, _) = track::fill_heights(track);
+    let mut sum = [0.0; 3];
+    for (f, h) in track.fixes.iter().zip(&heights_m) {
+        let x = Geodetic::new(f.lat_deg, f.lon_deg, *h).to_ecef();
+        for k in 0..3 {
+            sum[k] += x[k];
+        }
+    }
+    let n = track.fixes.len() as f64;
+    let mean = Geodetic::from_ecef(&[sum[0] / n, sum[1] / n, sum[2] / n]);
+    let h_mean = heights_m.iter().sum::<f64>() / n;
+    Ok(Geodetic::new(mean.lat_deg, mean.lon_deg, h_mean))
+}
+
+/// Antenna positions of every fix in `frame` (metres), for plotting the
+/// track under the solution; missing heights are filled as in [`align`].
+pub fn antenna_track_enu(track: &Track, frame: &LocalFrame) -> Vec<[f64; 3]> {
+    let (heights_m, _) = track::fill_heights(track);
+    track
+        .fixes
+        .iter()
+        .zip(heights_m)
+        .map(|(f, h)| frame.to_enu(&Geodetic::new(f.lat_deg, f.lon_deg, h)))
+        .collect()
+}
+
+fn address_name(a: &Option<u32>) -> String {
+    match a {
+        Some(a) => format!("address {a}"),
+        None => "no address printed".to_string(),
+    }
+}
+
+/// The replies to the one target: `opts.target_address` if given, else the
+/// only destination in the log. Replies to other addresses are left out
+/// and reported in `warnings`.
+fn select_target<'a>(
+    log: &'a ModemLog,
+    opts: &AlignOptions,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<&'a RangeRecord>> {
+    let mut counts: BTreeMap<Option<u32>, usize> = BTreeMap::new();
+    for r in &log.ranges {
+        *counts.entry(r.dst_addr).or_default() += 1;
+    }
+    let listing = || {
+        counts
+            .iter()
+            .map(|(a, n)| format!("{} ({n} replies)", address_name(a)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let chosen: Option<u32> = match opts.target_address {
+        Some(a) if counts.keys().all(Option::is_none) => {
+            warnings.push(format!(
+                "the log prints no modem addresses; target address {a} cannot be checked, \
+                 all {} replies are used",
+                log.ranges.len()
+            ));
+            None
+        }
+        Some(a) => {
+            if !counts.contains_key(&Some(a)) {
+                return Err(Error::Usage(format!(
+                    "{}: no replies from target address {a}; the log has {}",
+                    log.path.display(),
+                    listing()
+                )));
+            }
+            Some(a)
+        }
+        None if counts.len() > 1 => {
+            return Err(Error::Usage(format!(
+                "{}: replies from several modems: {}; choose one with --target-address",
+                log.path.display(),
+                listing()
+            )));
+        }
+        None => counts.keys().next().copied().flatten(),
+    };
+    let selected: Vec<&RangeRecord> = log
+        .ranges
+        .iter()
+        .filter(|r| chosen.is_none() || r.dst_addr == chosen)
+        .collect();
+    let others: Vec<String> = counts
+        .iter()
+        .filter(|(a, _)| chosen.is_some() && **a != chosen)
+        .map(|(a, n)| format!("{} ({n})", address_name(a)))
+        .collect();
+    if !others.is_empty() {
+        warnings.push(format!(
+            "{} replies from other modems not used: {}",
+            log.ranges.len() - selected.len(),
+            others.join(", ")
+        ));
+    }
+    Ok(selected)
+}
+
+/// The median of `2·range/TWTT` over ATM-900 replies: the sound speed the
+/// modem used for its printed metres (FORMATS.md §1), reported so the user
+/// can compare it with the profile's.
+fn modem_sound_speed_mps(records: &[&RangeRecord]) -> Option<f64> {
+    let mut c: Vec<f64> = records
+        .iter()
+        .filter(|r| r.kind == ReplyKind::Atm900 && r.twtt_s > 0.0 && r.modem_range_m > 0.0)
+        .map(|r| 2.0 * r.modem_range_m / r.twtt_s)
+        .filter(|c| c.is_finite())
+        .collect();
+    if c.is_empty() {
+        return None;
+    }
+    c.sort_by(f64::total_cmp);
+    let m = c.len() / 2;
+    Some(if c.len() % 2 == 1 {
+        c[m]
+    } else {
+        0.5 * (c[m - 1] + c[m])
+    })
+}
+
+fn place_reason(which: &str, t_s: f64, place: Place) -> Option<String> {
+    match place {
+        Place::Before => Some(format!("{which} {t_s:.3} is before the track starts")),
+        Place::After => Some(format!("{which} {t_s:.3} is after the track ends")),
+        Place::Gap { gap_s, lines } => Some(format!(
+            "{which} {t_s:.3} falls in a {gap_s:.1} s gap between fixes (track lines {} and {})",
+            lines.0, lines.1
+        )),
+        Place::Segment { .. } | Place::Single => None,
+    }
+}
+
+/// Aligns the target's replies with the track: each ping gets its transmit
+/// time `t0`, its receive time `t1`, and the transducer's ENU position at
+/// both (FORMATS.md §1 "Time semantics", §2 "Geometry").
+///
+/// * `t0` = the `TX time`, or else the reply's logger time-stamp minus the
+///   logged round trip (`twtt + tat`) and `latency_s`; then `+ clock_offset_s`.
+/// * `t1 = t0 + twtt + tat`.
+/// * The antenna is interpolated at `t0` and at `t1` separately
+///   ([`track::TrackModel`]); the lever arm is rotated by the heading there
+///   (or by the course over ground when the track has no heading, with a
+///   warning) and applied in the antenna's own tangent frame.
+///
+/// A ping whose `t0` or `t1` cannot be placed (before or after the track, in
+/// a gap longer than `max_gap_s`) stays in the table with `excluded` set and
+/// counts in `pings_outside_track`. Pings are returned in `t0` order.
+///
+/// Errors: a log with replies to several modems and no `target_address`
+/// ([`Error::Usage`] listing them); a reply without any time; a track
+/// without fixes or out of order ([`Error::Input`] at the line).
+pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingTable> {
+    let mut warnings = Vec::new();
+    if !(opts.max_gap_s > 0.0) {
+        return Err(Error::Usage(format!(
+            "max gap must be positive, got {} s",
+            opts.max_gap_s
+        )));
+    }
+    if !opts.tat_ms.is_finite() || !opts.latency_s.is_finite() || !opts.clock_offset_s.is_finite() {
+        return Err(Error::Usage(
+            "turn-around time, latency and clock offset must be finite numbers".into(),
+        ));
+    }
+    if log.ranges.is_empty() {
+        return Err(Error::input(
+            &log.path,
+            0,
+            format!(
+                "the log has no range replies ({} timeouts)",
+                log.timeouts.len()
+            ),
+        ));
+    }
+    let records = select_target(log, opts, &mut warnings)?;
+    if let Some(log_tat_ms) = log.tat_ms {
+        if (log_tat_ms - opts.tat_ms).abs() > 1e-9 {
+            warnings.push(format!(
+                "the log sets @TAT to {log_tat_ms} ms but a turn-around time of {} ms is used",
+                opts.tat_ms
+            ));
+        }
+    }
+
+    let origin = match opts.origin {
+        Some(o) => o,
+        None => mean_track_origin(track)?,
+    };
+    let frame = LocalFrame::new(origin);
+    let (model, height_note) = TrackModel::new(track, &frame, opts.max_gap_s)?;
+    if let Some(n) = height_note {
+        warnings.push(n);
+    }
+    let needs_heading = opts.lever_arm_m[0] != 0.0 || opts.lever_arm_m[1] != 0.0;
+    if needs_heading && !model.has_heading() {
+        warnings.push(
+            "the track has no heading: the lever arm is rotated by the course over ground \
+             between consecutive fixes, which differs from the sub's heading when it crabs"
+                .into(),
+        );
+    }
+
+    let tat_s = opts.tat_ms / 1000.0;
+    let mut pings = Vec::with_capacity(records.len());
+    for r in &records {
+        let twtt_s = if opts.tat_in_twtt {
+            r.twtt_s - tat_s
+        } else {
+            r.twtt_s
+        };
+        let round_trip_s = twtt_s + tat_s;
+        let t0_s = match (r.tx_time_s, r.reply_time_s) {
+            (Some(tx), _) => tx + opts.clock_offset_s,
+            (None, Some(reply)) => reply - round_trip_s - opts.latency_s + opts.clock_offset_s,
+            (None, None) => {
+                return Err(Error::input(
+                    &log.path,
+                    r.line,
+                    "range reply without a time: no TX time line and no time-stamp prefix \
+                     (give --date for a log without prefixes)",
+                ))
+            }
+        };
+        if !t0_s.is_finite() || !twtt_s.is_finite() {
+            return Err(Error::input(
+                &log.path,
+                r.line,
+                "range reply with a non-finite time or travel time",
+            ));
+        }
+        pings.push(Ping {
+            line: r.line,
+            t0_s,
+            t1_s: t0_s + round_trip_s,
+            twtt_s,
+            tx_enu_m: [f64::NAN; 3],
+            rx_enu_m: [f64::NAN; 3],
+            tx_sigma_enu_m: None,
+            rx_sigma_enu_m: None,
+            stats: r.stats,
+            excluded: (twtt_s <= 0.0).then(|| {
+                format!("travel time {twtt_s} s is not positive (turn-around time removed)")
+            }),
+        });
+    }
+    pings.sort_by(|a, b| a.t0_s.total_cmp(&b.t0_s));
+
+    let (mut c0, mut c1) = (0usize, 0usize);
+    let mut outside = 0;
+    let mut cog_used = 0;
+    for p in pings.iter_mut() {
+        let mut reasons = Vec::new();
+        let mut placed_cog = false;
+        for (which, t_s, cursor) in [("t0", p.t0_s, &mut c0), ("t1", p.t1_s, &mut c1)] {
+            let place = model.locate(t_s, cursor);
+            if let Some(why) = place_reason(which, t_s, place) {
+                reasons.push(why);
+                continue;
+            }
+            let (Some(antenna), heading) = (model.position_m(place), model.heading_deg(place))
+            else {
+                continue;
+            };
+            let pos = if needs_heading {
+                match heading {
+                    Some((h, is_cog)) => {
+                        placed_cog |= is_cog;
+                        Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, h))
+                    }
+                    None => {
+                        reasons.push(format!(
+                            "{which}: no heading, and the glider did not move enough for a course"
+                        ));
+                        None
+                    }
+                }
+            } else {
+                Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, 0.0))
+            };
+            if let Some(pos) = pos {
+                if which == "t0" {
+                    p.tx_enu_m = pos;
+                } else {
+                    p.rx_enu_m = pos;
+                }
+            }
+        }
+        cog_used += usize::from(placed_cog);
+        if !reasons.is_empty() {
+            outside += 1;
+            let why = reasons.join("; ");
+            p.excluded = Some(match p.excluded.take() {
+                Some(prev) => format!("{prev}; {why}"),
+                None => why,
+            });
+        }
+    }
+    if cog_used > 0 && model.has_heading() {
+        warnings.push(format!(
+            "{cog_used} pings fall between fixes without heading: their lever arm is rotated \
+             by the course over ground"
+        ));
+    }
+
+    Ok(PingTable {
+        frame,
+        pings,
+        modem_sound_speed_mps: modem_sound_speed_mps(&records),
+        pings_outside_track: outside,
+        warnings,
+    })
 }

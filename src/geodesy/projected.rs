@@ -43,8 +43,9 @@ impl ProjectedCrs {
     /// is not a projected CRS: easting and northing in metres would otherwise
     /// be silently read as degrees.
     pub fn new(crs: &str) -> Result<Self> {
-        let definition = proj::Proj::new(crs)
-            .map_err(|e| Error::Usage(format!("--track-crs {crs:?}: PROJ does not know it: {e}")))?;
+        let definition = proj::Proj::new(crs).map_err(|e| {
+            Error::Usage(format!("--track-crs {crs:?}: PROJ does not know it: {e}"))
+        })?;
         let wkt = definition
             .as_wkt(None, None)
             .map_err(|e| Error::Usage(format!("--track-crs {crs:?}: cannot describe it: {e}")))?;
@@ -55,7 +56,10 @@ impl ProjectedCrs {
             || head.starts_with("PROJCS")
             || (head.starts_with("COMPOUNDCRS") && head.contains("PROJCRS"));
         if !projected {
-            let kind: String = head.chars().take_while(|c| c.is_ascii_alphanumeric()).collect();
+            let kind: String = head
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric())
+                .collect();
             return Err(Error::Usage(format!(
                 "--track-crs {crs:?} is not a projected CRS (PROJ describes it as {kind}); \
                  give a map projection such as EPSG:32610, or omit --track-crs for latitude/longitude"
@@ -63,8 +67,11 @@ impl ProjectedCrs {
         }
         // The crate normalises axis order to (easting, northing) in and
         // (longitude, latitude) out, whatever the CRS definitions say.
-        let to_wgs84 = proj::Proj::new_known_crs(crs, "EPSG:4326", None)
-            .map_err(|e| Error::Usage(format!("--track-crs {crs:?}: no transformation to WGS84: {e}")))?;
+        let to_wgs84 = proj::Proj::new_known_crs(crs, "EPSG:4326", None).map_err(|e| {
+            Error::Usage(format!(
+                "--track-crs {crs:?}: no transformation to WGS84: {e}"
+            ))
+        })?;
         Ok(ProjectedCrs {
             name: crs.to_string(),
             to_wgs84,
@@ -90,12 +97,15 @@ impl ProjectedCrs {
                 self.name
             )));
         }
-        let (lon_deg, lat_deg) = self.to_wgs84.convert((easting_m, northing_m)).map_err(|e| {
-            Error::Usage(format!(
-                "{}: cannot convert ({easting_m}, {northing_m}): {e}",
-                self.name
-            ))
-        })?;
+        let (lon_deg, lat_deg) = self
+            .to_wgs84
+            .convert((easting_m, northing_m))
+            .map_err(|e| {
+                Error::Usage(format!(
+                    "{}: cannot convert ({easting_m}, {northing_m}): {e}",
+                    self.name
+                ))
+            })?;
         if !lat_deg.is_finite() || !lon_deg.is_finite() || lat_deg.abs() > 90.0 {
             return Err(Error::Usage(format!(
                 "{}: ({easting_m}, {northing_m}) is outside the projection",
