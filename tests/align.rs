@@ -454,3 +454,67 @@ fn missing_heights_are_filled_and_reported() {
     // heights 0 on the ellipsoid: 1 m east of the origin is ~0 up
     assert!(t.pings[0].tx_enu_m[2].abs() < 1e-3);
 }
+
+/// One ping near the SW survey's origin against `tests/ref_geodesy.py`,
+/// which places the transducer with pyproj's ECEF and topocentric
+/// transforms and its own interpolation and lever-arm rotation.
+#[test]
+fn survey_site_ping_matches_pyproj_reference() {
+    #[derive(serde::Deserialize)]
+    struct AlignRef {
+        origin: [f64; 3],
+        fixes: Vec<[f64; 5]>,
+        lever_arm_m: [f64; 3],
+        t0_s: f64,
+        twtt_s: f64,
+        tx_enu_m: [f64; 3],
+        rx_enu_m: [f64; 3],
+    }
+    #[derive(serde::Deserialize)]
+    struct RefFile {
+        align: AlignRef,
+    }
+    let r: RefFile = serde_json::from_str(include_str!("data/geodesy_ref.json")).unwrap();
+    let a = r.align;
+    let track = Track {
+        path: "t.csv".into(),
+        fixes: a
+            .fixes
+            .iter()
+            .enumerate()
+            .map(|(k, f)| Fix {
+                t_s: T_START_S + f[0],
+                lat_deg: f[1],
+                lon_deg: f[2],
+                height_m: Some(f[3]),
+                heading_deg: Some(f[4]),
+                line: k + 2,
+            })
+            .collect(),
+        ..Default::default()
+    };
+    let opts = AlignOptions {
+        lever_arm_m: a.lever_arm_m,
+        origin: Some(Geodetic::new(a.origin[0], a.origin[1], a.origin[2])),
+        ..Default::default()
+    };
+    let t = align(
+        &log_of(vec![reply(9, a.t0_s, a.twtt_s, Some(2))]),
+        &track,
+        &opts,
+    )
+    .unwrap();
+    let p = &t.pings[0];
+    assert!(
+        close(&p.tx_enu_m, &a.tx_enu_m, 1e-3),
+        "{:?} vs {:?}",
+        p.tx_enu_m,
+        a.tx_enu_m
+    );
+    assert!(
+        close(&p.rx_enu_m, &a.rx_enu_m, 1e-3),
+        "{:?} vs {:?}",
+        p.rx_enu_m,
+        a.rx_enu_m
+    );
+}

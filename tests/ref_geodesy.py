@@ -31,6 +31,50 @@ ORIGINS = [
 POINTS_PER_ORIGIN = 8
 
 
+def align_case():
+    """One ping of the align stage, for tests/align.rs: two fixes near the SW
+    survey's origin, the antenna interpolated linearly in ECEF at t0 and t1,
+    the lever arm (forward, starboard, down) rotated by the heading in the
+    tangent frame at the antenna, expressed in the origin's ENU frame."""
+    lat0, lon0, h0 = 32.8668445, -117.2701205, -88.738
+    fixes = [  # t_s, lat, lon, h, heading
+        (0.0, 32.8702, -117.2655, 1.5, 40.0),
+        (10.0, 32.87035, -117.26535, 2.5, 50.0),
+    ]
+    lever = (1.0, 2.0, 7.0)
+    t0, twtt, tat = 2.5, 5.0, 0.0
+    to_ecef = Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
+    to_geo = Transformer.from_crs("EPSG:4978", "EPSG:4979", always_xy=True)
+    topo = Transformer.from_pipeline(
+        f"+proj=topocentric +ellps=WGS84 +lat_0={lat0!r} +lon_0={lon0!r} +h_0={h0!r}"
+    )
+    ecef = [to_ecef.transform(lon, lat, h, errcheck=True) for _, lat, lon, h, _ in fixes]
+    out = []
+    for t in (t0, t0 + twtt + tat):
+        f = (t - fixes[0][0]) / (fixes[1][0] - fixes[0][0])
+        a = [ecef[0][k] + f * (ecef[1][k] - ecef[0][k]) for k in range(3)]
+        hd = math.radians(fixes[0][4] + f * (fixes[1][4] - fixes[0][4]))
+        lon, lat, _ = to_geo.transform(*a, errcheck=True)
+        fw, st, dn = lever
+        e_l = fw * math.sin(hd) + st * math.cos(hd)
+        n_l = fw * math.cos(hd) - st * math.sin(hd)
+        u_l = -dn
+        sl, cl = math.sin(math.radians(lat)), math.cos(math.radians(lat))
+        so, co = math.sin(math.radians(lon)), math.cos(math.radians(lon))
+        east, north, up = (-so, co, 0.0), (-sl * co, -sl * so, cl), (cl * co, cl * so, sl)
+        x = [a[k] + e_l * east[k] + n_l * north[k] + u_l * up[k] for k in range(3)]
+        out.append(list(topo.transform(*x, errcheck=True)))
+    return {
+        "origin": [lat0, lon0, h0],
+        "fixes": [list(f) for f in fixes],
+        "lever_arm_m": list(lever),
+        "t0_s": t0,
+        "twtt_s": twtt,
+        "tx_enu_m": out[0],
+        "rx_enu_m": out[1],
+    }
+
+
 def main():
     rng = random.Random(20240611)
     to_ecef = Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
@@ -85,6 +129,7 @@ def main():
             projected.append({"crs": crs, "easting_m": e, "northing_m": n, "lat_deg": lat, "lon_deg": lon})
     out = {
         "generator": "tests/ref_geodesy.py",
+        "align": align_case(),
         "projected": projected,
         "pyproj": pyproj.__version__,
         "proj": pyproj.proj_version_str,
