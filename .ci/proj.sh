@@ -12,8 +12,12 @@
 #
 # Idempotent and non-interactive: packages already present are not touched;
 # apt runs only when something is missing. Needs root (CI runs as root).
-# Cost measured on this 2-core machine: apt ~10 s, building PROJ + the
-# crate's tests ~4-7 min from an empty target dir; reruns are seconds.
+# Cost measured on a 2-core Debian 12 machine shared with other builds
+# (load average up to 4.7): 7 min 3 s from an empty target dir, which
+# includes apt (~10 s for cmake), PROJ 9.6.2 and every rangefit
+# dependency; a rerun with the target dir kept takes ~2 s.
+# PROJ finds its proj.db at run time under the build's OUT_DIR (compiled in),
+# so the tests need no PROJ_DATA; a binary copied elsewhere would.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
