@@ -42,8 +42,13 @@ pub struct Config {
     pub fit_sound_speed: bool,
     /// GPS antenna to transducer, vehicle frame: forward, starboard, down (m).
     pub lever_arm_m: [f64; 3],
-    /// Turn-around time still inside the logged round trip, ms (removed).
-    pub tat_ms: f64,
+    /// Turn-around time of the target, ms: the reply leaves TAT after the
+    /// interrogation arrives, so `t1 = t0 + TWTT + TAT`. Default: the log's
+    /// `@TAT`, else 0.
+    pub tat_ms: Option<f64>,
+    /// The logged round trip still includes the turn-around (firmware set
+    /// not to remove it): TWTT = logged − TAT.
+    pub tat_in_twtt: bool,
     /// Added to modem/logger times to put them on the track's clock, s.
     pub clock_offset_s: f64,
     /// Reply time-stamp latency of the logger, s (when there is no TX time).
@@ -91,7 +96,8 @@ impl Default for Config {
             fit_bias: false,
             fit_sound_speed: false,
             lever_arm_m: [0.0; 3],
-            tat_ms: 0.0,
+            tat_ms: None,
+            tat_in_twtt: false,
             clock_offset_s: 0.0,
             latency_s: 0.0,
             max_gap_s: 10.0,
@@ -295,7 +301,8 @@ pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Input
     let align_opts = AlignOptions {
         lever_arm_m: cfg.lever_arm_m,
         clock_offset_s: cfg.clock_offset_s,
-        tat_ms: cfg.tat_ms,
+        tat_ms: cfg.tat_ms.or(log.tat_ms).unwrap_or(0.0),
+        tat_in_twtt: cfg.tat_in_twtt,
         latency_s: cfg.latency_s,
         max_gap_s: cfg.max_gap_s,
         origin: cfg.origin.map(|o| Geodetic::new(o[0], o[1], o[2])),
@@ -403,6 +410,7 @@ pub fn run(cfg: &Config) -> Result<Analysis> {
         .as_ref()
         .map(|p| Params::from_toml_file(p))
         .transpose()?;
+    let lat_deg = table.frame.origin.lat_deg;
     let choose_params = |depth_m: f64, range_m: f64| -> (Params, String) {
         if let Some(p) = &file_params {
             return (p.clone(), "file".into());
@@ -418,13 +426,15 @@ pub fn run(cfg: &Config) -> Result<Analysis> {
         } else {
             Params::shallow()
         };
-        p.set_deployment(depth_m, range_m);
+        // The deployment's own geometry and site replace Table I's 4 km.
+        p.depth_m = depth_m;
+        p.range_m = range_m;
+        p.latitude_deg = lat_deg;
         (p, name.into())
     };
 
     // First pass: constant sigma from the preset at the nominal geometry.
     let n = table.pings.len();
-    let lat_deg = table.frame.origin.lat_deg;
     let mut sigma = vec![1.0; n];
     let mut sol = solve::solve(&table, &sigma, &opts)?;
     let mut params = Params::deep();
@@ -482,7 +492,8 @@ pub fn run(cfg: &Config) -> Result<Analysis> {
             sound.value_mps
         ));
     } else if sound.source == "default" {
-        warnings.push("no sound speed given and none recoverable from the log: using 1500 m/s".into());
+        warnings
+            .push("no sound speed given and none recoverable from the log: using 1500 m/s".into());
     }
     warnings.extend(sol.warnings.iter().cloned());
 
@@ -490,7 +501,12 @@ pub fn run(cfg: &Config) -> Result<Analysis> {
     let target_depth_m = surface_height_m - target.height_m;
     let uncertainty = solve::uncertainty::Uncertainty::from_cov(&sol.cov_enu_m2);
     let crb = solve::uncertainty::Uncertainty::from_cov(&sol.cov_formal_enu_m2);
-    let used: Vec<f64> = sol.pings.iter().filter(|p| p.used).map(|p| p.residual_m).collect();
+    let used: Vec<f64> = sol
+        .pings
+        .iter()
+        .filter(|p| p.used)
+        .map(|p| p.residual_m)
+        .collect();
     let std_res: Vec<f64> = sol
         .pings
         .iter()

@@ -81,6 +81,7 @@ fn table_with_outliers(m: &Mission, seed: u64) -> (PingTable, Vec<bool>) {
             pings,
             modem_sound_speed_mps: Some(1500.0),
             pings_outside_track: 0,
+            warnings: Vec::new(),
         },
         outlier,
     )

@@ -64,9 +64,12 @@ pub struct AnalyseArgs {
     /// Lever arm GPS antenna → transducer, vehicle frame: FWD,STBD,DOWN metres.
     #[arg(long, value_name = "F,S,D", allow_hyphen_values = true)]
     pub lever_arm: Option<String>,
-    /// Turn-around time still included in the logged round trip, ms.
+    /// Target turn-around time, ms (default: the log's @TAT, else 0); t1 = t0 + TWTT + TAT.
     #[arg(long, value_name = "MS")]
     pub tat_ms: Option<f64>,
+    /// The logged round trip still includes the turn-around time.
+    #[arg(long)]
+    pub tat_in_twtt: bool,
     /// Seconds added to log times to put them on GPS-aligned UTC.
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub clock_offset_s: Option<f64>,
@@ -180,14 +183,17 @@ impl AnalyseArgs {
             let v = parse_list(s, "--lever-arm", 3, 3)?;
             c.lever_arm_m = [v[0], v[1], v[2]];
         }
-        set!(tat_ms, self.tat_ms);
+        set_opt!(tat_ms, self.tat_ms);
+        c.tat_in_twtt |= self.tat_in_twtt;
         set!(clock_offset_s, self.clock_offset_s);
         set!(latency_s, self.latency_s);
         set!(max_gap_s, self.max_gap_s);
         if let Some(s) = &self.origin {
             let v = parse_list(s, "--origin", 2, 3)?;
             if v[0].abs() > 90.0 || v[1].abs() > 180.0 {
-                return Err(Error::Usage(format!("--origin {s}: latitude or longitude out of range")));
+                return Err(Error::Usage(format!(
+                    "--origin {s}: latitude or longitude out of range"
+                )));
             }
             c.origin = Some([v[0], v[1], v.get(2).copied().unwrap_or(0.0)]);
         }
@@ -209,9 +215,13 @@ impl AnalyseArgs {
                 c.preset
             )));
         }
-        if !(c.reject_k > 0.0) || !(0.0..1.0).contains(&c.max_reject_share) || !(c.alpha > 0.0 && c.alpha < 1.0) {
+        if !(c.reject_k > 0.0)
+            || !(0.0..1.0).contains(&c.max_reject_share)
+            || !(c.alpha > 0.0 && c.alpha < 1.0)
+        {
             return Err(Error::Usage(
-                "--reject-k must be positive, --max-reject-share in [0, 1), --alpha in (0, 1)".into(),
+                "--reject-k must be positive, --max-reject-share in [0, 1), --alpha in (0, 1)"
+                    .into(),
             ));
         }
         Ok(c)
@@ -270,7 +280,12 @@ pub fn summary(a: &analysis::Analysis, dir: &std::path::Path) -> String {
     let _ = writeln!(
         s,
         "target   {:.7}° {:.7}°  depth {:.2} m   (E {:.3}, N {:.3}, U {:.3} m)",
-        a.target.lat_deg, a.target.lon_deg, a.target_depth_m, sol.enu_m[0], sol.enu_m[1], sol.enu_m[2]
+        a.target.lat_deg,
+        a.target.lon_deg,
+        a.target_depth_m,
+        sol.enu_m[0],
+        sol.enu_m[1],
+        sol.enu_m[2]
     );
     let _ = writeln!(
         s,

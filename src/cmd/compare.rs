@@ -88,11 +88,14 @@ fn f(v: &Value, path: &[&str]) -> f64 {
 pub fn read_report(dir: &Path, label: String) -> Result<Deployment> {
     let jp = dir.join("result.json");
     let text = std::fs::read_to_string(&jp).map_err(|e| Error::io(&jp, e))?;
-    let v: Value = serde_json::from_str(&text).map_err(|e| {
-        Error::input(&jp, e.line(), format!("not a rangefit result.json: {e}"))
-    })?;
+    let v: Value = serde_json::from_str(&text)
+        .map_err(|e| Error::input(&jp, e.line(), format!("not a rangefit result.json: {e}")))?;
     if v.get("target").is_none() || v.get("residuals").is_none() {
-        return Err(Error::input(&jp, 0, "not a rangefit result.json: no target or residuals"));
+        return Err(Error::input(
+            &jp,
+            0,
+            "not a rangefit result.json: no target or residuals",
+        ));
     }
     let cp = dir.join("residuals.csv");
     let mut rdr = csv::Reader::from_path(&cp).map_err(|e| Error::input(&cp, 0, e.to_string()))?;
@@ -130,7 +133,10 @@ pub fn read_report(dir: &Path, label: String) -> Result<Deployment> {
         .map(|o| {
             o.iter()
                 .filter_map(|(k, x)| x.as_f64().map(|x| (k.clone(), x)))
-                .fold((String::from("none"), 0.0), |b, t| if t.1 > b.1 { t } else { b })
+                .fold(
+                    (String::from("none"), 0.0),
+                    |b, t| if t.1 > b.1 { t } else { b },
+                )
         })
         .unwrap_or((String::from("none"), f64::NAN));
     let d = stats::Descriptive::of(&res);
@@ -258,9 +264,19 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
     let dir = ReportDir::create(&args.out, args.force)?;
     let pg: Vec<(&str, &[f64], f64)> = deps
         .iter()
-        .map(|d| (d.label.as_str(), d.residuals_m.as_slice(), d.predicted_sigma_m))
+        .map(|d| {
+            (
+                d.label.as_str(),
+                d.residuals_m.as_slice(),
+                d.predicted_sigma_m,
+            )
+        })
         .collect();
-    crate::plot::compare(&dir.file("compare_residuals"), &pg, "Range residuals by deployment")?;
+    crate::plot::compare(
+        &dir.file("compare_residuals"),
+        &pg,
+        "Range residuals by deployment",
+    )?;
     let sg: Vec<(&str, &[f64])> = deps
         .iter()
         .map(|d| (d.label.as_str(), d.standardised.as_slice()))
@@ -274,7 +290,9 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
     let json = serde_json::json!({"deployments": deps, "variance_tests": tests});
     dir.write(
         "compare.json",
-        serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes(),
+        serde_json::to_string_pretty(&json)
+            .unwrap_or_default()
+            .as_bytes(),
     )?;
     let out = dir.commit()?;
     if !quiet {

@@ -37,11 +37,10 @@ pub struct InspectArgs {
 }
 
 fn span(ts: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
-    ts.filter(|t| t.is_finite())
-        .fold(None, |acc, t| match acc {
-            None => Some((t, t)),
-            Some((a, b)) => Some((a.min(t), b.max(t))),
-        })
+    ts.filter(|t| t.is_finite()).fold(None, |acc, t| match acc {
+        None => Some((t, t)),
+        Some((a, b)) => Some((a.min(t), b.max(t))),
+    })
 }
 
 /// The inspection text.
@@ -56,7 +55,12 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
     let skipped: Vec<crate::ingest::Skipped> = match &inputs {
         Inputs::LogAndTrack { log, track } => {
             let l = &log.ledger;
-            let _ = writeln!(s, "log      {} ({} time-stamps)", log.path.display(), log.prefix_style);
+            let _ = writeln!(
+                s,
+                "log      {} ({} time-stamps)",
+                log.path.display(),
+                log.prefix_style
+            );
             let _ = writeln!(
                 s,
                 "         {} lines = {} ranges + {} timeouts + {} malformed + {} other ({} TX time, {} statistics)",
@@ -88,7 +92,8 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
                 "overlap  {}",
                 match overlap {
                     Some(o) => fmt_span(Some(o)),
-                    None => "none: log and track do not overlap in time (clock offset? date?)".into(),
+                    None =>
+                        "none: log and track do not overlap in time (clock offset? date?)".into(),
                 }
             );
             log.skipped.iter().chain(&track.skipped).cloned().collect()
@@ -128,7 +133,12 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
         let _ = writeln!(s, "warning  {w}");
     }
     if !skipped.is_empty() {
-        let _ = writeln!(s, "problems {} in all; first {}:", skipped.len(), problems.min(skipped.len()));
+        let _ = writeln!(
+            s,
+            "problems {} in all; first {}:",
+            skipped.len(),
+            problems.min(skipped.len())
+        );
         for sk in skipped.iter().take(problems) {
             let _ = writeln!(s, "         {}:{}: {}", sk.file, sk.line, sk.reason);
         }

@@ -168,6 +168,7 @@ pub fn parse_ping_table(bytes: &[u8], path: &Path) -> Result<PingTableFile> {
             pings,
             modem_sound_speed_mps: None,
             pings_outside_track: 0,
+            warnings: Vec::new(),
         },
         ledger,
         skipped,

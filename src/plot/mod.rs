@@ -22,8 +22,8 @@ mod histogram;
 mod map;
 mod qq;
 mod render;
-mod series;
 mod report_set;
+mod series;
 pub use report_set::report_figures;
 
 use crate::error::Result;

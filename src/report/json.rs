@@ -225,7 +225,12 @@ fn bound(u: &Uncertainty, reported: &Uncertainty) -> Bound {
 pub fn result_json(a: &Analysis) -> ResultJson<'_> {
     let s = &a.solution;
     let d = a.residual_stats.as_ref();
-    let mut sig: Vec<f64> = s.pings.iter().filter(|p| p.used).map(|p| p.sigma_m).collect();
+    let mut sig: Vec<f64> = s
+        .pings
+        .iter()
+        .filter(|p| p.used)
+        .map(|p| p.sigma_m)
+        .collect();
     sig.sort_by(f64::total_cmp);
     let ping_sigma_m = if sig.is_empty() {
         [f64::NAN; 3]
@@ -296,7 +301,8 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             excess_kurtosis: d.map_or(nan, |d| d.excess_kurtosis),
             stats_m: a.residual_stats.clone(),
             stats_standardised: a.standardised_stats.clone(),
-            std_ci95_m: d.map(|d| crate::stats::inference::sigma_confidence_interval(d.std, d.n, 0.95)),
+            std_ci95_m: d
+                .map(|d| crate::stats::inference::sigma_confidence_interval(d.std, d.n, 0.95)),
         },
         normality: &a.normality,
         normality_standardised: &a.normality_standardised,
@@ -335,5 +341,6 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
 /// NaN); the contract's consumers must accept `null` where a statistic is
 /// undefined (e.g. too few pings).
 pub fn to_string(a: &Analysis) -> String {
-    serde_json::to_string_pretty(&result_json(a)).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    serde_json::to_string_pretty(&result_json(a))
+        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
 }

@@ -71,7 +71,11 @@ pub fn report_md(a: &Analysis) -> String {
         m,
         "| depth below the sea surface | {} m{} |",
         num(a.target_depth_m, 2),
-        if s.depth_fixed { " (held: known depth)" } else { "" }
+        if s.depth_fixed {
+            " (held: known depth)"
+        } else {
+            ""
+        }
     );
     let _ = writeln!(
         m,
@@ -183,7 +187,11 @@ pub fn report_md(a: &Analysis) -> String {
     let (n1, n2) = (&a.normality, &a.normality_standardised);
     for (k, t1, t2) in [
         ("Shapiro-Wilk W", &n1.shapiro_wilk, &n2.shapiro_wilk),
-        ("Anderson-Darling A²", &n1.anderson_darling, &n2.anderson_darling),
+        (
+            "Anderson-Darling A²",
+            &n1.anderson_darling,
+            &n2.anderson_darling,
+        ),
         ("D'Agostino K²", &n1.dagostino_k2, &n2.dagostino_k2),
         ("Jarque-Bera", &n1.jarque_bera, &n2.jarque_bera),
         ("Lilliefors D", &n1.lilliefors, &n2.lilliefors),
@@ -290,9 +298,15 @@ pub fn report_md(a: &Analysis) -> String {
 
     let _ = writeln!(m, "## Figures\n");
     for (stem, title) in [
-        ("residual_histogram", "Residual histogram with fitted and predicted normals"),
+        (
+            "residual_histogram",
+            "Residual histogram with fitted and predicted normals",
+        ),
         ("qq", "Normal Q-Q plot"),
-        ("residual_series", "Residuals against time and horizontal range"),
+        (
+            "residual_series",
+            "Residuals against time and horizontal range",
+        ),
         ("track", "Track, pings and target"),
         ("error_budget", "Error budget"),
     ] {
@@ -374,7 +388,11 @@ pub fn report_html(a: &Analysis, dir: &Path) -> Result<String> {
                 Some(i) => &svg[i..],
                 None => svg,
             };
-            let _ = writeln!(h, "<figure>{svg}<figcaption>{}</figcaption></figure>", inline(title));
+            let _ = writeln!(
+                h,
+                "<figure>{svg}<figcaption>{}</figcaption></figure>",
+                inline(title)
+            );
         } else if !t.is_empty() {
             let _ = writeln!(h, "<p>{}</p>", inline(t));
         }

@@ -50,7 +50,10 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
     dir.write("residuals.csv", csv_out::residuals_csv(a)?.as_bytes())?;
     crate::plot::report_figures(a, dir.path())?;
     dir.write("report.md", markdown::report_md(a).as_bytes())?;
-    dir.write("report.html", markdown::report_html(a, dir.path())?.as_bytes())?;
+    dir.write(
+        "report.html",
+        markdown::report_html(a, dir.path())?.as_bytes(),
+    )?;
     dir.write("track.geojson", geojson::geojson(a).as_bytes())?;
     let cfg = toml::to_string(&a.config)
         .map_err(|e| Error::Analysis(format!("cannot write config.toml: {e}")))?;

@@ -316,6 +316,7 @@ pub fn simulate_pings_in_memory(scenario: &Scenario, seed: u64) -> Result<(PingT
     let table = PingTable {
         frame: m.frame,
         pings_outside_track: truth.counts.pings_in_gps_gaps,
+        warnings: Vec::new(),
         pings,
         modem_sound_speed_mps: match sc.reply_kind {
             ReplyFormat::Atm900 => Some(sc.modem_sound_speed_mps),
