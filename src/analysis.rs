@@ -119,16 +119,32 @@ impl Default for Config {
 }
 
 impl Config {
-    /// Reads a mission TOML file; errors name the file and line.
+    /// Reads a mission TOML file; errors name the file and line. Relative
+    /// paths in it (`log`, `track`, `ctd`, `params`) are taken relative to
+    /// the file's own folder, so a mission folder can be moved whole.
     pub fn from_toml_file(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        toml::from_str(&text).map_err(|e| {
+        let mut c: Config = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
                 .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
                 .unwrap_or(0);
             Error::input(path, line, e.message().to_string())
-        })
+        })?;
+        let base = path.parent().unwrap_or(Path::new(""));
+        let rebase = |p: &mut PathBuf| {
+            if !p.as_os_str().is_empty() && p.is_relative() {
+                *p = base.join(&*p);
+            }
+        };
+        rebase(&mut c.log);
+        for p in [&mut c.track, &mut c.ctd, &mut c.params]
+            .into_iter()
+            .flatten()
+        {
+            rebase(p);
+        }
+        Ok(c)
     }
 }
 

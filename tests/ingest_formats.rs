@@ -387,7 +387,8 @@ fn track_header_problems() {
 
 #[test]
 fn real_gnssa_ping_table() {
-    let p = data("sfg_gnssa_sw/gnssa_data_20210723.txt");
+    let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("data/sfg_gnssa_sw/gnssa_data_20210723.txt");
     let bytes = std::fs::read(&p).unwrap();
     assert_eq!(detect_log_kind(&bytes), LogKind::PingTable);
     let t = read_ping_table(&p).unwrap();

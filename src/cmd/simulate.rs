@@ -44,6 +44,43 @@ pub struct SimulateArgs {
     /// Replace the range noise by one Gaussian term of this sigma, one-way metres.
     #[arg(long)]
     pub sigma_m: Option<f64>,
+    /// Range noise: `model` draws one Gaussian per source of the paper's
+    /// error model (the preset's parameters at the scenario's slant range);
+    /// `scenario` keeps the scenario's `range_sigma_terms_m`. Default: model,
+    /// or scenario when --scenario is given.
+    #[arg(long, value_name = "SOURCE")]
+    pub noise: Option<String>,
+}
+
+/// Mean horizontal distance of a path from its centre, metres.
+fn mean_radius_m(path: &PathSpec) -> f64 {
+    match path {
+        PathSpec::Circle { radius_m } => *radius_m,
+        PathSpec::Circles { radii_m } => radii_m.iter().sum::<f64>() / radii_m.len().max(1) as f64,
+        // Mean distance of a square's perimeter from its centre: 0.574 × side.
+        PathSpec::Square { side_m } => 0.573_9 * side_m,
+        PathSpec::Spiral {
+            r_start_m, r_end_m, ..
+        } => 0.5 * (r_start_m + r_end_m),
+    }
+}
+
+/// The error model's per-source sigmas for a scenario: the named preset's
+/// parameters with the scenario's depth and slant range (FORMATS of the
+/// model in `crate::model`).
+pub fn model_noise_terms(sc: &Scenario, preset: &str) -> Result<Vec<(String, f64)>> {
+    let mut p = crate::model::Params::preset(preset)?;
+    let r = mean_radius_m(&sc.path);
+    let slant_m = (r * r + sc.target_depth_m * sc.target_depth_m).sqrt();
+    p.depth_m = sc.target_depth_m;
+    p.range_m = slant_m;
+    p.latitude_deg = sc.target_lat_deg;
+    let b = crate::model::budget(&p, slant_m);
+    Ok(b.terms_m
+        .labelled()
+        .iter()
+        .map(|(name, _eq, v)| (name.to_string(), *v))
+        .collect())
 }
 
 impl SimulateArgs {
@@ -91,8 +128,24 @@ impl SimulateArgs {
         if let Some(d) = self.depth_m {
             sc.target_depth_m = d;
         }
-        if let Some(s) = self.sigma_m {
-            sc.range_sigma_terms_m = vec![("total".into(), s)];
+        let noise = self.noise.clone().unwrap_or_else(|| {
+            if self.scenario.is_some() {
+                "scenario".into()
+            } else {
+                "model".into()
+            }
+        });
+        match (self.sigma_m, noise.as_str()) {
+            (Some(s), _) => sc.range_sigma_terms_m = vec![("total".into(), s)],
+            (None, "model") => {
+                sc.range_sigma_terms_m = model_noise_terms(&sc, &self.preset.to_ascii_lowercase())?
+            }
+            (None, "scenario") => {}
+            (None, other) => {
+                return Err(Error::Usage(format!(
+                    "--noise {other}: expected model or scenario"
+                )))
+            }
         }
         sc.validate()?;
         Ok(sc)

@@ -1,5 +1,5 @@
 //! Aligned GNSS-Acoustic ping tables (FORMATS.md §3), such as the real
-//! survey in `tests/data/sfg_gnssa_sw/` (Xie et al., Earth and Space
+//! survey in `data/sfg_gnssa_sw/` (Xie et al., Earth and Space
 //! Science): one ping per row, already placed by another tool.
 //!
 //! Row layout (whitespace-separated, 15 numbers):
