@@ -22,6 +22,9 @@ pub struct ModelArgs {
     /// Print the `model` object of result.json (sigma_m, terms_m) as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Also draw the error budget (the paper's Fig. 2) as DIR/error_budget.png and .svg.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
     /// Find the value of this parameter (e.g. spread_ms) that explains --observed-sigma.
     #[arg(long, value_name = "PARAM", requires = "observed_sigma")]
     pub invert: Option<String>,
@@ -190,6 +193,31 @@ fn parse_enum<T: serde::de::DeserializeOwned>(flag: &str, s: &str) -> Result<T> 
 /// Run `rangefit model`: print [`output`].
 pub fn run(args: &ModelArgs) -> Result<()> {
     print!("{}", output(args)?);
+    if let Some(dir) = &args.out {
+        let p = args.params()?;
+        let b = model::budget(&p, p.range_m);
+        let terms: Vec<(String, f64)> = b
+            .terms_m
+            .labelled()
+            .iter()
+            .map(|(name, eq, v)| (format!("{} ({eq})", name.replace('_', " ")), *v))
+            .collect();
+        let named: Vec<(&str, f64)> = terms.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
+        crate::plot::error_budget(
+            &dir.join("error_budget"),
+            &named,
+            b.sigma_m,
+            &format!(
+                "Predicted one-way range error by source, {} preset at {:.0} m",
+                args.preset, p.range_m
+            ),
+        )?;
+        eprintln!(
+            "figure written to {}",
+            dir.join("error_budget.png").display()
+        );
+    }
     Ok(())
 }
 
