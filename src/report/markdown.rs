@@ -146,14 +146,9 @@ pub fn report_md(a: &Analysis) -> String {
         s.n_excluded
     );
     if let (Some(d), Some(z)) = (&a.residual_stats, &a.standardised_stats) {
-        let ci = inference::sigma_confidence_interval(d.std, d.n, 0.95);
         let _ = writeln!(
             m,
-            "Observed one-way sigma {} m (95% CI {}–{} m); the error model predicts {} m. {}\n",
-            num(d.std, 4),
-            num(ci.0, 4),
-            num(ci.1, 4),
-            num(a.budget.sigma_m, 4),
+            "One-way range residuals: {} (the error model's prediction for this deployment).\n",
             inference::compare_sigma(d.std, d.n, a.budget.sigma_m, 0.95)
         );
         let _ = writeln!(m, "| statistic | metres | standardised |\n|---|---|---|");
