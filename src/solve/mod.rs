@@ -631,7 +631,15 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
                 twtt_s: p.twtt_s,
             };
             let range_m = o.measured_m(&state);
-            let predicted_m = o.predicted_m(&state);
+            // A ping without a position at t0 or t1 has no model range
+            // (the distance helper maps a NaN distance to 0, which would
+            // print a residual of half or all of the measured range).
+            let positioned = o.x0.iter().chain(&o.x1).all(|v| v.is_finite());
+            let predicted_m = if positioned {
+                o.predicted_m(&state)
+            } else {
+                f64::NAN
+            };
             PingFit {
                 range_m,
                 predicted_m,

@@ -1,0 +1,268 @@
+//! Shared helpers of the `cmd_*` tests, in the style of xsv's test suite:
+//! each test gets its own scratch folder, runs the real `rangefit` binary
+//! in it, and looks at stdout, stderr, the exit code and the files written.
+//!
+//! Nothing here calls into the library: the geodesy used to move the truth
+//! into a report's frame is written out below from the WGS84 definition,
+//! so that a test compares the tool against an independent computation.
+
+#![allow(dead_code)]
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+static COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+/// A scratch folder unique to one test (name, process id and a counter),
+/// removed when the test passes and kept for a look when it fails.
+pub struct Workdir {
+    /// The folder.
+    pub dir: PathBuf,
+}
+
+impl Workdir {
+    /// A fresh, empty folder for the test `name`.
+    pub fn new(name: &str) -> Workdir {
+        let n = COUNTER.fetch_add(1, Ordering::SeqCst);
+        let dir = std::env::temp_dir()
+            .join("rangefit-clitests")
+            .join(format!("{name}-{}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Workdir { dir }
+    }
+
+    /// A path inside the folder.
+    pub fn path(&self, rel: &str) -> PathBuf {
+        self.dir.join(rel)
+    }
+
+    /// Writes a file inside the folder.
+    pub fn write(&self, rel: &str, text: &str) -> PathBuf {
+        let p = self.path(rel);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    /// Reads a file inside the folder.
+    pub fn read(&self, rel: &str) -> String {
+        let p = self.path(rel);
+        std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    }
+
+    /// Reads a JSON file inside the folder.
+    pub fn json(&self, rel: &str) -> Value {
+        serde_json::from_str(&self.read(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
+    }
+
+    /// Runs `rangefit ARGS` with this folder as the working directory.
+    pub fn run<S: AsRef<std::ffi::OsStr>>(&self, args: &[S]) -> Output {
+        let out = Command::new(bin())
+            .args(args)
+            .current_dir(&self.dir)
+            .output()
+            .expect("cannot start the rangefit binary");
+        Output {
+            stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+            stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+            code: out.status.code(),
+            args: args
+                .iter()
+                .map(|a| a.as_ref().to_string_lossy().into_owned())
+                .collect(),
+        }
+    }
+
+    /// Runs `rangefit ARGS` and insists on success.
+    pub fn ok<S: AsRef<std::ffi::OsStr>>(&self, args: &[S]) -> Output {
+        let o = self.run(args);
+        assert_eq!(o.code, Some(0), "rangefit failed:\n{o}");
+        o
+    }
+
+    /// Simulates a mission into `sub` with the given extra arguments and
+    /// returns its `truth.json`.
+    pub fn simulate(&self, sub: &str, extra: &[&str]) -> Value {
+        let mut args = vec!["simulate", "--out", sub];
+        args.extend_from_slice(extra);
+        self.ok(&args);
+        self.json(&format!("{sub}/truth.json"))
+    }
+}
+
+impl Drop for Workdir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+/// The binary cargo built for these tests.
+pub fn bin() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_rangefit"))
+}
+
+/// What a run of the binary produced.
+pub struct Output {
+    /// Standard output.
+    pub stdout: String,
+    /// Standard error.
+    pub stderr: String,
+    /// Exit code (None when killed by a signal).
+    pub code: Option<i32>,
+    /// The arguments, for messages.
+    pub args: Vec<String>,
+}
+
+impl std::fmt::Display for Output {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "rangefit {}\nexit {:?}\n--- stdout\n{}\n--- stderr\n{}",
+            self.args.join(" "),
+            self.code,
+            self.stdout,
+            self.stderr
+        )
+    }
+}
+
+/// A number at a dotted path of a JSON value (`"target.lat_deg"`);
+/// panics naming the path when it is missing or not a number.
+pub fn num(v: &Value, path: &str) -> f64 {
+    at(v, path)
+        .as_f64()
+        .unwrap_or_else(|| panic!("{path} is not a number: {}", at(v, path)))
+}
+
+/// The value at a dotted path; panics naming the path when it is missing.
+pub fn at<'a>(v: &'a Value, path: &str) -> &'a Value {
+    let mut x = v;
+    for k in path.split('.') {
+        x = match x {
+            Value::Object(o) => o
+                .get(k)
+                .unwrap_or_else(|| panic!("no key {k:?} (of {path}) in {}", short(x))),
+            Value::Array(a) => {
+                let i: usize = k.parse().unwrap_or_else(|_| panic!("{path}: {k} on an array"));
+                a.get(i).unwrap_or_else(|| panic!("{path}: no index {i}"))
+            }
+            _ => panic!("{path}: {k} on a scalar"),
+        };
+    }
+    x
+}
+
+fn short(v: &Value) -> String {
+    let s = v.to_string();
+    s.chars().take(300).collect()
+}
+
+/// WGS84 semi-major axis, m, and first eccentricity squared (NIMA TR8350.2).
+const A_M: f64 = 6_378_137.0;
+const F: f64 = 1.0 / 298.257_223_563;
+
+/// Geodetic (degrees, ellipsoidal height m) to ECEF metres.
+pub fn ecef(lat_deg: f64, lon_deg: f64, h_m: f64) -> [f64; 3] {
+    let e2 = F * (2.0 - F);
+    let (sl, cl) = lat_deg.to_radians().sin_cos();
+    let (so, co) = lon_deg.to_radians().sin_cos();
+    let n = A_M / (1.0 - e2 * sl * sl).sqrt();
+    [
+        (n + h_m) * cl * co,
+        (n + h_m) * cl * so,
+        (n * (1.0 - e2) + h_m) * sl,
+    ]
+}
+
+/// A geodetic point in the East-North-Up frame tangent at `origin`
+/// (`[lat_deg, lon_deg, height_m]`): the ECEF difference rotated.
+pub fn enu(origin: [f64; 3], lat_deg: f64, lon_deg: f64, h_m: f64) -> [f64; 3] {
+    let o = ecef(origin[0], origin[1], origin[2]);
+    let p = ecef(lat_deg, lon_deg, h_m);
+    let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+    let (sl, cl) = origin[0].to_radians().sin_cos();
+    let (so, co) = origin[1].to_radians().sin_cos();
+    [
+        -so * d[0] + co * d[1],
+        -sl * co * d[0] - sl * so * d[1] + cl * d[2],
+        cl * co * d[0] + cl * so * d[1] + sl * d[2],
+    ]
+}
+
+/// Metres per degree of latitude and of longitude at a latitude (meridian
+/// and prime-vertical radii of curvature), for turning angle differences
+/// into distances.
+pub fn metres_per_degree(lat_deg: f64) -> (f64, f64) {
+    let e2 = F * (2.0 - F);
+    let s = lat_deg.to_radians().sin();
+    let w = (1.0 - e2 * s * s).sqrt();
+    let m = A_M * (1.0 - e2) / (w * w * w);
+    let n = A_M / w;
+    (
+        m * std::f64::consts::PI / 180.0,
+        n * lat_deg.to_radians().cos() * std::f64::consts::PI / 180.0,
+    )
+}
+
+/// The origin of a result.json as `[lat, lon, h]`.
+pub fn origin_of(result: &Value) -> [f64; 3] {
+    [
+        num(result, "origin.lat_deg"),
+        num(result, "origin.lon_deg"),
+        num(result, "origin.height_m"),
+    ]
+}
+
+/// Reads a CSV file into its header and rows of strings.
+pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let h = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|rec| rec.unwrap().iter().map(String::from).collect())
+        .collect();
+    (h, rows)
+}
+
+/// Mahalanobis distance squared of `d` under the symmetric 2×2 or 3×3
+/// covariance `cov` (row-major nested JSON arrays), by Cholesky.
+pub fn mahalanobis2(cov: &[Vec<f64>], d: &[f64]) -> f64 {
+    let n = d.len();
+    let mut l = vec![vec![0.0; n]; n];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = cov[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                assert!(s > 0.0, "covariance not positive definite: {cov:?}");
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    // Solve L y = d; the distance is |y|².
+    let mut y = vec![0.0; n];
+    for i in 0..n {
+        let mut s = d[i];
+        for k in 0..i {
+            s -= l[i][k] * y[k];
+        }
+        y[i] = s / l[i][i];
+    }
+    y.iter().map(|v| v * v).sum()
+}
+
+/// The 3×3 covariance of a result.json as nested vectors.
+pub fn cov_of(result: &Value) -> Vec<Vec<f64>> {
+    let c = at(result, "uncertainty.cov_enu_m2");
+    (0..3)
+        .map(|i| (0..3).map(|j| num(c, &format!("{i}.{j}"))).collect())
+        .collect()
+}
