@@ -147,7 +147,9 @@ pub fn at<'a>(v: &'a Value, path: &str) -> &'a Value {
                 .get(k)
                 .unwrap_or_else(|| panic!("no key {k:?} (of {path}) in {}", short(x))),
             Value::Array(a) => {
-                let i: usize = k.parse().unwrap_or_else(|_| panic!("{path}: {k} on an array"));
+                let i: usize = k
+                    .parse()
+                    .unwrap_or_else(|_| panic!("{path}: {k} on an array"));
                 a.get(i).unwrap_or_else(|| panic!("{path}: no index {i}"))
             }
             _ => panic!("{path}: {k} on a scalar"),
