@@ -62,7 +62,10 @@ fn deep_preset_is_the_papers_098_m() {
     let c = case(&r, "deep_table1");
     assert!(close(s, num(c, "sigma_m"), 1e-9), "{s}");
     for t in TERMS {
-        let (a, b) = (num(&v, &format!("terms_m.{t}")), num(c, &format!("terms_m.{t}")));
+        let (a, b) = (
+            num(&v, &format!("terms_m.{t}")),
+            num(c, &format!("terms_m.{t}")),
+        );
         assert!(close(a, b, 1e-9), "{t}: {a} vs {b}");
     }
     // Closed forms with Table I (c = 1500 m/s, times → one-way metres c/2):
@@ -85,7 +88,15 @@ fn deep_preset_is_the_papers_098_m() {
 #[test]
 fn deep_text_table_and_monte_carlo() {
     let w = Workdir::new("model_text");
-    let o = w.ok(&["model", "--preset", "deep", "--mc-trials", "20000", "--seed", "3"]);
+    let o = w.ok(&[
+        "model",
+        "--preset",
+        "deep",
+        "--mc-trials",
+        "20000",
+        "--seed",
+        "3",
+    ]);
     let r = reference();
     let want = num(case(&r, "deep_table1"), "sigma_m");
     let combined = o
@@ -122,7 +133,10 @@ fn shallow_preset() {
     let c = case(&r, "shallow_table1");
     assert!(close(num(&v, "sigma_m"), num(c, "sigma_m"), 1e-9));
     for t in TERMS {
-        let (a, b) = (num(&v, &format!("terms_m.{t}")), num(c, &format!("terms_m.{t}")));
+        let (a, b) = (
+            num(&v, &format!("terms_m.{t}")),
+            num(c, &format!("terms_m.{t}")),
+        );
         assert!(close(a, b, 1e-9), "{t}: {a} vs {b}");
     }
     // t_s = 5 ms (§V.B): the multipath term is ten times the deep one.
@@ -163,8 +177,16 @@ fn invert_matches_the_python_root() {
             "--json",
         ]));
         let got = num(&v, "value");
-        assert!(close(got, num(inv, "value"), 1e-6), "{name}: {got} vs {}", inv["value"]);
-        assert!(close(num(&v, "model.sigma_m"), num(inv, "observed_sigma_m"), 1e-6));
+        assert!(
+            close(got, num(inv, "value"), 1e-6),
+            "{name}: {got} vs {}",
+            inv["value"]
+        );
+        assert!(close(
+            num(&v, "model.sigma_m"),
+            num(inv, "observed_sigma_m"),
+            1e-6
+        ));
         assert_eq!(v["parameter"], param);
     }
     // --invert needs an observed sigma; an unknown parameter is refused.
@@ -196,8 +218,8 @@ fn planning_bound_of_a_circle() {
     let c = case(&r, "deep_table1");
     let ss = num(c, "terms_m.sound_speed") * slant / 4000.0;
     assert!(close(num(&v, "budget.terms_m.sound_speed"), ss, 1e-9));
-    let sigma = (num(c, "sigma_m").powi(2) - num(c, "terms_m.sound_speed").powi(2) + ss * ss)
-        .sqrt();
+    let sigma =
+        (num(c, "sigma_m").powi(2) - num(c, "terms_m.sound_speed").powi(2) + ss * ss).sqrt();
     assert!(close(num(&v, "budget.sigma_m"), sigma, 1e-6));
     let sigma = num(&v, "budget.sigma_m");
     // Cramér-Rao bound of n evenly spaced one-way ranges on the circle to
@@ -211,7 +233,11 @@ fn planning_bound_of_a_circle() {
     assert!(close(num(&v, "drms_m"), se * 2f64.sqrt(), 1e-6), "{v}");
     // The text form says the same.
     let o = w.ok(&["model", "--plan-radius-m", "1000", "--plan-pings", "100"]);
-    assert!(o.stdout.contains(&format!("DRMS {:.4} m", se * 2f64.sqrt())), "{o}");
+    assert!(
+        o.stdout
+            .contains(&format!("DRMS {:.4} m", se * 2f64.sqrt())),
+        "{o}"
+    );
 }
 
 #[test]

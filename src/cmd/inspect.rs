@@ -69,7 +69,9 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
             let log_span = span(
                 log.ranges
                     .iter()
-                    .filter_map(|r| r.tx_time_s.or(r.reply_time_s)),
+                    .filter_map(|r| r.tx_time_s.or(r.reply_time_s))
+                    // On the track's clock, as the aligner will see it.
+                    .map(|t| t + cfg.clock_offset_s),
             );
             let _ = writeln!(s, "         spans {}", fmt_span(log_span));
             let t = &track.ledger;

@@ -21,9 +21,9 @@ pub fn iso_utc(t_s: f64) -> String {
     if !t_s.is_finite() {
         return String::new();
     }
-    let secs = t_s.floor();
-    let nanos = ((t_s - secs) * 1e9).round().min(999_999_999.0) as u32;
-    match chrono::DateTime::from_timestamp(secs as i64, nanos) {
+    // Rounded to the printed millisecond: truncating would print a logged
+    // 19:29:09.080 (held as ...09.0799999) as 19:29:09.079.
+    match chrono::DateTime::from_timestamp_millis((t_s * 1000.0).round() as i64) {
         Some(dt) => dt.format("%Y-%m-%dT%H:%M:%S%.3fZ").to_string(),
         None => String::new(),
     }

@@ -268,3 +268,21 @@ pub fn cov_of(result: &Value) -> Vec<Vec<f64>> {
         .map(|i| (0..3).map(|j| num(c, &format!("{i}.{j}"))).collect())
         .collect()
 }
+
+/// ECEF metres to geodetic `[lat_deg, lon_deg, h_m]`, by fixed-point
+/// iteration on latitude (converges to < 1e-12 rad in a few steps near
+/// the surface).
+pub fn geodetic(x: [f64; 3]) -> [f64; 3] {
+    let e2 = F * (2.0 - F);
+    let p = x[0].hypot(x[1]);
+    let lon = x[1].atan2(x[0]);
+    let mut lat = x[2].atan2(p * (1.0 - e2));
+    let mut h = 0.0;
+    for _ in 0..20 {
+        let s = lat.sin();
+        let n = A_M / (1.0 - e2 * s * s).sqrt();
+        h = p / lat.cos() - n;
+        lat = x[2].atan2(p * (1.0 - e2 * n / (n + h)));
+    }
+    [lat.to_degrees(), lon.to_degrees(), h]
+}
