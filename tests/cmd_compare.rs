@@ -1,0 +1,115 @@
+//! `rangefit compare` through the binary: two report folders written by
+//! `analyse` (a deep and a shallow mission simulated here) side by side.
+//! The variance tests' p-values against scipy are the stats module's
+//! business (tests/stats.rs); here the table must carry each report's own
+//! numbers, and the figures must exist.
+
+mod common;
+
+use common::{at, num, Workdir};
+use serde_json::Value;
+
+fn mission(w: &Workdir, preset: &str, extra: &[&str]) {
+    let sim = format!("sim_{preset}");
+    let mut args = vec!["--preset", preset, "--seed", "9"];
+    args.extend_from_slice(extra);
+    let truth = w.simulate(&sim, &args);
+    let la = at(&truth, "lever_arm_m");
+    w.ok(&[
+        "analyse".to_string(),
+        format!("{sim}/mission.log"),
+        format!("{sim}/track.csv"),
+        "--out".into(),
+        preset.into(),
+        "--sound-speed".into(),
+        num(&truth, "sound_speed_mps").to_string(),
+        "--lever-arm".into(),
+        format!("{},{},{}", num(la, "0"), num(la, "1"), num(la, "2")),
+    ]);
+}
+
+#[test]
+fn deep_against_shallow() {
+    let w = Workdir::new("compare");
+    mission(&w, "deep", &["--n-pings", "50"]);
+    // The shallow preset's 3.9 m range noise is twice what the shallow
+    // error model predicts for its pings, and analyse refuses such data
+    // (exit 1, see the report of this test set); 2 m is what it predicts.
+    mission(&w, "shallow", &["--sigma-m", "2.0"]);
+    let o = w.ok(&["compare", "deep", "shallow", "--out", "cmp"]);
+    assert!(o.stdout.contains("written to"), "{o}");
+    let c = w.json("cmp/compare.json");
+    let deps = at(&c, "deployments").as_array().unwrap();
+    assert_eq!(deps.len(), 2);
+    for (d, label) in deps.iter().zip(["deep", "shallow"]) {
+        assert_eq!(d["label"], label);
+        let r = w.json(&format!("{label}/result.json"));
+        let same = |k: &str, rk: &str| {
+            assert_eq!(num(d, k), num(&r, rk), "{label}: {k} vs result.json {rk}");
+        };
+        same("depth_m", "target.depth_m");
+        same("n_pings", "residuals.n_pings");
+        same("n_used", "residuals.n_used");
+        same("predicted_sigma_m", "model.sigma_m");
+        same("drms_m", "uncertainty.drms_m");
+        same("sigma_up_m", "uncertainty.sigma_up_m");
+        // Recomputed from residuals.csv, which rounds to 0.1 mm.
+        assert!((num(d, "std_m") - num(&r, "residuals.std_m")).abs() < 1e-4);
+        let ci = at(d, "std_ci95_m");
+        assert!(num(ci, "0") < num(d, "std_m") && num(d, "std_m") < num(ci, "1"));
+        let tests = [
+            "shapiro_wilk",
+            "anderson_darling",
+            "dagostino_k2",
+            "jarque_bera",
+            "lilliefors",
+        ];
+        for (i, t) in tests.iter().enumerate() {
+            assert_eq!(
+                num(d, &format!("p_values.{i}")),
+                num(&r, &format!("normality.{t}.p_value")),
+                "{label}: {t}"
+            );
+        }
+        // The dominant source is the largest term of the report's budget.
+        let terms = at(&r, "model.terms_m").as_object().unwrap();
+        let (name, v) = terms
+            .iter()
+            .map(|(k, v)| (k.clone(), v.as_f64().unwrap()))
+            .fold((String::new(), -1.0), |b, t| if t.1 > b.1 { t } else { b });
+        assert_eq!(at(d, "dominant_source.0"), &Value::String(name), "{label}");
+        assert_eq!(num(d, "dominant_source.1"), v);
+    }
+    // The paper's point: shallow water is worse (multipath, Fig. 4).
+    assert!(num(&deps[1], "std_m") > 2.0 * num(&deps[0], "std_m"));
+    let f = at(&c, "variance_tests.f_test");
+    let bf = at(&c, "variance_tests.brown_forsythe");
+    for t in [f, bf] {
+        let p = num(t, "p_value");
+        assert!((0.0..=1.0).contains(&p));
+    }
+    // σ 0.5 m against ~2 m with 50 and ~68 pings: the variances differ.
+    assert!(num(f, "p_value") < 1e-6, "{f}");
+    let md = w.read("cmp/compare.md");
+    for s in ["| deep |", "| shallow |", "F test", "Brown-Forsythe"] {
+        assert!(md.contains(s), "compare.md lacks {s:?}");
+    }
+    for fig in ["compare_residuals", "compare_standardised"] {
+        let png = std::fs::read(w.path(&format!("cmp/{fig}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{fig}.png");
+        assert!(w.read(&format!("cmp/{fig}.svg")).contains("<svg"));
+    }
+    // An existing output needs --force; labels must match the reports.
+    let o = w.run(&["compare", "deep", "shallow", "--out", "cmp"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    w.ok(&["compare", "deep", "shallow", "--out", "cmp", "--force", "--labels", "D,S"]);
+    let c = w.json("cmp/compare.json");
+    assert_eq!(c["deployments"][0]["label"], "D");
+    let o = w.run(&["compare", "deep", "shallow", "--out", "x", "--labels", "one"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    // A folder that is not a report names its result.json.
+    std::fs::create_dir_all(w.path("empty")).unwrap();
+    let o = w.run(&["compare", "deep", "empty", "--out", "y"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("result.json"), "{o}");
+}
