@@ -102,10 +102,14 @@ fn deep_against_shallow() {
     // An existing output needs --force; labels must match the reports.
     let o = w.run(&["compare", "deep", "shallow", "--out", "cmp"]);
     assert_eq!(o.code, Some(2), "{o}");
-    w.ok(&["compare", "deep", "shallow", "--out", "cmp", "--force", "--labels", "D,S"]);
+    w.ok(&[
+        "compare", "deep", "shallow", "--out", "cmp", "--force", "--labels", "D,S",
+    ]);
     let c = w.json("cmp/compare.json");
     assert_eq!(c["deployments"][0]["label"], "D");
-    let o = w.run(&["compare", "deep", "shallow", "--out", "x", "--labels", "one"]);
+    let o = w.run(&[
+        "compare", "deep", "shallow", "--out", "x", "--labels", "one",
+    ]);
     assert_eq!(o.code, Some(2), "{o}");
     // A folder that is not a report names its result.json.
     std::fs::create_dir_all(w.path("empty")).unwrap();
