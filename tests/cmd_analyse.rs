@@ -468,7 +468,7 @@ fn exit_codes() {
 
 const SURVEY: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/tests/data/sfg_gnssa_sw/gnssa_data_20210723.txt"
+    "/data/sfg_gnssa_sw/gnssa_data_20210723.txt"
 );
 
 /// Lat0, Lon0 and H0 from the file's comment header, and its data rows.

@@ -279,7 +279,7 @@ fn ping_table_is_recognised() {
     let w = Workdir::new("inspect_table");
     let p = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/sfg_gnssa_sw/gnssa_data_20210723.txt"
+        "/data/sfg_gnssa_sw/gnssa_data_20210723.txt"
     );
     let text = std::fs::read_to_string(p).unwrap();
     let total = text.lines().count();
