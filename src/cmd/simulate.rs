@@ -138,7 +138,8 @@ impl SimulateArgs {
         match (self.sigma_m, noise.as_str()) {
             (Some(s), _) => sc.range_sigma_terms_m = vec![("total".into(), s)],
             (None, "model") => {
-                sc.range_sigma_terms_m = model_noise_terms(&sc, &self.preset.to_ascii_lowercase())?
+                sc.range_sigma_terms_m = model_noise_terms(&sc, &self.preset.to_ascii_lowercase())?;
+                sc.multipath_sigma_from_mpd = sc.stats_lines;
             }
             (None, "scenario") => {}
             (None, other) => {

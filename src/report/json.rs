@@ -90,8 +90,11 @@ pub struct UncertaintyJson {
     pub cep50_m: f64,
     /// Sigma of up (and depth), m.
     pub sigma_up_m: f64,
-    /// Which covariance is reported: `a_posteriori` (formal × variance factor).
+    /// Which covariance is reported: `a_posteriori` (formal × variance
+    /// factor) or `sandwich` (when the residuals do not follow the weights).
     pub covariance_basis: &'static str,
+    /// The sandwich covariance, m².
+    pub cov_enu_sandwich_m2: [[f64; 3]; 3],
     /// A-posteriori variance factor s₀².
     pub variance_factor: f64,
     /// Formal covariance from the predicted sigmas, m².
@@ -284,7 +287,8 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             drms_m: a.uncertainty.drms_m,
             cep50_m: a.uncertainty.cep50_m,
             sigma_up_m: a.uncertainty.sigma_up_m,
-            covariance_basis: "a_posteriori",
+            covariance_basis: s.covariance_basis,
+            cov_enu_sandwich_m2: s.cov_sandwich_enu_m2,
             variance_factor: s.variance_factor,
             cov_enu_formal_m2: s.cov_formal_enu_m2,
             geometry_bound: bound(&a.crb, &a.uncertainty),

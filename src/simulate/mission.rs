@@ -289,9 +289,18 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
         let reply = if timed_out {
             None
         } else {
+            let st = &sc.stats;
+            let snr_db = (st.snr_db_mean + st.snr_db_sigma * normal(&mut rs)).clamp(0.0, 99.9);
+            let mpd_clean = (st.mpd_ms_mean + st.mpd_ms_sigma * normal(&mut rs)).abs();
             let mut noise_m = 0.0;
-            for (_, sigma_m) in &sc.range_sigma_terms_m {
-                noise_m += sigma_m * normal(&mut rp);
+            for (name, sigma_m) in &sc.range_sigma_terms_m {
+                let s = if sc.multipath_sigma_from_mpd && name == "multipath" {
+                    // Eq. 5 at this ping's spread, as logged (0.1 ms).
+                    0.25 * 1500.0 * round_to(mpd_clean.min(99.9), 1) / 1000.0
+                } else {
+                    *sigma_m
+                };
+                noise_m += s * normal(&mut rp);
             }
             let u_mp: f64 = rp.gen();
             let u_extra: f64 = rp.gen();
@@ -312,9 +321,6 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
             };
             let rate_mps = dist(&kin.transducer_ecef(t0_s + 0.5), &p_ecef)
                 - dist(&kin.transducer_ecef(t0_s - 0.5), &p_ecef);
-            let st = &sc.stats;
-            let snr_db = (st.snr_db_mean + st.snr_db_sigma * normal(&mut rs)).clamp(0.0, 99.9);
-            let mpd_clean = (st.mpd_ms_mean + st.mpd_ms_sigma * normal(&mut rs)).abs();
             let u_mpd: f64 = rs.gen();
             let mpd_ms = if extra_m > 0.0 {
                 st.mpd_outlier_ms[0] + (st.mpd_outlier_ms[1] - st.mpd_outlier_ms[0]) * u_mpd

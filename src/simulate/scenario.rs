@@ -273,6 +273,12 @@ pub struct Scenario {
     /// Independent zero-mean Gaussian range errors, one per source, as
     /// `[name, sigma]` pairs: one-way metres.
     pub range_sigma_terms_m: Vec<(String, f64)>,
+    /// Draw the `multipath` term of each ping with the sigma the error model
+    /// gives for that ping's logged multipath spread (Eq. 5: (c/2)·MPD/2 with
+    /// c = 1500 m/s), so that the log's `MPD` predicts the noise as the
+    /// model assumes; otherwise the term's fixed sigma is used.
+    #[serde(default)]
+    pub multipath_sigma_from_mpd: bool,
     /// Probability that a reply is a late multipath arrival.
     pub multipath_probability: f64,
     /// Extra one-way range of a late arrival, metres, uniform `[lo, hi]`.
@@ -351,6 +357,7 @@ impl Scenario {
             tat_ms: 50.0,
             round_trip_decimals: 1,
             range_sigma_terms_m: vec![("total".into(), 0.5)],
+            multipath_sigma_from_mpd: false,
             multipath_probability: 0.0,
             multipath_extra_m: [5.0, 40.0],
             timeout_probability: 0.03,

@@ -130,8 +130,13 @@ pub struct Solution {
     pub param_names: Vec<String>,
     /// One-sigma of each parameter from the reported covariance.
     pub param_sigma: Vec<f64>,
-    /// Reported ENU covariance (scaled by the variance factor), m².
+    /// Reported ENU covariance, m²: the formal one scaled by the variance
+    /// factor, or the sandwich one when that is clearly larger.
     pub cov_enu_m2: [[f64; 3]; 3],
+    /// Which covariance `cov_enu_m2` is: `a_posteriori` or `sandwich`.
+    pub covariance_basis: &'static str,
+    /// The sandwich (heteroscedasticity-consistent) ENU covariance, m².
+    pub cov_sandwich_enu_m2: [[f64; 3]; 3],
     /// Formal ENU covariance from the predicted sigmas, m² (the Cramér-Rao
     /// bound of this geometry when the predicted sigmas are right).
     pub cov_formal_enu_m2: [[f64; 3]; 3],
@@ -563,9 +568,9 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         let beyond = (0..n)
             .filter(|&i| (r[i] / sig[i]).abs() > opts.reject_k)
             .count();
-        if scale_s0 > 1.0 && beyond as f64 > opts.max_reject_share * n as f64 {
+        if scale_s0 > 3.0 && beyond as f64 > opts.max_reject_share * n as f64 {
             return Err(Error::Analysis(format!(
-                "{} of {} pings ({:.0}%) lie beyond {} predicted sigmas and the robust scatter is {:.1} times the predicted sigma: either the error model's parameters do not describe this deployment (see `rangefit model`, --preset, --params) or the data are not consistent with one target and one sound speed",
+                "{} of {} pings ({:.0}%) lie beyond {} predicted sigmas and the robust scatter is {:.1} times the predicted sigma: either the error model's parameters do not describe this deployment (see `rangefit model`, --preset, --params) or the data are not consistent with one target and one sound speed (raise --max-reject-share to accept them as they are)",
                 beyond,
                 n,
                 100.0 * beyond as f64 / n as f64,
@@ -602,7 +607,35 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         1.0
     };
     let cov_scaled = cov.clone() * vf;
-    let cov_enu = enu_covariance(&cov_scaled, &layout, &state);
+    // The sandwich (heteroscedasticity-consistent, White 1980) covariance
+    // N⁻¹ (Σ gᵢgᵢᵀ rᵢ²/σᵢ⁴) N⁻¹ does not trust the relative weights: when
+    // the per-ping sigmas misorder the pings' real errors it is larger than
+    // the scaled formal one, and the larger is reported.
+    let sandwich = {
+        let mut meat = DMatrix::<f64>::zeros(p, p);
+        let mut g = vec![0.0; p];
+        for i in (0..n).filter(|&i| used[i]) {
+            let ri = obs[i].residual_and_gradient(&state, &layout, &mut g);
+            let gv = DVector::from_column_slice(&g);
+            meat += &gv * gv.transpose() * (ri * ri / sig[i].powi(4));
+        }
+        let dof_scale = n_used as f64 / dof.max(1) as f64;
+        &cov * meat * &cov * dof_scale
+    };
+    let cov_sandwich_enu = enu_covariance(&sandwich, &layout, &state);
+    let trace = |c: &[[f64; 3]; 3]| c[0][0] + c[1][1] + c[2][2];
+    let scaled_enu = enu_covariance(&cov_scaled, &layout, &state);
+    let (cov_enu, covariance_basis, cov_params) = if trace(&cov_sandwich_enu)
+        > 1.5 * trace(&scaled_enu)
+    {
+        warnings.push(format!(
+                "the residuals do not follow the per-ping sigmas (the sandwich covariance is {:.1} times the scaled formal one): the sandwich covariance is reported",
+                trace(&cov_sandwich_enu) / trace(&scaled_enu)
+            ));
+        (cov_sandwich_enu, "sandwich", sandwich)
+    } else {
+        (scaled_enu, "a_posteriori", cov_scaled.clone())
+    };
     if dof < 10 {
         warnings.push(format!(
             "only {dof} degrees of freedom: the a-posteriori variance factor, and so the reported uncertainty, is itself uncertain"
@@ -667,7 +700,7 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
             ));
         }
     }
-    let param_sigma = (0..p).map(|i| cov_scaled[(i, i)].max(0.0).sqrt()).collect();
+    let param_sigma = (0..p).map(|i| cov_params[(i, i)].max(0.0).sqrt()).collect();
     Ok(Solution {
         enu_m: state.p_enu_m,
         bias_m: layout.fit_bias.then_some(state.bias_m),
@@ -677,6 +710,8 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         param_names: layout.names().iter().map(|s| s.to_string()).collect(),
         param_sigma,
         cov_enu_m2: cov_enu,
+        covariance_basis,
+        cov_sandwich_enu_m2: cov_sandwich_enu,
         cov_formal_enu_m2: cov_formal,
         variance_factor,
         n_used,
