@@ -245,14 +245,28 @@ fn parse_date(s: &str) -> Result<chrono::NaiveDate> {
 /// Reads the inputs and aligns them into a ping table.
 pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Inputs, PingTable)> {
     let bytes = std::fs::read(&cfg.log).map_err(|e| Error::io(&cfg.log, e))?;
-    if ingest::detect_log_kind(&bytes) == ingest::LogKind::PingTable {
+    align_bytes(cfg, &bytes, None, warnings)
+}
+
+/// As [`read_and_align`], on a log already in memory, and a track too when
+/// `track_bytes` is given (else `cfg.track` is read, after the log parsed, so
+/// a bad log is reported first). `cfg.log` and `cfg.track` name the inputs in
+/// messages. The fuzz target and the property tests drive the pipeline
+/// through here without touching the disk.
+pub fn align_bytes(
+    cfg: &Config,
+    bytes: &[u8],
+    track_bytes: Option<&[u8]>,
+    warnings: &mut Vec<String>,
+) -> Result<(Inputs, PingTable)> {
+    if ingest::detect_log_kind(bytes) == ingest::LogKind::PingTable {
         if cfg.track.is_some() {
             warnings.push(format!(
                 "{} is an aligned ping table; the track file is not needed and was not read",
                 cfg.log.display()
             ));
         }
-        let file = ingest::gnssa::parse_ping_table(&bytes, &cfg.log)?;
+        let file = ingest::gnssa::parse_ping_table(bytes, &cfg.log)?;
         return Ok((
             Inputs::PingTable {
                 path: cfg.log.clone(),
@@ -273,7 +287,7 @@ pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Input
         modem_sound_speed_mps: cfg.modem_sound_speed_mps,
         ..Default::default()
     };
-    let log = ingest::modem::parse_log(&bytes, &cfg.log, &log_opts)?;
+    let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts)?;
     if log.ranges.is_empty() {
         return Err(Error::input(
             &cfg.log,
@@ -297,7 +311,10 @@ pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Input
         },
         ..Default::default()
     };
-    let track = ingest::track::read_track(track_path, &track_opts)?;
+    let track = match track_bytes {
+        Some(b) => ingest::track::parse_track(b, track_path, &track_opts)?,
+        None => ingest::track::read_track(track_path, &track_opts)?,
+    };
     let align_opts = AlignOptions {
         lever_arm_m: cfg.lever_arm_m,
         clock_offset_s: cfg.clock_offset_s,
@@ -347,7 +364,24 @@ fn position_sigma_m(p: &align::Ping, target: &[f64; 3]) -> Option<f64> {
 /// Runs the pipeline up to statistics.
 pub fn run(cfg: &Config) -> Result<Analysis> {
     let mut warnings = Vec::new();
-    let (inputs, table) = read_and_align(cfg, &mut warnings)?;
+    let aligned = read_and_align(cfg, &mut warnings)?;
+    run_aligned(cfg, aligned, warnings)
+}
+
+/// As [`run`], on a log (or ping table) and a track already in memory; the
+/// paths in `cfg` only name them in messages (see [`align_bytes`]; a CTD or
+/// parameter file named in `cfg` is still read from disk).
+pub fn run_bytes(cfg: &Config, log: &[u8], track: Option<&[u8]>) -> Result<Analysis> {
+    let mut warnings = Vec::new();
+    let aligned = align_bytes(cfg, log, track, &mut warnings)?;
+    run_aligned(cfg, aligned, warnings)
+}
+
+fn run_aligned(
+    cfg: &Config,
+    (inputs, table): (Inputs, PingTable),
+    mut warnings: Vec<String>,
+) -> Result<Analysis> {
     warnings.extend(table.warnings.iter().cloned());
     let surface_height_m = match &inputs {
         Inputs::LogAndTrack { track, .. } => {

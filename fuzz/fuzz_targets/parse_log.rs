@@ -25,7 +25,10 @@ fuzz_target!(|data: &[u8]| {
             let l = &log.ledger;
             assert_eq!(l.ranges + l.timeouts + l.malformed + l.other, l.lines_total);
             assert_eq!(l.ranges, log.ranges.len());
-            assert!(log.ranges.iter().all(|r| r.twtt_s > 0.0 && r.twtt_s.is_finite()));
+            assert!(log
+                .ranges
+                .iter()
+                .all(|r| r.twtt_s > 0.0 && r.twtt_s.is_finite()));
         }
     }
 });

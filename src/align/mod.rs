@@ -412,6 +412,33 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         });
     }
     pings.sort_by(|a, b| a.t0_s.total_cmp(&b.t0_s));
+    // A logger that replays its buffer after a reboot writes the same
+    // exchange twice: same transmit time, same travel time. Using both would
+    // count one measurement twice and shrink the uncertainty, so the later
+    // copy is excluded (the sort is stable: the earlier line comes first).
+    let mut duplicates = 0;
+    for i in 1..pings.len() {
+        let (head, tail) = pings.split_at_mut(i);
+        let (Some(prev), Some(p)) = (head.last(), tail.first_mut()) else {
+            continue;
+        };
+        if (p.t0_s - prev.t0_s).abs() < 1e-6 && (p.twtt_s - prev.twtt_s).abs() < 1e-9 {
+            duplicates += 1;
+            let why = format!(
+                "duplicate of the reply at line {} (same transmit time and travel time: a replayed log)",
+                prev.line
+            );
+            p.excluded = Some(match p.excluded.take() {
+                Some(prev) => format!("{prev}; {why}"),
+                None => why,
+            });
+        }
+    }
+    if duplicates > 0 {
+        warnings.push(format!(
+            "{duplicates} range replies repeat an earlier one (same transmit and travel time) and are not used"
+        ));
+    }
 
     let (mut c0, mut c1) = (0usize, 0usize);
     let mut outside = 0;
@@ -462,6 +489,32 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
                 None => why,
             });
         }
+    }
+    if outside > 0 && outside == pings.len() {
+        let (t_first, t_last) = (
+            pings.first().map_or(f64::NAN, |p| p.t0_s),
+            pings.last().map_or(f64::NAN, |p| p.t1_s),
+        );
+        let (f_first, f_last) = (
+            track.fixes.first().map_or(f64::NAN, |f| f.t_s),
+            track.fixes.last().map_or(f64::NAN, |f| f.t_s),
+        );
+        return Err(Error::input(
+            &track.path,
+            0,
+            format!(
+                "none of the {} pings of {} can be placed on the track: pings from {} to {}, \
+                 fixes from {} to {} (gaps over {} s are not bridged); check the log's date \
+                 and clock (--date, --clock-offset-s), --track-gps-time and --max-gap-s",
+                pings.len(),
+                log.path.display(),
+                crate::report::iso_utc(t_first),
+                crate::report::iso_utc(t_last),
+                crate::report::iso_utc(f_first),
+                crate::report::iso_utc(f_last),
+                opts.max_gap_s
+            ),
+        ));
     }
     if cog_used > 0 && model.has_heading() {
         warnings.push(format!(

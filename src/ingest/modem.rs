@@ -423,6 +423,18 @@ fn classify(text: &str, c_mps: f64) -> LineKind {
             return LineKind::Interrogation(Some(d));
         }
     }
+    // A reply damaged by serial noise before its numbers (`Range\u{fffd} 1 to
+    // 2 : ... (Round-trip ...`) is a lost ping: count it as malformed, with a
+    // reason, rather than among the console lines.
+    if text
+        .as_bytes()
+        .windows(10)
+        .any(|w| w.eq_ignore_ascii_case(b"round-trip"))
+    {
+        return LineKind::Range(Err(
+            "a 'Round-trip' without a readable 'Range N to M :' before it".into(),
+        ));
+    }
     LineKind::Other
 }
 

@@ -16,26 +16,33 @@ pub(crate) fn strip_bom(bytes: &[u8]) -> &[u8] {
 
 /// The lines of `body` as `(1-based line number, bytes without line end)`.
 ///
-/// A final line without a line end counts; the empty piece after a final
-/// `\n` does not. Trailing `\r` (CRLF files) are removed.
+/// A line ends at LF, at CRs followed by LF (CRLF files, and serial
+/// captures' CRCRLF), or at CRs followed by anything else: a lone CR is an
+/// old Mac line end, and a logger that mixes line ends (a reboot, two
+/// consoles) must not glue two records into one. A final line without a
+/// line end counts; the empty piece after a final line end does not.
 pub(crate) fn lines(body: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
-    let ends_with_newline = body.last() == Some(&b'\n');
-    let n_pieces = body.split(|&b| b == b'\n').count();
-    let n_lines = if ends_with_newline {
-        n_pieces.saturating_sub(1)
-    } else {
-        n_pieces
-    };
-    body.split(|&b| b == b'\n')
-        .take(n_lines)
-        .enumerate()
-        .map(|(i, l)| {
-            let mut end = l.len();
-            while end > 0 && l.get(end - 1) == Some(&b'\r') {
-                end -= 1;
-            }
-            (i + 1, l.get(..end).unwrap_or(l))
-        })
+    let mut rest = body;
+    let mut n = 0;
+    std::iter::from_fn(move || {
+        if rest.is_empty() {
+            return None;
+        }
+        let end = rest
+            .iter()
+            .position(|&b| b == b'\n' || b == b'\r')
+            .unwrap_or(rest.len());
+        let (line, mut tail) = rest.split_at(end);
+        while let Some((b'\r', t)) = tail.split_first() {
+            tail = t;
+        }
+        if let Some((b'\n', t)) = tail.split_first() {
+            tail = t;
+        }
+        rest = tail;
+        n += 1;
+        Some((n, line))
+    })
 }
 
 /// Longest line the parsers read, bytes. Real modem, track and table lines
@@ -54,22 +61,24 @@ pub(crate) fn head(raw: &[u8]) -> (&[u8], bool) {
 
 /// Number of lines [`lines`] yields, without materialising them.
 pub(crate) fn count_lines(body: &[u8]) -> usize {
-    if body.is_empty() {
-        return 0;
-    }
-    let n = body.iter().filter(|&&b| b == b'\n').count();
-    if body.last() == Some(&b'\n') {
-        n
-    } else {
-        n + 1
-    }
+    lines(body).count()
 }
 
 /// A short, printable excerpt of a line for error messages and `skipped`
 /// reasons: at most `max` characters, so a 100 MB line never ends up in a
 /// report.
+///
+/// Control characters are shown escaped (`\u{1b}`), so serial noise or a
+/// binary file cannot drive the user's terminal through an error message.
 pub(crate) fn excerpt(line: &str, max: usize) -> String {
-    let mut out: String = line.chars().take(max).collect();
+    let mut out = String::new();
+    for c in line.chars().take(max) {
+        if c.is_control() && c != '\t' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
     if line.chars().nth(max).is_some() {
         out.push('…');
     }
@@ -258,6 +267,11 @@ mod tests {
         assert_eq!(count_lines(b"a\n"), 1);
         assert_eq!(count_lines(b""), 0);
         assert_eq!(lines(b"\n\n").count(), 2);
+        // Lone CRs end lines too; CRs before LF are one line end.
+        let v: Vec<_> = lines(b"a\rb\r\r\nc\rd\n").map(|(_, l)| l).collect();
+        assert_eq!(v, [&b"a"[..], b"b", b"c", b"d"]);
+        assert_eq!(count_lines(b"a\rb\r\r\nc\rd\n"), 4);
+        assert_eq!(count_lines(b"a\r"), 1);
     }
 
     #[test]

@@ -425,7 +425,7 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
                          WGMS API (lastLocationFix, latitude, longitude), MBARI (epochSeconds, \
                          latitude, longitude) and generic (time, lat, lon); map the columns with \
                          --track-columns time=NAME,lat=NAME,lon=NAME[,heading=NAME][,height=NAME]",
-                        excerpt(header.trim(), 300)
+                        excerpt(header.trim(), 120)
                     ),
                 ));
             }
