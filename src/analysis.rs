@@ -417,7 +417,7 @@ fn run_aligned(
     let ctd = cfg
         .ctd
         .as_ref()
-        .map(|p| model::sound_speed::read_ctd(p))
+        .map(model::sound_speed::read_ctd)
         .transpose()?;
     if cfg.temperature_c.is_some() != cfg.salinity_psu.is_some() {
         return Err(Error::Usage(
@@ -442,7 +442,7 @@ fn run_aligned(
     let file_params = cfg
         .params
         .as_ref()
-        .map(|p| Params::from_toml_file(p))
+        .map(Params::from_toml_file)
         .transpose()?;
     let lat_deg = table.frame.origin.lat_deg;
     let choose_params = |depth_m: f64, range_m: f64| -> (Params, String) {

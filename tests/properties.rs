@@ -192,8 +192,8 @@ proptest! {
         let a = run_bytes(&cfg, text([0.0; 3]).as_bytes(), None).expect("analysis");
         let b = run_bytes(&cfg, text([de, dn, du]).as_bytes(), None).expect("analysis");
         let off = [de, dn, du];
-        for k in 0..3 {
-            let moved = b.solution.enu_m[k] - a.solution.enu_m[k];
+        for (k, (pa, pb)) in a.solution.enu_m.iter().zip(&b.solution.enu_m).enumerate() {
+            let moved = pb - pa;
             // Positions are written to 1 µm; the solver stops at its own tolerance.
             prop_assert!((moved - off[k]).abs() < 1e-5, "axis {}: moved {} for {}", k, moved, off[k]);
         }
