@@ -275,6 +275,24 @@ pub fn align_bytes(
     track_bytes: Option<&[u8]>,
     warnings: &mut Vec<String>,
 ) -> Result<(Inputs, PingTable)> {
+    let (inputs, table) = read_bytes(cfg, bytes, track_bytes, warnings)?;
+    let table = match table {
+        Some(t) => t,
+        None => align_inputs(cfg, &inputs)?,
+    };
+    Ok((inputs, table))
+}
+
+/// The ingest stage alone: the inputs as read, and the ping table when the
+/// input was already aligned (`None` for a log and a track, which
+/// [`align_inputs`] aligns). `rangefit inspect` uses it to show what was read
+/// even when nothing can be aligned.
+pub fn read_bytes(
+    cfg: &Config,
+    bytes: &[u8],
+    track_bytes: Option<&[u8]>,
+    warnings: &mut Vec<String>,
+) -> Result<(Inputs, Option<PingTable>)> {
     if ingest::detect_log_kind(bytes) == ingest::LogKind::PingTable {
         if cfg.track.is_some() {
             warnings.push(format!(
@@ -289,7 +307,7 @@ pub fn align_bytes(
                 ledger: file.ledger,
                 skipped: file.skipped,
             },
-            file.table,
+            Some(file.table),
         ));
     }
     let track_path = cfg.track.as_ref().ok_or_else(|| {
@@ -331,6 +349,16 @@ pub fn align_bytes(
         Some(b) => ingest::track::parse_track(b, track_path, &track_opts)?,
         None => ingest::track::read_track(track_path, &track_opts)?,
     };
+    Ok((Inputs::LogAndTrack { log, track }, None))
+}
+
+/// The align stage on inputs read by [`read_bytes`].
+pub fn align_inputs(cfg: &Config, inputs: &Inputs) -> Result<PingTable> {
+    let Inputs::LogAndTrack { log, track } = inputs else {
+        return Err(Error::Usage(
+            "an aligned ping table needs no alignment".into(),
+        ));
+    };
     let align_opts = AlignOptions {
         lever_arm_m: cfg.lever_arm_m,
         clock_offset_s: cfg.clock_offset_s,
@@ -341,8 +369,7 @@ pub fn align_bytes(
         origin: cfg.origin.map(|o| Geodetic::new(o[0], o[1], o[2])),
         target_address: cfg.target_address,
     };
-    let table = align::align(&log, &track, &align_opts)?;
-    Ok((Inputs::LogAndTrack { log, track }, table))
+    align::align(log, track, &align_opts)
 }
 
 /// Mean ellipsoidal height of the transducer at transmit: the reference for

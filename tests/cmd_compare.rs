@@ -32,10 +32,9 @@ fn mission(w: &Workdir, preset: &str, extra: &[&str]) {
 fn deep_against_shallow() {
     let w = Workdir::new("compare");
     mission(&w, "deep", &["--n-pings", "50"]);
-    // The shallow preset's 3.9 m range noise is twice what the shallow
-    // error model predicts for its pings, and analyse refuses such data
-    // (exit 1, see the report of this test set); 2 m is what it predicts.
-    mission(&w, "shallow", &["--sigma-m", "2.0"]);
+    // Both missions draw their noise from the error model of their preset
+    // (simulate's default), with the shallow one's 5 ms multipath spread.
+    mission(&w, "shallow", &[]);
     let o = w.ok(&["compare", "deep", "shallow", "--out", "cmp"]);
     assert!(o.stdout.contains("written to"), "{o}");
     let c = w.json("cmp/compare.json");

@@ -90,6 +90,11 @@ fn round_trip(w: &Workdir, prefix: &str, track: &str, seed: &str) {
             prefix,
             "--track-format",
             track,
+            // A fixed 0.5 m noise (the paper's field value) rather than the
+            // deep model's ~1 m, so that the 1 m horizontal bound below is
+            // about 4 sigma of the position.
+            "--sigma-m",
+            "0.5",
         ],
     );
     let track_file = at(&truth, "files.1").as_str().unwrap().to_string();

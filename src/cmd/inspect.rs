@@ -46,7 +46,13 @@ fn span(ts: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 /// The inspection text.
 pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
     let mut warnings = Vec::new();
-    let (inputs, table) = analysis::read_and_align(cfg, &mut warnings)?;
+    let bytes = std::fs::read(&cfg.log).map_err(|e| crate::Error::io(&cfg.log, e))?;
+    let (inputs, table) = analysis::read_bytes(cfg, &bytes, None, &mut warnings)?;
+    // Alignment can fail (no ping on the track); show what was read anyway.
+    let table = match table {
+        Some(t) => Ok(t),
+        None => analysis::align_inputs(cfg, &inputs),
+    };
     let mut s = String::new();
     let fmt_span = |sp: Option<(f64, f64)>| match sp {
         Some((a, b)) => format!("{} to {} ({:.0} s)", iso_utc(a), iso_utc(b), b - a),
@@ -114,24 +120,32 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
             skipped.clone()
         }
     };
-    let used = table.pings.iter().filter(|p| p.excluded.is_none()).count();
-    let o = table.frame.origin;
-    let _ = writeln!(
-        s,
-        "pings    {} aligned, {} usable, {} outside the track or in a gap",
-        table.pings.len(),
-        used,
-        table.pings_outside_track
-    );
-    let _ = writeln!(
-        s,
-        "frame    origin {:.7}° {:.7}° {:.3} m",
-        o.lat_deg, o.lon_deg, o.height_m
-    );
-    if let Some(c) = table.modem_sound_speed_mps {
-        let _ = writeln!(s, "modem    assumed sound speed {c:.1} m/s");
+    match &table {
+        Ok(table) => {
+            let used = table.pings.iter().filter(|p| p.excluded.is_none()).count();
+            let o = table.frame.origin;
+            let _ = writeln!(
+                s,
+                "pings    {} aligned, {} usable, {} outside the track or in a gap",
+                table.pings.len(),
+                used,
+                table.pings_outside_track
+            );
+            let _ = writeln!(
+                s,
+                "frame    origin {:.7}° {:.7}° {:.3} m",
+                o.lat_deg, o.lon_deg, o.height_m
+            );
+            if let Some(c) = table.modem_sound_speed_mps {
+                let _ = writeln!(s, "modem    assumed sound speed {c:.1} m/s");
+            }
+            warnings.extend(table.warnings.iter().cloned());
+        }
+        Err(e) => {
+            let _ = writeln!(s, "pings    none can be aligned: {e}");
+        }
     }
-    for w in warnings.iter().chain(&table.warnings) {
+    for w in &warnings {
         let _ = writeln!(s, "warning  {w}");
     }
     if !skipped.is_empty() {
