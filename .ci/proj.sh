@@ -38,7 +38,7 @@ fi
 start=$(date +%s)
 # Library unit tests of the geodesy module (incl. projected.rs), its doc
 # examples, and the integration tests that compare against PROJ / pyproj.
-cargo test --features proj --lib geodesy::
-cargo test --features proj --doc geodesy
-cargo test --features proj --test geodesy_proj --test geodesy
+cargo test --release --features proj --lib geodesy::
+cargo test --release --features proj --doc geodesy
+cargo test --release --features proj --test geodesy_proj --test geodesy
 echo "proj.sh: feature build and tests took $(($(date +%s) - start)) s"
