@@ -11,6 +11,7 @@ use crate::ingest::{ModemLog, RangeRecord, ReplyKind, RxStats, Track};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
+pub mod jumps;
 pub mod track;
 
 use track::{Place, TrackModel};
@@ -341,6 +342,7 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         ));
     }
     let records = select_target(log, opts, &mut warnings)?;
+    warnings.extend(jumps::record_jumps(&records));
     if let Some(log_tat_ms) = log.tat_ms {
         if (log_tat_ms - opts.tat_ms).abs() > 1e-9 {
             warnings.push(format!(
