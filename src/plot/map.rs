@@ -262,12 +262,23 @@ fn draw_map<DB: DrawingBackend>(
             RGBColor(170, 170, 170)
         }
     };
+    // Huge counts: one marker per small pixel cell (legend counts stay full).
+    let (pw_px, ph_px) = chart.plotting_area().dim_in_pixel();
+    let thinned = |pts: &[&'_ MapPing]| -> Vec<usize> {
+        let xy: Vec<(f64, f64)> = pts.iter().map(|p| (p.east_m, p.north_m)).collect();
+        super::thin::keep(&xy, (x0, x1), (y0, y1), pw_px, ph_px)
+    };
     let used: Vec<&MapPing> = m.pings.iter().filter(|p| p.used).collect();
-    chart.draw_series(used.iter().map(|p| {
-        EmptyElement::at((p.east_m, p.north_m))
-            + Circle::new((0, 0), 5, colour_of(p.residual_m).filled())
-            + Circle::new((0, 0), 5, outline.stroke_width(1))
-    }))?;
+    chart.draw_series(
+        thinned(&used)
+            .into_iter()
+            .filter_map(|i| used.get(i))
+            .map(|p| {
+                EmptyElement::at((p.east_m, p.north_m))
+                    + Circle::new((0, 0), 5, colour_of(p.residual_m).filled())
+                    + Circle::new((0, 0), 5, outline.stroke_width(1))
+            }),
+    )?;
     keys.push((
         format!("Used ping (n = {}), colour = residual", used.len()),
         Key::Dot(colour_of(0.6 * m.vmax_m)),
@@ -275,8 +286,9 @@ fn draw_map<DB: DrawingBackend>(
     let rejected: Vec<&MapPing> = m.pings.iter().filter(|p| !p.used).collect();
     if !rejected.is_empty() {
         chart.draw_series(
-            rejected
-                .iter()
+            thinned(&rejected)
+                .into_iter()
+                .filter_map(|i| rejected.get(i))
                 .map(|p| Cross::new((p.east_m, p.north_m), 5, BLACK.stroke_width(2))),
         )?;
         keys.push((

@@ -24,6 +24,7 @@ mod qq;
 mod render;
 mod report_set;
 mod series;
+mod thin;
 pub use report_set::report_figures;
 
 use crate::error::Result;

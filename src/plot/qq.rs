@@ -132,10 +132,13 @@ impl Figure for Qq {
         }
         let c = PALETTE[1];
         let r = if self.points.len() > 500 { 2 } else { 3 };
+        let (pw, ph) = chart.plotting_area().dim_in_pixel();
+        let shown = super::thin::keep(&self.points, (x0, x1), (y0, y1), pw, ph);
         chart
             .draw_series(
-                self.points
+                shown
                     .iter()
+                    .filter_map(|&i| self.points.get(i))
                     .map(|&p| Circle::new(p, r, c.mix(0.85).filled())),
             )?
             .label(format!("Residual quantiles (n = {})", self.points.len()))

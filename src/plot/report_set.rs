@@ -34,7 +34,10 @@ pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
     let z = a.standardised_residuals();
     let pts = inference::qq_points(&z);
     let (theo, samp): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
-    let band = inference::qq_band(theo.len(), 0.95);
+    // Two Beta inversions per row: huge samples get the band at a few
+    // hundred ranks (exact there, smooth between), small ones at every rank.
+    let ranks = inference::band_ranks(theo.len(), super::thin::THIN_ABOVE);
+    let band = inference::qq_band_at(theo.len(), 0.95, &ranks);
     super::qq(
         &dir.join("qq"),
         &theo,

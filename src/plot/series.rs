@@ -194,7 +194,17 @@ fn panel<DB: DrawingBackend>(
     let n_used = s.points.iter().filter(|p| p.used).count();
     let n_rej = s.points.len() - n_used;
     let clamp = |r: f64| r.clamp(-yh, yh);
-    chart.draw_series(s.points.iter().filter(|p| p.used).map(|p| {
+    // Huge counts: one marker per small pixel cell (legend counts stay full).
+    let (pw, ph) = chart.plotting_area().dim_in_pixel();
+    let thinned = |used: bool| -> Vec<&ResidualPoint> {
+        let pts: Vec<&ResidualPoint> = s.points.iter().filter(|p| p.used == used).collect();
+        let xy: Vec<(f64, f64)> = pts.iter().map(|p| (x_of(p), clamp(p.residual_m))).collect();
+        super::thin::keep(&xy, (x0, x1), (-yh, yh), pw, ph)
+            .into_iter()
+            .filter_map(|i| pts.get(i).copied())
+            .collect()
+    };
+    chart.draw_series(thinned(true).into_iter().map(|p| {
         Circle::new(
             (x_of(p), clamp(p.residual_m)),
             3,
@@ -204,9 +214,8 @@ fn panel<DB: DrawingBackend>(
     keys.push((format!("Used pings (n = {n_used})"), Key::Dot(used_colour)));
     let red = RGBColor(220, 20, 30);
     chart.draw_series(
-        s.points
-            .iter()
-            .filter(|p| !p.used)
+        thinned(false)
+            .into_iter()
             .map(|p| Cross::new((x_of(p), clamp(p.residual_m)), 5, red.stroke_width(2))),
     )?;
     keys.push((format!("Rejected pings (n = {n_rej})"), Key::Cross(red)));

@@ -3,7 +3,35 @@
 //! GIS tools.
 
 use crate::analysis::{Analysis, Inputs};
+use serde::Serialize;
 use serde_json::{json, Value};
+
+// A ping's feature, fields in the alphabetical order `serde_json::Value`
+// (a sorted map) writes them in, so the bytes match the value-tree form.
+#[derive(Serialize)]
+struct PingFeature<'a> {
+    geometry: PointGeometry,
+    properties: PingProperties<'a>,
+    #[serde(rename = "type")]
+    kind: &'static str,
+}
+
+#[derive(Serialize)]
+struct PointGeometry {
+    coordinates: [f64; 2],
+    #[serde(rename = "type")]
+    kind: &'static str,
+}
+
+#[derive(Serialize)]
+struct PingProperties<'a> {
+    kind: &'static str,
+    reason: Option<&'a str>,
+    residual_m: f64,
+    sigma_m: f64,
+    t0_utc: String,
+    used: bool,
+}
 
 /// The ellipse polygon (lon, lat) around the target at its depth, closed.
 fn ellipse_ring(a: &Analysis) -> Vec<[f64; 2]> {
@@ -27,59 +55,88 @@ fn ellipse_ring(a: &Analysis) -> Vec<[f64; 2]> {
 }
 
 /// The GeoJSON text.
+///
+/// The track of a month at 1 Hz has millions of vertices, so its feature is
+/// serialised straight from the fixes rather than through a `serde_json`
+/// value tree (which costs ~100 bytes of heap per number); the output is the
+/// same bytes `serde_json` writes for the whole collection (keys sorted).
 pub fn geojson(a: &Analysis) -> String {
-    let track: Vec<[f64; 2]> = match &a.inputs {
-        Inputs::LogAndTrack { track, .. } => {
-            track.fixes.iter().map(|f| [f.lon_deg, f.lat_deg]).collect()
-        }
-        Inputs::PingTable { .. } => a
-            .table
-            .pings
-            .iter()
-            .map(|p| {
-                let g = a.table.frame.to_geodetic(&p.tx_enu_m);
-                [g.lon_deg, g.lat_deg]
-            })
-            .collect(),
+    let n_track = match &a.inputs {
+        Inputs::LogAndTrack { track, .. } => track.fixes.len(),
+        Inputs::PingTable { .. } => a.table.pings.len(),
     };
-    let mut features: Vec<Value> = vec![json!({
-        "type": "Feature",
-        "properties": {"kind": "track"},
-        "geometry": {"type": "LineString", "coordinates": track},
-    })];
+    let mut out: Vec<u8> = Vec::with_capacity(40 * n_track + 300 * a.table.pings.len() + 4096);
+    out.extend_from_slice(br#"{"features":[{"geometry":{"coordinates":["#);
+    let mut first = true;
+    let mut push = |out: &mut Vec<u8>, lon: f64, lat: f64| {
+        if !first {
+            out.push(b',');
+        }
+        first = false;
+        // Writing into a Vec cannot fail.
+        let _ = serde_json::to_writer(&mut *out, &[lon, lat]);
+    };
+    match &a.inputs {
+        Inputs::LogAndTrack { track, .. } => {
+            for f in &track.fixes {
+                push(&mut out, f.lon_deg, f.lat_deg);
+            }
+        }
+        Inputs::PingTable { .. } => {
+            for p in &a.table.pings {
+                let g = a.table.frame.to_geodetic(&p.tx_enu_m);
+                push(&mut out, g.lon_deg, g.lat_deg);
+            }
+        }
+    }
+    out.extend_from_slice(
+        br#"],"type":"LineString"},"properties":{"kind":"track"},"type":"Feature"}"#,
+    );
     for (ping, fit) in a.table.pings.iter().zip(&a.solution.pings) {
         if !ping.tx_enu_m.iter().all(|v| v.is_finite()) {
             continue;
         }
         let g = a.table.frame.to_geodetic(&ping.tx_enu_m);
-        features.push(json!({
+        let feature = PingFeature {
+            geometry: PointGeometry {
+                coordinates: [g.lon_deg, g.lat_deg],
+                kind: "Point",
+            },
+            properties: PingProperties {
+                kind: "ping",
+                reason: fit.reason.as_deref(),
+                residual_m: fit.residual_m,
+                sigma_m: fit.sigma_m,
+                t0_utc: super::iso_utc(ping.t0_s),
+                used: fit.used,
+            },
+            kind: "Feature",
+        };
+        out.push(b',');
+        let _ = serde_json::to_writer(&mut out, &feature);
+    }
+    let features: [Value; 2] = [
+        json!({
+            "type": "Feature",
+            "properties": {"kind": "target", "depth_m": a.target_depth_m},
+            "geometry": {"type": "Point", "coordinates": [a.target.lon_deg, a.target.lat_deg]},
+        }),
+        json!({
             "type": "Feature",
             "properties": {
-                "kind": "ping",
-                "t0_utc": super::iso_utc(ping.t0_s),
-                "residual_m": fit.residual_m,
-                "sigma_m": fit.sigma_m,
-                "used": fit.used,
-                "reason": fit.reason,
+                "kind": "ellipse95",
+                "semi_major_m": a.uncertainty.ellipse95.semi_major_m,
+                "semi_minor_m": a.uncertainty.ellipse95.semi_minor_m,
+                "azimuth_deg": a.uncertainty.ellipse95.azimuth_deg,
             },
-            "geometry": {"type": "Point", "coordinates": [g.lon_deg, g.lat_deg]},
-        }));
+            "geometry": {"type": "Polygon", "coordinates": [ellipse_ring(a)]},
+        }),
+    ];
+    for f in &features {
+        out.push(b',');
+        let _ = serde_json::to_writer(&mut out, f);
     }
-    features.push(json!({
-        "type": "Feature",
-        "properties": {"kind": "target", "depth_m": a.target_depth_m},
-        "geometry": {"type": "Point", "coordinates": [a.target.lon_deg, a.target.lat_deg]},
-    }));
-    features.push(json!({
-        "type": "Feature",
-        "properties": {
-            "kind": "ellipse95",
-            "semi_major_m": a.uncertainty.ellipse95.semi_major_m,
-            "semi_minor_m": a.uncertainty.ellipse95.semi_minor_m,
-            "azimuth_deg": a.uncertainty.ellipse95.azimuth_deg,
-        },
-        "geometry": {"type": "Polygon", "coordinates": [ellipse_ring(a)]},
-    }));
-    serde_json::to_string(&json!({"type": "FeatureCollection", "features": features}))
-        .unwrap_or_default()
+    out.extend_from_slice(br#"],"type":"FeatureCollection"}"#);
+    // serde_json writes UTF-8 only.
+    String::from_utf8(out).unwrap_or_default()
 }

@@ -174,13 +174,35 @@ pub fn qq_band(n: usize, level: f64) -> Vec<(f64, f64, f64)> {
     if n == 0 || !(level > 0.0 && level < 1.0) {
         return Vec::new();
     }
+    let ranks: Vec<usize> = (1..=n).collect();
+    qq_band_at(n, level, &ranks)
+}
+
+/// [`qq_band`] at the given 1-based ranks only (ranks outside `1..=n` are
+/// left out): each row costs two Beta inversions, so a figure of 86,000
+/// points asks for a few hundred ranks spread over the band (see
+/// [`band_ranks`]) rather than all of them. Rows equal [`qq_band`]'s.
+pub fn qq_band_at(n: usize, level: f64, ranks: &[usize]) -> Vec<(f64, f64, f64)> {
+    if n == 0 || !(level > 0.0 && level < 1.0) {
+        return Vec::new();
+    }
     let tail = 0.5 * (1.0 - level);
     let nf = n as f64;
-    filliben(n)
-        .into_iter()
-        .enumerate()
-        .map(|(i, m)| {
-            let a = (i + 1) as f64;
+    let last = 0.5f64.powf(1.0 / nf);
+    ranks
+        .iter()
+        .copied()
+        .filter(|&i| (1..=n).contains(&i))
+        .map(|i| {
+            // Filliben's median of the i-th order statistic, as in `filliben`.
+            let m = if i == n {
+                last
+            } else if i == 1 {
+                1.0 - last
+            } else {
+                (i as f64 - 0.3175) / (nf + 0.365)
+            };
+            let a = i as f64;
             let b = nf - a + 1.0;
             (
                 norm_ppf(m),
@@ -189,6 +211,28 @@ pub fn qq_band(n: usize, level: f64) -> Vec<(f64, f64, f64)> {
             )
         })
         .collect()
+}
+
+/// Ranks 1..=n at which to draw a Q-Q band: every rank when n ≤ `max`, else
+/// the `edge` outermost ranks at each end (where the band flares) and ranks
+/// growing geometrically by 4 % towards the middle, which follows the smooth
+/// band to well under a pixel. Sorted and unique.
+pub fn band_ranks(n: usize, max: usize) -> Vec<usize> {
+    if n <= max {
+        return (1..=n).collect();
+    }
+    let edge = 64.min(n / 2);
+    let mut low: Vec<usize> = (1..=edge).collect();
+    let mut k = edge as f64;
+    while (k as usize) < n / 2 {
+        k = (k * 1.04).max(k + 1.0);
+        low.push((k as usize).min(n / 2));
+    }
+    let mut ranks: Vec<usize> = low.iter().copied().collect();
+    ranks.extend(low.iter().map(|&i| n + 1 - i));
+    ranks.sort_unstable();
+    ranks.dedup();
+    ranks
 }
 
 /// Whether the normality tests support a Gaussian error model.
@@ -432,6 +476,15 @@ mod tests {
         assert!(brown_forsythe(&[&[1.0], &[]]).p_value.is_nan());
         assert!(qq_points(&[1.0, 1.0]).is_empty());
         assert!(qq_band(0, 0.95).is_empty());
+        // The rank subset gives exactly the full band's rows.
+        let full = qq_band(300, 0.95);
+        let ranks = band_ranks(300, 100);
+        assert!(ranks.len() < 300 && ranks[0] == 1 && ranks[ranks.len() - 1] == 300);
+        let part = qq_band_at(300, 0.95, &ranks);
+        for (row, &i) in part.iter().zip(&ranks) {
+            assert_eq!(*row, full[i - 1]);
+        }
+        assert_eq!(band_ranks(50, 100), (1..=50).collect::<Vec<_>>());
         assert!(sigma_confidence_interval(1.0, 1, 0.95).0.is_nan());
     }
 }

@@ -13,7 +13,7 @@ pub mod normality;
 
 pub use descriptive::Descriptive;
 pub use inference::{
-    brown_forsythe, compare_sigma, f_test_variances, qq_band, qq_points, sigma_confidence_interval,
-    verdict, Verdict,
+    band_ranks, brown_forsythe, compare_sigma, f_test_variances, qq_band, qq_band_at, qq_points,
+    sigma_confidence_interval, verdict, Verdict,
 };
 pub use normality::{normality, Normality, StatsError, TestResult};
