@@ -17,7 +17,7 @@
 //! current's drift and is not used).
 
 use super::nmea;
-use super::text::{excerpt, head, lines, strip_bom, MAX_LINE_BYTES};
+use super::text::{excerpt, head, strip_bom, MAX_LINE_BYTES};
 use super::timestamp::{parse_track_time, TimeScale};
 use super::{Fix, Skipped, Track, TrackLedger};
 use crate::error::{Error, Result};
@@ -148,9 +148,136 @@ pub struct TrackOptions {
 }
 
 /// Read and parse the track at `path`.
+///
+/// CSV tracks are streamed in blocks of [`BLOCK_BYTES`] (a month at 1 Hz is
+/// ~250 MB: holding it whole next to its fixes would double the memory) and
+/// each block is parsed on all cores; the result is the same as
+/// [`parse_track`] on the whole file. NMEA logs are read whole.
 pub fn read_track(path: &Path, opts: &TrackOptions) -> Result<Track> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse_track(&bytes, path, opts)
+    use std::io::Read;
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    // Enough to recognise NMEA (it looks at the first 16 KiB after the BOM).
+    let mut buf: Vec<u8> = Vec::with_capacity(BLOCK_BYTES + (1 << 16));
+    let mut eof = fill(&mut file, &mut buf, 16_384 + BOM_LEN, path)?;
+    let nmea = match (opts.columns.is_some(), opts.format) {
+        (true, _) => false,
+        (false, Some(f)) => f == TrackFormat::Nmea,
+        (false, None) => nmea::looks_like_nmea(strip_bom(&buf)),
+    };
+    if nmea {
+        file.read_to_end(&mut buf).map_err(|e| Error::io(path, e))?;
+        return parse_track(&buf, path, opts);
+    }
+    let file_name = path.display().to_string();
+    let mut bom_checked = false;
+    let mut state: Option<CsvState> = None;
+    let mut pre = TrackLedger::default();
+    let mut line_no = 0usize;
+    let mut track = Track {
+        path: path.to_path_buf(),
+        ..Default::default()
+    };
+    loop {
+        if !eof {
+            eof = fill(&mut file, &mut buf, BLOCK_BYTES, path)?;
+        }
+        if !bom_checked && (buf.len() >= BOM_LEN || eof) {
+            if strip_bom(&buf).len() != buf.len() {
+                buf.drain(..BOM_LEN);
+            }
+            bom_checked = true;
+        }
+        // Complete lines only, unless the file has ended.
+        let end = if eof {
+            buf.len()
+        } else {
+            match memchr::memrchr(b'\n', &buf) {
+                Some(i) => i + 1,
+                None => continue, // a line longer than the buffer: read on
+            }
+        };
+        let mut block = buf.get(..end).unwrap_or(&[]);
+        if state.is_none() {
+            // The header is the first non-blank line.
+            while let Some((raw, rest)) = next_line(block, eof) {
+                block = rest;
+                line_no += 1;
+                match header_of(raw) {
+                    None => {
+                        pre.rows_total += 1;
+                        pre.other += 1;
+                    }
+                    Some(h) => {
+                        state = Some(CsvState::new(h, line_no, path, opts, pre.clone())?);
+                        break;
+                    }
+                }
+            }
+        }
+        if let Some(st) = &mut state {
+            let part = parse_block(st, block, line_no + 1, eof, &file_name, opts.time_scale);
+            line_no += part.lines;
+            st.absorb(part, &mut track);
+        }
+        buf.drain(..end);
+        if eof {
+            break;
+        }
+    }
+    match state {
+        None => Err(Error::input(path, 0, "empty file: no track rows")),
+        Some(st) => {
+            st.finish_into(&mut track, path)?;
+            finish(&mut track, path)?;
+            Ok(track)
+        }
+    }
+}
+
+/// Bytes of track CSV read and parsed at a time.
+const BLOCK_BYTES: usize = 16 << 20;
+const BOM_LEN: usize = 3;
+
+/// Appends up to `want` bytes from `file` to `buf`; true at end of file.
+fn fill(file: &mut std::fs::File, buf: &mut Vec<u8>, want: usize, path: &Path) -> Result<bool> {
+    use std::io::Read;
+    let start = buf.len();
+    buf.resize(start + want, 0);
+    let mut got = 0;
+    while got < want {
+        match file.read(buf.get_mut(start + got..).unwrap_or(&mut [])) {
+            Ok(0) => {
+                buf.truncate(start + got);
+                return Ok(true);
+            }
+            Ok(k) => got += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(Error::io(path, e)),
+        }
+    }
+    Ok(false)
+}
+
+/// The first line of `block` (without its line end, trailing `\r` removed)
+/// and the rest, as [`lines`] splits: a final piece without `\n` is a line
+/// only at the end of the file (`eof`) and when not empty.
+fn next_line(block: &[u8], eof: bool) -> Option<(&[u8], &[u8])> {
+    let (raw, rest) = match memchr::memchr(b'\n', block) {
+        Some(i) => (block.get(..i)?, block.get(i + 1..)?),
+        None if eof && !block.is_empty() => (block, &block[block.len()..]),
+        None => return None,
+    };
+    let mut e = raw.len();
+    while e > 0 && raw.get(e - 1) == Some(&b'\r') {
+        e -= 1;
+    }
+    Some((raw.get(..e).unwrap_or(raw), rest))
+}
+
+/// The header text of a line, or None when the line is blank.
+fn header_of(raw: &[u8]) -> Option<String> {
+    let h = String::from_utf8_lossy(head(raw).0).into_owned();
+    (!h.trim().is_empty()).then_some(h)
 }
 
 /// Where the fields of a fix are in a CSV row: columns in order of
@@ -204,24 +331,31 @@ pub(crate) fn finish(track: &mut Track, path: &Path) -> Result<()> {
         ));
     }
     // Stable: among equal times the first in file order stays first.
-    track.fixes.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
-    let file = path.display().to_string();
-    let mut kept: Vec<Fix> = Vec::with_capacity(track.fixes.len());
-    for f in track.fixes.drain(..) {
-        match kept.last() {
-            Some(k) if k.t_s == f.t_s => {
-                track.ledger.duplicates += 1;
-                track.ledger.fixes -= 1;
-                track.skipped.push(Skipped {
-                    file: file.clone(),
-                    line: f.line,
-                    reason: format!("duplicate time of line {} (first kept)", k.line),
-                });
-            }
-            _ => kept.push(f),
-        }
+    // Exports are usually sorted already (or newest first, which the sort
+    // turns round in one pass); skip the sort's scratch copy when sorted.
+    if !track
+        .fixes
+        .is_sorted_by(|a, b| a.t_s.total_cmp(&b.t_s).is_le())
+    {
+        track.fixes.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     }
-    track.fixes = kept;
+    let file = path.display().to_string();
+    let (ledger, skipped) = (&mut track.ledger, &mut track.skipped);
+    // In place: each fix is compared with the last one kept.
+    track.fixes.dedup_by(|f, k| {
+        if k.t_s == f.t_s {
+            ledger.duplicates += 1;
+            ledger.fixes -= 1;
+            skipped.push(Skipped {
+                file: file.clone(),
+                line: f.line,
+                reason: format!("duplicate time of line {} (first kept)", k.line),
+            });
+            true
+        } else {
+            false
+        }
+    });
     Ok(())
 }
 
@@ -369,135 +503,323 @@ fn mapped_columns(
     })
 }
 
-/// A CSV export.
-fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
-    let file = path.display().to_string();
-    let mut ledger = TrackLedger::default();
-    let mut skipped = Vec::new();
-    let mut fixes = Vec::new();
-    let mut it = lines(body);
-    // The header is the first non-blank line; blank lines before it are
-    // "other" rows so that every line but the header is a ledger row.
-    let (header_line, header) = loop {
-        match it.next() {
-            Some((n, raw)) => {
-                let h = String::from_utf8_lossy(head(raw).0).into_owned();
-                if h.trim().is_empty() {
-                    ledger.rows_total += 1;
-                    ledger.other += 1;
-                    continue;
+/// What the header fixed: format, columns and delimiter, plus the ledger of
+/// the blank lines before it.
+struct CsvState {
+    format_name: String,
+    cols: Columns,
+    delim: char,
+    header_line: usize,
+    ledger: TrackLedger,
+    data_rows: usize,
+}
+
+impl CsvState {
+    fn new(
+        header: String,
+        header_line: usize,
+        path: &Path,
+        opts: &TrackOptions,
+        ledger: TrackLedger,
+    ) -> Result<CsvState> {
+        let delim = if header.contains(',') {
+            ','
+        } else if header.contains('\t') {
+            '\t'
+        } else if header.contains(';') {
+            ';'
+        } else {
+            ','
+        };
+        let names: Vec<String> = split_csv(&header, delim)
+            .into_iter()
+            .map(|n| n.to_ascii_lowercase())
+            .collect();
+        let (format_name, cols) = match &opts.columns {
+            Some(map) => (
+                "columns".to_string(),
+                mapped_columns(&names, map, path, header_line, &header)?,
+            ),
+            None => match detect_columns(&names, opts.format) {
+                Some((f, c)) => (f.name().to_string(), c),
+                None => {
+                    let what = match opts.format {
+                        Some(f) => format!("the header is not a {} header", f.name()),
+                        None => "unknown track header".to_string(),
+                    };
+                    return Err(Error::input(
+                        path,
+                        header_line,
+                        format!(
+                            "{what}: {}; known exports are WGMS (TimeStamp, Lat (deg), Lon (deg)), \
+                             WGMS API (lastLocationFix, latitude, longitude), MBARI (epochSeconds, \
+                             latitude, longitude) and generic (time, lat, lon); map the columns with \
+                             --track-columns time=NAME,lat=NAME,lon=NAME[,heading=NAME][,height=NAME]",
+                            excerpt(header.trim(), 300)
+                        ),
+                    ));
                 }
-                break (n, h);
-            }
-            None => return Err(Error::input(path, 0, "empty file: no track rows")),
+            },
+        };
+        Ok(CsvState {
+            format_name,
+            cols,
+            delim,
+            header_line,
+            ledger,
+            data_rows: 0,
+        })
+    }
+
+    /// Adds a parsed block, in file order.
+    fn absorb(&mut self, part: Part, track: &mut Track) {
+        let (l, p) = (&mut self.ledger, &part.ledger);
+        l.rows_total += p.rows_total;
+        l.fixes += p.fixes;
+        l.malformed += p.malformed;
+        l.other += p.other;
+        self.data_rows += part.data_rows;
+        track.fixes.extend(part.fixes);
+        track.skipped.extend(part.skipped);
+    }
+
+    /// The format and ledger into `track`; refuses a header without rows.
+    fn finish_into(self, track: &mut Track, path: &Path) -> Result<()> {
+        if self.data_rows == 0 {
+            return Err(Error::input(
+                path,
+                self.header_line,
+                format!("track '{}' has a header but no rows", self.format_name),
+            ));
         }
-    };
-    let delim = if header.contains(',') {
-        ','
-    } else if header.contains('\t') {
-        '\t'
-    } else if header.contains(';') {
-        ';'
+        track.format = self.format_name;
+        track.ledger = self.ledger;
+        Ok(())
+    }
+}
+
+/// The rows of one block of lines.
+#[derive(Default)]
+struct Part {
+    fixes: Vec<Fix>,
+    skipped: Vec<Skipped>,
+    ledger: TrackLedger,
+    data_rows: usize,
+    /// Lines consumed.
+    lines: usize,
+}
+
+/// Parses the complete lines of `block` (the first is line `first_line`),
+/// split over the available cores at line boundaries; the parts come back
+/// in file order, so the result does not depend on the split.
+fn parse_block(
+    st: &CsvState,
+    block: &[u8],
+    first_line: usize,
+    eof: bool,
+    file: &str,
+    scale: TimeScale,
+) -> Part {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    // Below ~1 MB a thread costs more than it saves.
+    let n = if block.len() < (1 << 20) {
+        1
     } else {
-        ','
+        threads.min(8)
     };
-    let names: Vec<String> = split_csv(&header, delim)
-        .into_iter()
-        .map(|n| n.to_ascii_lowercase())
+    if n <= 1 {
+        return parse_lines(st, block, first_line, eof, file, scale);
+    }
+    // Cut points just after a line end near each 1/n of the block.
+    let mut cuts = vec![0usize];
+    for k in 1..n {
+        let at = block.len() * k / n;
+        let prev = *cuts.last().unwrap_or(&0);
+        let cut = match block.get(at..).and_then(|t| memchr::memchr(b'\n', t)) {
+            Some(i) => at + i + 1,
+            None => block.len(),
+        };
+        cuts.push(cut.max(prev));
+    }
+    cuts.push(block.len());
+    let pieces: Vec<&[u8]> = cuts
+        .windows(2)
+        .map(|w| block.get(w[0]..w[1]).unwrap_or(&[]))
         .collect();
-    let (format_name, cols) = match &opts.columns {
-        Some(map) => (
-            "columns".to_string(),
-            mapped_columns(&names, map, path, header_line, &header)?,
-        ),
-        None => match detect_columns(&names, opts.format) {
-            Some((f, c)) => (f.name().to_string(), c),
-            None => {
-                let what = match opts.format {
-                    Some(f) => format!("the header is not a {} header", f.name()),
-                    None => "unknown track header".to_string(),
-                };
-                return Err(Error::input(
-                    path,
-                    header_line,
-                    format!(
-                        "{what}: {}; known exports are WGMS (TimeStamp, Lat (deg), Lon (deg)), \
-                         WGMS API (lastLocationFix, latitude, longitude), MBARI (epochSeconds, \
-                         latitude, longitude) and generic (time, lat, lon); map the columns with \
-                         --track-columns time=NAME,lat=NAME,lon=NAME[,heading=NAME][,height=NAME]",
-                        excerpt(header.trim(), 300)
-                    ),
-                ));
-            }
-        },
+    // Line numbers: each piece starts after the line ends of those before it.
+    let mut starts = Vec::with_capacity(pieces.len());
+    let mut line = first_line;
+    for p in &pieces {
+        starts.push(line);
+        line += memchr::memchr_iter(b'\n', p).count();
+    }
+    let last = pieces.len() - 1;
+    let parts: Vec<Part> = std::thread::scope(|sc| {
+        let handles: Vec<_> = pieces
+            .iter()
+            .zip(&starts)
+            .enumerate()
+            .map(|(k, (p, &l))| {
+                let piece_eof = eof && k == last;
+                sc.spawn(move || parse_lines(st, p, l, piece_eof, file, scale))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    let mut out = Part::default();
+    let cap: usize = parts.iter().map(|p| p.fixes.len()).sum();
+    out.fixes.reserve_exact(cap);
+    for p in parts {
+        out.ledger.rows_total += p.ledger.rows_total;
+        out.ledger.fixes += p.ledger.fixes;
+        out.ledger.malformed += p.ledger.malformed;
+        out.ledger.other += p.ledger.other;
+        out.data_rows += p.data_rows;
+        out.lines += p.lines;
+        out.fixes.extend(p.fixes);
+        out.skipped.extend(p.skipped);
+    }
+    out
+}
+
+/// Parses lines one after the other (see [`parse_block`]).
+fn parse_lines(
+    st: &CsvState,
+    mut block: &[u8],
+    first_line: usize,
+    eof: bool,
+    file: &str,
+    scale: TimeScale,
+) -> Part {
+    let mut part = Part::default();
+    let mut line_no = first_line;
+    let mut fields: Vec<&str> = Vec::with_capacity(16);
+    while let Some((raw, rest)) = next_line(block, eof) {
+        block = rest;
+        part.lines += 1;
+        row(st, &mut part, line_no, raw, file, scale, &mut fields);
+        line_no += 1;
+    }
+    part
+}
+
+/// One line after the header into the part's ledger, fixes and skipped.
+fn row<'a>(
+    st: &CsvState,
+    part: &mut Part,
+    line_no: usize,
+    raw: &'a [u8],
+    file: &str,
+    scale: TimeScale,
+    fields: &mut Vec<&'a str>,
+) {
+    part.ledger.rows_total += 1;
+    let (raw_head, overlong) = head(raw);
+    // Valid UTF-8 (every real export) is borrowed, not copied.
+    let utf8 = std::str::from_utf8(raw_head).ok();
+    let text = match utf8 {
+        Some(t) => std::borrow::Cow::Borrowed(t),
+        None => String::from_utf8_lossy(raw_head),
     };
-    let mut data_rows = 0usize;
-    for (line_no, raw) in it {
-        ledger.rows_total += 1;
-        let (raw_head, overlong) = head(raw);
-        let text = String::from_utf8_lossy(raw_head);
-        if text.trim().is_empty() && !overlong {
-            ledger.other += 1;
-            continue;
+    if text.trim().is_empty() && !overlong {
+        part.ledger.other += 1;
+        return;
+    }
+    part.data_rows += 1;
+    if overlong {
+        part.ledger.malformed += 1;
+        part.skipped.push(Skipped {
+            file: file.to_string(),
+            line: line_no,
+            reason: format!("line of {} bytes, longer than {MAX_LINE_BYTES}", raw.len()),
+        });
+        return;
+    }
+    // Fast path: valid UTF-8 without quotes splits into borrowed fields,
+    // exactly as `split_csv` would (fields trimmed, no unquoting needed).
+    let owned: Vec<String>;
+    let refs: Vec<&str>;
+    let f: &[&str] = match utf8 {
+        Some(t) if !t.contains('"') => {
+            fields.clear();
+            fields.extend(t.split(st.delim).map(str::trim));
+            fields
         }
-        data_rows += 1;
-        if overlong {
-            ledger.malformed += 1;
-            skipped.push(Skipped {
-                file: file.clone(),
-                line: line_no,
-                reason: format!("line of {} bytes, longer than {MAX_LINE_BYTES}", raw.len()),
-            });
-            continue;
+        _ => {
+            owned = split_csv(&text, st.delim);
+            refs = owned.iter().map(String::as_str).collect();
+            &refs
         }
-        let fields = split_csv(&text, delim);
-        match row_fix(&fields, &cols, line_no, opts.time_scale) {
-            Ok((fix, notes)) => {
-                ledger.fixes += 1;
-                fixes.push(fix);
-                for n in notes {
-                    skipped.push(Skipped {
-                        file: file.clone(),
-                        line: line_no,
-                        reason: n,
-                    });
-                }
-            }
-            Err(reason) => {
-                ledger.malformed += 1;
-                skipped.push(Skipped {
-                    file: file.clone(),
+    };
+    match row_fix(f, &st.cols, line_no, scale) {
+        Ok((fix, notes)) => {
+            part.ledger.fixes += 1;
+            part.fixes.push(fix);
+            for n in notes {
+                part.skipped.push(Skipped {
+                    file: file.to_string(),
                     line: line_no,
-                    reason,
+                    reason: n,
                 });
             }
         }
+        Err(reason) => {
+            part.ledger.malformed += 1;
+            part.skipped.push(Skipped {
+                file: file.to_string(),
+                line: line_no,
+                reason,
+            });
+        }
     }
-    if data_rows == 0 {
-        return Err(Error::input(
-            path,
-            header_line,
-            format!("track '{format_name}' has a header but no rows"),
-        ));
+}
+
+/// A CSV export held in memory.
+fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
+    let file = path.display().to_string();
+    let mut pre = TrackLedger::default();
+    let mut block = body;
+    let mut line_no = 0usize;
+    let mut state = None;
+    while let Some((raw, rest)) = next_line(block, true) {
+        block = rest;
+        line_no += 1;
+        match header_of(raw) {
+            None => {
+                pre.rows_total += 1;
+                pre.other += 1;
+            }
+            Some(h) => {
+                state = Some(CsvState::new(h, line_no, path, opts, pre)?);
+                break;
+            }
+        }
     }
-    Ok(Track {
+    let Some(mut st) = state else {
+        return Err(Error::input(path, 0, "empty file: no track rows"));
+    };
+    let mut track = Track {
         path: path.to_path_buf(),
-        format: format_name,
-        fixes,
-        ledger,
-        skipped,
-    })
+        ..Default::default()
+    };
+    let part = parse_block(&st, block, line_no + 1, true, &file, opts.time_scale);
+    st.absorb(part, &mut track);
+    st.finish_into(&mut track, path)?;
+    Ok(track)
 }
 
 /// One CSV row into a fix, with notes about optional fields that could not
 /// be read; the reason when the row is malformed.
 fn row_fix(
-    fields: &[String],
+    fields: &[&str],
     cols: &Columns,
     line: usize,
     scale: TimeScale,
 ) -> std::result::Result<(Fix, Vec<String>), String> {
-    let get = |i: usize| fields.get(i).map(String::as_str).unwrap_or("");
+    let get = |i: usize| fields.get(i).copied().unwrap_or("");
     let mut t_s = None;
     let mut time_text = "";
     for &i in &cols.time {

@@ -8,7 +8,26 @@ use crate::stats::inference;
 use std::path::Path;
 
 /// Writes every figure of a report into `dir` (PNG and SVG each).
+///
+/// The figures are independent, so they are drawn in two groups of about
+/// equal cost on two threads (rasterising and PNG-encoding dominate a short
+/// survey's run time); the first error in figure order is returned.
 pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
+    let (first, second) = std::thread::scope(|s| {
+        let h = s.spawn(|| series_and_map(a, dir));
+        let first = distributions_and_budget(a, dir);
+        let second = h.join().unwrap_or_else(|_| {
+            Err(crate::error::Error::Analysis(
+                "a figure thread panicked".into(),
+            ))
+        });
+        (first, second)
+    });
+    first.and(second)
+}
+
+/// Histogram, Q-Q plot and error budget.
+fn distributions_and_budget(a: &Analysis, dir: &Path) -> Result<()> {
     let used = a.used_residuals_m();
     let (mean, std) = a
         .residual_stats
@@ -46,6 +65,17 @@ pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
         &format!("Normal Q-Q of standardised residuals, {label}"),
     )?;
 
+    error_budget(a, dir)
+}
+
+/// Residual series and track map.
+fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
+    let label = a
+        .config
+        .log
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
     let t_start = a
         .table
         .pings
@@ -126,6 +156,11 @@ pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
         &format!("Track, pings and target, {label}"),
     )?;
 
+    Ok(())
+}
+
+/// The predicted error budget by source.
+fn error_budget(a: &Analysis, dir: &Path) -> Result<()> {
     let t = &a.budget.terms_m;
     super::error_budget(
         &dir.join("error_budget"),

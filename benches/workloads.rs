@@ -1,0 +1,282 @@
+//! The workloads of issue 7, generated and timed: `cargo bench --bench workloads`.
+//!
+//! - W1: a month at 1 Hz GPS, a ping every 30 s (`benches/w1_month.toml`),
+//!   and the same mission cut to 1, 3 and 10 days for the scaling curve.
+//!   `rangefit analyse` (the release binary, figures included) is timed end
+//!   to end as a child process, wall time and peak RSS (`wait4`); the track
+//!   parser's throughput and the stages are timed in process.
+//! - W2: the paper's deep deployment (126 pings, ~4.8 h of track), end to end.
+//! - W3: 10,000 simulated 126-ping missions (`simulate_pings_in_memory` +
+//!   `solve`), on all cores.
+//!
+//! Environment: `BENCH_DAYS=1,3` limits the curve (default `1,3,10,30`),
+//! `BENCH_MISSIONS=1000` sizes W3, `BENCH_DATA=DIR` moves the generated data
+//! (default `target/bench-data`; regenerated only when the scenario changed).
+//! Targets are printed beside the figures; nothing here fails on a miss.
+
+use rangefit::analysis::{self, Config};
+use rangefit::ingest;
+use rangefit::simulate::{self, Scenario};
+use rangefit::solve::{self, SolveOptions};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn main() {
+    // `cargo bench` passes `--bench`; nothing else is read from argv.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let data = std::env::var_os("BENCH_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| target_dir(root).join("bench-data"));
+    std::fs::create_dir_all(&data).expect("create the bench data folder");
+    let days: Vec<u32> = std::env::var("BENCH_DAYS")
+        .unwrap_or_else(|_| "1,3,10,30".into())
+        .split(',')
+        .filter_map(|s| s.trim().parse().ok())
+        .collect();
+    let missions: usize = std::env::var("BENCH_MISSIONS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10_000);
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_rangefit"));
+
+    machine();
+    println!(
+        "\n## W1: month-long mission, scaling curve (rangefit analyse, release, figures included)"
+    );
+    println!(
+        "\n| days | fixes | pings | track MB | simulate s | analyse wall s (best of 3) | analyse CPU s | peak RSS MB | track parse s | parse MB/s | analysis::run s | report::write s |"
+    );
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let base =
+        Scenario::from_toml_file(&root.join("benches/w1_month.toml"), &Scenario::paper_deep())
+            .expect("benches/w1_month.toml");
+    for &d in &days {
+        let sc = Scenario {
+            name: format!("w1_{d}d"),
+            duration_s: Some(d as f64 * 86_400.0),
+            ..base.clone()
+        };
+        let dir = data.join(format!("w1_{d}d"));
+        let sim_s = generate(&sc, &dir);
+        let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
+        let track_mb = file_mb(&track);
+        let reps = 3;
+        let mut best = f64::INFINITY;
+        let mut rss_mb: f64 = 0.0;
+        let mut cpu_best = f64::INFINITY;
+        for _ in 0..reps {
+            let (wall, rss, cpu) = analyse_child(&bin, &log, Some(&track), &dir.join("report"));
+            best = best.min(wall);
+            rss_mb = rss_mb.max(rss);
+            cpu_best = cpu_best.min(cpu);
+        }
+        // In process: the parser alone, then the pipeline and the report.
+        let parse_s = best_of(3, || {
+            let t = ingest::track::read_track(&track, &Default::default()).expect("track");
+            std::hint::black_box(t.fixes.len());
+        });
+        let cfg = config(&log, Some(&track));
+        let t = Instant::now();
+        let a = analysis::run(&cfg).expect("analysis");
+        let run_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        rangefit::report::write(&a, &dir.join("report_inproc"), true).expect("report");
+        let report_s = t.elapsed().as_secs_f64();
+        let fixes = match &a.inputs {
+            analysis::Inputs::LogAndTrack { track, .. } => track.fixes.len(),
+            _ => 0,
+        };
+        println!(
+            "| {d} | {fixes} | {} | {track_mb:.1} | {sim_s} | {best:.3} | {cpu_best:.3} | {rss_mb:.0} | {parse_s:.3} | {:.0} | {run_s:.3} | {report_s:.3} |",
+            a.table.pings.len(),
+            track_mb / parse_s,
+        );
+    }
+    println!("\nTargets (30 days): analyse ≤ 1.5 s wall and ≤ 400 MB peak; parsing ≥ 300 MB/s; time linear in days.");
+
+    println!("\n## W2: the paper's deep deployment (126 pings), rangefit analyse end to end");
+    let w2 = data.join("w2_paper_deep");
+    generate(&Scenario::paper_deep(), &w2);
+    let runs: Vec<(f64, f64, f64)> = (0..15)
+        .map(|_| {
+            analyse_child(
+                &bin,
+                &w2.join("mission.log"),
+                Some(&w2.join("track.csv")),
+                &w2.join("report"),
+            )
+        })
+        .collect();
+    let mut walls: Vec<f64> = runs.iter().map(|r| r.0).collect();
+    walls.sort_by(f64::total_cmp);
+    let mut cpus: Vec<f64> = runs.iter().map(|r| r.2).collect();
+    cpus.sort_by(f64::total_cmp);
+    let rss = runs.iter().map(|r| r.1).fold(0.0, f64::max);
+    println!(
+        "\n15 runs: wall best {:.1} ms, median {:.1} ms, worst {:.1} ms; CPU median {:.1} ms; peak RSS {rss:.0} MB (target ≤ 50 ms)",
+        1e3 * walls[0],
+        1e3 * walls[walls.len() / 2],
+        1e3 * walls[walls.len() - 1],
+        1e3 * cpus[cpus.len() / 2],
+    );
+
+    println!("\n## W3: {missions} simulated 126-ping missions, simulate_pings_in_memory + solve");
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let sc = Scenario::paper_deep();
+    let t = Instant::now();
+    let solved = w3(&sc, missions, threads);
+    let all_s = t.elapsed().as_secs_f64();
+    let n1 = (missions / 10).max(1);
+    let t = Instant::now();
+    w3(&sc, n1, 1);
+    let one_s = t.elapsed().as_secs_f64() * missions as f64 / n1 as f64;
+    println!(
+        "\n{threads} threads: {all_s:.3} s for {missions} missions ({solved} solved), {:.0} µs per mission; \
+         one thread (from {n1} missions): {one_s:.3} s, so {:.2}x from threads (target ≤ 2 s)",
+        1e6 * all_s / missions as f64,
+        one_s / all_s
+    );
+}
+
+/// `target/` of this build (where `cargo bench` put the binaries).
+fn target_dir(root: &Path) -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("target"))
+}
+
+fn machine() {
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let model = cpuinfo
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split(':').nth(1))
+        .unwrap_or("?")
+        .trim()
+        .to_string();
+    let meminfo = std::fs::read_to_string("/proc/meminfo").unwrap_or_default();
+    let mem = meminfo.lines().next().unwrap_or("?").to_string();
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("# rangefit workloads (issue 7)\n");
+    println!(
+        "machine: {} cores, {model}; {}; load average at start {}",
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        mem.split_whitespace().collect::<Vec<_>>().join(" "),
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+}
+
+/// Writes the mission unless `dir` already holds this exact scenario;
+/// returns the generation time, s (or "cached").
+fn generate(sc: &Scenario, dir: &Path) -> String {
+    let stamp = dir.join("scenario.toml");
+    let text = toml::to_string(sc).expect("scenario as TOML");
+    if std::fs::read_to_string(&stamp).ok().as_deref() == Some(text.as_str())
+        && dir.join("track.csv").exists()
+        && dir.join("mission.log").exists()
+    {
+        return "cached".into();
+    }
+    let t = Instant::now();
+    simulate::simulate_to(sc, dir, true).expect("simulate");
+    let s = t.elapsed().as_secs_f64();
+    std::fs::write(&stamp, text).expect("stamp");
+    format!("{s:.2}")
+}
+
+fn file_mb(p: &Path) -> f64 {
+    std::fs::metadata(p)
+        .map(|m| m.len() as f64 / 1e6)
+        .unwrap_or(0.0)
+}
+
+fn config(log: &Path, track: Option<&Path>) -> Config {
+    Config {
+        log: log.to_path_buf(),
+        track: track.map(Path::to_path_buf),
+        sound_speed_mps: Some(1490.0),
+        lever_arm_m: [0.0, 0.0, 7.0],
+        ..Config::default()
+    }
+}
+
+/// `rangefit analyse` as a child: wall seconds, peak RSS in MB, and CPU
+/// seconds (user + system: on a shared machine wall time includes waiting
+/// for a core, CPU time does not).
+fn analyse_child(bin: &Path, log: &Path, track: Option<&Path>, out: &Path) -> (f64, f64, f64) {
+    let mut cmd = Command::new(bin);
+    cmd.arg("-q").arg("analyse").arg(log);
+    if let Some(t) = track {
+        cmd.arg(t);
+    }
+    cmd.args(["--lever-arm", "0,0,7", "--sound-speed", "1490", "--force"])
+        .arg("--out")
+        .arg(out)
+        .stdout(std::process::Stdio::null());
+    let t = Instant::now();
+    let child = cmd.spawn().expect("spawn rangefit");
+    let pid = child.id() as libc::pid_t;
+    let mut status: libc::c_int = 0;
+    // SAFETY: a zeroed rusage is a valid out-parameter; pid is our child.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut ru) };
+    let wall = t.elapsed().as_secs_f64();
+    assert!(r == pid, "wait4 failed");
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "rangefit analyse failed on {}",
+        log.display()
+    );
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    (
+        wall,
+        ru.ru_maxrss as f64 / 1024.0,
+        tv(ru.ru_utime) + tv(ru.ru_stime),
+    )
+}
+
+fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
+    (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed()
+        })
+        .min()
+        .unwrap_or(Duration::ZERO)
+        .as_secs_f64()
+}
+
+/// W3 on `threads` threads: missions are dealt round-robin; returns how many
+/// solved (a mission whose geometry fails is counted, not fatal).
+fn w3(sc: &Scenario, missions: usize, threads: usize) -> usize {
+    let opts = SolveOptions {
+        sound_speed_mps: sc.sound_speed_mps,
+        ..SolveOptions::default()
+    };
+    std::thread::scope(|s| {
+        let hs: Vec<_> = (0..threads)
+            .map(|k| {
+                let opts = &opts;
+                s.spawn(move || {
+                    let mut ok = 0;
+                    for m in (k..missions).step_by(threads) {
+                        let (table, _truth) =
+                            simulate::simulate_pings_in_memory(sc, 1000 + m as u64)
+                                .expect("simulate");
+                        let sigma = vec![0.5; table.pings.len()];
+                        if solve::solve(&table, &sigma, opts).is_ok() {
+                            ok += 1;
+                        }
+                    }
+                    ok
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().expect("worker")).sum()
+    })
+}
