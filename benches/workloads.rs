@@ -51,6 +51,9 @@ fn main() {
     let base =
         Scenario::from_toml_file(&root.join("benches/w1_month.toml"), &Scenario::paper_deep())
             .expect("benches/w1_month.toml");
+    // Children first: a child forked from a parent that has run a big
+    // analysis in process would start with the parent's memory counted.
+    let mut rows = Vec::new();
     for &d in &days {
         let sc = Scenario {
             name: format!("w1_{d}d"),
@@ -60,17 +63,32 @@ fn main() {
         let dir = data.join(format!("w1_{d}d"));
         let sim_s = generate(&sc, &dir);
         let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
-        let track_mb = file_mb(&track);
-        let reps = 3;
         let mut best = f64::INFINITY;
         let mut rss_mb: f64 = 0.0;
         let mut cpu_best = f64::INFINITY;
-        for _ in 0..reps {
+        for _ in 0..3 {
             let (wall, rss, cpu) = analyse_child(&bin, &log, Some(&track), &dir.join("report"));
             best = best.min(wall);
             rss_mb = rss_mb.max(rss);
             cpu_best = cpu_best.min(cpu);
         }
+        rows.push((d, dir, sim_s, best, cpu_best, rss_mb));
+    }
+    let w2 = data.join("w2_paper_deep");
+    generate(&Scenario::paper_deep(), &w2);
+    let w2_runs: Vec<(f64, f64, f64)> = (0..15)
+        .map(|_| {
+            analyse_child(
+                &bin,
+                &w2.join("mission.log"),
+                Some(&w2.join("track.csv")),
+                &w2.join("report"),
+            )
+        })
+        .collect();
+    for (d, dir, sim_s, best, cpu_best, rss_mb) in rows {
+        let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
+        let track_mb = file_mb(&track);
         // In process: the parser alone, then the pipeline and the report.
         let parse_s = best_of(3, || {
             let t = ingest::track::read_track(&track, &Default::default()).expect("track");
@@ -96,18 +114,7 @@ fn main() {
     println!("\nTargets (30 days): analyse ≤ 1.5 s wall and ≤ 400 MB peak; parsing ≥ 300 MB/s; time linear in days.");
 
     println!("\n## W2: the paper's deep deployment (126 pings), rangefit analyse end to end");
-    let w2 = data.join("w2_paper_deep");
-    generate(&Scenario::paper_deep(), &w2);
-    let runs: Vec<(f64, f64, f64)> = (0..15)
-        .map(|_| {
-            analyse_child(
-                &bin,
-                &w2.join("mission.log"),
-                Some(&w2.join("track.csv")),
-                &w2.join("report"),
-            )
-        })
-        .collect();
+    let runs = w2_runs;
     let mut walls: Vec<f64> = runs.iter().map(|r| r.0).collect();
     walls.sort_by(f64::total_cmp);
     let mut cpus: Vec<f64> = runs.iter().map(|r| r.2).collect();

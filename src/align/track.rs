@@ -167,15 +167,14 @@ impl TrackModel {
         // Courses relative to true north *at the glider*: the origin frame's
         // north differs from it by the meridian convergence (1 mrad at 10 km
         // east of the origin at 37° N), which would turn a 2 m lever arm by 2 mm.
-        let geo: Vec<Geodetic> = track
-            .fixes
-            .iter()
-            .zip(&heights_m)
-            .map(|(f, h)| Geodetic::new(f.lat_deg, f.lon_deg, *h))
-            .collect();
-        model.segment_cog_deg = geo
-            .windows(2)
-            .map(|w| course_deg(&[0.0; 3], &LocalFrame::new(w[0]).to_enu(&w[1])))
+        // (Built pairwise: a copy of a month's positions would cost ~60 MB.)
+        let geo = |k: usize| -> Option<Geodetic> {
+            let f = track.fixes.get(k)?;
+            Some(Geodetic::new(f.lat_deg, f.lon_deg, *heights_m.get(k)?))
+        };
+        model.segment_cog_deg = (1..n)
+            .filter_map(|k| Some((geo(k - 1)?, geo(k)?)))
+            .map(|(a, b)| course_deg(&[0.0; 3], &LocalFrame::new(a).to_enu(&b)))
             .collect();
         // Borrow a course for segments too short to have one: the nearest
         // earlier one, else the nearest later one.
