@@ -211,6 +211,9 @@ fn config(log: &Path, track: Option<&Path>) -> Config {
     }
 }
 
+/// The child is reaped by `wait4` (which also gives its rusage), not by
+/// `Child::wait`.
+#[allow(clippy::zombie_processes)]
 /// `rangefit analyse` as a child: wall seconds, peak RSS in MB, and CPU
 /// seconds (user + system: on a shared machine wall time includes waiting
 /// for a core, CPU time does not).

@@ -228,7 +228,7 @@ pub fn band_ranks(n: usize, max: usize) -> Vec<usize> {
         k = (k * 1.04).max(k + 1.0);
         low.push((k as usize).min(n / 2));
     }
-    let mut ranks: Vec<usize> = low.iter().copied().collect();
+    let mut ranks: Vec<usize> = low.clone();
     ranks.extend(low.iter().map(|&i| n + 1 - i));
     ranks.sort_unstable();
     ranks.dedup();
