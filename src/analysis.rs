@@ -420,7 +420,9 @@ pub fn run_bytes(cfg: &Config, log: &[u8], track: Option<&[u8]>) -> Result<Analy
     run_aligned(cfg, aligned, warnings)
 }
 
-fn run_aligned(
+/// The stages after alignment: solve, error model, statistics (what
+/// [`run`] does once the inputs are read and aligned).
+pub fn run_aligned(
     cfg: &Config,
     (inputs, table): (Inputs, PingTable),
     mut warnings: Vec<String>,

@@ -261,8 +261,31 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
             out.display()
         )));
     }
-    let a = analysis::run(&cfg)?;
+    // Stage messages on a terminal, so a month-long mission does not look
+    // hung; nothing when piped, with --quiet or --json. No colour is used,
+    // so NO_COLOR holds trivially.
+    use std::io::IsTerminal;
+    let show = !quiet && !args.json && std::io::stderr().is_terminal();
+    let stage = |msg: &str| {
+        if show {
+            eprint!("\r{msg:<70}");
+        }
+    };
+    let size_mb = |p: &std::path::Path| std::fs::metadata(p).map_or(0.0, |m| m.len() as f64 / 1e6);
+    stage(&format!(
+        "reading {:.1} MB of log and track ...",
+        size_mb(&cfg.log) + cfg.track.as_deref().map_or(0.0, size_mb)
+    ));
+    let mut warnings = Vec::new();
+    let aligned = analysis::read_and_align(&cfg, &mut warnings)?;
+    stage(&format!("solving {} pings ...", aligned.1.pings.len()));
+    let a = analysis::run_aligned(&cfg, aligned, warnings)?;
+    stage("writing the report ...");
     let dir = report::write(&a, &out, args.force)?;
+    stage("");
+    if show {
+        eprint!("\r");
+    }
     if args.json {
         println!("{}", report::json::to_string(&a));
     } else if !quiet {

@@ -55,7 +55,21 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
         markdown::report_html(a, dir.path())?.as_bytes(),
     )?;
     dir.write("track.geojson", geojson::geojson(a).as_bytes())?;
-    let cfg = toml::to_string(&a.config)
+    // Absolute input paths, so the configuration reruns from anywhere.
+    let mut abs = a.config.clone();
+    let absolute = |p: &mut PathBuf| {
+        if let Ok(c) = std::fs::canonicalize(&*p) {
+            *p = c;
+        }
+    };
+    absolute(&mut abs.log);
+    for p in [&mut abs.track, &mut abs.ctd, &mut abs.params]
+        .into_iter()
+        .flatten()
+    {
+        absolute(p);
+    }
+    let cfg = toml::to_string(&abs)
         .map_err(|e| Error::Analysis(format!("cannot write config.toml: {e}")))?;
     dir.write(
         "config.toml",
