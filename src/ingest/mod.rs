@@ -120,7 +120,7 @@ pub struct Skipped {
 
 /// Where every line of a modem log went. The four buckets partition the
 /// lines: `ranges + timeouts + malformed + other == lines_total`.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct LogLedger {
     /// Lines in the file (a last line without a line end counts).
     pub lines_total: usize,

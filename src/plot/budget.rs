@@ -94,19 +94,12 @@ impl Figure for Budget {
             .x_label_area_size(55)
             .y_label_area_size(80)
             .build_cartesian_2d(-half..half, 0.0..y_max)?;
-        let xf = tick_formatter(2.0 * half);
-        let yf = tick_formatter(y_max);
-        chart
-            .configure_mesh()
-            .x_desc("One-way range error (m)")
-            .y_desc("Probability density (1/m)")
-            .axis_desc_style(font(DESC_PX))
-            .label_style(font(TICK_PX))
-            .x_label_formatter(&xf)
-            .y_label_formatter(&yf)
-            .light_line_style(TRANSPARENT)
-            .bold_line_style(RGBColor(215, 215, 215))
-            .draw()?;
+        draw_axes(
+            &mut chart,
+            "One-way range error (m)",
+            "Probability density (1/m)",
+            (2.0 * half, y_max),
+        )?;
         for (i, (name, s)) in self.terms.iter().enumerate() {
             let c = series_colour(i);
             let off = if peak(*s) > y_max {

@@ -159,8 +159,6 @@ impl Figure for Compare {
             .x_label_area_size(55)
             .y_label_area_size(80)
             .build_cartesian_2d(lo..hi, 0.0..y_max)?;
-        let xf = tick_formatter(hi - lo);
-        let yf = tick_formatter(y_max);
         let (x_desc, y_desc) = if self.standardised {
             (
                 "Standardised residual, residual / predicted σ (dimensionless)",
@@ -169,17 +167,7 @@ impl Figure for Compare {
         } else {
             ("Range residual (m)", "Probability density (1/m)")
         };
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .axis_desc_style(font(DESC_PX))
-            .label_style(font(TICK_PX))
-            .x_label_formatter(&xf)
-            .y_label_formatter(&yf)
-            .light_line_style(TRANSPARENT)
-            .bold_line_style(RGBColor(215, 215, 215))
-            .draw()?;
+        draw_axes(&mut chart, x_desc, y_desc, (hi - lo, y_max))?;
 
         let unit = if self.standardised { "" } else { " m" };
         for (i, (g, d)) in self.groups.iter().zip(&densities).enumerate() {

@@ -140,19 +140,12 @@ fn draw_histogram<DB: DrawingBackend>(
         .x_label_area_size(55)
         .y_label_area_size(80)
         .build_cartesian_2d(lo..hi, 0.0..y_max)?;
-    let xf = tick_formatter(hi - lo);
-    let yf = tick_formatter(y_max);
-    chart
-        .configure_mesh()
-        .x_desc("Range residual (m)")
-        .y_desc("Probability density (1/m)")
-        .axis_desc_style(font(DESC_PX))
-        .label_style(font(TICK_PX))
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .light_line_style(TRANSPARENT)
-        .bold_line_style(RGBColor(215, 215, 215))
-        .draw()?;
+    draw_axes(
+        &mut chart,
+        "Range residual (m)",
+        "Probability density (1/m)",
+        (hi - lo, y_max),
+    )?;
 
     let bar = RGBColor(150, 180, 210);
     let edge = RGBColor(70, 100, 140);

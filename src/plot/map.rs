@@ -227,19 +227,12 @@ fn draw_map<DB: DrawingBackend>(
     let (x0, x1, y0, y1) = (cx - hx, cx + hx, cy - hy, cy + hy);
 
     let mut chart = chart_margins(area).build_cartesian_2d(x0..x1, y0..y1)?;
-    let xf = tick_formatter(x1 - x0);
-    let yf = tick_formatter(y1 - y0);
-    chart
-        .configure_mesh()
-        .x_desc("East (m, local frame)")
-        .y_desc("North (m, local frame)")
-        .axis_desc_style(font(DESC_PX))
-        .label_style(font(TICK_PX))
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .light_line_style(TRANSPARENT)
-        .bold_line_style(RGBColor(222, 222, 222))
-        .draw()?;
+    draw_axes(
+        &mut chart,
+        "East (m, local frame)",
+        "North (m, local frame)",
+        (x1 - x0, y1 - y0),
+    )?;
 
     let mut keys: Vec<(String, Key)> = Vec::new();
     let grey = RGBColor(130, 130, 130);

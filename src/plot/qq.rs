@@ -88,19 +88,12 @@ impl Figure for Qq {
             .x_label_area_size(55)
             .y_label_area_size(75)
             .build_cartesian_2d(x0..x1, y0..y1)?;
-        let xf = tick_formatter(x1 - x0);
-        let yf = tick_formatter(y1 - y0);
-        chart
-            .configure_mesh()
-            .x_desc("Theoretical N(0, 1) quantile (units of σ)")
-            .y_desc("Sample quantile, standardised (units of σ)")
-            .axis_desc_style(font(DESC_PX))
-            .label_style(font(TICK_PX))
-            .x_label_formatter(&xf)
-            .y_label_formatter(&yf)
-            .light_line_style(TRANSPARENT)
-            .bold_line_style(RGBColor(215, 215, 215))
-            .draw()?;
+        draw_axes(
+            &mut chart,
+            "Theoretical N(0, 1) quantile (units of σ)",
+            "Sample quantile, standardised (units of σ)",
+            (x1 - x0, y1 - y0),
+        )?;
 
         let band_colour = RGBColor(150, 180, 210);
         if self.band.len() >= 2 {

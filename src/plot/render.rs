@@ -9,6 +9,7 @@
 //! so a viewer without DejaVu still falls back to its own sans-serif.
 
 use crate::error::{Error, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{register_font, text_anchor, FontStyle};
@@ -352,4 +353,28 @@ pub(crate) fn legend_box<DB: DrawingBackend>(
         )?;
     }
     Ok(h)
+}
+
+/// The axes every main panel shares: descriptions with units, tick labels
+/// formatted for the span, no minor grid and a light major one. One place,
+/// so the figures of a report look alike.
+pub(crate) fn draw_axes<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    x_desc: &str,
+    y_desc: &str,
+    (x_span, y_span): (f64, f64),
+) -> FigResult<DB> {
+    let xf = tick_formatter(x_span);
+    let yf = tick_formatter(y_span);
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .axis_desc_style(font(DESC_PX))
+        .label_style(font(TICK_PX))
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(RGBColor(218, 218, 218))
+        .draw()
 }

@@ -152,19 +152,12 @@ fn panel<DB: DrawingBackend>(
         .x_label_area_size(52)
         .y_label_area_size(Y_LABELS as u32)
         .build_cartesian_2d(x0..x1, -yh..yh)?;
-    let xf = tick_formatter(x1 - x0);
-    let yf = tick_formatter(2.0 * yh);
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc("Range residual (m)")
-        .axis_desc_style(font(DESC_PX))
-        .label_style(font(TICK_PX))
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .light_line_style(TRANSPARENT)
-        .bold_line_style(RGBColor(220, 220, 220))
-        .draw()?;
+    draw_axes(
+        &mut chart,
+        x_desc,
+        "Range residual (m)",
+        (x1 - x0, 2.0 * yh),
+    )?;
 
     chart.draw_series(LineSeries::new(vec![(x0, 0.0), (x1, 0.0)], BLACK.mix(0.6)))?;
     let mut keys: Vec<(String, Key)> = Vec::new();

@@ -189,23 +189,14 @@ pub struct SolveJson {
     pub reject_scale: String,
 }
 
-/// `ledger` of FORMATS.md §4.
+/// `ledger` of FORMATS.md §4: the log's buckets (flattened: `lines_total`,
+/// `ranges`, `timeouts`, `malformed`, `other`, `tx_time_lines`,
+/// `stats_lines`), then the alignment's and the track's counts.
 #[derive(Debug, Serialize)]
 pub struct LedgerJson {
-    /// Lines of the mission log (or ping table).
-    pub lines_total: usize,
-    /// Range replies that parsed (rows, for a ping table).
-    pub ranges: usize,
-    /// Timeouts.
-    pub timeouts: usize,
-    /// Lines that looked like a reply but did not parse.
-    pub malformed: usize,
-    /// Everything else.
-    pub other: usize,
-    /// Of other: TX time lines.
-    pub tx_time_lines: usize,
-    /// Of other: statistics lines.
-    pub stats_lines: usize,
+    /// The mission log's (or ping table's) line accounting.
+    #[serde(flatten)]
+    pub log: crate::ingest::LogLedger,
     /// Pings outside the track or in a gap.
     pub pings_outside_track: usize,
     /// Every skipped line, with file and reason.
@@ -249,13 +240,7 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
         Inputs::PingTable { skipped, .. } => (skipped.clone(), None),
     };
     let ledger = LedgerJson {
-        lines_total: l.lines_total,
-        ranges: l.ranges,
-        timeouts: l.timeouts,
-        malformed: l.malformed,
-        other: l.other,
-        tx_time_lines: l.tx_time_lines,
-        stats_lines: l.stats_lines,
+        log: l.clone(),
         pings_outside_track: a.table.pings_outside_track,
         skipped,
         track,

@@ -84,25 +84,6 @@ pub struct Counts {
     pub fixes_removed: usize,
 }
 
-/// The ledger a correct parser of `mission.log` must report (FORMATS.md §4).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ExpectedLedger {
-    /// Lines in the log.
-    pub lines_total: usize,
-    /// Range replies.
-    pub ranges: usize,
-    /// Timeouts.
-    pub timeouts: usize,
-    /// Malformed lines (the simulator writes none).
-    pub malformed: usize,
-    /// Everything else.
-    pub other: usize,
-    /// Of `other`: `TX time` lines.
-    pub tx_time_lines: usize,
-    /// Of `other`: statistics lines.
-    pub stats_lines: usize,
-}
-
 /// A timed-out interrogation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TimeoutTruth {
@@ -122,7 +103,8 @@ pub struct Truth {
     /// Counts.
     pub counts: Counts,
     /// The ledger expected of a parser.
-    pub ledger: ExpectedLedger,
+    /// The ledger a correct parser of `mission.log` must report (FORMATS.md §4).
+    pub ledger: crate::ingest::LogLedger,
     /// The true sound speed, m/s.
     pub sound_speed_mps: f64,
     /// The sound speed of the modem's printed metres, m/s.
@@ -183,7 +165,7 @@ fn truth_of(sc: &Scenario, m: &mission::Mission) -> Truth {
             fixes_written: m.fixes.len(),
             fixes_removed: m.fixes_removed,
         },
-        ledger: ExpectedLedger {
+        ledger: crate::ingest::LogLedger {
             lines_total: m.lines.len(),
             ranges: np,
             timeouts: nt,
