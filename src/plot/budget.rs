@@ -85,7 +85,6 @@ impl Figure for Budget {
             .fold(0.0, f64::max);
         let reference = self.total_sigma_m.map(peak).unwrap_or(highest);
         let y_max = highest.min(5.0 * reference) * 1.08;
-        let clipped = highest > y_max;
 
         let mut chart = ChartBuilder::on(&body)
             .margin_left(10)
@@ -130,16 +129,7 @@ impl Figure for Budget {
                     PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(4))
                 });
         }
-        let _ = clipped;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .margin(12)
-            .legend_area_size(30)
-            .label_font(font(LEGEND_PX))
-            .background_style(WHITE.mix(0.9))
-            .border_style(RGBColor(120, 120, 120))
-            .draw()?;
+        draw_legend(&mut chart)?;
         Ok(())
     }
 }

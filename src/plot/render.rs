@@ -378,3 +378,18 @@ pub(crate) fn draw_axes<DB: DrawingBackend>(
         .bold_line_style(RGBColor(218, 218, 218))
         .draw()
 }
+
+/// The series legend of a main panel, upper right, on a translucent box.
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+) -> FigResult<DB> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .margin(12)
+        .legend_area_size(30)
+        .label_font(font(LEGEND_PX))
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(120, 120, 120))
+        .draw()
+}
