@@ -51,6 +51,9 @@ pub struct Config {
     pub tat_in_twtt: bool,
     /// Added to modem/logger times to put them on the track's clock, s.
     pub clock_offset_s: f64,
+    /// Estimate the clock offset (on top of `clock_offset_s`) from the
+    /// ranges themselves.
+    pub estimate_clock_offset: bool,
     /// Reply time-stamp latency of the logger, s (when there is no TX time).
     pub latency_s: f64,
     /// Longest track gap a ping may fall into, s.
@@ -99,6 +102,7 @@ impl Default for Config {
             tat_ms: None,
             tat_in_twtt: false,
             clock_offset_s: 0.0,
+            estimate_clock_offset: false,
             latency_s: 0.0,
             max_gap_s: 10.0,
             origin: None,
@@ -219,6 +223,8 @@ pub struct Analysis {
     pub normality: Normality,
     /// Normality tests on the standardised residuals.
     pub normality_standardised: Normality,
+    /// The estimated clock offset, when asked for.
+    pub clock: Option<crate::align::clock::ClockEstimate>,
     /// Warnings for the report.
     pub warnings: Vec<String>,
 }
@@ -354,6 +360,11 @@ pub fn read_bytes(
 
 /// The align stage on inputs read by [`read_bytes`].
 pub fn align_inputs(cfg: &Config, inputs: &Inputs) -> Result<PingTable> {
+    align_inputs_shifted(cfg, inputs, 0.0)
+}
+
+/// As [`align_inputs`], with `extra_offset_s` added to the clock offset.
+fn align_inputs_shifted(cfg: &Config, inputs: &Inputs, extra_offset_s: f64) -> Result<PingTable> {
     let Inputs::LogAndTrack { log, track } = inputs else {
         return Err(Error::Usage(
             "an aligned ping table needs no alignment".into(),
@@ -361,7 +372,7 @@ pub fn align_inputs(cfg: &Config, inputs: &Inputs) -> Result<PingTable> {
     };
     let align_opts = AlignOptions {
         lever_arm_m: cfg.lever_arm_m,
-        clock_offset_s: cfg.clock_offset_s,
+        clock_offset_s: cfg.clock_offset_s + extra_offset_s,
         tat_ms: cfg.tat_ms.or(log.tat_ms).unwrap_or(0.0),
         tat_in_twtt: cfg.tat_in_twtt,
         latency_s: cfg.latency_s,
@@ -370,6 +381,114 @@ pub fn align_inputs(cfg: &Config, inputs: &Inputs) -> Result<PingTable> {
         target_address: cfg.target_address,
     };
     align::align(log, track, &align_opts)
+}
+
+/// Estimates the clock offset jointly with the target (see
+/// [`crate::align::clock`]): Gauss-Newton on (east, north, up, δ), the
+/// δ-column by central differences of re-aligned pings over ±STEP_S at the
+/// current target, the position columns from the model's gradient, each
+/// iteration re-aligning at the new δ and re-solving for the target.
+fn estimate_clock_offset(
+    cfg: &Config,
+    inputs: &Inputs,
+    sigma: &[f64],
+    opts: &SolveOptions,
+) -> Result<crate::align::clock::ClockEstimate> {
+    use crate::align::clock::{ClockEstimate, MAX_OFFSET_S, STEP_S};
+    use crate::solve::model::{Layout, Obs, State};
+    if !matches!(inputs, Inputs::LogAndTrack { .. }) {
+        return Err(Error::Usage(
+            "--estimate-clock-offset needs a modem log and a track: an aligned ping table has its times fixed".into(),
+        ));
+    }
+    let layout = Layout {
+        fixed_height: None,
+        fit_bias: false,
+        fit_sound_speed: false,
+    };
+    let residuals_at = |delta: f64, state: &State| -> Result<Vec<f64>> {
+        let t = align_inputs_shifted(cfg, inputs, delta)?;
+        Ok(t.pings
+            .iter()
+            .map(|p| {
+                let o = Obs {
+                    x0: p.tx_enu_m,
+                    x1: p.rx_enu_m,
+                    twtt_s: p.twtt_s,
+                };
+                o.measured_m(state) - o.predicted_m(state)
+            })
+            .collect())
+    };
+    let mut delta = 0.0;
+    let mut est = ClockEstimate {
+        offset_s: 0.0,
+        sigma_s: f64::INFINITY,
+        max_correlation: 1.0,
+        applied: false,
+        iterations: 0,
+    };
+    for it in 1..=8 {
+        let table = align_inputs_shifted(cfg, inputs, delta)?;
+        let sol = solve::solve(&table, sigma, opts)?;
+        let state = State {
+            p_enu_m: sol.enu_m,
+            dup_de: 0.0,
+            dup_dn: 0.0,
+            bias_m: sol.bias_m.unwrap_or(0.0),
+            c_mps: sol.sound_speed_mps,
+        };
+        let (rp, rm) = (
+            residuals_at(delta + STEP_S, &state)?,
+            residuals_at(delta - STEP_S, &state)?,
+        );
+        let mut n = nalgebra::Matrix4::<f64>::zeros();
+        let mut b = nalgebra::Vector4::<f64>::zeros();
+        let mut g = [0.0; 3];
+        for (i, p) in table.pings.iter().enumerate() {
+            if !sol.pings[i].used {
+                continue;
+            }
+            let o = Obs {
+                x0: p.tx_enu_m,
+                x1: p.rx_enu_m,
+                twtt_s: p.twtt_s,
+            };
+            let r = o.residual_and_gradient(&state, &layout, &mut g);
+            let dd = (rp[i] - rm[i]) / (2.0 * STEP_S);
+            let row = nalgebra::Vector4::new(g[0], g[1], g[2], dd) / sigma[i];
+            if row.iter().all(|v| v.is_finite()) && r.is_finite() {
+                n += row * row.transpose();
+                b += row * (r / sigma[i]);
+            }
+        }
+        let Some(cov) = n.try_inverse() else {
+            break;
+        };
+        let step = -(cov * b);
+        let vf = if sol.variance_factor.is_finite() {
+            sol.variance_factor
+        } else {
+            1.0
+        };
+        let sd = (cov[(3, 3)] * vf).max(0.0).sqrt();
+        let corr = (0..3)
+            .map(|k| (cov[(k, 3)] / (cov[(k, k)] * cov[(3, 3)]).sqrt()).abs())
+            .fold(0.0, f64::max);
+        delta += step[3];
+        est = ClockEstimate {
+            offset_s: delta,
+            sigma_s: sd,
+            max_correlation: corr,
+            applied: false,
+            iterations: it,
+        };
+        if !delta.is_finite() || delta.abs() > 2.0 * MAX_OFFSET_S || step[3].abs() < 1e-3 {
+            break;
+        }
+    }
+    est.applied = est.observable();
+    Ok(est)
 }
 
 /// Mean ellipsoidal height of the transducer at transmit: the reference for
@@ -424,7 +543,7 @@ pub fn run_bytes(cfg: &Config, log: &[u8], track: Option<&[u8]>) -> Result<Analy
 /// [`run`] does once the inputs are read and aligned).
 pub fn run_aligned(
     cfg: &Config,
-    (inputs, table): (Inputs, PingTable),
+    (inputs, mut table): (Inputs, PingTable),
     mut warnings: Vec<String>,
 ) -> Result<Analysis> {
     warnings.extend(table.warnings.iter().cloned());
@@ -565,6 +684,20 @@ pub fn run_aligned(
         }
         sol = solve::solve(&table, &sigma, &opts)?;
     }
+    let mut clock = None;
+    if cfg.estimate_clock_offset {
+        let est = estimate_clock_offset(cfg, &inputs, &sigma, &opts)?;
+        if est.applied {
+            table = align_inputs_shifted(cfg, &inputs, est.offset_s)?;
+            sol = solve::solve(&table, &sigma, &opts)?;
+        } else {
+            warnings.push(format!(
+                "the clock offset is not observable from this track (estimate {:+.2} ± {:.2} s, correlation with the position {:.3}): a glider at constant speed on a circle looks the same shifted in time, so a shift is absorbed by turning the target about the circle's centre; the estimate is NOT applied (use a path with straight legs or corners, or give --clock-offset-s)",
+                est.offset_s, est.sigma_s, est.max_correlation
+            ));
+        }
+        clock = Some(est);
+    }
     if sound.source == "modem" {
         warnings.push(format!(
             "no sound speed given: using the modem's own setting {:.1} m/s recovered from its ranges; give --sound-speed, --temperature/--salinity or --ctd",
@@ -614,6 +747,7 @@ pub fn run_aligned(
         normality_standardised: stats::normality::normality(&std_res),
         solution: sol,
         table,
+        clock,
         warnings,
     })
 }

@@ -73,6 +73,9 @@ pub struct AnalyseArgs {
     /// Seconds added to log times to put them on GPS-aligned UTC.
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub clock_offset_s: Option<f64>,
+    /// Estimate the clock offset from the ranges (on top of --clock-offset-s).
+    #[arg(long)]
+    pub estimate_clock_offset: bool,
     /// Logger latency of reply time-stamps, s.
     #[arg(long, value_name = "S")]
     pub latency_s: Option<f64>,
@@ -187,6 +190,7 @@ impl AnalyseArgs {
         c.tat_in_twtt |= self.tat_in_twtt;
         set!(clock_offset_s, self.clock_offset_s);
         set!(latency_s, self.latency_s);
+        c.estimate_clock_offset |= self.estimate_clock_offset;
         set!(max_gap_s, self.max_gap_s);
         if let Some(s) = &self.origin {
             let v = parse_list(s, "--origin", 2, 3)?;

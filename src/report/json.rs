@@ -187,6 +187,12 @@ pub struct SolveJson {
     pub reject_k: f64,
     /// Threshold scaling.
     pub reject_scale: String,
+    /// Clock offset applied to the log's times (given plus estimated), s.
+    pub clock_offset_s: f64,
+    /// The estimate of the clock offset, when asked for: the offset on top
+    /// of the given one, its sigma, its largest correlation with the
+    /// position, and whether it was applied.
+    pub clock_estimate: Option<crate::align::clock::ClockEstimate>,
 }
 
 /// `ledger` of FORMATS.md §4: the log's buckets (flattened: `lines_total`,
@@ -320,6 +326,9 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             iterations: s.iterations,
             reject_k: a.config.reject_k,
             reject_scale: a.config.reject_scale.clone(),
+            clock_offset_s: a.config.clock_offset_s
+                + a.clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s),
+            clock_estimate: a.clock,
         },
         ledger,
         warnings: &a.warnings,

@@ -117,6 +117,20 @@ pub fn report_md(a: &Analysis) -> String {
         a.sound_speed.source,
         if s.sound_speed_fitted { ", fitted" } else { "" }
     );
+    if let Some(c) = &a.clock {
+        let _ = writeln!(
+            m,
+            "| clock offset (estimated) | {:+.3} ± {:.3} s on top of {} s, {} |",
+            c.offset_s,
+            c.sigma_s,
+            a.config.clock_offset_s,
+            if c.applied {
+                "applied"
+            } else {
+                "not applied: not observable"
+            }
+        );
+    }
     if let Some(b) = s.bias_m {
         let _ = writeln!(m, "| range bias | {} m |", num(b, 3));
     }
