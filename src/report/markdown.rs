@@ -18,6 +18,17 @@ fn num(v: f64, d: usize) -> String {
     }
 }
 
+/// Three significant figures, scientific below 0.01.
+fn sig3(v: f64) -> String {
+    if !v.is_finite() {
+        "n/a".into()
+    } else if v != 0.0 && v.abs() < 0.01 {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
 fn test_cells(t: &Option<TestResult>) -> String {
     match t {
         Some(t) => format!("{} | {}", num(t.statistic, 4), num(t.p_value, 4)),
@@ -136,11 +147,17 @@ pub fn report_md(a: &Analysis) -> String {
     }
     let _ = writeln!(
         m,
-        "\nThe reported covariance is the formal one scaled by the a-posteriori variance factor s₀² = {} \
-         (observed scatter relative to the predicted sigmas); the geometry bound is the formal one. \
-         A ratio of DRMS to bound of {} means the fit is {} the geometry allows.\n",
-        num(s.variance_factor, 3),
-        num(u.drms_m / a.crb.drms_m, 2),
+        "\nThe reported covariance is {} (s₀² = {}: the observed scatter relative to the predicted \
+         sigmas); the geometry bound is the formal one. A ratio of DRMS to bound of {} means the fit \
+         is {} the geometry allows.\n",
+        if s.covariance_basis == "sandwich" {
+            "the sandwich (heteroscedasticity-consistent) one, because the residuals do not follow \
+             the per-ping sigmas; the formal one scaled by the a-posteriori variance factor is in result.json"
+        } else {
+            "the formal one scaled by the a-posteriori variance factor"
+        },
+        sig3(s.variance_factor),
+        sig3(u.drms_m / a.crb.drms_m),
         if u.drms_m > 1.5 * a.crb.drms_m {
             "clearly worse than"
         } else if u.drms_m < a.crb.drms_m / 1.5 {
@@ -162,7 +179,7 @@ pub fn report_md(a: &Analysis) -> String {
     if let (Some(d), Some(z)) = (&a.residual_stats, &a.standardised_stats) {
         let _ = writeln!(
             m,
-            "One-way range residuals: {} (the error model's prediction for this deployment).\n",
+            "One-way range residuals against the error model's prediction for this deployment: {}.\n",
             inference::compare_sigma(d.std, d.n, a.budget.sigma_m, 0.95)
         );
         let _ = writeln!(m, "| statistic | metres | standardised |\n|---|---|---|");
