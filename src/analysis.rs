@@ -66,6 +66,12 @@ pub struct Config {
     pub date: Option<String>,
     /// Track times are GPS time rather than UTC.
     pub track_gps_time: bool,
+    /// The log's time-stamp prefix style, overriding detection (`iso`,
+    /// `slashed`, `unix`, `sv2`, `none`).
+    pub log_format: Option<String>,
+    /// The track's export, overriding detection (`wgms`, `wgms-api`,
+    /// `mbari`, `generic`, `nmea`).
+    pub track_format: Option<String>,
     /// Column mapping of an unknown track CSV: `time=..,lat=..,lon=..[,heading=..]`.
     pub track_columns: Option<String>,
     /// Sound speed the modem assumed for ATM-88x `Range=` replies, m/s.
@@ -109,6 +115,8 @@ impl Default for Config {
             target_address: None,
             date: None,
             track_gps_time: false,
+            log_format: None,
+            track_format: None,
             track_columns: None,
             modem_sound_speed_mps: 1500.0,
             preset: "auto".into(),
@@ -323,6 +331,14 @@ pub fn read_bytes(
         ))
     })?;
     let log_opts = ingest::modem::LogOptions {
+        format: cfg
+            .log_format
+            .as_deref()
+            .map(|f| {
+                f.parse()
+                    .map_err(|e: String| Error::Usage(format!("--log-format: {e}")))
+            })
+            .transpose()?,
         date: cfg.date.as_deref().map(parse_date).transpose()?,
         modem_sound_speed_mps: cfg.modem_sound_speed_mps,
         ..Default::default()
@@ -339,6 +355,14 @@ pub fn read_bytes(
         ));
     }
     let track_opts = ingest::track::TrackOptions {
+        format: cfg
+            .track_format
+            .as_deref()
+            .map(|f| {
+                f.parse()
+                    .map_err(|e: String| Error::Usage(format!("--track-format: {e}")))
+            })
+            .transpose()?,
         columns: cfg
             .track_columns
             .as_deref()

@@ -553,3 +553,45 @@ fn survey_acceptance_mad() {
 fn survey_acceptance_rms() {
     survey_acceptance("rms");
 }
+
+#[test]
+fn format_flags_override_detection() {
+    let w = Workdir::new("analyse_formats");
+    let truth = simulate(&w);
+    // Naming the detected formats changes nothing.
+    let prefix = at(&truth, "scenario.log_prefix")
+        .as_str()
+        .unwrap()
+        .to_string();
+    let style = if prefix.starts_with("iso") {
+        "iso"
+    } else {
+        prefix.trim_end_matches("-comma")
+    };
+    analyse(&w, &truth, "auto", &[]);
+    analyse(&w, &truth, "named", &["--log-format", style]);
+    let (a, b) = (w.json("auto/result.json"), w.json("named/result.json"));
+    assert_eq!(a["target"], b["target"]);
+    assert_eq!(a["ledger"], b["ledger"]);
+    // A wrong export is an input error naming the track, not a panic.
+    let o = w.run(&[
+        "analyse",
+        "sim/mission.log",
+        "sim/track.csv",
+        "--track-format",
+        "nmea",
+        "--out",
+        "wrong",
+    ]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("sim/track.csv"), "{o}");
+    let o = w.run(&[
+        "analyse",
+        "sim/mission.log",
+        "sim/track.csv",
+        "--log-format",
+        "klingon",
+    ]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("--log-format"), "{o}");
+}

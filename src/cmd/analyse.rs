@@ -94,6 +94,12 @@ pub struct AnalyseArgs {
     /// Track times are GPS time (UTC + 18 s), not UTC.
     #[arg(long)]
     pub track_gps_time: bool,
+    /// Log time-stamp style, overriding detection: iso, slashed, unix, sv2, none.
+    #[arg(long, value_name = "STYLE")]
+    pub log_format: Option<String>,
+    /// Track export, overriding detection: wgms, wgms-api, mbari, generic, nmea.
+    #[arg(long, value_name = "FORMAT")]
+    pub track_format: Option<String>,
     /// Column map for an unknown track CSV: time=..,lat=..,lon=..[,heading=..][,height=..].
     #[arg(long, value_name = "MAP")]
     pub track_columns: Option<String>,
@@ -205,6 +211,8 @@ impl AnalyseArgs {
         set_opt!(date, self.date.clone());
         c.track_gps_time |= self.track_gps_time;
         set_opt!(track_columns, self.track_columns.clone());
+        set_opt!(log_format, self.log_format.clone());
+        set_opt!(track_format, self.track_format.clone());
         set!(modem_sound_speed_mps, self.modem_sound_speed);
         set!(preset, self.preset.clone());
         set_opt!(params, self.params.clone());

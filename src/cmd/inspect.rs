@@ -25,6 +25,12 @@ pub struct InspectArgs {
     /// Column map for an unknown track CSV.
     #[arg(long)]
     pub track_columns: Option<String>,
+    /// Log time-stamp style, overriding detection.
+    #[arg(long)]
+    pub log_format: Option<String>,
+    /// Track export, overriding detection.
+    #[arg(long)]
+    pub track_format: Option<String>,
     /// Seconds added to log times.
     #[arg(long, allow_hyphen_values = true)]
     pub clock_offset_s: Option<f64>,
@@ -169,6 +175,8 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         track: args.track.clone(),
         date: args.date.clone(),
         track_columns: args.track_columns.clone(),
+        log_format: args.log_format.clone(),
+        track_format: args.track_format.clone(),
         clock_offset_s: args.clock_offset_s.unwrap_or(0.0),
         target_address: args.target_address,
         ..Config::default()
