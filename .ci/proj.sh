@@ -40,5 +40,5 @@ start=$(date +%s)
 # examples, and the integration tests that compare against PROJ / pyproj.
 cargo test --release --features proj --lib geodesy::
 cargo test --release --features proj --doc geodesy
-cargo test --release --features proj --test geodesy_proj --test geodesy
+cargo test --release --features proj --test geodesy_proj --test geodesy --test track_crs
 echo "proj.sh: feature build and tests took $(($(date +%s) - start)) s"

@@ -72,6 +72,9 @@ pub struct Config {
     /// The track's export, overriding detection (`wgms`, `wgms-api`,
     /// `mbari`, `generic`, `nmea`).
     pub track_format: Option<String>,
+    /// The projected CRS of a track whose positions are easting/northing in
+    /// metres (`EPSG:32610`); needs the `proj` feature.
+    pub track_crs: Option<String>,
     /// Column mapping of an unknown track CSV: `time=..,lat=..,lon=..[,heading=..]`.
     pub track_columns: Option<String>,
     /// Sound speed the modem assumed for ATM-88x `Range=` replies, m/s.
@@ -117,6 +120,7 @@ impl Default for Config {
             track_gps_time: false,
             log_format: None,
             track_format: None,
+            track_crs: None,
             track_columns: None,
             modem_sound_speed_mps: 1500.0,
             preset: "auto".into(),
@@ -341,7 +345,6 @@ pub fn read_bytes(
             .transpose()?,
         date: cfg.date.as_deref().map(parse_date).transpose()?,
         modem_sound_speed_mps: cfg.modem_sound_speed_mps,
-        ..Default::default()
     };
     let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts)?;
     if log.ranges.is_empty() {
@@ -373,13 +376,40 @@ pub fn read_bytes(
         } else {
             ingest::timestamp::TimeScale::Utc
         },
-        ..Default::default()
+        projected: cfg.track_crs.is_some(),
     };
-    let track = match track_bytes {
+    let mut track = match track_bytes {
         Some(b) => ingest::track::parse_track(b, track_path, &track_opts)?,
         None => ingest::track::read_track(track_path, &track_opts)?,
     };
+    if let Some(crs) = &cfg.track_crs {
+        unproject_track(&mut track, crs)?;
+    }
     Ok((Inputs::LogAndTrack { log, track }, None))
+}
+
+/// Converts a track read with projected positions (easting in `lon_deg`,
+/// northing in `lat_deg`, metres) to latitude and longitude through PROJ.
+#[cfg(feature = "proj")]
+fn unproject_track(track: &mut Track, crs: &str) -> Result<()> {
+    let p = crate::geodesy::projected::ProjectedCrs::new(crs)?;
+    for f in &mut track.fixes {
+        let g = p
+            .to_geodetic(f.lon_deg, f.lat_deg)
+            .map_err(|e| Error::input(&track.path, f.line, e.to_string()))?;
+        f.lat_deg = g.lat_deg;
+        f.lon_deg = g.lon_deg;
+    }
+    track.format = format!("{} in {}", track.format, p.name());
+    Ok(())
+}
+
+/// Without the `proj` feature a projected track cannot be read.
+#[cfg(not(feature = "proj"))]
+fn unproject_track(_track: &mut Track, crs: &str) -> Result<()> {
+    Err(Error::Usage(format!(
+        "--track-crs {crs}: this rangefit was built without PROJ; rebuild with `cargo build --release --features proj` (needs PROJ 9.6, see README)"
+    )))
 }
 
 /// The align stage on inputs read by [`read_bytes`].

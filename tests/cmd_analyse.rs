@@ -595,3 +595,20 @@ fn format_flags_override_detection() {
     assert_eq!(o.code, Some(2), "{o}");
     assert!(o.stderr.contains("--log-format"), "{o}");
 }
+
+#[cfg(not(feature = "proj"))]
+#[test]
+fn track_crs_without_proj_says_how_to_get_it() {
+    let w = Workdir::new("analyse_no_proj");
+    let truth = simulate(&w);
+    let _ = truth;
+    let o = w.run(&[
+        "analyse",
+        "sim/mission.log",
+        "sim/track.csv",
+        "--track-crs",
+        "EPSG:32610",
+    ]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("--features proj"), "{o}");
+}

@@ -97,6 +97,10 @@ pub struct AnalyseArgs {
     /// Log time-stamp style, overriding detection: iso, slashed, unix, sv2, none.
     #[arg(long, value_name = "STYLE")]
     pub log_format: Option<String>,
+    /// Projected CRS of a track in easting/northing metres, e.g. EPSG:32610 (needs the proj feature);
+    /// name its columns with --track-columns time=..,easting=..,northing=..
+    #[arg(long, value_name = "CRS")]
+    pub track_crs: Option<String>,
     /// Track export, overriding detection: wgms, wgms-api, mbari, generic, nmea.
     #[arg(long, value_name = "FORMAT")]
     pub track_format: Option<String>,
@@ -213,6 +217,7 @@ impl AnalyseArgs {
         set_opt!(track_columns, self.track_columns.clone());
         set_opt!(log_format, self.log_format.clone());
         set_opt!(track_format, self.track_format.clone());
+        set_opt!(track_crs, self.track_crs.clone());
         set!(modem_sound_speed_mps, self.modem_sound_speed);
         set!(preset, self.preset.clone());
         set_opt!(params, self.params.clone());

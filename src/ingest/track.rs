@@ -92,7 +92,9 @@ pub struct ColumnMap {
 }
 
 impl ColumnMap {
-    /// Parse `time=NAME,lat=NAME,lon=NAME[,heading=NAME][,height=NAME]`.
+    /// Parse `time=NAME,lat=NAME,lon=NAME[,heading=NAME][,height=NAME]`;
+    /// `northing=`/`y=` and `easting=`/`x=` name the position columns of a
+    /// projected track (`--track-crs`) and stand for `lat=` and `lon=`.
     pub fn parse(spec: &str) -> Result<ColumnMap> {
         let (mut time, mut lat, mut lon, mut heading, mut height) = (None, None, None, None, None);
         for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
@@ -109,8 +111,8 @@ impl ColumnMap {
             }
             let slot = match k.trim().to_ascii_lowercase().as_str() {
                 "time" => &mut time,
-                "lat" => &mut lat,
-                "lon" => &mut lon,
+                "lat" | "northing" | "y" => &mut lat,
+                "lon" | "easting" | "x" => &mut lon,
                 "heading" => &mut heading,
                 "height" => &mut height,
                 other => {
@@ -145,6 +147,10 @@ pub struct TrackOptions {
     pub columns: Option<ColumnMap>,
     /// The clock the track's times are in.
     pub time_scale: TimeScale,
+    /// The position columns hold easting (`lon`) and northing (`lat`) of a
+    /// projected CRS, in metres, to be converted by the caller
+    /// (`--track-crs`): their range is not checked as degrees.
+    pub projected: bool,
 }
 
 /// Read and parse the track at `path`.
@@ -289,6 +295,8 @@ struct Columns {
     lon: usize,
     heading: Vec<usize>,
     height: Option<usize>,
+    /// Positions are projected metres, not degrees (see [`TrackOptions::projected`]).
+    projected: bool,
 }
 
 /// Parse a track held in memory (the path is only used in messages).
@@ -405,6 +413,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
                 .flatten()
                 .collect(),
             height: None,
+            projected: false,
         })
     };
     let wgms_api = || {
@@ -424,6 +433,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
                 .flatten()
                 .collect(),
             height: None,
+            projected: false,
         })
     };
     let mbari = || {
@@ -433,6 +443,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             lon: find("longitude")?,
             heading: Vec::new(),
             height: None,
+            projected: false,
         })
     };
     let generic = || {
@@ -442,6 +453,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             lon: find("lon")?,
             heading: find("heading").into_iter().collect(),
             height: find("height"),
+            projected: false,
         })
     };
     let try_one = |f: TrackFormat| -> Option<(TrackFormat, Columns)> {
@@ -500,6 +512,7 @@ fn mapped_columns(
             Some(h) => Some(find(h)?),
             None => None,
         },
+        projected: false,
     })
 }
 
@@ -561,6 +574,8 @@ impl CsvState {
                 }
             },
         };
+        let mut cols = cols;
+        cols.projected = opts.projected;
         Ok(CsvState {
             format_name,
             cols,
@@ -840,10 +855,10 @@ fn row_fix(
     };
     let lat_deg = number(get(cols.lat), "latitude")?;
     let lon_deg = number(get(cols.lon), "longitude")?;
-    if lat_deg.abs() > 90.0 {
+    if !cols.projected && lat_deg.abs() > 90.0 {
         return Err(format!("latitude {lat_deg} outside [-90, 90]"));
     }
-    if lon_deg.abs() > 180.0 {
+    if !cols.projected && lon_deg.abs() > 180.0 {
         return Err(format!("longitude {lon_deg} outside [-180, 180]"));
     }
     let mut notes = Vec::new();
