@@ -237,6 +237,10 @@ pub struct Analysis {
     pub normality_standardised: Normality,
     /// The estimated clock offset, when asked for.
     pub clock: Option<crate::align::clock::ClockEstimate>,
+    /// How well the per-ping sigmas predicted the residuals.
+    pub weight_check: Option<stats::weights::SigmaSlope>,
+    /// Whether the per-ping sigmas use the modem's logged statistics.
+    pub weights_use_logged_stats: bool,
     /// Warnings for the report.
     pub warnings: Vec<String>,
 }
@@ -577,6 +581,34 @@ fn position_sigma_m(p: &align::Ping, target: &[f64; 3]) -> Option<f64> {
     Some(0.5 * v.sqrt())
 }
 
+/// Per-ping sigmas (m) at each ping's modelled range: the error model with
+/// the modem's logged statistics (or without, `use_logged_stats` false),
+/// the GNSS position sigmas projected on the line of sight replacing the
+/// model's generic GPS term where the table has them.
+fn ping_sigmas(
+    table: &PingTable,
+    sol: &Solution,
+    params: &Params,
+    fallback_range_m: f64,
+    use_logged_stats: bool,
+    sigma: &mut [f64],
+) {
+    let none = ingest::RxStats::default();
+    for (i, ping) in table.pings.iter().enumerate() {
+        let r = sol.pings[i].predicted_m;
+        let r = if r.is_finite() { r } else { fallback_range_m };
+        let stats = if use_logged_stats { &ping.stats } else { &none };
+        let b = model::ping_budget(params, r, stats);
+        sigma[i] = match position_sigma_m(ping, &sol.enu_m) {
+            // Measured GNSS sigmas replace the model's generic GPS term.
+            Some(sp) => (b.sigma_m.powi(2) - b.terms_m.gps_m.powi(2) + sp * sp)
+                .max(1e-12)
+                .sqrt(),
+            None => b.sigma_m,
+        };
+    }
+}
+
 /// Runs the pipeline up to statistics.
 pub fn run(cfg: &Config) -> Result<Analysis> {
     let mut warnings = Vec::new();
@@ -693,6 +725,7 @@ pub fn run_aligned(
     let mut preset_used = String::new();
     let mut budget = model::budget(&params, 1000.0);
     let mut median_range_m = 0.0;
+    let mut use_logged_stats = true;
     // Two refinements: sound speed at the solved depth, per-ping sigmas.
     for _pass in 0..2 {
         let target_h = table.frame.to_geodetic(&sol.enu_m).height_m;
@@ -724,19 +757,46 @@ pub fn run_aligned(
         params = p;
         preset_used = name;
         budget = model::budget(&params, median_range_m);
-        for (i, ping) in table.pings.iter().enumerate() {
-            let r = sol.pings[i].predicted_m;
-            let r = if r.is_finite() { r } else { median_range_m };
-            let b = model::ping_budget(&params, r, &ping.stats);
-            sigma[i] = match position_sigma_m(ping, &sol.enu_m) {
-                // Measured GNSS sigmas replace the model's generic GPS term.
-                Some(sp) => (b.sigma_m.powi(2) - b.terms_m.gps_m.powi(2) + sp * sp)
-                    .max(1e-12)
-                    .sqrt(),
-                None => b.sigma_m,
-            };
-        }
+        ping_sigmas(
+            &table,
+            &sol,
+            &params,
+            median_range_m,
+            use_logged_stats,
+            &mut sigma,
+        );
         sol = solve::solve(&table, &sigma, &opts)?;
+    }
+    // Do the logged statistics predict the residuals? If clearly not, their
+    // per-ping weights are wrong relative to each other: weight by range only.
+    let has_stats = table
+        .pings
+        .iter()
+        .any(|p| p.stats.mpd_ms.is_some() || p.stats.snr_db.is_some() || p.stats.spd_kn.is_some());
+    let (res_used, sig_used): (Vec<f64>, Vec<f64>) = sol
+        .pings
+        .iter()
+        .filter(|p| p.used)
+        .map(|p| (p.residual_m, p.sigma_m))
+        .unzip();
+    let weight_check = stats::weights::sigma_slope(&res_used, &sig_used);
+    if has_stats && weight_check.is_some_and(|w| !w.informative()) {
+        use_logged_stats = false;
+        ping_sigmas(
+            &table,
+            &sol,
+            &params,
+            median_range_m,
+            use_logged_stats,
+            &mut sigma,
+        );
+        sol = solve::solve(&table, &sigma, &opts)?;
+        if let Some(w) = weight_check {
+            warnings.push(format!(
+                "the modem's logged statistics (MPD, SNR, SPD) do not predict the residuals (slope of log|r| on log sigma {:.2} ± {:.2}, 1 expected): pings are weighted by the error model at their range only",
+                w.slope, w.slope_se
+            ));
+        }
     }
     let mut clock = None;
     if cfg.estimate_clock_offset {
@@ -802,6 +862,8 @@ pub fn run_aligned(
         solution: sol,
         table,
         clock,
+        weight_check,
+        weights_use_logged_stats: use_logged_stats && has_stats,
         warnings,
     })
 }

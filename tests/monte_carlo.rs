@@ -26,9 +26,11 @@
 //! Bias: each ENU component's mean error must lie within 4 standard
 //! errors of zero (the standard error estimated from the same runs).
 
+use rangefit::ingest::RxStats;
 use rangefit::model::{ping_budget, Params};
 use rangefit::simulate::{simulate_pings_in_memory, PathSpec, Scenario};
 use rangefit::solve::{solve, SolveOptions};
+use rangefit::stats::weights::sigma_slope;
 
 const RUNS: u64 = 150;
 
@@ -87,7 +89,24 @@ fn run(sc: &Scenario, params: &Params, first_seed: u64) -> Summary {
             .iter()
             .map(|p| ping_budget(params, 0.5 * sc.sound_speed_mps * p.twtt_s, &p.stats).sigma_m)
             .collect();
-        let sol = solve(&table, &sigma, &opts).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let mut sol = solve(&table, &sigma, &opts).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        // As `analyse` does: if the logged statistics do not predict the
+        // residuals, weight by range only and solve again.
+        let (r, s): (Vec<f64>, Vec<f64>) = sol
+            .pings
+            .iter()
+            .filter(|p| p.used)
+            .map(|p| (p.residual_m, p.sigma_m))
+            .unzip();
+        if sigma_slope(&r, &s).is_some_and(|w| !w.informative()) {
+            let none = RxStats::default();
+            let sigma: Vec<f64> = table
+                .pings
+                .iter()
+                .map(|p| ping_budget(params, 0.5 * sc.sound_speed_mps * p.twtt_s, &none).sigma_m)
+                .collect();
+            sol = solve(&table, &sigma, &opts).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        }
         let t = &truth.target;
         let e = [
             sol.enu_m[0] - t.east_m,
@@ -186,17 +205,34 @@ fn shallow_nees_and_bias() {
     check("shallow", &run(&sc, &Params::shallow(), 5000));
 }
 
-/// Known limitation, kept as a failing check for the lead: when the
-/// per-ping sigmas are wrong *relative to each other* (here: MPD varies,
-/// the noise does not), the a-posteriori covariance (formal × s₀²) is
-/// overconfident: mean NEES ≈ 6.9 instead of 3 (150 runs). A sandwich
-/// covariance (JᵀWJ)⁻¹ JᵀW diag(r²) W J (JᵀWJ)⁻¹ would not depend on the
-/// weights being right.
+/// Known limitation, kept as a failing check: when the per-ping sigmas are
+/// wrong *relative to each other* (here: MPD varies, the noise does not),
+/// the reported covariance is overconfident. Measured over these 150 runs:
+/// mean NEES 6.6 with the a-posteriori covariance alone, 5.9 with the
+/// sandwich covariance always reported, 5.8 with `analyse`'s weight check
+/// (log|r| on log σ) as here. The late arrivals of this preset come with a
+/// large MPD, so MPD is partly informative and the check rarely fires.
 #[test]
 #[ignore = "the reported covariance assumes the per-ping sigmas are right relative to each other"]
 fn shallow_nees_with_uninformative_mpd() {
     check(
         "shallow, MPD uninformative",
         &run(&shallow(), &Params::shallow(), 5000),
+    );
+}
+
+/// With no late arrivals the logged MPD says nothing at all about the
+/// errors; the weight check of `analyse` sees it in most runs (slope of
+/// log|r| on log σ near 0, standard error ≈ 0.35 with 70 pings) and weights
+/// by range only. Measured: mean NEES 8.4 without the check, 5.95 with it;
+/// the runs the check misses (slope ≥ ½ by chance) still dominate the mean.
+#[test]
+#[ignore = "the weight check misses some runs: the mean NEES is 5.95, not 3"]
+fn shallow_nees_when_mpd_says_nothing() {
+    let mut sc = shallow();
+    sc.multipath_probability = 0.0;
+    check(
+        "shallow, MPD unrelated to the errors",
+        &run(&sc, &Params::shallow(), 6000),
     );
 }

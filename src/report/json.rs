@@ -162,6 +162,13 @@ pub struct ModelJson<'a> {
     pub ping_sigma_m: [f64; 3],
     /// All parameters.
     pub params: &'a crate::model::Params,
+    /// Whether the per-ping sigmas used the modem's logged statistics
+    /// (MPD, SNR, SPD); false when the log has none or they did not predict
+    /// the residuals.
+    pub weights_use_logged_stats: bool,
+    /// The check of the per-ping sigmas: slope of log|r| on log σ (1 when
+    /// they predict the residuals, 0 when they do not).
+    pub weight_check: Option<crate::stats::weights::SigmaSlope>,
 }
 
 /// Solver by-products.
@@ -309,6 +316,8 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             range_m: a.median_range_m,
             ping_sigma_m,
             params: &a.params,
+            weights_use_logged_stats: a.weights_use_logged_stats,
+            weight_check: a.weight_check,
         },
         solve: SolveJson {
             sound_speed_mps: s.sound_speed_mps,

@@ -10,6 +10,7 @@ pub mod descriptive;
 pub(crate) mod dist;
 pub mod inference;
 pub mod normality;
+pub mod weights;
 
 pub use descriptive::Descriptive;
 pub use inference::{
