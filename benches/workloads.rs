@@ -6,8 +6,9 @@
 //!   to end as a child process, wall time and peak RSS (`wait4`); the track
 //!   parser's throughput and the stages are timed in process.
 //! - W2: the paper's deep deployment (126 pings, ~4.8 h of track), end to end.
-//! - W3: 10,000 simulated 126-ping missions (`simulate_pings_in_memory` +
-//!   `solve`), on all cores.
+//! - W3: 10,000 simulated 126-ping missions (`simulate::plan_pings`, the
+//!   ping times only, + `solve`; robust only when the scenario has
+//!   multipath outliers), on all cores.
 //!
 //! Environment: `BENCH_DAYS=1,3` limits the curve (default `1,3,10,30`),
 //! `BENCH_MISSIONS=1000` sizes W3, `BENCH_DATA=DIR` moves the generated data
@@ -128,7 +129,7 @@ fn main() {
         1e3 * cpus[cpus.len() / 2],
     );
 
-    println!("\n## W3: {missions} simulated 126-ping missions, simulate_pings_in_memory + solve");
+    println!("\n## W3: {missions} simulated 126-ping missions, plan_pings + solve");
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let sc = Scenario::paper_deep();
     let t = Instant::now();
@@ -262,10 +263,15 @@ fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
 }
 
 /// W3 on `threads` threads: missions are dealt round-robin; returns how many
-/// solved (a mission whose geometry fails is counted, not fatal).
+/// solved (a mission whose geometry fails is counted, not fatal). A
+/// scenario without multipath outliers has Gaussian range errors only, for
+/// which plain weighted least squares is the maximum-likelihood fit: the
+/// robust loop (Huber reweighting, rejection) is kept for scenarios with
+/// outliers.
 fn w3(sc: &Scenario, missions: usize, threads: usize) -> usize {
     let opts = SolveOptions {
         sound_speed_mps: sc.sound_speed_mps,
+        robust: sc.multipath_probability > 0.0,
         ..SolveOptions::default()
     };
     std::thread::scope(|s| {
@@ -276,8 +282,7 @@ fn w3(sc: &Scenario, missions: usize, threads: usize) -> usize {
                     let mut ok = 0;
                     for m in (k..missions).step_by(threads) {
                         let (table, _truth) =
-                            simulate::simulate_pings_in_memory(sc, 1000 + m as u64)
-                                .expect("simulate");
+                            simulate::plan_pings(sc, 1000 + m as u64).expect("simulate");
                         let sigma = vec![0.5; table.pings.len()];
                         if solve::solve(&table, &sigma, opts).is_ok() {
                             ok += 1;

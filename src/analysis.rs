@@ -543,8 +543,13 @@ fn run_aligned(
             .filter(|p| p.used)
             .map(|p| p.predicted_m)
             .collect();
-        ranges.sort_by(f64::total_cmp);
-        median_range_m = ranges.get(ranges.len() / 2).copied().unwrap_or(depth);
+        // The middle element by selection (the one a sort would put there).
+        let mid = ranges.len() / 2;
+        median_range_m = if ranges.is_empty() {
+            depth
+        } else {
+            *ranges.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
         let (p, name) = choose_params(depth, median_range_m);
         params = p;
         preset_used = name;

@@ -18,10 +18,11 @@
 //! different streams), so that turning one knob — say GPS noise — leaves the
 //! range noise of every ping unchanged.
 
+use super::path::{heading_deg_of, Path};
 use super::scenario::{ReplyFormat, Scenario};
-use super::{path::Path, writers};
+use super::writers;
 use crate::error::{Error, Result};
-use crate::geodesy::{Geodetic, LocalFrame};
+use crate::geodesy::{Geodetic, LocalFrame, WGS84_A_M, WGS84_E2, WGS84_F};
 use crate::ingest::RxStats;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -33,6 +34,9 @@ const STREAM_FIXES: u64 = 1;
 const STREAM_GAPS: u64 = 2;
 const STREAM_PINGS: u64 = 3;
 const STREAM_STATS: u64 = 4;
+/// The planning path's GPS noise ([`super::plan`]): drawn only for the
+/// fixes it needs, so from a stream of its own.
+pub(crate) const STREAM_PLAN_FIXES: u64 = 5;
 
 /// Metres per second in one knot (1852 m per hour).
 pub const MPS_PER_KNOT: f64 = 1852.0 / 3600.0;
@@ -180,6 +184,91 @@ impl Kinematics<'_> {
         let (ant, heading_deg) = self.antenna(t_s);
         LocalFrame::new(ant).enu_to_ecef(&lever_enu_m(self.sc.lever_arm_m, heading_deg))
     }
+
+    /// As [`Self::antenna`], the latitude and longitude as sines and cosines
+    /// found without trigonometry (see [`FootPoint::of`]), for the planning
+    /// path: the same point to ~1e-9 m.
+    fn antenna_fast(&self, t_s: f64) -> (FootPoint, f64) {
+        let (f, dir) = self.antenna_direction(t_s);
+        (f, heading_deg_of(dir))
+    }
+
+    /// The antenna's foot point and direction of motion (east, north unit
+    /// vector) at UTC `t_s`.
+    fn antenna_direction(&self, t_s: f64) -> (FootPoint, [f64; 2]) {
+        let (en, dir) = self
+            .path
+            .at_direction(self.sc.glider_speed_mps * (t_s - self.start_s));
+        let [ce, cn] = self.sc.center_offset_m;
+        let x = self.frame.enu_to_ecef(&[ce + en[0], cn + en[1], 0.0]);
+        (FootPoint::of(&x), dir)
+    }
+
+    /// As [`Self::transducer_ecef`], through [`Self::antenna_direction`]:
+    /// the lever arm rotated by the direction of motion itself
+    /// (forward = (sin h, cos h) = the direction, starboard = (cos h, −sin h)).
+    fn transducer_ecef_fast(&self, t_s: f64) -> [f64; 3] {
+        let (f, [sh, ch]) = self.antenna_direction(t_s);
+        let h = self.sc.antenna_height_m;
+        let [fwd, stbd, down] = self.sc.lever_arm_m;
+        let [le, ln, lu] = [fwd * sh + stbd * ch, fwd * ch - stbd * sh, -down];
+        let (s, c, so, co) = (f.sin_lat, f.cos_lat, f.sin_lon, f.cos_lon);
+        let ecef = [
+            (f.n_m + h) * c * co,
+            (f.n_m + h) * c * so,
+            (f.n_m * (1.0 - WGS84_E2) + h) * s,
+        ];
+        // Rows of the ENU rotation at the antenna: east, north, up.
+        [
+            ecef[0] - so * le - s * co * ln + c * co * lu,
+            ecef[1] + co * le - s * so * ln + c * so * lu,
+            ecef[2] + c * ln + s * lu,
+        ]
+    }
+}
+
+/// Where the ellipsoid's normal through a point meets the ellipsoid, as the
+/// sines and cosines of its latitude and longitude: all the planning path
+/// needs to place the glider, computed with square roots only.
+#[derive(Debug, Clone, Copy)]
+struct FootPoint {
+    sin_lat: f64,
+    cos_lat: f64,
+    sin_lon: f64,
+    cos_lon: f64,
+    /// Prime-vertical radius of curvature N(φ), metres.
+    n_m: f64,
+}
+
+impl FootPoint {
+    /// Bowring's (1976) formula: with the parametric latitude `u` of the
+    /// point's projection, `tan u = a z / (b p)`,
+    /// `tan φ = (z + e'² b sin³u) / (p − e² a cos³u)`, and `cos φ = 1/√(1 + tan²φ)`:
+    /// square roots and divisions only; the longitude's sine and cosine are
+    /// `y/p` and `x/p`. Exact on the ellipsoid and within 1e-15 rad of
+    /// [`Geodetic::from_ecef`] (a nanometre) for points within a kilometre
+    /// of it (tested below), where every antenna is. Not for points on the
+    /// polar axis, which no scenario's path reaches.
+    fn of(xyz: &[f64; 3]) -> FootPoint {
+        let [x, y, z] = *xyz;
+        let p = x.hypot(y);
+        let b = WGS84_A_M * (1.0 - WGS84_F);
+        let ep2 = WGS84_E2 / (1.0 - WGS84_E2);
+        let tu = WGS84_A_M * z / (b * p);
+        let cu = 1.0 / (1.0 + tu * tu).sqrt();
+        let su = tu * cu;
+        let t = (z + ep2 * b * su * su * su) / (p - WGS84_E2 * WGS84_A_M * cu * cu * cu);
+        let c = 1.0 / (1.0 + t * t).sqrt();
+        let s = t * c;
+        let n_m = WGS84_A_M / (1.0 - WGS84_E2 * s * s).sqrt();
+        FootPoint {
+            sin_lat: s,
+            cos_lat: c,
+            sin_lon: y / p,
+            cos_lon: x / p,
+            n_m,
+        }
+    }
 }
 
 /// The lever arm `[forward, starboard, down]` in East-North-Up for a heading
@@ -207,13 +296,13 @@ pub fn round_ms(t_s: f64) -> f64 {
     (t_s * 1000.0).round() / 1000.0
 }
 
-fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
+pub(crate) fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     r.set_stream(stream);
     r
 }
 
-fn normal(r: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn normal(r: &mut ChaCha8Rng) -> f64 {
     r.sample(StandardNormal)
 }
 
@@ -242,8 +331,23 @@ struct Reply {
     stats: RxStats,
 }
 
-/// Builds the mission of a scenario with `seed` (overriding the scenario's).
-pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
+/// What the file path and the planning path share: the scenario checked,
+/// the glider's kinematics, the target, and every exchange's physics.
+pub(crate) struct Physics<'a> {
+    kin: Kinematics<'a>,
+    pub(crate) target: Geodetic,
+    exchanges: Vec<Exchange>,
+    first_s: f64,
+    /// End of the track (the last exchange's end plus the lead), UTC.
+    end_track_s: f64,
+}
+
+/// Step 1 of a mission: the interrogations and their physics (the transducer
+/// at `t0` and `t1`, noise, receive statistics), from the `PINGS` and
+/// `STATS` streams of `seed`. `fast` places the glider with
+/// [`Kinematics::transducer_ecef_fast`] (the planning path), else with the
+/// exact geodesy of the files.
+pub(crate) fn physics(sc: &Scenario, seed: u64, fast: bool) -> Result<Physics<'_>> {
     sc.validate()?;
     let start_s = sc.start_unix_s()?;
     let kin = Kinematics {
@@ -256,6 +360,13 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
     let p_ecef = target.to_ecef();
     let c = sc.sound_speed_mps;
     let tat_s = sc.tat_ms / 1000.0;
+    let x_at = |t_s: f64| {
+        if fast {
+            kin.transducer_ecef_fast(t_s)
+        } else {
+            kin.transducer_ecef(t_s)
+        }
+    };
 
     // 1. Interrogations and their physics.
     let mut rp = rng(seed, STREAM_PINGS);
@@ -274,13 +385,20 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
             break;
         }
         let t0_s = round_ms(first_s + since_s);
-        let tx_ecef = kin.transducer_ecef(t0_s);
+        let tx_ecef = x_at(t0_s);
         let d0 = dist(&tx_ecef, &p_ecef);
         let mut t1 = t0_s + 2.0 * d0 / c + tat_s;
         let mut rx_ecef = tx_ecef;
         for _ in 0..5 {
-            rx_ecef = kin.transducer_ecef(t1);
-            t1 = t0_s + (d0 + dist(&p_ecef, &rx_ecef)) / c + tat_s;
+            rx_ecef = x_at(t1);
+            let next = t0_s + (d0 + dist(&p_ecef, &rx_ecef)) / c + tat_s;
+            // A fixed point reached stays put: the remaining steps would
+            // give the same `t1` and `rx_ecef` bit for bit.
+            let done = next == t1;
+            t1 = next;
+            if done {
+                break;
+            }
         }
         let d1 = dist(&p_ecef, &rx_ecef);
         // The modem waits about one expected round trip and a second more.
@@ -319,8 +437,7 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
                 ReplyFormat::Atm900 => round_trip_ms / 1000.0,
                 ReplyFormat::Atm88x => 2.0 * modem_range_m / sc.modem_sound_speed_mps,
             };
-            let rate_mps = dist(&kin.transducer_ecef(t0_s + 0.5), &p_ecef)
-                - dist(&kin.transducer_ecef(t0_s - 0.5), &p_ecef);
+            let rate_mps = dist(&x_at(t0_s + 0.5), &p_ecef) - dist(&x_at(t0_s - 0.5), &p_ecef);
             let u_mpd: f64 = rs.gen();
             let mpd_ms = if extra_m > 0.0 {
                 st.mpd_outlier_ms[0] + (st.mpd_outlier_ms[1] - st.mpd_outlier_ms[0]) * u_mpd
@@ -385,9 +502,28 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
         });
     }
     let last_s = exchanges.last().map(|e| e.end_s).unwrap_or(first_s);
-    let end_track_s = last_s + sc.track_lead_s;
+    Ok(Physics {
+        kin,
+        target,
+        exchanges,
+        first_s,
+        end_track_s: last_s + sc.track_lead_s,
+    })
+}
 
-    // 2. The log, as typed lines (line numbers fall out of the order).
+/// Step 2 of a mission: the log as typed lines (line numbers fall out of
+/// the order), and the truth of each reply (positions still in ECEF).
+pub(crate) struct Layout {
+    pub(crate) lines: Vec<LogLine>,
+    pub(crate) pings: Vec<PingTruth>,
+    pub(crate) timeouts: Vec<(usize, f64)>,
+    /// Transducer at `t0` and `t1` of each reply, ECEF metres.
+    pub(crate) tx_rx_ecef: Vec<([f64; 3], [f64; 3])>,
+    pub(crate) ping_stats: Vec<RxStats>,
+}
+
+pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
+    let (exchanges, first_s) = (&ph.exchanges, ph.first_s);
     let off = sc.log_clock_offset_s;
     let mut lines: Vec<LogLine> = Vec::new();
     let console = [
@@ -409,7 +545,7 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
     let mut timeouts = Vec::new();
     let mut tx_rx_ecef = Vec::new();
     let mut ping_stats = Vec::new();
-    for ex in &exchanges {
+    for ex in exchanges {
         lines.push(LogLine {
             logger_s: ex.t0_s - 0.05 + off,
             kind: LineKind::Command,
@@ -485,46 +621,159 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
         }
     }
 
+    Layout {
+        lines,
+        pings,
+        timeouts,
+        tx_rx_ecef,
+        ping_stats,
+    }
+}
+
+/// Step 3 of a mission: the fix times and the GPS gaps.
+pub(crate) struct FixGrid {
+    res_s: f64,
+    /// Time of the first fix before gaps, UTC.
+    start_s: f64,
+    interval_s: f64,
+    /// Last allowed fix time, UTC.
+    end_s: f64,
+    /// The gaps, `[start, end)` UTC, sorted.
+    pub(crate) gaps_utc_s: Vec<[f64; 2]>,
+}
+
+impl FixGrid {
+    pub(crate) fn new(sc: &Scenario, seed: u64, ph: &Physics) -> FixGrid {
+        let res_s = sc.track_format.time_resolution_s();
+        let track_start_s = round_ms((ph.kin.start_s / res_s).ceil() * res_s);
+        let mut rg = rng(seed, STREAM_GAPS);
+        let span_s = (ph.end_track_s - track_start_s - sc.gps_gap_duration_s).max(0.0);
+        let mut gaps_utc_s: Vec<[f64; 2]> = (0..sc.gps_gaps)
+            .map(|_| {
+                let g0 = track_start_s + span_s * rg.gen::<f64>();
+                [g0, g0 + sc.gps_gap_duration_s]
+            })
+            .collect();
+        gaps_utc_s.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        FixGrid {
+            res_s,
+            start_s: track_start_s,
+            interval_s: sc.fix_interval_s,
+            end_s: ph.end_track_s,
+            gaps_utc_s,
+        }
+    }
+
+    /// Time of grid fix `k` (before gaps), on the format's time resolution.
+    pub(crate) fn time_s(&self, k: usize) -> f64 {
+        let t = self.start_s + k as f64 * self.interval_s;
+        round_ms((t / self.res_s).round() * self.res_s)
+    }
+
+    /// Whether grid fix `k` exists: not past the track's end.
+    pub(crate) fn exists(&self, k: usize) -> bool {
+        self.time_s(k) <= self.end_s
+    }
+
+    /// Whether a fix at `t_s` is removed by a gap.
+    pub(crate) fn in_gap(&self, t_s: f64) -> bool {
+        self.gaps_utc_s.iter().any(|g| g[0] <= t_s && t_s < g[1])
+    }
+
+    /// The first grid fix later than `t_s` (it may lie past the track's end).
+    pub(crate) fn first_after(&self, t_s: f64) -> usize {
+        let guess = ((t_s - self.start_s) / self.interval_s).floor();
+        let mut k = if guess > 0.0 { guess as usize } else { 0 };
+        // The guess is off by at most one either way (grid rounding).
+        while k > 0 && self.time_s(k - 1) > t_s {
+            k -= 1;
+        }
+        while self.time_s(k) <= t_s {
+            k += 1;
+        }
+        k
+    }
+}
+
+/// A fix at `t_s` with its noise: the antenna at the true position moved by
+/// `(ne, nn)` GPS sigmas east and north, and the compass readings.
+fn noisy_fix(sc: &Scenario, kin: &Kinematics, t_s: f64, n: [f64; 4]) -> SimFix {
+    let [ne, nn, nh, nf] = n;
+    let (ant, heading_deg) = kin.antenna(t_s);
+    let noisy = LocalFrame::new(ant).to_geodetic(&[sc.gps_sigma_m * ne, sc.gps_sigma_m * nn, 0.0]);
+    SimFix {
+        t_s,
+        lat_deg: noisy.lat_deg,
+        lon_deg: noisy.lon_deg,
+        true_heading_deg: heading_deg,
+        sub_heading_deg: (heading_deg + sc.heading_sigma_deg * nh).rem_euclid(360.0),
+        float_heading_deg: (heading_deg + sc.float_heading_sigma_deg * nf).rem_euclid(360.0),
+        speed_mps: sc.glider_speed_mps,
+    }
+}
+
+impl Physics<'_> {
+    /// The fix at `t_s` with the noise `[east, north, sub heading, float
+    /// heading]` in sigmas, as the file path builds every fix
+    /// ([`noisy_fix`]), but through [`Kinematics::antenna_fast`] and with the
+    /// GPS offset applied to first order, `Δφ = n/(M + h)`,
+    /// `Δλ = e/((N + h) cos φ)`: the second-order terms are (d/R)² of a
+    /// metre-sized offset, ~1e-8 m.
+    pub(crate) fn fix_fast(&self, sc: &Scenario, t_s: f64, noise: [f64; 4]) -> SimFix {
+        let [ne, nn, nh, nf] = noise;
+        let (f, heading_deg) = self.kin.antenna_fast(t_s);
+        let h = sc.antenna_height_m;
+        let w2 = 1.0 - WGS84_E2 * f.sin_lat * f.sin_lat;
+        let m_m = WGS84_A_M * (1.0 - WGS84_E2) / (w2 * w2.sqrt());
+        let lat = f.sin_lat.atan2(f.cos_lat) + sc.gps_sigma_m * nn / (m_m + h);
+        let lon = f.sin_lon.atan2(f.cos_lon) + sc.gps_sigma_m * ne / ((f.n_m + h) * f.cos_lat);
+        SimFix {
+            t_s,
+            lat_deg: lat.to_degrees(),
+            lon_deg: lon.to_degrees(),
+            true_heading_deg: heading_deg,
+            sub_heading_deg: (heading_deg + sc.heading_sigma_deg * nh).rem_euclid(360.0),
+            float_heading_deg: (heading_deg + sc.float_heading_sigma_deg * nf).rem_euclid(360.0),
+            speed_mps: sc.glider_speed_mps,
+        }
+    }
+
+    /// Interrogations sent.
+    pub(crate) fn interrogations(&self) -> usize {
+        self.exchanges.len()
+    }
+}
+
+/// Builds the mission of a scenario with `seed` (overriding the scenario's).
+pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
+    let ph = physics(sc, seed, false)?;
+    let Layout {
+        lines,
+        mut pings,
+        timeouts,
+        tx_rx_ecef,
+        ping_stats,
+    } = layout(sc, &ph);
+    let tat_s = sc.tat_ms / 1000.0;
+
     // 3. The GPS fixes, the gaps, and the noise.
-    let res_s = sc.track_format.time_resolution_s();
-    let on_grid = |t: f64| round_ms((t / res_s).round() * res_s);
-    let track_start_s = round_ms((start_s / res_s).ceil() * res_s);
-    let mut rg = rng(seed, STREAM_GAPS);
-    let span_s = (end_track_s - track_start_s - sc.gps_gap_duration_s).max(0.0);
-    let mut gaps_utc_s: Vec<[f64; 2]> = (0..sc.gps_gaps)
-        .map(|_| {
-            let g0 = track_start_s + span_s * rg.gen::<f64>();
-            [g0, g0 + sc.gps_gap_duration_s]
-        })
-        .collect();
-    gaps_utc_s.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let grid = FixGrid::new(sc, seed, &ph);
     let mut rf = rng(seed, STREAM_FIXES);
     let mut fixes = Vec::new();
     let mut fixes_removed = 0;
     for k in 0usize.. {
-        let t_s = on_grid(track_start_s + k as f64 * sc.fix_interval_s);
-        if t_s > end_track_s {
+        let t_s = grid.time_s(k);
+        if t_s > grid.end_s {
             break;
         }
         // Draw first, so a gap does not shift the noise of later fixes.
         let (ne, nn) = (normal(&mut rf), normal(&mut rf));
         let (nh, nf) = (normal(&mut rf), normal(&mut rf));
-        if gaps_utc_s.iter().any(|g| g[0] <= t_s && t_s < g[1]) {
+        if grid.in_gap(t_s) {
             fixes_removed += 1;
             continue;
         }
-        let (ant, heading_deg) = kin.antenna(t_s);
-        let noisy =
-            LocalFrame::new(ant).to_geodetic(&[sc.gps_sigma_m * ne, sc.gps_sigma_m * nn, 0.0]);
-        fixes.push(SimFix {
-            t_s,
-            lat_deg: noisy.lat_deg,
-            lon_deg: noisy.lon_deg,
-            true_heading_deg: heading_deg,
-            sub_heading_deg: (heading_deg + sc.heading_sigma_deg * nh).rem_euclid(360.0),
-            float_heading_deg: (heading_deg + sc.float_heading_sigma_deg * nf).rem_euclid(360.0),
-            speed_mps: sc.glider_speed_mps,
-        });
+        fixes.push(noisy_fix(sc, &ph.kin, t_s, [ne, nn, nh, nf]));
     }
     if fixes.len() < 2 {
         return Err(Error::Usage(
@@ -551,15 +800,15 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
     }
     Ok(Mission {
         frame,
-        target,
+        target: ph.target,
         fixes,
         fixes_removed,
-        gaps_utc_s,
+        gaps_utc_s: grid.gaps_utc_s,
         lines,
         pings,
         ping_stats,
         timeouts,
-        interrogations: exchanges.len(),
+        interrogations: ph.exchanges.len(),
     })
 }
 
@@ -574,4 +823,36 @@ pub fn bracketed(times: &[f64], t: f64, interval_s: f64) -> bool {
         return times.last().is_some_and(|&x| x == t);
     }
     times[i] - times[i - 1] <= 1.5 * interval_s + 1e-9
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn foot_point_matches_the_iterated_geodetic() {
+        // Points of a tangent plane up to 20 km out (0.03 m to 31 m below
+        // the ellipsoid) and up to 1 km above and below it, at several
+        // latitudes: Bowring's closed form agrees with the fixed point.
+        for &(lat0, lon0) in &[(36.7, -122.0), (-60.0, 170.0), (0.5, 0.0), (80.0, 45.0)] {
+            let f = LocalFrame::new(Geodetic::new(lat0, lon0, 0.0));
+            for &(e, n, u) in &[
+                (0.0, 0.0, 0.0),
+                (1000.0, -2000.0, 0.0),
+                (-20_000.0, 15_000.0, 0.0),
+                (300.0, 400.0, -1000.0),
+                (-700.0, 50.0, 1000.0),
+            ] {
+                let x = f.enu_to_ecef(&[e, n, u]);
+                let g = Geodetic::from_ecef(&x);
+                let fp = FootPoint::of(&x);
+                let (lat, lon) = (g.lat_deg.to_radians(), g.lon_deg.to_radians());
+                let tol = 1e-15 * (1.0 + (u as f64).abs() / 100.0);
+                assert!((fp.sin_lat - lat.sin()).abs() < tol, "{lat0} {e} {n} {u}");
+                assert!((fp.cos_lat - lat.cos()).abs() < tol, "{lat0} {e} {n} {u}");
+                assert!((fp.sin_lon - lon.sin()).abs() < 1e-15);
+                assert!((fp.cos_lon - lon.cos()).abs() < 1e-15);
+            }
+        }
+    }
 }

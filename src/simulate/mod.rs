@@ -11,7 +11,9 @@
 //! [`simulate`] writes `mission.log`, `track.csv` (or `track.nmea`) and
 //! `truth.json`; [`simulate_pings_in_memory`] skips the text and returns
 //! the ping table an ideal aligner would build from those files, for Monte
-//! Carlo runs of thousands of missions.
+//! Carlo runs of thousands of missions; [`plan_pings`] builds the same
+//! mission's ping table at the ping times only (no track), for planning
+//! runs where the whole track would cost 30 times the solve.
 //!
 //! ```no_run
 //! use rangefit::simulate::{simulate, Scenario};
@@ -21,10 +23,12 @@
 
 pub mod mission;
 pub mod path;
+pub mod plan;
 pub mod scenario;
 pub mod writers;
 
 pub use mission::PingTruth;
+pub use plan::{plan_pings, PlanTruth};
 pub use scenario::{PathSpec, PrefixStyle, ReplyFormat, Scenario, StatsModel, TrackFormat};
 
 use crate::align::{Ping, PingTable};

@@ -197,6 +197,20 @@ impl Path {
         let (p, d) = seg.at(local);
         (p, heading_deg_of(d))
     }
+
+    /// As [`Path::at`], with the direction of motion as an (east, north)
+    /// unit vector, `(sin h, cos h)` of the heading `h`: what rotating a
+    /// lever arm needs, without the `atan2` and `sin_cos` of a round trip
+    /// through degrees.
+    pub fn at_direction(&self, s_m: f64) -> ([f64; 2], [f64; 2]) {
+        let s = s_m.rem_euclid(self.length_m);
+        let i = match self.starts_m.partition_point(|&a| a <= s) {
+            0 => 0,
+            k => k - 1,
+        };
+        let seg = &self.segments[i];
+        seg.at((s - self.starts_m[i]).clamp(0.0, seg.length_m()))
+    }
 }
 
 /// Compass heading of an (east, north) direction, degrees in [0, 360).

@@ -82,8 +82,9 @@ pub fn closed_form(obs: &[Obs], c_mps: f64, fixed_up_m: Option<f64>) -> Option<[
             up = mbar[2];
             continue;
         }
-        ups.sort_by(f64::total_cmp);
-        up = ups[ups.len() / 2];
+        // The middle element, by selection (as a sort would give it).
+        let mid = ups.len() / 2;
+        up = *ups.select_nth_unstable_by(mid, f64::total_cmp).1;
     }
     let p = [h[0], h[1], up];
     p.iter().all(|v| v.is_finite()).then_some(p)

@@ -167,10 +167,30 @@ struct Problem<'a> {
 }
 
 impl Problem<'_> {
-    fn rows(&self) -> (DVector<f64>, DMatrix<f64>) {
+    /// Scaled residuals alone: Levenberg-Marquardt asks for them at every
+    /// trial step, and for the Jacobian only at accepted ones, so computing
+    /// both each time would do the gradient's divisions for nothing. The
+    /// values are those of [`Obs::residual_and_gradient`] bit for bit.
+    fn residual_rows(&self) -> DVector<f64> {
+        let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
+        DVector::from_iterator(
+            self.obs.len(),
+            self.obs.iter().zip(&self.scale).map(
+                |(o, &w)| {
+                    if w == 0.0 {
+                        0.0
+                    } else {
+                        o.residual_m(&s) * w
+                    }
+                },
+            ),
+        )
+    }
+
+    /// The scaled Jacobian alone.
+    fn jacobian_rows(&self) -> DMatrix<f64> {
         let p = self.layout.n_params();
         let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
-        let mut r = DVector::zeros(self.obs.len());
         let mut j = DMatrix::zeros(self.obs.len(), p);
         let mut g = vec![0.0; p];
         for (i, o) in self.obs.iter().enumerate() {
@@ -178,13 +198,12 @@ impl Problem<'_> {
             if w == 0.0 {
                 continue;
             }
-            let ri = o.residual_and_gradient(&s, &self.layout, &mut g);
-            r[i] = ri * w;
+            o.residual_and_gradient(&s, &self.layout, &mut g);
             for k in 0..p {
                 j[(i, k)] = g[k] * w;
             }
         }
-        (r, j)
+        j
     }
 }
 
@@ -200,11 +219,11 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         self.x.clone()
     }
     fn residuals(&self) -> Option<DVector<f64>> {
-        let (r, _) = self.rows();
+        let r = self.residual_rows();
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let (_, j) = self.rows();
+        let j = self.jacobian_rows();
         j.iter().all(|v| v.is_finite()).then_some(j)
     }
 }
@@ -244,16 +263,21 @@ fn residuals_m(obs: &[Obs], layout: &Layout, c_fixed_mps: f64, x: &[f64]) -> Vec
         .collect()
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
+/// Median by selection, O(n): the same value a sort would give (the
+/// middle element, or the mean of the two middle ones), in any order of `v`.
+pub(crate) fn median(v: &mut [f64]) -> f64 {
     let n = v.len();
     if n == 0 {
         return f64::NAN;
     }
+    let (below, mid, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
+    let mid = *mid;
     if n % 2 == 1 {
-        v[n / 2]
+        mid
     } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
+        // The largest of the lower half is the other middle element.
+        let lower = below.iter().copied().max_by(f64::total_cmp).unwrap_or(mid);
+        0.5 * (lower + mid)
     }
 }
 
@@ -284,7 +308,7 @@ fn formal_covariance(
         c_fixed_mps,
         x: DVector::from_column_slice(x),
     };
-    let (_, j) = pr.rows();
+    let j = pr.jacobian_rows();
     let n = j.transpose() * &j;
     n.try_inverse().filter(|m| m.iter().all(|v| v.is_finite()))
 }
@@ -679,18 +703,29 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
                 residual_m: range_m - predicted_m,
                 sigma_m: sigma_m[i],
                 used: false,
-                reason: Some(
-                    p.excluded
-                        .clone()
-                        .unwrap_or_else(|| "no usable position or sigma".into()),
-                ),
+                reason: None,
             }
         })
         .collect();
+    let mut in_fit = vec![false; table.pings.len()];
+    for &i in &idx {
+        in_fit[i] = true;
+    }
+    for ((fit, p), _) in pings
+        .iter_mut()
+        .zip(&table.pings)
+        .zip(&in_fit)
+        .filter(|(_, &f)| !f)
+    {
+        fit.reason = Some(
+            p.excluded
+                .clone()
+                .unwrap_or_else(|| "no usable position or sigma".into()),
+        );
+    }
     for (k, &i) in idx.iter().enumerate() {
         if used[k] {
             pings[i].used = true;
-            pings[i].reason = None;
         } else {
             pings[i].reason = Some(format!(
                 "outlier: |residual| {:.3} m > {} x {:.3} m",

@@ -141,6 +141,18 @@ pub struct Obs {
     pub twtt_s: f64,
 }
 
+/// `|to − from|`, the distance of [`dist_and_unit`] (same operations, and
+/// the same 0 for a NaN distance).
+fn dist(from: &[f64; 3], to: &[f64; 3]) -> f64 {
+    let d = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
+    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if r > 0.0 {
+        r
+    } else {
+        0.0
+    }
+}
+
 fn dist_and_unit(from: &[f64; 3], to: &[f64; 3]) -> (f64, [f64; 3]) {
     let d = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -162,6 +174,15 @@ impl Obs {
     /// The measured one-way range c·τ/2, metres.
     pub fn measured_m(&self, s: &State) -> f64 {
         0.5 * s.c_mps * self.twtt_s
+    }
+
+    /// Residual (measured − predicted, metres) alone: the value
+    /// [`Obs::residual_and_gradient`] returns, bit for bit, without the
+    /// unit vectors' divisions.
+    pub fn residual_m(&self, s: &State) -> f64 {
+        let d0 = dist(&self.x0, &s.p_enu_m);
+        let d1 = dist(&self.x1, &s.p_enu_m);
+        0.5 * s.c_mps * self.twtt_s - 0.5 * (d0 + d1) - s.bias_m
     }
 
     /// Residual (measured − predicted, metres) and its gradient by the
