@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 pub mod jumps;
 pub mod track;
 
-use track::{Place, TrackModel};
+use track::{Cursor, Place, TrackModel};
 
 /// One aligned ping: what the solver needs, and nothing it must re-derive.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -161,22 +161,94 @@ pub fn transducer_enu_m(
 /// back on the ellipsoid's normal (latitude and longitude of the mean
 /// point), at the mean antenna height (0 m when the track has none).
 /// Averaging in ECEF has no trouble at ±180° longitude.
+///
+/// A month at 1 Hz is 2.6 M fixes, so each fix's ECEF position is computed
+/// with [`NearAngle`] (sines and cosines by angle addition from the first
+/// fix, no library call): the same positions to a few units in the last
+/// place, so the same origin to well under a nanometre.
 pub fn mean_track_origin(track: &Track) -> Result<Geodetic> {
-    if track.fixes.is_empty() {
+    let Some(first) = track.fixes.first() else {
         return Err(Error::input(&track.path, 0, "the track has no fixes"));
-    }
-    let (heights_m, _) = track::fill_heights(track);
+    };
+    let (fill_m, _) = track::height_fill(track);
+    let lat0 = NearAngle::new(first.lat_deg.to_radians());
+    let lon0 = NearAngle::new(first.lon_deg.to_radians());
+    let (a, e2) = (crate::geodesy::WGS84_A_M, crate::geodesy::WGS84_E2);
     let mut sum = [0.0; 3];
-    for (f, h) in track.fixes.iter().zip(&heights_m) {
-        let x = Geodetic::new(f.lat_deg, f.lon_deg, *h).to_ecef();
-        for k in 0..3 {
-            sum[k] += x[k];
-        }
+    let mut sum_h_m = 0.0;
+    for f in &track.fixes {
+        let h = f.height_m.unwrap_or(fill_m);
+        let (sl, cl) = lat0.sin_cos(f.lat_deg.to_radians());
+        let (so, co) = lon0.sin_cos(f.lon_deg.to_radians());
+        // Geodetic::to_ecef, with these sines and cosines.
+        let n = a / (1.0 - e2 * sl * sl).sqrt();
+        sum[0] += (n + h) * cl * co;
+        sum[1] += (n + h) * cl * so;
+        sum[2] += (n * (1.0 - e2) + h) * sl;
+        sum_h_m += h;
     }
     let n = track.fixes.len() as f64;
     let mean = Geodetic::from_ecef(&[sum[0] / n, sum[1] / n, sum[2] / n]);
-    let h_mean = heights_m.iter().sum::<f64>() / n;
-    Ok(Geodetic::new(mean.lat_deg, mean.lon_deg, h_mean))
+    Ok(Geodetic::new(mean.lat_deg, mean.lon_deg, sum_h_m / n))
+}
+
+/// Sines and cosines of angles near a reference angle, by angle addition:
+/// `sin(x0 + d) = sin x0 cos d + cos x0 sin d` with the Taylor series of
+/// `sin d` and `cos d` to d¹¹ (truncation below 1e-26 for |d| ≤ 0.05 rad,
+/// 300 km on the Earth); farther angles go to the library. About five
+/// times cheaper than `sin_cos`, and within a few ulps of it.
+#[derive(Debug, Clone, Copy)]
+pub struct NearAngle {
+    x0_rad: f64,
+    sin0: f64,
+    cos0: f64,
+}
+
+impl NearAngle {
+    /// Angles near `x0_rad`.
+    pub fn new(x0_rad: f64) -> Self {
+        let (sin0, cos0) = x0_rad.sin_cos();
+        NearAngle { x0_rad, sin0, cos0 }
+    }
+
+    /// `(sin x, cos x)`.
+    ///
+    /// ```
+    /// let near = rangefit::align::NearAngle::new(0.64);
+    /// let (s, c) = near.sin_cos(0.66);
+    /// assert!((s - 0.66f64.sin()).abs() < 1e-15 && (c - 0.66f64.cos()).abs() < 1e-15);
+    /// ```
+    pub fn sin_cos(&self, x_rad: f64) -> (f64, f64) {
+        let d = x_rad - self.x0_rad;
+        if !(d.abs() <= 0.05) {
+            return x_rad.sin_cos();
+        }
+        // Horner in d² with the factorials' reciprocals (multiplications only).
+        const S: [f64; 6] = [
+            1.0,
+            -1.0 / 6.0,
+            1.0 / 120.0,
+            -1.0 / 5040.0,
+            1.0 / 362_880.0,
+            -1.0 / 39_916_800.0,
+        ];
+        const C: [f64; 6] = [
+            1.0,
+            -1.0 / 2.0,
+            1.0 / 24.0,
+            -1.0 / 720.0,
+            1.0 / 40_320.0,
+            -1.0 / 3_628_800.0,
+        ];
+        let d2 = d * d;
+        let horner = |k: &[f64; 6]| k.iter().rev().fold(0.0, |acc, c| acc * d2 + c);
+        let sin_d = d * horner(&S);
+        let cos_d = horner(&C);
+        (
+            self.sin0 * cos_d + self.cos0 * sin_d,
+            self.cos0 * cos_d - self.sin0 * sin_d,
+        )
+    }
 }
 
 /// Antenna positions of every fix in `frame` (metres), for plotting the
@@ -442,7 +514,7 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         ));
     }
 
-    let (mut c0, mut c1) = (0usize, 0usize);
+    let (mut c0, mut c1) = (Cursor::default(), Cursor::default());
     let mut outside = 0;
     let mut cog_used = 0;
     for p in pings.iter_mut() {
@@ -454,11 +526,11 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
                 reasons.push(why);
                 continue;
             }
-            let (Some(antenna), heading) = (model.position_m(place), model.heading_deg(place))
-            else {
+            let Some(antenna) = model.position_m(place) else {
                 continue;
             };
             let pos = if needs_heading {
+                let heading = model.heading_deg(place, cursor);
                 match heading {
                     Some((h, is_cog)) => {
                         placed_cog |= is_cog;

@@ -42,54 +42,80 @@ pub enum Place {
     },
 }
 
-/// The track in a local frame, checked and ready for interpolation.
+/// The track, checked and ready for interpolation in a local frame.
+///
+/// It borrows the parsed track and converts a fix to the frame only when a
+/// query needs it (the two fixes around a ping's `t0` or `t1`), and a
+/// segment's course only when a heading must come from it: a month at 1 Hz
+/// is 2.6 M fixes for 84 k pings, so converting every one (and holding 64
+/// bytes per fix beside the parsed track) cost most of the alignment.
 #[derive(Debug, Clone)]
-pub struct TrackModel {
-    /// Fix times, UTC Unix seconds, strictly increasing.
-    pub t_s: Vec<f64>,
-    /// Antenna positions in the frame, metres.
-    pub enu_m: Vec<[f64; 3]>,
-    /// Headings from the track, degrees, where given.
-    pub heading_deg: Vec<Option<f64>>,
-    /// Course over ground of each segment `i → i+1`, degrees; a segment too
-    /// short for a course borrows the nearest earlier (else later) one.
-    pub segment_cog_deg: Vec<Option<f64>>,
-    /// Input line of each fix.
-    pub lines: Vec<usize>,
+pub struct TrackModel<'a> {
+    track: &'a Track,
+    frame: LocalFrame,
+    /// Height of a fix without one ([`height_fill`]).
+    fill_height_m: f64,
     /// Longest allowed time between fixes, seconds.
     pub max_gap_s: f64,
+    has_heading: bool,
+}
+
+/// Where the last query left off, kept between queries by the caller: the
+/// segment (so that time-ordered queries walk O(1) each) and what is known
+/// about borrowed courses (so that a long stop without a course is walked
+/// once, not once per ping). Start each independent stream of queries with
+/// `Cursor::default()`.
+#[derive(Debug, Clone, Default)]
+pub struct Cursor {
+    segment: usize,
+    /// Segments `lo..=hi` all take the course of segment `lo` (`Some`), or
+    /// none of `0..=hi` has one (`None`).
+    earlier: Option<(usize, usize, Option<f64>)>,
+    /// The first segment with a course, once looked for (`Some(None)`: none).
+    first: Option<Option<f64>>,
 }
 
 /// Antenna heights of the fixes: as given; a missing one takes the mean of
 /// the given ones, or 0 m (the ellipsoid) when the track has none. The
 /// returned note says what was filled in, so that it can be reported.
 pub fn fill_heights(track: &Track) -> (Vec<f64>, Option<String>) {
-    let known: Vec<f64> = track.fixes.iter().filter_map(|f| f.height_m).collect();
-    let missing = track.fixes.len() - known.len();
-    if missing == 0 {
-        let h = track.fixes.iter().map(|f| f.height_m.unwrap_or(0.0));
-        return (h.collect(), None);
-    }
-    let (fill_m, note) = if known.is_empty() {
-        (
-            0.0,
-            "track has no antenna heights: the antenna is taken on the WGS84 ellipsoid (0 m); \
-             the geoid can lie tens of metres from it, which shifts the target's height, \
-             not its horizontal position"
-                .to_string(),
-        )
-    } else {
-        let mean_m = known.iter().sum::<f64>() / known.len() as f64;
-        (
-            mean_m,
-            format!(
-                "{missing} of {} fixes have no antenna height: they take the mean of the others, {mean_m:.3} m",
-                track.fixes.len()
-            ),
-        )
-    };
+    let (fill_m, note) = height_fill(track);
     let h = track.fixes.iter().map(|f| f.height_m.unwrap_or(fill_m));
-    (h.collect(), Some(note))
+    (h.collect(), note)
+}
+
+/// The height [`fill_heights`] gives a fix without one, metres, and the note
+/// saying so (`None` when every fix has a height), without building the
+/// list of heights.
+pub fn height_fill(track: &Track) -> (f64, Option<String>) {
+    let (mut sum_m, mut known) = (0.0, 0usize);
+    for h in track.fixes.iter().filter_map(|f| f.height_m) {
+        sum_m += h;
+        known += 1;
+    }
+    let missing = track.fixes.len() - known;
+    if missing == 0 {
+        return (0.0, None);
+    }
+    if known == 0 {
+        return (
+            0.0,
+            Some(
+                "track has no antenna heights: the antenna is taken on the WGS84 ellipsoid (0 m); \
+                 the geoid can lie tens of metres from it, which shifts the target's height, \
+                 not its horizontal position"
+                    .to_string(),
+            ),
+        );
+    }
+    let mean_m = sum_m / known as f64;
+    (
+        mean_m,
+        Some(format!(
+            "{missing} of {} fixes have no antenna height: they take the mean of the others, {mean_m:.3} m",
+            track.fixes.len()
+        )),
+    )
 }
 
 /// Course over ground from `a` to `b` (ENU metres), degrees clockwise from
@@ -109,29 +135,24 @@ pub fn interpolate_heading_deg(h0_deg: f64, h1_deg: f64, frac: f64) -> f64 {
     (h0_deg + frac * d).rem_euclid(360.0)
 }
 
-impl TrackModel {
-    /// Checks the track (finite values, strictly increasing times) and puts
-    /// it into `frame` with heights from [`fill_heights`].
+impl<'a> TrackModel<'a> {
+    /// Checks the track (finite values, strictly increasing times) for
+    /// `frame`, with heights from [`fill_heights`]; the note says what was
+    /// filled in.
     pub fn new(
-        track: &Track,
+        track: &'a Track,
         frame: &LocalFrame,
         max_gap_s: f64,
     ) -> Result<(Self, Option<String>)> {
         if track.fixes.is_empty() {
             return Err(Error::input(&track.path, 0, "the track has no fixes"));
         }
-        let (heights_m, note) = fill_heights(track);
-        let n = track.fixes.len();
-        let mut model = TrackModel {
-            t_s: Vec::with_capacity(n),
-            enu_m: Vec::with_capacity(n),
-            heading_deg: Vec::with_capacity(n),
-            segment_cog_deg: Vec::with_capacity(n.saturating_sub(1)),
-            lines: Vec::with_capacity(n),
-            max_gap_s,
-        };
-        for (k, (fix, h_m)) in track.fixes.iter().zip(&heights_m).enumerate() {
+        let (fill_height_m, note) = height_fill(track);
+        let mut has_heading = false;
+        let mut prev: Option<&crate::ingest::Fix> = None;
+        for fix in &track.fixes {
             let bad = |what: &str| Error::input(&track.path, fix.line, what.to_string());
+            let h_m = fix.height_m.unwrap_or(fill_height_m);
             if !fix.t_s.is_finite() {
                 return Err(bad("fix time is not a finite number"));
             }
@@ -145,89 +166,163 @@ impl TrackModel {
                 if !h.is_finite() {
                     return Err(bad("heading is not a finite number"));
                 }
+                has_heading = true;
             }
-            if k > 0 && fix.t_s <= model.t_s[k - 1] {
-                return Err(bad(&format!(
-                    "fix time {} is not after the previous fix's ({}, line {}); \
-                     the track must be sorted without duplicate times",
-                    fix.t_s,
-                    model.t_s[k - 1],
-                    model.lines[k - 1]
-                )));
+            if let Some(p) = prev {
+                if fix.t_s <= p.t_s {
+                    return Err(bad(&format!(
+                        "fix time {} is not after the previous fix's ({}, line {}); \
+                         the track must be sorted without duplicate times",
+                        fix.t_s, p.t_s, p.line
+                    )));
+                }
             }
-            model.t_s.push(fix.t_s);
-            model
-                .enu_m
-                .push(frame.to_enu(&Geodetic::new(fix.lat_deg, fix.lon_deg, *h_m)));
-            model
-                .heading_deg
-                .push(fix.heading_deg.map(|h| h.rem_euclid(360.0)));
-            model.lines.push(fix.line);
+            prev = Some(fix);
         }
-        // Courses relative to true north *at the glider*: the origin frame's
-        // north differs from it by the meridian convergence (1 mrad at 10 km
-        // east of the origin at 37° N), which would turn a 2 m lever arm by 2 mm.
-        // (Built pairwise: a copy of a month's positions would cost ~60 MB.)
-        let geo = |k: usize| -> Option<Geodetic> {
-            let f = track.fixes.get(k)?;
-            Some(Geodetic::new(f.lat_deg, f.lon_deg, *heights_m.get(k)?))
-        };
-        model.segment_cog_deg = (1..n)
-            .filter_map(|k| Some((geo(k - 1)?, geo(k)?)))
-            .map(|(a, b)| course_deg(&[0.0; 3], &LocalFrame::new(a).to_enu(&b)))
-            .collect();
-        // Borrow a course for segments too short to have one: the nearest
-        // earlier one, else the nearest later one.
-        let mut last = None;
-        for c in model.segment_cog_deg.iter_mut() {
-            match c {
-                Some(v) => last = Some(*v),
-                None => *c = last,
-            }
-        }
-        let mut next = None;
-        for c in model.segment_cog_deg.iter_mut().rev() {
-            match c {
-                Some(v) => next = Some(*v),
-                None => *c = next,
-            }
-        }
-        Ok((model, note))
+        Ok((
+            TrackModel {
+                track,
+                frame: *frame,
+                fill_height_m,
+                max_gap_s,
+                has_heading,
+            },
+            note,
+        ))
     }
 
-    /// Where `t_s` falls. `cursor` is a segment index kept between calls:
-    /// it walks forward or back from where the last query left it, so
-    /// queries in (nearly) time order cost O(1) each, any order stays correct.
-    pub fn locate(&self, t_s: f64, cursor: &mut usize) -> Place {
-        let n = self.t_s.len();
+    /// Number of fixes.
+    pub fn len(&self) -> usize {
+        self.track.fixes.len()
+    }
+
+    /// Whether the track has no fixes (never, once built).
+    pub fn is_empty(&self) -> bool {
+        self.track.fixes.is_empty()
+    }
+
+    /// Time of fix `k`, UTC Unix seconds.
+    pub fn t_s(&self, k: usize) -> f64 {
+        self.track.fixes[k].t_s
+    }
+
+    /// Fix `k` as a geodetic point, its missing height filled.
+    fn geodetic(&self, k: usize) -> Geodetic {
+        let f = &self.track.fixes[k];
+        Geodetic::new(
+            f.lat_deg,
+            f.lon_deg,
+            f.height_m.unwrap_or(self.fill_height_m),
+        )
+    }
+
+    /// Antenna position of fix `k` in the frame, metres.
+    pub fn fix_enu_m(&self, k: usize) -> [f64; 3] {
+        self.frame.to_enu(&self.geodetic(k))
+    }
+
+    /// Heading of fix `k` from the track, degrees in [0, 360), if given.
+    pub fn fix_heading_deg(&self, k: usize) -> Option<f64> {
+        self.track.fixes[k].heading_deg.map(|h| h.rem_euclid(360.0))
+    }
+
+    /// Course over ground of segment `i → i+1` relative to true north *at
+    /// the glider*, degrees, or `None` for a step too short to have one. The
+    /// origin frame's north differs from it by the meridian convergence
+    /// (1 mrad at 10 km east of the origin at 37° N), which would turn a 2 m
+    /// lever arm by 2 mm.
+    pub fn segment_course_deg(&self, i: usize) -> Option<f64> {
+        let a = self.geodetic(i);
+        let b = self.geodetic(i + 1);
+        course_deg(&[0.0; 3], &LocalFrame::new(a).to_enu(&b))
+    }
+
+    /// The course of segment `i`, or for a segment too short for one the
+    /// nearest earlier segment's, else the nearest later one's (`None` when
+    /// no segment has a course). `cursor` remembers the stretch of course-less
+    /// segments already walked.
+    pub fn borrowed_course_deg(&self, i: usize, cursor: &mut Cursor) -> Option<f64> {
+        if let Some(c) = self.segment_course_deg(i) {
+            cursor.earlier = Some((i, i, Some(c)));
+            return Some(c);
+        }
+        // Nearest earlier: walk back, stopping where the memo takes over.
+        let known = match cursor.earlier {
+            Some((lo, hi, c)) if lo <= i && i <= hi => Some(c),
+            Some((lo, hi, c)) if hi < i => {
+                let found = (hi + 1..i)
+                    .rev()
+                    .find_map(|j| self.segment_course_deg(j).map(|c| (j, c)));
+                Some(match found {
+                    Some((j, c)) => {
+                        cursor.earlier = Some((j, i, Some(c)));
+                        Some(c)
+                    }
+                    None => {
+                        cursor.earlier = Some((lo, i, c));
+                        c
+                    }
+                })
+            }
+            _ => None,
+        };
+        let earlier = match known {
+            Some(c) => c,
+            None => {
+                let found = (0..i)
+                    .rev()
+                    .find_map(|j| self.segment_course_deg(j).map(|c| (j, c)));
+                cursor.earlier = Some(match found {
+                    Some((j, c)) => (j, i, Some(c)),
+                    None => (0, i, None),
+                });
+                found.map(|(_, c)| c)
+            }
+        };
+        if earlier.is_some() {
+            return earlier;
+        }
+        // None before: the first course of the track, which lies after `i`.
+        *cursor.first.get_or_insert_with(|| {
+            (0..self.len().saturating_sub(1)).find_map(|j| self.segment_course_deg(j))
+        })
+    }
+
+    /// Where `t_s` falls. `cursor` is kept between calls: it walks forward
+    /// or back from where the last query left it, so queries in (nearly)
+    /// time order cost O(1) each, any order stays correct.
+    pub fn locate(&self, t_s: f64, cursor: &mut Cursor) -> Place {
+        let fixes = &self.track.fixes;
+        let n = fixes.len();
+        let t = |k: usize| fixes[k].t_s;
         if n == 1 {
-            return if t_s == self.t_s[0] {
+            return if t_s == t(0) {
                 Place::Single
-            } else if t_s < self.t_s[0] {
+            } else if t_s < t(0) {
                 Place::Before
             } else {
                 Place::After
             };
         }
-        if t_s < self.t_s[0] {
+        if t_s < t(0) {
             return Place::Before;
         }
-        if t_s > self.t_s[n - 1] {
+        if t_s > t(n - 1) {
             return Place::After;
         }
-        let mut i = (*cursor).min(n - 2);
-        while i + 2 < n && t_s > self.t_s[i + 1] {
+        let mut i = cursor.segment.min(n - 2);
+        while i + 2 < n && t_s > t(i + 1) {
             i += 1;
         }
-        while i > 0 && t_s < self.t_s[i] {
+        while i > 0 && t_s < t(i) {
             i -= 1;
         }
-        *cursor = i;
-        let (ta, tb) = (self.t_s[i], self.t_s[i + 1]);
+        cursor.segment = i;
+        let (ta, tb) = (t(i), t(i + 1));
         if tb - ta > self.max_gap_s {
             return Place::Gap {
                 gap_s: tb - ta,
-                lines: (self.lines[i], self.lines[i + 1]),
+                lines: (fixes[i].line, fixes[i + 1].line),
             };
         }
         Place::Segment {
@@ -239,9 +334,9 @@ impl TrackModel {
     /// Antenna position (ENU metres) at a located time.
     pub fn position_m(&self, place: Place) -> Option<[f64; 3]> {
         match place {
-            Place::Single => Some(self.enu_m[0]),
+            Place::Single => Some(self.fix_enu_m(0)),
             Place::Segment { i, frac } => {
-                let (a, b) = (self.enu_m[i], self.enu_m[i + 1]);
+                let (a, b) = (self.fix_enu_m(i), self.fix_enu_m(i + 1));
                 Some([
                     a[0] + frac * (b[0] - a[0]),
                     a[1] + frac * (b[1] - a[1]),
@@ -254,23 +349,26 @@ impl TrackModel {
 
     /// Heading (degrees) at a located time and whether it is a course over
     /// ground. The track's headings are used where the fixes on both sides
-    /// (or the one side) have one; otherwise the segment's course over ground.
-    pub fn heading_deg(&self, place: Place) -> Option<(f64, bool)> {
+    /// (or the one side) have one; otherwise the segment's course over ground
+    /// ([`Self::borrowed_course_deg`], with the same `cursor` as the query).
+    pub fn heading_deg(&self, place: Place, cursor: &mut Cursor) -> Option<(f64, bool)> {
         match place {
-            Place::Single => self.heading_deg[0].map(|h| (h, false)),
-            Place::Segment { i, frac } => match (self.heading_deg[i], self.heading_deg[i + 1]) {
-                (Some(a), Some(b)) => Some((interpolate_heading_deg(a, b, frac), false)),
-                (Some(a), None) => Some((a, false)),
-                (None, Some(b)) => Some((b, false)),
-                (None, None) => self.segment_cog_deg[i].map(|c| (c, true)),
-            },
+            Place::Single => self.fix_heading_deg(0).map(|h| (h, false)),
+            Place::Segment { i, frac } => {
+                match (self.fix_heading_deg(i), self.fix_heading_deg(i + 1)) {
+                    (Some(a), Some(b)) => Some((interpolate_heading_deg(a, b, frac), false)),
+                    (Some(a), None) => Some((a, false)),
+                    (None, Some(b)) => Some((b, false)),
+                    (None, None) => self.borrowed_course_deg(i, cursor).map(|c| (c, true)),
+                }
+            }
             _ => None,
         }
     }
 
     /// Whether any fix carries a heading.
     pub fn has_heading(&self) -> bool {
-        self.heading_deg.iter().any(Option::is_some)
+        self.has_heading
     }
 }
 
