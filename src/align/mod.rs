@@ -605,3 +605,26 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         warnings,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn near_angle_is_the_library_sin_cos_to_an_ulp_or_two() {
+        for &x0 in &[0.0, 0.64, -1.2, 1.5, 3.1, -2.9] {
+            let near = NearAngle::new(x0);
+            for k in -500..=500 {
+                let x = x0 + k as f64 * 1e-4;
+                let (s, c) = near.sin_cos(x);
+                let (ws, wc) = x.sin_cos();
+                assert!(
+                    (s - ws).abs() <= 4e-16 && (c - wc).abs() <= 4e-16,
+                    "{x0} {x}"
+                );
+            }
+            // Far from the reference: the library itself.
+            assert_eq!(near.sin_cos(x0 + 0.3), (x0 + 0.3).sin_cos());
+        }
+    }
+}

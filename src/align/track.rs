@@ -390,6 +390,92 @@ mod tests {
         assert!((interpolate_heading_deg(100.0, 120.0, 0.5) - 110.0).abs() < 1e-12);
     }
 
+    /// A track that moves, stops (steps under 0.5 m), moves, and stops at
+    /// both ends, so that courses are borrowed from earlier and from later.
+    fn stop_and_go() -> Track {
+        let mut fixes = Vec::new();
+        let mut e = 0.0;
+        for k in 0..60 {
+            let step = match k {
+                0..=5 | 20..=34 | 55.. => 0.1,
+                _ => 2.0,
+            };
+            e += step;
+            let turn = if (36..50).contains(&k) {
+                0.5 * (k - 36) as f64
+            } else {
+                0.0
+            };
+            fixes.push(crate::ingest::Fix {
+                t_s: k as f64,
+                lat_deg: 36.7 + turn * 1e-5,
+                lon_deg: -122.0 + e * 1.12e-5,
+                height_m: None,
+                heading_deg: None,
+                line: k + 2,
+            });
+        }
+        Track {
+            path: "t.csv".into(),
+            format: "generic".into(),
+            fixes,
+            ledger: Default::default(),
+            skipped: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn borrowed_courses_are_nearest_earlier_else_later() {
+        let track = stop_and_go();
+        let frame = LocalFrame::new(Geodetic::new(36.7, -122.0, 0.0));
+        let (m, note) = TrackModel::new(&track, &frame, 10.0).unwrap();
+        assert!(note.is_some());
+        // The reference: every segment's course, then the two passes.
+        let n = m.len() - 1;
+        let raw: Vec<Option<f64>> = (0..n).map(|i| m.segment_course_deg(i)).collect();
+        // Segment i ends at fix i + 1: stops at segments 0-4, 19-33, 54-58.
+        let stopped = |i: usize| i <= 4 || (19..=33).contains(&i) || i >= 54;
+        for (i, c) in raw.iter().enumerate() {
+            assert_eq!(c.is_none(), stopped(i), "segment {i}");
+        }
+        let mut want = raw.clone();
+        let mut last = None;
+        for c in want.iter_mut() {
+            match c {
+                Some(v) => last = Some(*v),
+                None => *c = last,
+            }
+        }
+        let mut next = None;
+        for c in want.iter_mut().rev() {
+            match c {
+                Some(v) => next = Some(*v),
+                None => *c = next,
+            }
+        }
+        // In order, backwards, and in a scrambled order, each with one cursor.
+        let orders: [Vec<usize>; 3] = [
+            (0..n).collect(),
+            (0..n).rev().collect(),
+            (0..n).map(|i| (i * 37) % n).collect(),
+        ];
+        for order in orders {
+            let mut cursor = Cursor::default();
+            for i in order {
+                assert_eq!(
+                    m.borrowed_course_deg(i, &mut cursor),
+                    want[i],
+                    "segment {i}"
+                );
+            }
+        }
+        // The first segments borrow a later course; the ones in the middle
+        // stop the course of the segment before the stop.
+        assert_eq!(want[0], raw[5]);
+        assert_eq!(want[27], raw[18]);
+        assert_eq!(want[58], raw[53]);
+    }
+
     #[test]
     fn course_is_clockwise_from_north() {
         let o = [0.0; 3];
