@@ -289,6 +289,24 @@ struct Columns {
     lon: usize,
     heading: Vec<usize>,
     height: Option<usize>,
+    /// The largest of the indices above: later fields are never read.
+    last: usize,
+}
+
+impl Columns {
+    /// With `last` set from the other indices.
+    fn with_last(mut self) -> Columns {
+        self.last = self
+            .time
+            .iter()
+            .chain(&self.heading)
+            .chain(self.height.iter())
+            .chain([&self.lat, &self.lon])
+            .copied()
+            .max()
+            .unwrap_or(0);
+        self
+    }
 }
 
 /// Parse a track held in memory (the path is only used in messages).
@@ -405,6 +423,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
                 .flatten()
                 .collect(),
             height: None,
+            last: 0,
         })
     };
     let wgms_api = || {
@@ -424,6 +443,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
                 .flatten()
                 .collect(),
             height: None,
+            last: 0,
         })
     };
     let mbari = || {
@@ -433,6 +453,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             lon: find("longitude")?,
             heading: Vec::new(),
             height: None,
+            last: 0,
         })
     };
     let generic = || {
@@ -442,6 +463,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             lon: find("lon")?,
             heading: find("heading").into_iter().collect(),
             height: find("height"),
+            last: 0,
         })
     };
     let try_one = |f: TrackFormat| -> Option<(TrackFormat, Columns)> {
@@ -500,6 +522,7 @@ fn mapped_columns(
             Some(h) => Some(find(h)?),
             None => None,
         },
+        last: 0,
     })
 }
 
@@ -563,7 +586,7 @@ impl CsvState {
         };
         Ok(CsvState {
             format_name,
-            cols,
+            cols: cols.with_last(),
             delim,
             header_line,
             ledger,
@@ -743,11 +766,7 @@ fn row<'a>(
     let owned: Vec<String>;
     let refs: Vec<&str>;
     let f: &[&str] = match utf8 {
-        Some(t) if !t.contains('"') => {
-            fields.clear();
-            fields.extend(t.split(st.delim).map(str::trim));
-            fields
-        }
+        Some(t) if split_plain(t, st.delim, st.cols.last, fields) => fields,
         _ => {
             owned = split_csv(&text, st.delim);
             refs = owned.iter().map(String::as_str).collect();
@@ -774,6 +793,44 @@ fn row<'a>(
                 reason,
             });
         }
+    }
+}
+
+/// Splits `line` at `delim` into trimmed borrowed fields, the first
+/// `last + 1` of them at most (the later ones are not read), and returns
+/// true; false, with `fields` unspecified, when a quote appears before the
+/// end of field `last` (then [`split_csv`] must unquote). The same fields
+/// as `split_csv` for such lines: a delimiter is ASCII, so byte positions
+/// are character boundaries, and fields after `last` cannot change the
+/// ones before. A byte loop: `str::split` with a `char` pattern costs a
+/// memchr and a memcmp per field, a third of a month's parsing.
+fn split_plain<'a>(line: &'a str, delim: char, last: usize, fields: &mut Vec<&'a str>) -> bool {
+    fields.clear();
+    // Delimiters are ',', '\t' or ';' (CsvState::new).
+    let d = delim as u8;
+    let bytes = line.as_bytes();
+    let mut start = 0;
+    for (i, &b) in bytes.iter().enumerate() {
+        if b == d {
+            fields.push(trim_field(line.get(start..i).unwrap_or("")));
+            if fields.len() > last {
+                return true;
+            }
+            start = i + 1;
+        } else if b == b'"' {
+            return false;
+        }
+    }
+    fields.push(trim_field(line.get(start..).unwrap_or("")));
+    true
+}
+
+/// `str::trim`, skipped when the field starts and ends with a visible ASCII
+/// character (every field of a real export), where it changes nothing.
+fn trim_field(f: &str) -> &str {
+    match (f.as_bytes().first(), f.as_bytes().last()) {
+        (Some(a), Some(b)) if a.is_ascii_graphic() && b.is_ascii_graphic() => f,
+        _ => f.trim(),
     }
 }
 
@@ -906,6 +963,43 @@ fn number(f: &str, what: &str) -> std::result::Result<f64, String> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn plain_split_gives_split_csvs_fields() {
+        let lines = [
+            "2016-03-14T18:00:01.000Z,2016-03-14T18:00:00.000Z,36.69999131,-122.38880359,0.5,1.7,1.46",
+            " a , b ,c,, d\t,e ",
+            "\u{a0}x\u{a0},y\u{2003},\u{3000}",
+            "a,b,c,\"quoted, later\",e",
+            "a,\"b\",c",
+            "1,2",
+            "",
+            ",,,,,,,,",
+            "x;y;z",
+            "é,ü , ñ",
+        ];
+        for line in lines {
+            for delim in [',', ';', '\t'] {
+                let want = split_csv(line, delim);
+                for last in 0..8 {
+                    let mut got = Vec::new();
+                    if split_plain(line, delim, last, &mut got) {
+                        let n = got.len();
+                        assert!(n <= last + 1, "{line:?}");
+                        assert_eq!(
+                            got[..],
+                            want[..n.min(want.len())],
+                            "{line:?} {delim:?} {last}"
+                        );
+                        assert!(n == last + 1 || n == want.len(), "{line:?} {last}");
+                    } else {
+                        // Only a line with a quote goes the slow way.
+                        assert!(line.contains('"'), "{line:?}");
+                    }
+                }
+            }
+        }
+    }
+
     use super::*;
 
     fn parse(s: &str) -> Result<Track> {
