@@ -513,7 +513,7 @@ fn run_aligned(
     // First pass: constant sigma from the preset at the nominal geometry.
     let n = table.pings.len();
     let mut sigma = vec![1.0; n];
-    let mut sol = solve::solve(&table, &sigma, &opts)?;
+    let (mut sol, mut warm) = solve::solve_warm(&table, &sigma, &opts, None)?;
     let mut params = Params::deep();
     let mut preset_used = String::new();
     let mut budget = model::budget(&params, 1000.0);
@@ -566,7 +566,9 @@ fn run_aligned(
                 None => b.sigma_m,
             };
         }
-        sol = solve::solve(&table, &sigma, &opts)?;
+        // Each refinement starts where the last solve ended: same pings,
+        // sigmas and sound speed barely changed (see `solve::solve_warm`).
+        (sol, warm) = solve::solve_warm(&table, &sigma, &opts, Some(&warm))?;
     }
     if sound.source == "modem" {
         warnings.push(format!(

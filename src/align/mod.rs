@@ -241,9 +241,16 @@ impl NearAngle {
             -1.0 / 3_628_800.0,
         ];
         let d2 = d * d;
-        let horner = |k: &[f64; 6]| k.iter().rev().fold(0.0, |acc, c| acc * d2 + c);
-        let sin_d = d * horner(&S);
-        let cos_d = horner(&C);
+        let (sin_d, cos_d) = if d.abs() <= 1e-3 {
+            // Within 6 km: the terms from d⁷ and d⁸ on are below 1e-20.
+            (
+                d * (S[0] + d2 * (S[1] + d2 * S[2])),
+                C[0] + d2 * (C[1] + d2 * (C[2] + d2 * C[3])),
+            )
+        } else {
+            let horner = |k: &[f64; 6]| k.iter().rev().fold(0.0, |acc, c| acc * d2 + c);
+            (d * horner(&S), horner(&C))
+        };
         (
             self.sin0 * cos_d + self.cos0 * sin_d,
             self.cos0 * cos_d - self.sin0 * sin_d,

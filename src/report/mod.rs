@@ -95,25 +95,51 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
     }
     atomic::check_not_input(out, &inputs)?;
     let dir = atomic::ReportDir::create(out, force)?;
-    dir.write("result.json", json::to_string(a).as_bytes())?;
-    dir.write("residuals.csv", csv_out::residuals_csv(a)?.as_bytes())?;
-    crate::plot::report_figures(a, dir.path())?;
-    dir.write("report.md", markdown::report_md(a).as_bytes())?;
-    dir.write(
-        "report.html",
-        markdown::report_html(a, dir.path())?.as_bytes(),
-    )?;
-    dir.write("track.geojson", geojson::geojson(a).as_bytes())?;
-    let cfg = toml::to_string(&a.config)
-        .map_err(|e| Error::Analysis(format!("cannot write config.toml: {e}")))?;
-    dir.write(
-        "config.toml",
-        format!(
-            "# rangefit {} configuration of this report; rerun with `rangefit analyse --config config.toml`\n{cfg}",
-            env!("CARGO_PKG_VERSION")
-        )
-        .as_bytes(),
-    )?;
+    // The two bulk files (a month: 13 MB of CSV, 90 MB of GeoJSON, most of
+    // it time stamps and coordinates to format and bytes to copy into the
+    // page cache) are written on a thread of their own while the figures
+    // and pages are made; neither reads the other's files. Errors are
+    // reported in the order the files were written in before (result.json,
+    // residuals.csv, figures, report.md, report.html, track.geojson,
+    // config.toml), so a failure names the same file as ever.
+    let (bulk, rest) = std::thread::scope(|s| {
+        let bulk = s.spawn(|| -> [Result<()>; 2] {
+            let csv =
+                csv_out::residuals_csv(a).and_then(|t| dir.write("residuals.csv", t.as_bytes()));
+            let geo = dir.write("track.geojson", geojson::geojson(a).as_bytes());
+            [csv, geo]
+        });
+        let rest = (|| -> [Result<()>; 5] {
+            let json = dir.write("result.json", json::to_string(a).as_bytes());
+            let figures = crate::plot::report_figures(a, dir.path());
+            let md = dir.write("report.md", markdown::report_md(a).as_bytes());
+            let html = markdown::report_html(a, dir.path())
+                .and_then(|h| dir.write("report.html", h.as_bytes()));
+            let cfg = toml::to_string(&a.config)
+                .map_err(|e| Error::Analysis(format!("cannot write config.toml: {e}")))
+                .and_then(|cfg| {
+                    dir.write(
+                        "config.toml",
+                        format!(
+                            "# rangefit {} configuration of this report; rerun with `rangefit analyse --config config.toml`\n{cfg}",
+                            env!("CARGO_PKG_VERSION")
+                        )
+                        .as_bytes(),
+                    )
+                });
+            [json, figures, md, html, cfg]
+        })();
+        let bulk = bulk.join().unwrap_or_else(|_| {
+            let gone = || Err(Error::Analysis("the report's file thread panicked".into()));
+            [gone(), gone()]
+        });
+        (bulk, rest)
+    });
+    let [csv, geo] = bulk;
+    let [json, figures, md, html, cfg] = rest;
+    for r in [json, csv, figures, md, html, geo, cfg] {
+        r?;
+    }
     dir.commit()
 }
 

@@ -341,6 +341,34 @@ fn enu_covariance(cov: &DMatrix<f64>, layout: &Layout, state: &State) -> [[f64; 
 /// Solves for the target from a ping table, given each ping's predicted
 /// sigma (metres, same order as `table.pings`).
 pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<Solution> {
+    solve_warm(table, sigma_m, opts, None).map(|(s, _)| s)
+}
+
+/// Where a solve ended: its target position and each ping's final Huber
+/// weight, to start a related solve from (the same table with refined
+/// sigmas or sound speed, as `analyse` does twice).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WarmStart {
+    /// Target position, ENU metres.
+    pub enu_m: [f64; 3],
+    /// Huber weight of each ping of the table (1 for pings not in the fit).
+    pub weights: Vec<f64>,
+}
+
+/// As [`solve`], starting from `warm` when given: its position replaces the
+/// closed-form start and its Huber weights the all-ones start of the
+/// reweighting loop, so a solve whose inputs barely changed converges in a
+/// fit or two instead of a dozen. The answer is the same to the solver's
+/// tolerance: the reweighting stops within 1e-6 m of its fixed point from
+/// any start, and the rejection passes then refit the used pings to
+/// convergence, so only a ping within ~1e-6 sigma of the rejection threshold
+/// could be sorted differently. Also returns where this solve ended.
+pub fn solve_warm(
+    table: &PingTable,
+    sigma_m: &[f64],
+    opts: &SolveOptions,
+    warm: Option<&WarmStart>,
+) -> Result<(Solution, WarmStart)> {
     if sigma_m.len() != table.pings.len() {
         return Err(Error::Analysis(format!(
             "internal: {} sigmas for {} pings",
@@ -415,12 +443,17 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
     geometry::check(&horiz, full.n_params(), typical_range)?;
 
     let fixed_up0 = fixed_height.map(|h| h.up0_m);
-    let p0 = init::closed_form(&obs, c0, fixed_up0).ok_or_else(|| {
-        Error::Analysis(
-            "the closed-form start is singular: the horizontal geometry cannot fix the target"
-                .into(),
-        )
-    })?;
+    let warm = warm
+        .filter(|w| w.weights.len() == table.pings.len() && w.enu_m.iter().all(|v| v.is_finite()));
+    let p0 = match warm {
+        Some(w) => w.enu_m,
+        None => init::closed_form(&obs, c0, fixed_up0).ok_or_else(|| {
+            Error::Analysis(
+                "the closed-form start is singular: the horizontal geometry cannot fix the target"
+                    .into(),
+            )
+        })?,
+    };
     let start = State {
         p_enu_m: p0,
         dup_de: 0.0,
@@ -432,7 +465,13 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
     // Robust position-only fit first; extra terms are added once we know the
     // geometry separates them.
     let n = obs.len();
-    let mut weights = vec![1.0; n];
+    let mut weights: Vec<f64> = match warm {
+        Some(w) => idx
+            .iter()
+            .map(|&i| w.weights.get(i).copied().unwrap_or(1.0))
+            .collect(),
+        None => vec![1.0; n],
+    };
     let mut x = base.pack(&start);
     let mut layout = base;
     let run_robust =
@@ -736,7 +775,7 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         }
     }
     let param_sigma = (0..p).map(|i| cov_params[(i, i)].max(0.0).sqrt()).collect();
-    Ok(Solution {
+    let solution = Solution {
         enu_m: state.p_enu_m,
         bias_m: layout.fit_bias.then_some(state.bias_m),
         sound_speed_mps: state.c_mps,
@@ -755,5 +794,14 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         pings,
         iterations,
         warnings,
-    })
+    };
+    let mut all_weights = vec![1.0; table.pings.len()];
+    for (k, &i) in idx.iter().enumerate() {
+        all_weights[i] = weights[k];
+    }
+    let end = WarmStart {
+        enu_m: solution.enu_m,
+        weights: all_weights,
+    };
+    Ok((solution, end))
 }
