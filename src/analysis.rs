@@ -265,8 +265,8 @@ pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Input
 }
 
 /// As [`read_and_align`], on a log already in memory, and a track too when
-/// `track_bytes` is given (else `cfg.track` is read, after the log parsed, so
-/// a bad log is reported first). `cfg.log` and `cfg.track` name the inputs in
+/// `track_bytes` is given (else `cfg.track` is read, while the log is
+/// parsed; a bad log is still reported first). `cfg.log` and `cfg.track` name the inputs in
 /// messages. The fuzz target and the property tests drive the pipeline
 /// through here without touching the disk.
 pub fn align_bytes(
@@ -321,7 +321,39 @@ pub fn read_bytes(
         modem_sound_speed_mps: cfg.modem_sound_speed_mps,
         ..Default::default()
     };
-    let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts)?;
+    let track_opts = cfg
+        .track_columns
+        .as_deref()
+        .map(ingest::track::ColumnMap::parse)
+        .transpose()
+        .map(|columns| ingest::track::TrackOptions {
+            columns,
+            time_scale: if cfg.track_gps_time {
+                ingest::timestamp::TimeScale::Gps
+            } else {
+                ingest::timestamp::TimeScale::Utc
+            },
+            ..Default::default()
+        });
+    // The track (a month: 250 MB) is read and parsed while the log is; the
+    // errors are still reported in the old order: the log's, then the
+    // track options', then the track's.
+    let (log, track) = std::thread::scope(|s| {
+        let track = track_opts.as_ref().ok().map(|opts| {
+            s.spawn(move || match track_bytes {
+                Some(b) => ingest::track::parse_track(b, track_path, opts),
+                None => ingest::track::read_track(track_path, opts),
+            })
+        });
+        let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts);
+        let track = track.map(|h| {
+            h.join().unwrap_or_else(|_| {
+                Err(Error::Analysis("the track reading thread panicked".into()))
+            })
+        });
+        (log, track)
+    });
+    let log = log?;
     if log.ranges.is_empty() {
         return Err(Error::input(
             &cfg.log,
@@ -332,24 +364,18 @@ pub fn read_bytes(
             ),
         ));
     }
-    let track_opts = ingest::track::TrackOptions {
-        columns: cfg
-            .track_columns
-            .as_deref()
-            .map(ingest::track::ColumnMap::parse)
-            .transpose()?,
-        time_scale: if cfg.track_gps_time {
-            ingest::timestamp::TimeScale::Gps
-        } else {
-            ingest::timestamp::TimeScale::Utc
-        },
-        ..Default::default()
-    };
-    let track = match track_bytes {
-        Some(b) => ingest::track::parse_track(b, track_path, &track_opts)?,
-        None => ingest::track::read_track(track_path, &track_opts)?,
+    track_opts?;
+    let track = match track {
+        Some(t) => t?,
+        None => unreachable_track()?,
     };
     Ok((Inputs::LogAndTrack { log, track }, None))
+}
+
+/// Never reached: the track is read whenever its options are valid, and
+/// invalid options returned before. An error rather than a panic all the same.
+fn unreachable_track() -> Result<Track> {
+    Err(Error::Analysis("internal: the track was not read".into()))
 }
 
 /// The align stage on inputs read by [`read_bytes`].

@@ -54,38 +54,49 @@ fn ellipse_ring(a: &Analysis) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// The GeoJSON text.
-///
-/// The track of a month at 1 Hz has millions of vertices, so its feature is
-/// serialised straight from the fixes rather than through a `serde_json`
-/// value tree (which costs ~100 bytes of heap per number); the output is the
-/// same bytes `serde_json` writes for the whole collection (keys sorted).
+/// The GeoJSON text (see [`write`]).
 pub fn geojson(a: &Analysis) -> String {
-    let n_track = match &a.inputs {
-        Inputs::LogAndTrack { track, .. } => track.fixes.len(),
-        Inputs::PingTable { .. } => a.table.pings.len(),
-    };
-    let mut out: Vec<u8> = Vec::with_capacity(40 * n_track + 300 * a.table.pings.len() + 4096);
+    let mut out = Vec::new();
+    // Writing into a Vec cannot fail, and serde_json writes UTF-8 only.
+    let _ = write(a, &mut out);
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// Writes the GeoJSON text to `w`.
+///
+/// The track of a month at 1 Hz has millions of vertices (90 MB of text),
+/// so its feature is serialised straight from the fixes, in pieces of a few
+/// megabytes handed to `w` as they are made, rather than through a
+/// `serde_json` value tree (~100 bytes of heap per number) or one string of
+/// the whole file; the output is the same bytes `serde_json` writes for the
+/// whole collection (keys sorted).
+pub fn write(a: &Analysis, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    const PIECE: usize = 1 << 22;
+    let mut out: Vec<u8> = Vec::with_capacity(PIECE + 4096);
     out.extend_from_slice(br#"{"features":[{"geometry":{"coordinates":["#);
     let mut first = true;
-    let mut push = |out: &mut Vec<u8>, lon: f64, lat: f64| {
+    let mut push = |out: &mut Vec<u8>, lon: f64, lat: f64| -> std::io::Result<()> {
         if !first {
             out.push(b',');
         }
         first = false;
-        // Writing into a Vec cannot fail.
-        let _ = serde_json::to_writer(&mut *out, &[lon, lat]);
+        serde_json::to_writer(&mut *out, &[lon, lat])?;
+        if out.len() >= PIECE {
+            w.write_all(out)?;
+            out.clear();
+        }
+        Ok(())
     };
     match &a.inputs {
         Inputs::LogAndTrack { track, .. } => {
             for f in &track.fixes {
-                push(&mut out, f.lon_deg, f.lat_deg);
+                push(&mut out, f.lon_deg, f.lat_deg)?;
             }
         }
         Inputs::PingTable { .. } => {
             for p in &a.table.pings {
                 let g = a.table.frame.to_geodetic(&p.tx_enu_m);
-                push(&mut out, g.lon_deg, g.lat_deg);
+                push(&mut out, g.lon_deg, g.lat_deg)?;
             }
         }
     }
@@ -113,7 +124,11 @@ pub fn geojson(a: &Analysis) -> String {
             kind: "Feature",
         };
         out.push(b',');
-        let _ = serde_json::to_writer(&mut out, &feature);
+        serde_json::to_writer(&mut out, &feature)?;
+        if out.len() >= PIECE {
+            w.write_all(&out)?;
+            out.clear();
+        }
     }
     let features: [Value; 2] = [
         json!({
@@ -134,9 +149,8 @@ pub fn geojson(a: &Analysis) -> String {
     ];
     for f in &features {
         out.push(b',');
-        let _ = serde_json::to_writer(&mut out, f);
+        serde_json::to_writer(&mut out, f)?;
     }
     out.extend_from_slice(br#"],"type":"FeatureCollection"}"#);
-    // serde_json writes UTF-8 only.
-    String::from_utf8(out).unwrap_or_default()
+    w.write_all(&out)
 }

@@ -97,17 +97,20 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
     let dir = atomic::ReportDir::create(out, force)?;
     // The two bulk files (a month: 13 MB of CSV, 90 MB of GeoJSON, most of
     // it time stamps and coordinates to format and bytes to copy into the
-    // page cache) are written on a thread of their own while the figures
-    // and pages are made; neither reads the other's files. Errors are
-    // reported in the order the files were written in before (result.json,
+    // page cache) are written on threads of their own while the figures
+    // and pages are made; none reads another's files. Errors are reported
+    // in the order the files were written in before (result.json,
     // residuals.csv, figures, report.md, report.html, track.geojson,
     // config.toml), so a failure names the same file as ever.
     let (bulk, rest) = std::thread::scope(|s| {
-        let bulk = s.spawn(|| -> [Result<()>; 2] {
-            let csv =
-                csv_out::residuals_csv(a).and_then(|t| dir.write("residuals.csv", t.as_bytes()));
-            let geo = dir.write("track.geojson", geojson::geojson(a).as_bytes());
-            [csv, geo]
+        let csv = s.spawn(|| {
+            csv_out::residuals_csv(a).and_then(|t| dir.write("residuals.csv", t.as_bytes()))
+        });
+        let geo = s.spawn(|| {
+            let path = dir.file("track.geojson");
+            std::fs::File::create(&path)
+                .and_then(|mut f| geojson::write(a, &mut f))
+                .map_err(|e| Error::io(&path, e))
         });
         let rest = (|| -> [Result<()>; 5] {
             let json = dir.write("result.json", json::to_string(a).as_bytes());
@@ -129,10 +132,11 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
                 });
             [json, figures, md, html, cfg]
         })();
-        let bulk = bulk.join().unwrap_or_else(|_| {
-            let gone = || Err(Error::Analysis("the report's file thread panicked".into()));
-            [gone(), gone()]
-        });
+        let gone = || Err(Error::Analysis("a report file thread panicked".into()));
+        let bulk = [
+            csv.join().unwrap_or_else(|_| gone()),
+            geo.join().unwrap_or_else(|_| gone()),
+        ];
         (bulk, rest)
     });
     let [csv, geo] = bulk;
