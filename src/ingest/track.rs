@@ -239,23 +239,16 @@ const BLOCK_BYTES: usize = 16 << 20;
 const BOM_LEN: usize = 3;
 
 /// Appends up to `want` bytes from `file` to `buf`; true at end of file.
+/// Reads into the vector's spare room (no zero-filling of a block that a
+/// small file would mostly leave unused: a 16 MB memset and its page faults
+/// were a fifth of a short survey's run time).
 fn fill(file: &mut std::fs::File, buf: &mut Vec<u8>, want: usize, path: &Path) -> Result<bool> {
     use std::io::Read;
-    let start = buf.len();
-    buf.resize(start + want, 0);
-    let mut got = 0;
-    while got < want {
-        match file.read(buf.get_mut(start + got..).unwrap_or(&mut [])) {
-            Ok(0) => {
-                buf.truncate(start + got);
-                return Ok(true);
-            }
-            Ok(k) => got += k,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(Error::io(path, e)),
-        }
-    }
-    Ok(false)
+    let got = file
+        .take(want as u64)
+        .read_to_end(buf)
+        .map_err(|e| Error::io(path, e))?;
+    Ok(got < want)
 }
 
 /// The first line of `block` (without its line end, trailing `\r` removed)
