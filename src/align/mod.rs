@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 pub mod jumps;
 pub mod track;
 
-use track::{Cursor, Place, TrackModel};
+use track::{Place, TrackModel};
 
 /// One aligned ping: what the solver needs, and nothing it must re-derive.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -174,18 +174,49 @@ pub fn mean_track_origin(track: &Track) -> Result<Geodetic> {
     let lat0 = NearAngle::new(first.lat_deg.to_radians());
     let lon0 = NearAngle::new(first.lon_deg.to_radians());
     let (a, e2) = (crate::geodesy::WGS84_A_M, crate::geodesy::WGS84_E2);
+    // Sums of ECEF x, y, z and height over a run of fixes.
+    let sums = |fixes: &[crate::ingest::Fix]| -> [f64; 4] {
+        let mut sum = [0.0; 4];
+        for f in fixes {
+            let h = f.height_m.unwrap_or(fill_m);
+            let (sl, cl) = lat0.sin_cos(f.lat_deg.to_radians());
+            let (so, co) = lon0.sin_cos(f.lon_deg.to_radians());
+            // Geodetic::to_ecef, with these sines and cosines.
+            let n = a / (1.0 - e2 * sl * sl).sqrt();
+            sum[0] += (n + h) * cl * co;
+            sum[1] += (n + h) * cl * so;
+            sum[2] += (n * (1.0 - e2) + h) * sl;
+            sum[3] += h;
+        }
+        sum
+    };
+    // Chunks of a fixed size, summed on all cores and added in order: the
+    // same bits on any number of cores.
+    const CHUNK: usize = 1 << 19;
+    let chunks: Vec<&[crate::ingest::Fix]> = track.fixes.chunks(CHUNK).collect();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let partial: Vec<[f64; 4]> = if chunks.len() < 2 || threads < 2 {
+        chunks.iter().map(|c| sums(c)).collect()
+    } else {
+        let per = chunks.len().div_ceil(threads);
+        std::thread::scope(|s| {
+            let handles: Vec<_> = chunks
+                .chunks(per)
+                .map(|group| s.spawn(|| group.iter().map(|c| sums(c)).collect::<Vec<_>>()))
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_default())
+                .collect()
+        })
+    };
     let mut sum = [0.0; 3];
     let mut sum_h_m = 0.0;
-    for f in &track.fixes {
-        let h = f.height_m.unwrap_or(fill_m);
-        let (sl, cl) = lat0.sin_cos(f.lat_deg.to_radians());
-        let (so, co) = lon0.sin_cos(f.lon_deg.to_radians());
-        // Geodetic::to_ecef, with these sines and cosines.
-        let n = a / (1.0 - e2 * sl * sl).sqrt();
-        sum[0] += (n + h) * cl * co;
-        sum[1] += (n + h) * cl * so;
-        sum[2] += (n * (1.0 - e2) + h) * sl;
-        sum_h_m += h;
+    for p in &partial {
+        for k in 0..3 {
+            sum[k] += p[k];
+        }
+        sum_h_m += p[3];
     }
     let n = track.fixes.len() as f64;
     let mean = Geodetic::from_ecef(&[sum[0] / n, sum[1] / n, sum[2] / n]);
@@ -521,56 +552,82 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         ));
     }
 
-    let (mut c0, mut c1) = (Cursor::default(), Cursor::default());
-    let mut outside = 0;
-    let mut cog_used = 0;
-    for p in pings.iter_mut() {
-        let mut reasons = Vec::new();
-        let mut placed_cog = false;
-        for (which, t_s, cursor) in [("t0", p.t0_s, &mut c0), ("t1", p.t1_s, &mut c1)] {
-            let place = model.locate(t_s, cursor);
-            if let Some(why) = place_reason(which, t_s, place) {
-                reasons.push(why);
-                continue;
-            }
-            let Some(antenna) = model.position_m(place) else {
-                continue;
-            };
-            let pos = if needs_heading {
-                let heading = model.heading_deg(place, cursor);
-                match heading {
-                    Some((h, is_cog)) => {
-                        placed_cog |= is_cog;
-                        Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, h))
-                    }
-                    None => {
-                        reasons.push(format!(
-                            "{which}: no heading, and the glider did not move enough for a course"
-                        ));
-                        None
-                    }
+    // Places the pings of a slice (in time order) on the track; returns how
+    // many could not be placed and how many used a course over ground.
+    let place_all = |chunk: &mut [Ping]| -> (usize, usize) {
+        let start_s = chunk.first().map_or(f64::NAN, |p| p.t0_s);
+        let (mut c0, mut c1) = (model.cursor_at(start_s), model.cursor_at(start_s));
+        let mut outside = 0;
+        let mut cog_used = 0;
+        for p in chunk.iter_mut() {
+            let mut reasons = Vec::new();
+            let mut placed_cog = false;
+            for (which, t_s, cursor) in [("t0", p.t0_s, &mut c0), ("t1", p.t1_s, &mut c1)] {
+                let place = model.locate(t_s, cursor);
+                if let Some(why) = place_reason(which, t_s, place) {
+                    reasons.push(why);
+                    continue;
                 }
-            } else {
-                Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, 0.0))
-            };
-            if let Some(pos) = pos {
-                if which == "t0" {
-                    p.tx_enu_m = pos;
+                let Some(antenna) = model.position_m(place) else {
+                    continue;
+                };
+                let pos = if needs_heading {
+                    let heading = model.heading_deg(place, cursor);
+                    match heading {
+                        Some((h, is_cog)) => {
+                            placed_cog |= is_cog;
+                            Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, h))
+                        }
+                        None => {
+                            reasons.push(format!(
+                                "{which}: no heading, and the glider did not move enough for a course"
+                            ));
+                            None
+                        }
+                    }
                 } else {
-                    p.rx_enu_m = pos;
+                    Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, 0.0))
+                };
+                if let Some(pos) = pos {
+                    if which == "t0" {
+                        p.tx_enu_m = pos;
+                    } else {
+                        p.rx_enu_m = pos;
+                    }
                 }
             }
+            cog_used += usize::from(placed_cog);
+            if !reasons.is_empty() {
+                outside += 1;
+                let why = reasons.join("; ");
+                p.excluded = Some(match p.excluded.take() {
+                    Some(prev) => format!("{prev}; {why}"),
+                    None => why,
+                });
+            }
         }
-        cog_used += usize::from(placed_cog);
-        if !reasons.is_empty() {
-            outside += 1;
-            let why = reasons.join("; ");
-            p.excluded = Some(match p.excluded.take() {
-                Some(prev) => format!("{prev}; {why}"),
-                None => why,
-            });
-        }
-    }
+        (outside, cog_used)
+    };
+    // A month of pings is placed on all cores, in contiguous time-ordered
+    // chunks (each with its own cursors, started by a binary search): the
+    // same positions as one pass, since a ping's placement does not depend
+    // on the others'.
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (outside, cog_used) = if pings.len() < 8192 || threads < 2 {
+        place_all(&mut pings)
+    } else {
+        let per = pings.len().div_ceil(threads);
+        std::thread::scope(|s| {
+            let handles: Vec<_> = pings
+                .chunks_mut(per)
+                .map(|c| s.spawn(|| place_all(c)))
+                .collect();
+            handles.into_iter().fold((0, 0), |(o, c), h| {
+                let (a, b) = h.join().unwrap_or((0, 0));
+                (o + a, c + b)
+            })
+        })
+    };
     if outside > 0 && outside == pings.len() {
         let (t_first, t_last) = (
             pings.first().map_or(f64::NAN, |p| p.t0_s),

@@ -288,6 +288,16 @@ impl<'a> TrackModel<'a> {
         })
     }
 
+    /// A cursor at the segment holding `t_s` (binary search), for a stream
+    /// of queries that starts far from the track's beginning.
+    pub fn cursor_at(&self, t_s: f64) -> Cursor {
+        let k = self.track.fixes.partition_point(|f| f.t_s <= t_s);
+        Cursor {
+            segment: k.saturating_sub(1),
+            ..Cursor::default()
+        }
+    }
+
     /// Where `t_s` falls. `cursor` is kept between calls: it walks forward
     /// or back from where the last query left it, so queries in (nearly)
     /// time order cost O(1) each, any order stays correct.
