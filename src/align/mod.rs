@@ -251,7 +251,7 @@ impl NearAngle {
     /// ```
     pub fn sin_cos(&self, x_rad: f64) -> (f64, f64) {
         let d = x_rad - self.x0_rad;
-        if !(d.abs() <= 0.05) {
+        if d.is_nan() || d.abs() > 0.05 {
             return x_rad.sin_cos();
         }
         // Horner in d² with the factorials' reciprocals (multiplications only).

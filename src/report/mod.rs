@@ -112,7 +112,7 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
                 .and_then(|mut f| geojson::write(a, &mut f))
                 .map_err(|e| Error::io(&path, e))
         });
-        let rest = (|| -> [Result<()>; 5] {
+        let rest: [Result<()>; 5] = {
             let json = dir.write("result.json", json::to_string(a).as_bytes());
             let figures = crate::plot::report_figures(a, dir.path());
             let md = dir.write("report.md", markdown::report_md(a).as_bytes());
@@ -131,7 +131,7 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
                     )
                 });
             [json, figures, md, html, cfg]
-        })();
+        };
         let gone = || Err(Error::Analysis("a report file thread panicked".into()));
         let bulk = [
             csv.join().unwrap_or_else(|_| gone()),
@@ -169,10 +169,10 @@ mod tests {
             -0.0004,
             -0.0006,
             -1.0,
-            951_782_400.0,    // 2000-02-29
-            951_868_799.9996, // rounds to 2000-03-01
-            4_107_542_400.0,  // 2100-03-01 (2100 is not a leap year)
-            1_458_000_030.08, // 19:29:09.080-like
+            951_782_400.0,     // 2000-02-29
+            951_868_799.999_6, // rounds to 2000-03-01
+            4_107_542_400.0,   // 2100-03-01 (2100 is not a leap year)
+            1_458_000_030.08,  // 19:29:09.080-like
             253_402_300_799.999,
             253_402_300_800.0, // year 10000: chrono's own text
             -62_135_596_800.0, // year 1

@@ -847,7 +847,7 @@ mod tests {
                 let g = Geodetic::from_ecef(&x);
                 let fp = FootPoint::of(&x);
                 let (lat, lon) = (g.lat_deg.to_radians(), g.lon_deg.to_radians());
-                let tol = 1e-15 * (1.0 + (u as f64).abs() / 100.0);
+                let tol = 1e-15 * (1.0 + u.abs() / 100.0);
                 assert!((fp.sin_lat - lat.sin()).abs() < tol, "{lat0} {e} {n} {u}");
                 assert!((fp.cos_lat - lat.cos()).abs() < tol, "{lat0} {e} {n} {u}");
                 assert!((fp.sin_lon - lon.sin()).abs() < 1e-15);
