@@ -26,8 +26,12 @@ fn warm_refinement_is_the_cold_solve() {
         assert_eq!(first, solve(&table, &flat, &opts).unwrap());
         let cold = solve(&table, &varied, &opts).unwrap();
         let (warm, _) = solve_warm(&table, &varied, &opts, Some(&end)).unwrap();
-        assert!(cold.n_rejected > 0, "seed {seed}: the scenario has outliers");
-        let used = |s: &rangefit::solve::Solution| s.pings.iter().map(|p| p.used).collect::<Vec<_>>();
+        assert!(
+            cold.n_rejected > 0,
+            "seed {seed}: the scenario has outliers"
+        );
+        let used =
+            |s: &rangefit::solve::Solution| s.pings.iter().map(|p| p.used).collect::<Vec<_>>();
         assert_eq!(used(&cold), used(&warm), "seed {seed}");
         for k in 0..3 {
             assert!(
