@@ -54,7 +54,7 @@ fn ellipse_ring(a: &Analysis) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// The GeoJSON text (see [`write`]).
+/// The GeoJSON text (see [`write()`]).
 pub fn geojson(a: &Analysis) -> String {
     let mut out = Vec::new();
     // Writing into a Vec cannot fail, and serde_json writes UTF-8 only.
