@@ -287,8 +287,8 @@ pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Input
 }
 
 /// As [`read_and_align`], on a log already in memory, and a track too when
-/// `track_bytes` is given (else `cfg.track` is read, after the log parsed, so
-/// a bad log is reported first). `cfg.log` and `cfg.track` name the inputs in
+/// `track_bytes` is given (else `cfg.track` is read, while the log is
+/// parsed; a bad log is still reported first). `cfg.log` and `cfg.track` name the inputs in
 /// messages. The fuzz target and the property tests drive the pipeline
 /// through here without touching the disk.
 pub fn align_bytes(
@@ -350,7 +350,48 @@ pub fn read_bytes(
         date: cfg.date.as_deref().map(parse_date).transpose()?,
         modem_sound_speed_mps: cfg.modem_sound_speed_mps,
     };
-    let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts)?;
+    let track_opts = (|| -> Result<ingest::track::TrackOptions> {
+        Ok(ingest::track::TrackOptions {
+            format: cfg
+                .track_format
+                .as_deref()
+                .map(|f| {
+                    f.parse()
+                        .map_err(|e: String| Error::Usage(format!("--track-format: {e}")))
+                })
+                .transpose()?,
+            columns: cfg
+                .track_columns
+                .as_deref()
+                .map(ingest::track::ColumnMap::parse)
+                .transpose()?,
+            time_scale: if cfg.track_gps_time {
+                ingest::timestamp::TimeScale::Gps
+            } else {
+                ingest::timestamp::TimeScale::Utc
+            },
+            projected: cfg.track_crs.is_some(),
+        })
+    })();
+    // The track (a month: 250 MB) is read and parsed while the log is; the
+    // errors are still reported in the old order: the log's, then the
+    // track options', then the track's.
+    let (log, track) = std::thread::scope(|s| {
+        let track = track_opts.as_ref().ok().map(|opts| {
+            s.spawn(move || match track_bytes {
+                Some(b) => ingest::track::parse_track(b, track_path, opts),
+                None => ingest::track::read_track(track_path, opts),
+            })
+        });
+        let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts);
+        let track = track.map(|h| {
+            h.join().unwrap_or_else(|_| {
+                Err(Error::Analysis("the track reading thread panicked".into()))
+            })
+        });
+        (log, track)
+    });
+    let log = log?;
     if log.ranges.is_empty() {
         return Err(Error::input(
             &cfg.log,
@@ -361,30 +402,10 @@ pub fn read_bytes(
             ),
         ));
     }
-    let track_opts = ingest::track::TrackOptions {
-        format: cfg
-            .track_format
-            .as_deref()
-            .map(|f| {
-                f.parse()
-                    .map_err(|e: String| Error::Usage(format!("--track-format: {e}")))
-            })
-            .transpose()?,
-        columns: cfg
-            .track_columns
-            .as_deref()
-            .map(ingest::track::ColumnMap::parse)
-            .transpose()?,
-        time_scale: if cfg.track_gps_time {
-            ingest::timestamp::TimeScale::Gps
-        } else {
-            ingest::timestamp::TimeScale::Utc
-        },
-        projected: cfg.track_crs.is_some(),
-    };
-    let mut track = match track_bytes {
-        Some(b) => ingest::track::parse_track(b, track_path, &track_opts)?,
-        None => ingest::track::read_track(track_path, &track_opts)?,
+    track_opts?;
+    let mut track = match track {
+        Some(t) => t?,
+        None => unreachable_track()?,
     };
     if let Some(crs) = &cfg.track_crs {
         unproject_track(&mut track, crs)?;
@@ -414,6 +435,12 @@ fn unproject_track(_track: &mut Track, crs: &str) -> Result<()> {
     Err(Error::Usage(format!(
         "--track-crs {crs}: this rangefit was built without PROJ; rebuild with `cargo build --release --features proj` (needs PROJ 9.6, see README)"
     )))
+}
+
+/// Never reached: the track is read whenever its options are valid, and
+/// invalid options returned before. An error rather than a panic all the same.
+fn unreachable_track() -> Result<Track> {
+    Err(Error::Analysis("internal: the track was not read".into()))
 }
 
 /// The align stage on inputs read by [`read_bytes`].
@@ -720,7 +747,7 @@ pub fn run_aligned(
     // First pass: constant sigma from the preset at the nominal geometry.
     let n = table.pings.len();
     let mut sigma = vec![1.0; n];
-    let mut sol = solve::solve(&table, &sigma, &opts)?;
+    let (mut sol, mut warm) = solve::solve_warm(&table, &sigma, &opts, None)?;
     let mut params = Params::deep();
     let mut preset_used = String::new();
     let mut budget = model::budget(&params, 1000.0);
@@ -751,8 +778,13 @@ pub fn run_aligned(
             .filter(|p| p.used)
             .map(|p| p.predicted_m)
             .collect();
-        ranges.sort_by(f64::total_cmp);
-        median_range_m = ranges.get(ranges.len() / 2).copied().unwrap_or(depth);
+        // The middle element by selection (the one a sort would put there).
+        let mid = ranges.len() / 2;
+        median_range_m = if ranges.is_empty() {
+            depth
+        } else {
+            *ranges.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
         let (p, name) = choose_params(depth, median_range_m);
         params = p;
         preset_used = name;
@@ -765,7 +797,9 @@ pub fn run_aligned(
             use_logged_stats,
             &mut sigma,
         );
-        sol = solve::solve(&table, &sigma, &opts)?;
+        // Each refinement starts where the last solve ended: same pings,
+        // sigmas and sound speed barely changed (see `solve::solve_warm`).
+        (sol, warm) = solve::solve_warm(&table, &sigma, &opts, Some(&warm))?;
     }
     // Do the logged statistics predict the residuals? If clearly not, their
     // per-ping weights are wrong relative to each other: weight by range only.

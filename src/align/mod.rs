@@ -162,22 +162,132 @@ pub fn transducer_enu_m(
 /// back on the ellipsoid's normal (latitude and longitude of the mean
 /// point), at the mean antenna height (0 m when the track has none).
 /// Averaging in ECEF has no trouble at ±180° longitude.
+///
+/// A month at 1 Hz is 2.6 M fixes, so each fix's ECEF position is computed
+/// with [`NearAngle`] (sines and cosines by angle addition from the first
+/// fix, no library call): the same positions to a few units in the last
+/// place, so the same origin to well under a nanometre.
 pub fn mean_track_origin(track: &Track) -> Result<Geodetic> {
-    if track.fixes.is_empty() {
+    let Some(first) = track.fixes.first() else {
         return Err(Error::input(&track.path, 0, "the track has no fixes"));
-    }
-    let (heights_m, _) = track::fill_heights(track);
-    let mut sum = [0.0; 3];
-    for (f, h) in track.fixes.iter().zip(&heights_m) {
-        let x = Geodetic::new(f.lat_deg, f.lon_deg, *h).to_ecef();
-        for k in 0..3 {
-            sum[k] += x[k];
+    };
+    let (fill_m, _) = track::height_fill(track);
+    let lat0 = NearAngle::new(first.lat_deg.to_radians());
+    let lon0 = NearAngle::new(first.lon_deg.to_radians());
+    let (a, e2) = (crate::geodesy::WGS84_A_M, crate::geodesy::WGS84_E2);
+    // Sums of ECEF x, y, z and height over a run of fixes.
+    let sums = |fixes: &[crate::ingest::Fix]| -> [f64; 4] {
+        let mut sum = [0.0; 4];
+        for f in fixes {
+            let h = f.height_m.unwrap_or(fill_m);
+            let (sl, cl) = lat0.sin_cos(f.lat_deg.to_radians());
+            let (so, co) = lon0.sin_cos(f.lon_deg.to_radians());
+            // Geodetic::to_ecef, with these sines and cosines.
+            let n = a / (1.0 - e2 * sl * sl).sqrt();
+            sum[0] += (n + h) * cl * co;
+            sum[1] += (n + h) * cl * so;
+            sum[2] += (n * (1.0 - e2) + h) * sl;
+            sum[3] += h;
         }
+        sum
+    };
+    // Chunks of a fixed size, summed on all cores and added in order: the
+    // same bits on any number of cores.
+    const CHUNK: usize = 1 << 19;
+    let chunks: Vec<&[crate::ingest::Fix]> = track.fixes.chunks(CHUNK).collect();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let partial: Vec<[f64; 4]> = if chunks.len() < 2 || threads < 2 {
+        chunks.iter().map(|c| sums(c)).collect()
+    } else {
+        let per = chunks.len().div_ceil(threads);
+        std::thread::scope(|s| {
+            let handles: Vec<_> = chunks
+                .chunks(per)
+                .map(|group| s.spawn(|| group.iter().map(|c| sums(c)).collect::<Vec<_>>()))
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_default())
+                .collect()
+        })
+    };
+    let mut sum = [0.0; 3];
+    let mut sum_h_m = 0.0;
+    for p in &partial {
+        for k in 0..3 {
+            sum[k] += p[k];
+        }
+        sum_h_m += p[3];
     }
     let n = track.fixes.len() as f64;
     let mean = Geodetic::from_ecef(&[sum[0] / n, sum[1] / n, sum[2] / n]);
-    let h_mean = heights_m.iter().sum::<f64>() / n;
-    Ok(Geodetic::new(mean.lat_deg, mean.lon_deg, h_mean))
+    Ok(Geodetic::new(mean.lat_deg, mean.lon_deg, sum_h_m / n))
+}
+
+/// Sines and cosines of angles near a reference angle, by angle addition:
+/// `sin(x0 + d) = sin x0 cos d + cos x0 sin d` with the Taylor series of
+/// `sin d` and `cos d` to d¹¹ (truncation below 1e-26 for |d| ≤ 0.05 rad,
+/// 300 km on the Earth); farther angles go to the library. About five
+/// times cheaper than `sin_cos`, and within a few ulps of it.
+#[derive(Debug, Clone, Copy)]
+pub struct NearAngle {
+    x0_rad: f64,
+    sin0: f64,
+    cos0: f64,
+}
+
+impl NearAngle {
+    /// Angles near `x0_rad`.
+    pub fn new(x0_rad: f64) -> Self {
+        let (sin0, cos0) = x0_rad.sin_cos();
+        NearAngle { x0_rad, sin0, cos0 }
+    }
+
+    /// `(sin x, cos x)`.
+    ///
+    /// ```
+    /// let near = rangefit::align::NearAngle::new(0.64);
+    /// let (s, c) = near.sin_cos(0.66);
+    /// assert!((s - 0.66f64.sin()).abs() < 1e-15 && (c - 0.66f64.cos()).abs() < 1e-15);
+    /// ```
+    pub fn sin_cos(&self, x_rad: f64) -> (f64, f64) {
+        let d = x_rad - self.x0_rad;
+        if d.is_nan() || d.abs() > 0.05 {
+            return x_rad.sin_cos();
+        }
+        // Horner in d² with the factorials' reciprocals (multiplications only).
+        const S: [f64; 6] = [
+            1.0,
+            -1.0 / 6.0,
+            1.0 / 120.0,
+            -1.0 / 5040.0,
+            1.0 / 362_880.0,
+            -1.0 / 39_916_800.0,
+        ];
+        const C: [f64; 6] = [
+            1.0,
+            -1.0 / 2.0,
+            1.0 / 24.0,
+            -1.0 / 720.0,
+            1.0 / 40_320.0,
+            -1.0 / 3_628_800.0,
+        ];
+        let d2 = d * d;
+        let (sin_d, cos_d) = if d.abs() <= 1e-3 {
+            // Within 6 km: the terms from d⁷ and d⁸ on are below 1e-20.
+            (
+                d * (S[0] + d2 * (S[1] + d2 * S[2])),
+                C[0] + d2 * (C[1] + d2 * (C[2] + d2 * C[3])),
+            )
+        } else {
+            let horner = |k: &[f64; 6]| k.iter().rev().fold(0.0, |acc, c| acc * d2 + c);
+            (d * horner(&S), horner(&C))
+        };
+        (
+            self.sin0 * cos_d + self.cos0 * sin_d,
+            self.cos0 * cos_d - self.sin0 * sin_d,
+        )
+    }
 }
 
 /// Antenna positions of every fix in `frame` (metres), for plotting the
@@ -443,56 +553,82 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         ));
     }
 
-    let (mut c0, mut c1) = (0usize, 0usize);
-    let mut outside = 0;
-    let mut cog_used = 0;
-    for p in pings.iter_mut() {
-        let mut reasons = Vec::new();
-        let mut placed_cog = false;
-        for (which, t_s, cursor) in [("t0", p.t0_s, &mut c0), ("t1", p.t1_s, &mut c1)] {
-            let place = model.locate(t_s, cursor);
-            if let Some(why) = place_reason(which, t_s, place) {
-                reasons.push(why);
-                continue;
-            }
-            let (Some(antenna), heading) = (model.position_m(place), model.heading_deg(place))
-            else {
-                continue;
-            };
-            let pos = if needs_heading {
-                match heading {
-                    Some((h, is_cog)) => {
-                        placed_cog |= is_cog;
-                        Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, h))
-                    }
-                    None => {
-                        reasons.push(format!(
-                            "{which}: no heading, and the glider did not move enough for a course"
-                        ));
-                        None
-                    }
+    // Places the pings of a slice (in time order) on the track; returns how
+    // many could not be placed and how many used a course over ground.
+    let place_all = |chunk: &mut [Ping]| -> (usize, usize) {
+        let start_s = chunk.first().map_or(f64::NAN, |p| p.t0_s);
+        let (mut c0, mut c1) = (model.cursor_at(start_s), model.cursor_at(start_s));
+        let mut outside = 0;
+        let mut cog_used = 0;
+        for p in chunk.iter_mut() {
+            let mut reasons = Vec::new();
+            let mut placed_cog = false;
+            for (which, t_s, cursor) in [("t0", p.t0_s, &mut c0), ("t1", p.t1_s, &mut c1)] {
+                let place = model.locate(t_s, cursor);
+                if let Some(why) = place_reason(which, t_s, place) {
+                    reasons.push(why);
+                    continue;
                 }
-            } else {
-                Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, 0.0))
-            };
-            if let Some(pos) = pos {
-                if which == "t0" {
-                    p.tx_enu_m = pos;
+                let Some(antenna) = model.position_m(place) else {
+                    continue;
+                };
+                let pos = if needs_heading {
+                    let heading = model.heading_deg(place, cursor);
+                    match heading {
+                        Some((h, is_cog)) => {
+                            placed_cog |= is_cog;
+                            Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, h))
+                        }
+                        None => {
+                            reasons.push(format!(
+                                "{which}: no heading, and the glider did not move enough for a course"
+                            ));
+                            None
+                        }
+                    }
                 } else {
-                    p.rx_enu_m = pos;
+                    Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, 0.0))
+                };
+                if let Some(pos) = pos {
+                    if which == "t0" {
+                        p.tx_enu_m = pos;
+                    } else {
+                        p.rx_enu_m = pos;
+                    }
                 }
             }
+            cog_used += usize::from(placed_cog);
+            if !reasons.is_empty() {
+                outside += 1;
+                let why = reasons.join("; ");
+                p.excluded = Some(match p.excluded.take() {
+                    Some(prev) => format!("{prev}; {why}"),
+                    None => why,
+                });
+            }
         }
-        cog_used += usize::from(placed_cog);
-        if !reasons.is_empty() {
-            outside += 1;
-            let why = reasons.join("; ");
-            p.excluded = Some(match p.excluded.take() {
-                Some(prev) => format!("{prev}; {why}"),
-                None => why,
-            });
-        }
-    }
+        (outside, cog_used)
+    };
+    // A month of pings is placed on all cores, in contiguous time-ordered
+    // chunks (each with its own cursors, started by a binary search): the
+    // same positions as one pass, since a ping's placement does not depend
+    // on the others'.
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (outside, cog_used) = if pings.len() < 8192 || threads < 2 {
+        place_all(&mut pings)
+    } else {
+        let per = pings.len().div_ceil(threads);
+        std::thread::scope(|s| {
+            let handles: Vec<_> = pings
+                .chunks_mut(per)
+                .map(|c| s.spawn(|| place_all(c)))
+                .collect();
+            handles.into_iter().fold((0, 0), |(o, c), h| {
+                let (a, b) = h.join().unwrap_or((0, 0));
+                (o + a, c + b)
+            })
+        })
+    };
     if outside > 0 && outside == pings.len() {
         let (t_first, t_last) = (
             pings.first().map_or(f64::NAN, |p| p.t0_s),
@@ -533,4 +669,27 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         pings_outside_track: outside,
         warnings,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn near_angle_is_the_library_sin_cos_to_an_ulp_or_two() {
+        for &x0 in &[0.0, 0.64, -1.2, 1.5, 3.1, -2.9] {
+            let near = NearAngle::new(x0);
+            for k in -500..=500 {
+                let x = x0 + k as f64 * 1e-4;
+                let (s, c) = near.sin_cos(x);
+                let (ws, wc) = x.sin_cos();
+                assert!(
+                    (s - ws).abs() <= 4e-16 && (c - wc).abs() <= 4e-16,
+                    "{x0} {x}"
+                );
+            }
+            // Far from the reference: the library itself.
+            assert_eq!(near.sin_cos(x0 + 0.3), (x0 + 0.3).sin_cos());
+        }
+    }
 }

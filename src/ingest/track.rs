@@ -245,23 +245,16 @@ const BLOCK_BYTES: usize = 16 << 20;
 const BOM_LEN: usize = 3;
 
 /// Appends up to `want` bytes from `file` to `buf`; true at end of file.
+/// Reads into the vector's spare room (no zero-filling of a block that a
+/// small file would mostly leave unused: a 16 MB memset and its page faults
+/// were a fifth of a short survey's run time).
 fn fill(file: &mut std::fs::File, buf: &mut Vec<u8>, want: usize, path: &Path) -> Result<bool> {
     use std::io::Read;
-    let start = buf.len();
-    buf.resize(start + want, 0);
-    let mut got = 0;
-    while got < want {
-        match file.read(buf.get_mut(start + got..).unwrap_or(&mut [])) {
-            Ok(0) => {
-                buf.truncate(start + got);
-                return Ok(true);
-            }
-            Ok(k) => got += k,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(Error::io(path, e)),
-        }
-    }
-    Ok(false)
+    let got = file
+        .take(want as u64)
+        .read_to_end(buf)
+        .map_err(|e| Error::io(path, e))?;
+    Ok(got < want)
 }
 
 /// The first line of `block` (without its line end, trailing `\r` removed)
@@ -297,6 +290,24 @@ struct Columns {
     height: Option<usize>,
     /// Positions are projected metres, not degrees (see [`TrackOptions::projected`]).
     projected: bool,
+    /// The largest of the indices above: later fields are never read.
+    last: usize,
+}
+
+impl Columns {
+    /// With `last` set from the other indices.
+    fn with_last(mut self) -> Columns {
+        self.last = self
+            .time
+            .iter()
+            .chain(&self.heading)
+            .chain(self.height.iter())
+            .chain([&self.lat, &self.lon])
+            .copied()
+            .max()
+            .unwrap_or(0);
+        self
+    }
 }
 
 /// Parse a track held in memory (the path is only used in messages).
@@ -414,6 +425,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
                 .collect(),
             height: None,
             projected: false,
+            last: 0,
         })
     };
     let wgms_api = || {
@@ -434,6 +446,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
                 .collect(),
             height: None,
             projected: false,
+            last: 0,
         })
     };
     let mbari = || {
@@ -444,6 +457,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             heading: Vec::new(),
             height: None,
             projected: false,
+            last: 0,
         })
     };
     let generic = || {
@@ -454,6 +468,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             heading: find("heading").into_iter().collect(),
             height: find("height"),
             projected: false,
+            last: 0,
         })
     };
     let try_one = |f: TrackFormat| -> Option<(TrackFormat, Columns)> {
@@ -513,6 +528,7 @@ fn mapped_columns(
             None => None,
         },
         projected: false,
+        last: 0,
     })
 }
 
@@ -578,7 +594,7 @@ impl CsvState {
         cols.projected = opts.projected;
         Ok(CsvState {
             format_name,
-            cols,
+            cols: cols.with_last(),
             delim,
             header_line,
             ledger,
@@ -758,11 +774,7 @@ fn row<'a>(
     let owned: Vec<String>;
     let refs: Vec<&str>;
     let f: &[&str] = match utf8 {
-        Some(t) if !t.contains('"') => {
-            fields.clear();
-            fields.extend(t.split(st.delim).map(str::trim));
-            fields
-        }
+        Some(t) if split_plain(t, st.delim, st.cols.last, fields) => fields,
         _ => {
             owned = split_csv(&text, st.delim);
             refs = owned.iter().map(String::as_str).collect();
@@ -789,6 +801,44 @@ fn row<'a>(
                 reason,
             });
         }
+    }
+}
+
+/// Splits `line` at `delim` into trimmed borrowed fields, the first
+/// `last + 1` of them at most (the later ones are not read), and returns
+/// true; false, with `fields` unspecified, when a quote appears before the
+/// end of field `last` (then [`split_csv`] must unquote). The same fields
+/// as `split_csv` for such lines: a delimiter is ASCII, so byte positions
+/// are character boundaries, and fields after `last` cannot change the
+/// ones before. A byte loop: `str::split` with a `char` pattern costs a
+/// memchr and a memcmp per field, a third of a month's parsing.
+fn split_plain<'a>(line: &'a str, delim: char, last: usize, fields: &mut Vec<&'a str>) -> bool {
+    fields.clear();
+    // Delimiters are ',', '\t' or ';' (CsvState::new).
+    let d = delim as u8;
+    let bytes = line.as_bytes();
+    let mut start = 0;
+    for (i, &b) in bytes.iter().enumerate() {
+        if b == d {
+            fields.push(trim_field(line.get(start..i).unwrap_or("")));
+            if fields.len() > last {
+                return true;
+            }
+            start = i + 1;
+        } else if b == b'"' {
+            return false;
+        }
+    }
+    fields.push(trim_field(line.get(start..).unwrap_or("")));
+    true
+}
+
+/// `str::trim`, skipped when the field starts and ends with a visible ASCII
+/// character (every field of a real export), where it changes nothing.
+fn trim_field(f: &str) -> &str {
+    match (f.as_bytes().first(), f.as_bytes().last()) {
+        (Some(a), Some(b)) if a.is_ascii_graphic() && b.is_ascii_graphic() => f,
+        _ => f.trim(),
     }
 }
 
@@ -921,6 +971,43 @@ fn number(f: &str, what: &str) -> std::result::Result<f64, String> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn plain_split_gives_split_csvs_fields() {
+        let lines = [
+            "2016-03-14T18:00:01.000Z,2016-03-14T18:00:00.000Z,36.69999131,-122.38880359,0.5,1.7,1.46",
+            " a , b ,c,, d\t,e ",
+            "\u{a0}x\u{a0},y\u{2003},\u{3000}",
+            "a,b,c,\"quoted, later\",e",
+            "a,\"b\",c",
+            "1,2",
+            "",
+            ",,,,,,,,",
+            "x;y;z",
+            "é,ü , ñ",
+        ];
+        for line in lines {
+            for delim in [',', ';', '\t'] {
+                let want = split_csv(line, delim);
+                for last in 0..8 {
+                    let mut got = Vec::new();
+                    if split_plain(line, delim, last, &mut got) {
+                        let n = got.len();
+                        assert!(n <= last + 1, "{line:?}");
+                        assert_eq!(
+                            got[..],
+                            want[..n.min(want.len())],
+                            "{line:?} {delim:?} {last}"
+                        );
+                        assert!(n == last + 1 || n == want.len(), "{line:?} {last}");
+                    } else {
+                        // Only a line with a quote goes the slow way.
+                        assert!(line.contains('"'), "{line:?}");
+                    }
+                }
+            }
+        }
+    }
+
     use super::*;
 
     fn parse(s: &str) -> Result<Track> {

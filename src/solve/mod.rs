@@ -167,10 +167,30 @@ struct Problem<'a> {
 }
 
 impl Problem<'_> {
-    fn rows(&self) -> (DVector<f64>, DMatrix<f64>) {
+    /// Scaled residuals alone: Levenberg-Marquardt asks for them at every
+    /// trial step, and for the Jacobian only at accepted ones, so computing
+    /// both each time would do the gradient's divisions for nothing. The
+    /// values are those of [`Obs::residual_and_gradient`] bit for bit.
+    fn residual_rows(&self) -> DVector<f64> {
+        let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
+        DVector::from_iterator(
+            self.obs.len(),
+            self.obs.iter().zip(&self.scale).map(
+                |(o, &w)| {
+                    if w == 0.0 {
+                        0.0
+                    } else {
+                        o.residual_m(&s) * w
+                    }
+                },
+            ),
+        )
+    }
+
+    /// The scaled Jacobian alone.
+    fn jacobian_rows(&self) -> DMatrix<f64> {
         let p = self.layout.n_params();
         let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
-        let mut r = DVector::zeros(self.obs.len());
         let mut j = DMatrix::zeros(self.obs.len(), p);
         let mut g = vec![0.0; p];
         for (i, o) in self.obs.iter().enumerate() {
@@ -178,13 +198,12 @@ impl Problem<'_> {
             if w == 0.0 {
                 continue;
             }
-            let ri = o.residual_and_gradient(&s, &self.layout, &mut g);
-            r[i] = ri * w;
+            o.residual_and_gradient(&s, &self.layout, &mut g);
             for k in 0..p {
                 j[(i, k)] = g[k] * w;
             }
         }
-        (r, j)
+        j
     }
 }
 
@@ -200,11 +219,11 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         self.x.clone()
     }
     fn residuals(&self) -> Option<DVector<f64>> {
-        let (r, _) = self.rows();
+        let r = self.residual_rows();
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let (_, j) = self.rows();
+        let j = self.jacobian_rows();
         j.iter().all(|v| v.is_finite()).then_some(j)
     }
 }
@@ -244,16 +263,21 @@ fn residuals_m(obs: &[Obs], layout: &Layout, c_fixed_mps: f64, x: &[f64]) -> Vec
         .collect()
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
+/// Median by selection, O(n): the same value a sort would give (the
+/// middle element, or the mean of the two middle ones), in any order of `v`.
+pub(crate) fn median(v: &mut [f64]) -> f64 {
     let n = v.len();
     if n == 0 {
         return f64::NAN;
     }
+    let (below, mid, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
+    let mid = *mid;
     if n % 2 == 1 {
-        v[n / 2]
+        mid
     } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
+        // The largest of the lower half is the other middle element.
+        let lower = below.iter().copied().max_by(f64::total_cmp).unwrap_or(mid);
+        0.5 * (lower + mid)
     }
 }
 
@@ -284,7 +308,7 @@ fn formal_covariance(
         c_fixed_mps,
         x: DVector::from_column_slice(x),
     };
-    let (_, j) = pr.rows();
+    let j = pr.jacobian_rows();
     let n = j.transpose() * &j;
     n.try_inverse().filter(|m| m.iter().all(|v| v.is_finite()))
 }
@@ -317,6 +341,34 @@ fn enu_covariance(cov: &DMatrix<f64>, layout: &Layout, state: &State) -> [[f64; 
 /// Solves for the target from a ping table, given each ping's predicted
 /// sigma (metres, same order as `table.pings`).
 pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<Solution> {
+    solve_warm(table, sigma_m, opts, None).map(|(s, _)| s)
+}
+
+/// Where a solve ended: its target position and each ping's final Huber
+/// weight, to start a related solve from (the same table with refined
+/// sigmas or sound speed, as `analyse` does twice).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WarmStart {
+    /// Target position, ENU metres.
+    pub enu_m: [f64; 3],
+    /// Huber weight of each ping of the table (1 for pings not in the fit).
+    pub weights: Vec<f64>,
+}
+
+/// As [`solve`], starting from `warm` when given: its position replaces the
+/// closed-form start and its Huber weights the all-ones start of the
+/// reweighting loop, so a solve whose inputs barely changed converges in a
+/// fit or two instead of a dozen. The answer is the same to the solver's
+/// tolerance: the reweighting stops within 1e-6 m of its fixed point from
+/// any start, and the rejection passes then refit the used pings to
+/// convergence, so only a ping within ~1e-6 sigma of the rejection threshold
+/// could be sorted differently. Also returns where this solve ended.
+pub fn solve_warm(
+    table: &PingTable,
+    sigma_m: &[f64],
+    opts: &SolveOptions,
+    warm: Option<&WarmStart>,
+) -> Result<(Solution, WarmStart)> {
     if sigma_m.len() != table.pings.len() {
         return Err(Error::Analysis(format!(
             "internal: {} sigmas for {} pings",
@@ -391,12 +443,17 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
     geometry::check(&horiz, full.n_params(), typical_range)?;
 
     let fixed_up0 = fixed_height.map(|h| h.up0_m);
-    let p0 = init::closed_form(&obs, c0, fixed_up0).ok_or_else(|| {
-        Error::Analysis(
-            "the closed-form start is singular: the horizontal geometry cannot fix the target"
-                .into(),
-        )
-    })?;
+    let warm = warm
+        .filter(|w| w.weights.len() == table.pings.len() && w.enu_m.iter().all(|v| v.is_finite()));
+    let p0 = match warm {
+        Some(w) => w.enu_m,
+        None => init::closed_form(&obs, c0, fixed_up0).ok_or_else(|| {
+            Error::Analysis(
+                "the closed-form start is singular: the horizontal geometry cannot fix the target"
+                    .into(),
+            )
+        })?,
+    };
     let start = State {
         p_enu_m: p0,
         dup_de: 0.0,
@@ -408,7 +465,13 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
     // Robust position-only fit first; extra terms are added once we know the
     // geometry separates them.
     let n = obs.len();
-    let mut weights = vec![1.0; n];
+    let mut weights: Vec<f64> = match warm {
+        Some(w) => idx
+            .iter()
+            .map(|&i| w.weights.get(i).copied().unwrap_or(1.0))
+            .collect(),
+        None => vec![1.0; n],
+    };
     let mut x = base.pack(&start);
     let mut layout = base;
     let run_robust =
@@ -679,18 +742,29 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
                 residual_m: range_m - predicted_m,
                 sigma_m: sigma_m[i],
                 used: false,
-                reason: Some(
-                    p.excluded
-                        .clone()
-                        .unwrap_or_else(|| "no usable position or sigma".into()),
-                ),
+                reason: None,
             }
         })
         .collect();
+    let mut in_fit = vec![false; table.pings.len()];
+    for &i in &idx {
+        in_fit[i] = true;
+    }
+    for ((fit, p), _) in pings
+        .iter_mut()
+        .zip(&table.pings)
+        .zip(&in_fit)
+        .filter(|(_, &f)| !f)
+    {
+        fit.reason = Some(
+            p.excluded
+                .clone()
+                .unwrap_or_else(|| "no usable position or sigma".into()),
+        );
+    }
     for (k, &i) in idx.iter().enumerate() {
         if used[k] {
             pings[i].used = true;
-            pings[i].reason = None;
         } else {
             pings[i].reason = Some(format!(
                 "outlier: |residual| {:.3} m > {} x {:.3} m",
@@ -701,7 +775,7 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         }
     }
     let param_sigma = (0..p).map(|i| cov_params[(i, i)].max(0.0).sqrt()).collect();
-    Ok(Solution {
+    let solution = Solution {
         enu_m: state.p_enu_m,
         bias_m: layout.fit_bias.then_some(state.bias_m),
         sound_speed_mps: state.c_mps,
@@ -720,5 +794,14 @@ pub fn solve(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<
         pings,
         iterations,
         warnings,
-    })
+    };
+    let mut all_weights = vec![1.0; table.pings.len()];
+    for (k, &i) in idx.iter().enumerate() {
+        all_weights[i] = weights[k];
+    }
+    let end = WarmStart {
+        enu_m: solution.enu_m,
+        weights: all_weights,
+    };
+    Ok((solution, end))
 }
