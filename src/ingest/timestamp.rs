@@ -183,17 +183,7 @@ fn scan_date_time(c: &mut Scan, sep: u8, allow_t: bool, zone: bool) -> Option<f6
         if !t && c.skip_ws() == 0 {
             return None;
         }
-        let h = c.digits(1, 2)?;
-        if !c.eat(b':') {
-            return None;
-        }
-        let mi = c.digits(2, 2)?;
-        if !c.eat(b':') {
-            return None;
-        }
-        let s = c.digits(2, 2)?;
-        let f = c.fraction()?;
-        let mut t_s = unix_s(y, mo, d, h, mi, s, f)?;
+        let mut t_s = unix_s(y, mo, d, 0, 0, 0, 0.0)? + scan_clock(c)?;
         if zone {
             t_s -= scan_zone(c)?;
         }
