@@ -168,7 +168,17 @@ pub struct VarianceTests {
 }
 
 fn p(v: Option<f64>) -> String {
-    v.map_or("n/a".into(), |x| format!("{x:.4}"))
+    v.map_or("n/a".into(), pval)
+}
+
+/// A p-value to four decimals, or in scientific notation below 1e-4 (a
+/// printed 0.0000 reads as "impossible", which no p-value is).
+fn pval(x: f64) -> String {
+    if x > 0.0 && x < 1e-4 {
+        format!("{x:.2e}")
+    } else {
+        format!("{x:.4}")
+    }
 }
 
 /// Runs `rangefit compare`.
@@ -244,15 +254,18 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
     if let Some(t) = &tests.f_test {
         let _ = writeln!(
             md,
-            "F test of equal variances ({} against {}): F = {:.4}, p = {:.4}.\n",
-            deps[0].label, deps[1].label, t.statistic, t.p_value
+            "F test of equal variances ({} against {}): F = {:.4}, p = {}.\n",
+            deps[0].label,
+            deps[1].label,
+            t.statistic,
+            pval(t.p_value)
         );
     }
     let _ = writeln!(
         md,
-        "Brown-Forsythe test of equal variances: W = {:.4}, p = {:.4}: the spreads {}.\n",
+        "Brown-Forsythe test of equal variances: W = {:.4}, p = {}: the spreads {}.\n",
         tests.brown_forsythe.statistic,
-        tests.brown_forsythe.p_value,
+        pval(tests.brown_forsythe.p_value),
         if tests.brown_forsythe.p_value < 0.05 {
             "differ at 5%"
         } else {
