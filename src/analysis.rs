@@ -248,22 +248,12 @@ pub struct Analysis {
 impl Analysis {
     /// Used residuals, metres, in ping order.
     pub fn used_residuals_m(&self) -> Vec<f64> {
-        self.solution
-            .pings
-            .iter()
-            .filter(|p| p.used)
-            .map(|p| p.residual_m)
-            .collect()
+        self.solution.used_residuals_m()
     }
 
     /// Used residuals divided by their sigma.
     pub fn standardised_residuals(&self) -> Vec<f64> {
-        self.solution
-            .pings
-            .iter()
-            .filter(|p| p.used)
-            .map(|p| p.residual_m / p.sigma_m)
-            .collect()
+        self.solution.used_standardised()
     }
 
     /// The line ledger of the mission log or ping table.
@@ -807,13 +797,7 @@ pub fn run_aligned(
         .pings
         .iter()
         .any(|p| p.stats.mpd_ms.is_some() || p.stats.snr_db.is_some() || p.stats.spd_kn.is_some());
-    let (res_used, sig_used): (Vec<f64>, Vec<f64>) = sol
-        .pings
-        .iter()
-        .filter(|p| p.used)
-        .map(|p| (p.residual_m, p.sigma_m))
-        .unzip();
-    let weight_check = stats::weights::sigma_slope(&res_used, &sig_used);
+    let weight_check = stats::weights::sigma_slope(&sol.used_residuals_m(), &sol.used_sigmas_m());
     if has_stats && weight_check.is_some_and(|w| !w.informative()) {
         use_logged_stats = false;
         ping_sigmas(
@@ -861,18 +845,8 @@ pub fn run_aligned(
     let target_depth_m = surface_height_m - target.height_m;
     let uncertainty = solve::uncertainty::Uncertainty::from_cov(&sol.cov_enu_m2);
     let crb = solve::uncertainty::Uncertainty::from_cov(&sol.cov_formal_enu_m2);
-    let used: Vec<f64> = sol
-        .pings
-        .iter()
-        .filter(|p| p.used)
-        .map(|p| p.residual_m)
-        .collect();
-    let std_res: Vec<f64> = sol
-        .pings
-        .iter()
-        .filter(|p| p.used)
-        .map(|p| p.residual_m / p.sigma_m)
-        .collect();
+    let used = sol.used_residuals_m();
+    let std_res = sol.used_standardised();
     Ok(Analysis {
         config: cfg.clone(),
         inputs,

@@ -47,18 +47,7 @@ fn offset_is_recovered_on_a_square() {
     assert!(s < 0.3, "sigma {s}");
     assert!((num(&r, "solve.clock_offset_s") - d).abs() < 1e-12);
     // With the clock corrected the target is where the truth is.
-    let t = at(&truth, "target");
-    let te = enu(
-        origin_of(&r),
-        num(t, "lat_deg"),
-        num(t, "lon_deg"),
-        num(t, "height_m"),
-    );
-    let e = [
-        num(&r, "target.east_m") - te[0],
-        num(&r, "target.north_m") - te[1],
-        num(&r, "target.up_m") - te[2],
-    ];
+    let e = target_error_enu(&r, &truth);
     assert!(mahalanobis2(&cov_of(&r), &e) < 16.27, "{e:?}");
 }
 

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{at, cov_of, enu, mahalanobis2, num, origin_of, Workdir};
+use common::{at, cov_of, mahalanobis2, num, target_error_enu, Workdir};
 
 const FILES: [&str; 3] = ["mission.log", "track.csv", "truth.json"];
 
@@ -119,18 +119,7 @@ fn round_trip(w: &Workdir, prefix: &str, track: &str, seed: &str) {
     }
     w.ok(&args);
     let r = w.json(&format!("{out}/result.json"));
-    let t = at(&truth, "target");
-    let te = enu(
-        origin_of(&r),
-        num(t, "lat_deg"),
-        num(t, "lon_deg"),
-        num(t, "height_m"),
-    );
-    let d = [
-        num(&r, "target.east_m") - te[0],
-        num(&r, "target.north_m") - te[1],
-        num(&r, "target.up_m") - te[2],
-    ];
+    let d = target_error_enu(&r, &truth);
     // χ²₃(0.999) = 16.27: a failure is a bug, not bad luck.
     let m2 = mahalanobis2(&cov_of(&r), &d);
     assert!(

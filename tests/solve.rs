@@ -100,6 +100,15 @@ fn deep() -> Mission {
     }
 }
 
+/// Solves a mission's table with every ping weighted by the mission's sigma.
+fn solve_with(
+    m: &Mission,
+    t: &PingTable,
+    opts: SolveOptions,
+) -> rangefit::Result<rangefit::solve::Solution> {
+    solve(t, &vec![m.sigma_m; t.pings.len()], &opts)
+}
+
 fn nees(sol: &rangefit::solve::Solution, truth: &[f64; 3]) -> f64 {
     let e = nalgebra::Vector3::from_iterator((0..3).map(|i| sol.enu_m[i] - truth[i]));
     let c = nalgebra::Matrix3::from_fn(|i, j| sol.cov_enu_m2[i][j]);
@@ -146,11 +155,10 @@ fn outliers_are_rejected_and_target_recovered() {
         ..deep()
     };
     let (t, injected) = table_with_outliers(&m, 7);
-    let sigmas = vec![m.sigma_m; t.pings.len()];
-    let sol = solve(
+    let sol = solve_with(
+        &m,
         &t,
-        &sigmas,
-        &SolveOptions {
+        SolveOptions {
             sound_speed_mps: m.c_mps,
             ..SolveOptions::default()
         },
@@ -192,11 +200,10 @@ fn too_many_outliers_stop_the_tool() {
         ..deep()
     };
     let t = table(&m, 3);
-    let sigmas = vec![m.sigma_m; t.pings.len()];
-    let e = solve(
+    let e = solve_with(
+        &m,
         &t,
-        &sigmas,
-        &SolveOptions {
+        SolveOptions {
             sound_speed_mps: m.c_mps,
             ..SolveOptions::default()
         },
@@ -212,11 +219,10 @@ fn single_circle_cannot_fit_sound_speed() {
         ..deep()
     };
     let t = table(&m, 1);
-    let sigmas = vec![m.sigma_m; t.pings.len()];
-    let e = solve(
+    let e = solve_with(
+        &m,
         &t,
-        &sigmas,
-        &SolveOptions {
+        SolveOptions {
             sound_speed_mps: 1500.0,
             fit_sound_speed: true,
             ..SolveOptions::default()
@@ -238,13 +244,12 @@ fn bias_is_recovered_with_two_depths_known() {
         ..deep()
     };
     let t = table(&m, 11);
-    let sigmas = vec![m.sigma_m; t.pings.len()];
     // Surface at height 0 on a frame at height 0: the target's height is -4000
     // at the origin; at (120, -75) the sphere sags by (120²+75²)/2R ≈ 1.6 mm.
-    let sol = solve(
+    let sol = solve_with(
+        &m,
         &t,
-        &sigmas,
-        &SolveOptions {
+        SolveOptions {
             sound_speed_mps: m.c_mps,
             depth_m: Some(4000.0),
             fit_bias: true,
@@ -263,11 +268,10 @@ fn bias_is_recovered_with_two_depths_known() {
 fn wrong_sound_speed_is_estimated_from_two_circles_and_known_depth() {
     let m = deep();
     let t = table(&m, 5);
-    let sigmas = vec![m.sigma_m; t.pings.len()];
-    let sol = solve(
+    let sol = solve_with(
+        &m,
         &t,
-        &sigmas,
-        &SolveOptions {
+        SolveOptions {
             sound_speed_mps: 1500.0,
             depth_m: Some(4000.0),
             fit_sound_speed: true,

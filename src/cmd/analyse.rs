@@ -267,17 +267,7 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     let cfg = args.to_config()?;
     let out = args.out.clone().unwrap_or_else(|| default_out(&cfg.log));
     // Refuse a bad output before any work is done.
-    let mut inputs = vec![cfg.log.as_path()];
-    if let Some(t) = &cfg.track {
-        inputs.push(t.as_path());
-    }
-    report::atomic::check_not_input(&out, &inputs)?;
-    if out.exists() && !args.force {
-        return Err(Error::Usage(format!(
-            "{} already exists: pass --force to replace it, or choose another --out",
-            out.display()
-        )));
-    }
+    report::check_destination(&cfg, &out, args.force)?;
     // Stage messages on a terminal, so a month-long mission does not look
     // hung; nothing when piped, with --quiet or --json. No colour is used,
     // so NO_COLOR holds trivially.

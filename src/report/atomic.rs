@@ -43,14 +43,19 @@ pub fn check_not_input(out: &Path, inputs: &[&Path]) -> Result<()> {
     Ok(())
 }
 
+/// The error for an output folder that exists when `--force` is off.
+pub fn exists_error(dir: &Path) -> Error {
+    Error::Usage(format!(
+        "{} already exists: pass --force to replace it, or choose another --out",
+        dir.display()
+    ))
+}
+
 impl ReportDir {
     /// Starts a report at `dir`. Fails when `dir` exists and `force` is off.
     pub fn create(dir: &Path, force: bool) -> Result<ReportDir> {
         if dir.exists() && !force {
-            return Err(Error::Usage(format!(
-                "{} already exists: pass --force to replace it, or choose another --out",
-                dir.display()
-            )));
+            return Err(exists_error(dir));
         }
         if dir.exists() && !dir.is_dir() {
             return Err(Error::Usage(format!(

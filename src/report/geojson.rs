@@ -54,14 +54,6 @@ fn ellipse_ring(a: &Analysis) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// The GeoJSON text (see [`write()`]).
-pub fn geojson(a: &Analysis) -> String {
-    let mut out = Vec::new();
-    // Writing into a Vec cannot fail, and serde_json writes UTF-8 only.
-    let _ = write(a, &mut out);
-    String::from_utf8(out).unwrap_or_default()
-}
-
 /// Writes the GeoJSON text to `w`.
 ///
 /// The track of a month at 1 Hz has millions of vertices (90 MB of text),

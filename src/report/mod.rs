@@ -106,13 +106,22 @@ fn absolute_config(a: &Analysis) -> crate::analysis::Config {
     abs
 }
 
+/// Refuses a report folder that would overwrite an input of `cfg`, or an
+/// existing folder without `force`. [`write`] checks it; `analyse` calls it
+/// first as well, so a bad `--out` fails before a month of data is read.
+pub fn check_destination(cfg: &crate::analysis::Config, out: &Path, force: bool) -> Result<()> {
+    let mut inputs: Vec<&Path> = vec![cfg.log.as_path()];
+    inputs.extend(cfg.track.as_deref());
+    atomic::check_not_input(out, &inputs)?;
+    if out.exists() && !force {
+        return Err(atomic::exists_error(out));
+    }
+    Ok(())
+}
+
 /// Writes the whole report folder and returns its final path.
 pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
-    let mut inputs: Vec<&Path> = vec![a.config.log.as_path()];
-    if let Some(t) = &a.config.track {
-        inputs.push(t.as_path());
-    }
-    atomic::check_not_input(out, &inputs)?;
+    check_destination(&a.config, out, force)?;
     let dir = atomic::ReportDir::create(out, force)?;
     // The two bulk files (a month: 13 MB of CSV, 90 MB of GeoJSON, most of
     // it time stamps and coordinates to format and bytes to copy into the

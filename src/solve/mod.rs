@@ -156,6 +156,36 @@ pub struct Solution {
     pub warnings: Vec<String>,
 }
 
+impl Solution {
+    /// Residuals of the pings in the final fit, metres, in ping order: what
+    /// the statistics, the normality tests and the figures are computed on.
+    pub fn used_residuals_m(&self) -> Vec<f64> {
+        self.pings
+            .iter()
+            .filter(|p| p.used)
+            .map(|p| p.residual_m)
+            .collect()
+    }
+
+    /// The same residuals divided by each ping's sigma.
+    pub fn used_standardised(&self) -> Vec<f64> {
+        self.pings
+            .iter()
+            .filter(|p| p.used)
+            .map(|p| p.residual_m / p.sigma_m)
+            .collect()
+    }
+
+    /// The sigmas of the pings in the final fit, metres.
+    pub fn used_sigmas_m(&self) -> Vec<f64> {
+        self.pings
+            .iter()
+            .filter(|p| p.used)
+            .map(|p| p.sigma_m)
+            .collect()
+    }
+}
+
 /// The weighted least-squares problem handed to Levenberg-Marquardt.
 struct Problem<'a> {
     obs: &'a [Obs],

@@ -286,3 +286,20 @@ pub fn geodetic(x: [f64; 3]) -> [f64; 3] {
     }
     [lat.to_degrees(), lon.to_degrees(), h]
 }
+
+/// The report's target minus the simulated truth, ENU metres in the
+/// report's own frame (the truth converted there with this file's WGS84).
+pub fn target_error_enu(result: &Value, truth: &Value) -> [f64; 3] {
+    let t = at(truth, "target");
+    let te = enu(
+        origin_of(result),
+        num(t, "lat_deg"),
+        num(t, "lon_deg"),
+        num(t, "height_m"),
+    );
+    [
+        num(result, "target.east_m") - te[0],
+        num(result, "target.north_m") - te[1],
+        num(result, "target.up_m") - te[2],
+    ]
+}
