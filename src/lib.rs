@@ -15,7 +15,9 @@
 //! | figures | [`plot`] | PNG and SVG files |
 //! | the report folder | [`report`] | `result.json`, `residuals.csv`, `report.md` |
 //!
-//! [`simulate`] writes missions with known truth in the real formats, and
+//! [`time`] (below every stage) formats times and holds the GPS − UTC
+//! leap-second table; [`simulate`] writes missions with known truth in the
+//! real formats (ingest's), and
 //! [`cmd`] holds one file per subcommand.
 #![warn(missing_docs)]
 
@@ -31,5 +33,6 @@ pub mod report;
 pub mod simulate;
 pub mod solve;
 pub mod stats;
+pub mod time;
 
 pub use error::{Error, Result};

@@ -316,7 +316,8 @@ fn generic_with_gaps_duplicates_and_gps_time() {
         ..TrackOptions::default()
     };
     let g = read_track(&data("ingest_track_generic.csv"), &gps).unwrap();
-    assert!((g.fixes[0].t_s - (reference("generic_t1") - 18.0)).abs() < 1e-6);
+    // GPS − UTC was 17 s in 2016 (IERS Bulletin C), not the 18 s of 2017 on.
+    assert!((g.fixes[0].t_s - (reference("generic_t1") - 17.0)).abs() < 1e-6);
 }
 
 #[test]

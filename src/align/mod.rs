@@ -7,8 +7,7 @@
 
 use crate::error::{Error, Result};
 use crate::geodesy::{Geodetic, LocalFrame};
-use crate::ingest::{ModemLog, RangeRecord, ReplyKind, RxStats, Track};
-use serde::Serialize;
+use crate::ingest::{ModemLog, RangeRecord, ReplyKind, Track};
 use std::collections::BTreeMap;
 
 pub mod clock;
@@ -17,51 +16,10 @@ pub mod track;
 
 use track::{Place, TrackModel};
 
-/// One aligned ping: what the solver needs, and nothing it must re-derive.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Ping {
-    /// 1-based line of the source record (modem reply or table row).
-    pub line: usize,
-    /// Transmit time, UTC Unix seconds (clock offset applied).
-    pub t0_s: f64,
-    /// Receive time, UTC Unix seconds.
-    pub t1_s: f64,
-    /// Two-way travel time, seconds, turn-around removed.
-    pub twtt_s: f64,
-    /// Transducer position at transmit, local ENU metres; NaN when the track
-    /// cannot place it (then `excluded` says why): no position is invented.
-    pub tx_enu_m: [f64; 3],
-    /// Transducer position at receive, local ENU metres; NaN as for `tx_enu_m`.
-    pub rx_enu_m: [f64; 3],
-    /// 1-sigma of the transmit position (E, N, U metres), when known.
-    pub tx_sigma_enu_m: Option<[f64; 3]>,
-    /// 1-sigma of the receive position (E, N, U metres), when known.
-    pub rx_sigma_enu_m: Option<[f64; 3]>,
-    /// Receive statistics from the modem for this exchange.
-    pub stats: RxStats,
-    /// `None` when usable; otherwise why the ping cannot be used (e.g.
-    /// outside the track, inside a GPS gap). Such pings stay in the table so
-    /// that `residuals.csv` lists every ping.
-    pub excluded: Option<String>,
-}
-
-/// The ping table: the only thing downstream stages read.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PingTable {
-    /// The local frame of every `*_enu_m` in the table.
-    pub frame: LocalFrame,
-    /// The pings, in time order.
-    pub pings: Vec<Ping>,
-    /// The sound speed the modem assumed, m/s, recovered from its printed
-    /// metres and milliseconds (median over replies), when available.
-    pub modem_sound_speed_mps: Option<f64>,
-    /// Pings dropped because `t0` or `t1` falls outside the track or in a gap.
-    pub pings_outside_track: usize,
-    /// What the alignment had to assume or leave out (course over ground for
-    /// a missing heading, filled-in heights, replies to other addresses), in
-    /// words for the report.
-    pub warnings: Vec<String>,
-}
+// The ping table is what align hands on; it is defined with the other
+// records in ingest (a GNSS-A ping table file is read straight into it), so
+// that ingest does not import align.
+pub use crate::ingest::pings::{Ping, PingTable};
 
 /// How to turn modem and logger times into transmit and receive instants,
 /// and where the transducer sits relative to the GPS antenna.
@@ -122,8 +80,20 @@ impl Default for AlignOptions {
 /// ```
 pub fn lever_arm_local_enu_m(lever_arm_m: &[f64; 3], heading_deg: f64) -> [f64; 3] {
     let (s, c) = heading_deg.to_radians().sin_cos();
+    lever_arm_enu_sin_cos_m(lever_arm_m, s, c)
+}
+
+/// [`lever_arm_local_enu_m`] for a heading given by its sine and cosine
+/// (e.g. the unit direction of motion, east and north components), so a
+/// caller that has them needs no `atan2` and `sin_cos` round trip; the one
+/// formula both use.
+pub fn lever_arm_enu_sin_cos_m(lever_arm_m: &[f64; 3], sin_h: f64, cos_h: f64) -> [f64; 3] {
     let [fwd, stbd, down] = *lever_arm_m;
-    [fwd * s + stbd * c, fwd * c - stbd * s, -down]
+    [
+        fwd * sin_h + stbd * cos_h,
+        fwd * cos_h - stbd * sin_h,
+        -down,
+    ]
 }
 
 /// The transducer's position in `frame` for an antenna at `antenna_enu_m`.
@@ -380,7 +350,7 @@ fn select_target<'a>(
 /// modem used for its printed metres (FORMATS.md §1), reported so the user
 /// can compare it with the profile's.
 fn modem_sound_speed_mps(records: &[&RangeRecord]) -> Option<f64> {
-    let mut c: Vec<f64> = records
+    let c: Vec<f64> = records
         .iter()
         .filter(|r| r.kind == ReplyKind::Atm900 && r.twtt_s > 0.0 && r.modem_range_m > 0.0)
         .map(|r| 2.0 * r.modem_range_m / r.twtt_s)
@@ -389,13 +359,7 @@ fn modem_sound_speed_mps(records: &[&RangeRecord]) -> Option<f64> {
     if c.is_empty() {
         return None;
     }
-    c.sort_by(f64::total_cmp);
-    let m = c.len() / 2;
-    Some(if c.len() % 2 == 1 {
-        c[m]
-    } else {
-        0.5 * (c[m - 1] + c[m])
-    })
+    Some(crate::stats::descriptive::median(&c))
 }
 
 fn place_reason(which: &str, t_s: f64, place: Place) -> Option<String> {
@@ -431,27 +395,7 @@ fn place_reason(which: &str, t_s: f64, place: Place) -> Option<String> {
 /// without fixes or out of order ([`Error::Input`] at the line).
 pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingTable> {
     let mut warnings = Vec::new();
-    if !(opts.max_gap_s > 0.0) {
-        return Err(Error::Usage(format!(
-            "max gap must be positive, got {} s",
-            opts.max_gap_s
-        )));
-    }
-    if !opts.tat_ms.is_finite() || !opts.latency_s.is_finite() || !opts.clock_offset_s.is_finite() {
-        return Err(Error::Usage(
-            "turn-around time, latency and clock offset must be finite numbers".into(),
-        ));
-    }
-    if log.ranges.is_empty() {
-        return Err(Error::input(
-            &log.path,
-            0,
-            format!(
-                "the log has no range replies ({} timeouts)",
-                log.timeouts.len()
-            ),
-        ));
-    }
+    check_options(log, opts)?;
     let records = select_target(log, opts, &mut warnings)?;
     warnings.extend(jumps::record_jumps(&records));
     if let Some(log_tat_ms) = log.tat_ms {
@@ -481,9 +425,74 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         );
     }
 
+    let mut pings = timed_pings(log, &records, opts)?;
+    pings.sort_by(|a, b| a.t0_s.total_cmp(&b.t0_s));
+    let duplicates = exclude_duplicates(&mut pings);
+    if duplicates > 0 {
+        warnings.push(format!(
+            "{duplicates} range replies repeat an earlier one (same transmit and travel time) and are not used"
+        ));
+    }
+
+    let placer = Placer {
+        model: &model,
+        frame: &frame,
+        lever_arm_m: &opts.lever_arm_m,
+        needs_heading,
+    };
+    let (outside, cog_used) = placer.place_all_parallel(&mut pings);
+    if outside > 0 && outside == pings.len() {
+        return Err(none_placed(log, track, opts, &pings));
+    }
+    if cog_used > 0 && model.has_heading() {
+        warnings.push(format!(
+            "{cog_used} pings fall between fixes without heading: their lever arm is rotated \
+             by the course over ground"
+        ));
+    }
+
+    Ok(PingTable {
+        frame,
+        pings,
+        modem_sound_speed_mps: modem_sound_speed_mps(&records),
+        pings_outside_track: outside,
+        warnings,
+    })
+}
+
+/// The options and the log can be aligned at all: a positive gap limit,
+/// finite times, at least one range reply.
+fn check_options(log: &ModemLog, opts: &AlignOptions) -> Result<()> {
+    if !(opts.max_gap_s > 0.0) {
+        return Err(Error::Usage(format!(
+            "max gap must be positive, got {} s",
+            opts.max_gap_s
+        )));
+    }
+    if !opts.tat_ms.is_finite() || !opts.latency_s.is_finite() || !opts.clock_offset_s.is_finite() {
+        return Err(Error::Usage(
+            "turn-around time, latency and clock offset must be finite numbers".into(),
+        ));
+    }
+    if log.ranges.is_empty() {
+        return Err(Error::input(
+            &log.path,
+            0,
+            format!(
+                "the log has no range replies ({} timeouts)",
+                log.timeouts.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Each reply's transmit and receive times and travel time (positions not
+/// yet placed: NaN), in file order.
+fn timed_pings(log: &ModemLog, records: &[&RangeRecord], opts: &AlignOptions) -> Result<Vec<Ping>> {
     let tat_s = opts.tat_ms / 1000.0;
     let mut pings = Vec::with_capacity(records.len());
-    for r in &records {
+    for r in records {
         let twtt_s = if opts.tat_in_twtt {
             r.twtt_s - tat_s
         } else {
@@ -524,11 +533,23 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
             }),
         });
     }
-    pings.sort_by(|a, b| a.t0_s.total_cmp(&b.t0_s));
-    // A logger that replays its buffer after a reboot writes the same
-    // exchange twice: same transmit time, same travel time. Using both would
-    // count one measurement twice and shrink the uncertainty, so the later
-    // copy is excluded (the sort is stable: the earlier line comes first).
+    Ok(pings)
+}
+
+/// Adds `why` to a ping's exclusion reasons.
+fn add_exclusion(p: &mut Ping, why: String) {
+    p.excluded = Some(match p.excluded.take() {
+        Some(prev) => format!("{prev}; {why}"),
+        None => why,
+    });
+}
+
+/// A logger that replays its buffer after a reboot writes the same
+/// exchange twice: same transmit time, same travel time. Using both would
+/// count one measurement twice and shrink the uncertainty, so the later
+/// copy is excluded (`pings` sorted stably by `t0`: the earlier line comes
+/// first). Returns how many were excluded.
+fn exclude_duplicates(pings: &mut [Ping]) -> usize {
     let mut duplicates = 0;
     for i in 1..pings.len() {
         let (head, tail) = pings.split_at_mut(i);
@@ -541,21 +562,25 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
                 "duplicate of the reply at line {} (same transmit time and travel time: a replayed log)",
                 prev.line
             );
-            p.excluded = Some(match p.excluded.take() {
-                Some(prev) => format!("{prev}; {why}"),
-                None => why,
-            });
+            add_exclusion(p, why);
         }
     }
-    if duplicates > 0 {
-        warnings.push(format!(
-            "{duplicates} range replies repeat an earlier one (same transmit and travel time) and are not used"
-        ));
-    }
+    duplicates
+}
 
-    // Places the pings of a slice (in time order) on the track; returns how
-    // many could not be placed and how many used a course over ground.
-    let place_all = |chunk: &mut [Ping]| -> (usize, usize) {
+/// Puts pings on the track: the transducer at `t0` and `t1`.
+struct Placer<'a> {
+    model: &'a TrackModel<'a>,
+    frame: &'a LocalFrame,
+    lever_arm_m: &'a [f64; 3],
+    needs_heading: bool,
+}
+
+impl Placer<'_> {
+    /// Places the pings of a slice (in time order) on the track; returns how
+    /// many could not be placed and how many used a course over ground.
+    fn place_chunk(&self, chunk: &mut [Ping]) -> (usize, usize) {
+        let model = self.model;
         let start_s = chunk.first().map_or(f64::NAN, |p| p.t0_s);
         let (mut c0, mut c1) = (model.cursor_at(start_s), model.cursor_at(start_s));
         let mut outside = 0;
@@ -572,12 +597,12 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
                 let Some(antenna) = model.position_m(place) else {
                     continue;
                 };
-                let pos = if needs_heading {
+                let pos = if self.needs_heading {
                     let heading = model.heading_deg(place, cursor);
                     match heading {
                         Some((h, is_cog)) => {
                             placed_cog |= is_cog;
-                            Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, h))
+                            Some(transducer_enu_m(self.frame, &antenna, self.lever_arm_m, h))
                         }
                         None => {
                             reasons.push(format!(
@@ -587,7 +612,12 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
                         }
                     }
                 } else {
-                    Some(transducer_enu_m(&frame, &antenna, &opts.lever_arm_m, 0.0))
+                    Some(transducer_enu_m(
+                        self.frame,
+                        &antenna,
+                        self.lever_arm_m,
+                        0.0,
+                    ))
                 };
                 if let Some(pos) = pos {
                     if which == "t0" {
@@ -600,75 +630,62 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
             cog_used += usize::from(placed_cog);
             if !reasons.is_empty() {
                 outside += 1;
-                let why = reasons.join("; ");
-                p.excluded = Some(match p.excluded.take() {
-                    Some(prev) => format!("{prev}; {why}"),
-                    None => why,
-                });
+                add_exclusion(p, reasons.join("; "));
             }
         }
         (outside, cog_used)
-    };
-    // A month of pings is placed on all cores, in contiguous time-ordered
-    // chunks (each with its own cursors, started by a binary search): the
-    // same positions as one pass, since a ping's placement does not depend
-    // on the others'.
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let (outside, cog_used) = if pings.len() < 8192 || threads < 2 {
-        place_all(&mut pings)
-    } else {
+    }
+
+    /// A month of pings is placed on all cores, in contiguous time-ordered
+    /// chunks (each with its own cursors, started by a binary search): the
+    /// same positions as one pass, since a ping's placement does not depend
+    /// on the others'.
+    fn place_all_parallel(&self, pings: &mut [Ping]) -> (usize, usize) {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if pings.len() < 8192 || threads < 2 {
+            return self.place_chunk(pings);
+        }
         let per = pings.len().div_ceil(threads);
         std::thread::scope(|s| {
             let handles: Vec<_> = pings
                 .chunks_mut(per)
-                .map(|c| s.spawn(|| place_all(c)))
+                .map(|c| s.spawn(|| self.place_chunk(c)))
                 .collect();
             handles.into_iter().fold((0, 0), |(o, c), h| {
                 let (a, b) = h.join().unwrap_or((0, 0));
                 (o + a, c + b)
             })
         })
-    };
-    if outside > 0 && outside == pings.len() {
-        let (t_first, t_last) = (
-            pings.first().map_or(f64::NAN, |p| p.t0_s),
-            pings.last().map_or(f64::NAN, |p| p.t1_s),
-        );
-        let (f_first, f_last) = (
-            track.fixes.first().map_or(f64::NAN, |f| f.t_s),
-            track.fixes.last().map_or(f64::NAN, |f| f.t_s),
-        );
-        return Err(Error::input(
-            &track.path,
-            0,
-            format!(
-                "none of the {} pings of {} can be placed on the track: pings from {} to {}, \
-                 fixes from {} to {} (gaps over {} s are not bridged); check the log's date \
-                 and clock (--date, --clock-offset-s), --track-gps-time and --max-gap-s",
-                pings.len(),
-                log.path.display(),
-                crate::report::iso_utc(t_first),
-                crate::report::iso_utc(t_last),
-                crate::report::iso_utc(f_first),
-                crate::report::iso_utc(f_last),
-                opts.max_gap_s
-            ),
-        ));
     }
-    if cog_used > 0 && model.has_heading() {
-        warnings.push(format!(
-            "{cog_used} pings fall between fixes without heading: their lever arm is rotated \
-             by the course over ground"
-        ));
-    }
+}
 
-    Ok(PingTable {
-        frame,
-        pings,
-        modem_sound_speed_mps: modem_sound_speed_mps(&records),
-        pings_outside_track: outside,
-        warnings,
-    })
+/// The error when no ping falls on the track: the two time spans, so a
+/// wrong date, clock or time scale shows.
+fn none_placed(log: &ModemLog, track: &Track, opts: &AlignOptions, pings: &[Ping]) -> Error {
+    let (t_first, t_last) = (
+        pings.first().map_or(f64::NAN, |p| p.t0_s),
+        pings.last().map_or(f64::NAN, |p| p.t1_s),
+    );
+    let (f_first, f_last) = (
+        track.fixes.first().map_or(f64::NAN, |f| f.t_s),
+        track.fixes.last().map_or(f64::NAN, |f| f.t_s),
+    );
+    Error::input(
+        &track.path,
+        0,
+        format!(
+            "none of the {} pings of {} can be placed on the track: pings from {} to {}, \
+             fixes from {} to {} (gaps over {} s are not bridged); check the log's date \
+             and clock (--date, --clock-offset-s), --track-gps-time and --max-gap-s",
+            pings.len(),
+            log.path.display(),
+            crate::time::iso_utc(t_first),
+            crate::time::iso_utc(t_last),
+            crate::time::iso_utc(f_first),
+            crate::time::iso_utc(f_last),
+            opts.max_gap_s
+        ),
+    )
 }
 
 #[cfg(test)]

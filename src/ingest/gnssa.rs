@@ -15,9 +15,9 @@
 //! a modem log (`ranges` = pings read, `malformed` = bad rows, `other` =
 //! comments and blank lines, `timeouts` = 0), and the bad rows' reasons.
 
+use super::pings::{Ping, PingTable};
 use super::text::{count_lines, excerpt, head, lines, strip_bom, Scan, MAX_LINE_BYTES};
 use super::{LogLedger, Skipped};
-use crate::align::{Ping, PingTable};
 use crate::error::{Error, Result};
 use crate::geodesy::{Geodetic, LocalFrame};
 use chrono::NaiveDate;

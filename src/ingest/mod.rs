@@ -3,7 +3,8 @@
 //!
 //! The types here are what the align stage reads; nothing downstream looks at
 //! the raw text again. Times are `f64` seconds since the Unix epoch **in UTC**
-//! (GPS-time inputs are converted with [`GPS_MINUS_UTC_S`]); at 1.7e9 s an
+//! (GPS-time inputs are converted with [`crate::time::gps_to_utc_s`], from the
+//! leap-second table); at 1.7e9 s an
 //! `f64` resolves 0.24 µs, i.e. 0.4 mm of sound travel.
 
 use serde::Serialize;
@@ -12,12 +13,14 @@ use std::path::PathBuf;
 pub mod gnssa;
 pub mod modem;
 pub mod nmea;
+pub mod pings;
 mod text;
 pub mod timestamp;
 pub mod track;
 
 pub use gnssa::{parse_ping_table, read_ping_table, PingTableFile};
 pub use modem::{parse_log, read_log, LogOptions};
+pub use pings::{Ping, PingTable};
 pub use timestamp::{PrefixStyle, TimeScale};
 pub use track::{parse_track, read_track, ColumnMap, TrackFormat, TrackOptions};
 
@@ -40,9 +43,6 @@ pub fn detect_log_kind(bytes: &[u8]) -> LogKind {
         LogKind::ModemLog
     }
 }
-
-/// GPS time minus UTC since 2017-01-01, seconds (IERS Bulletin C).
-pub const GPS_MINUS_UTC_S: f64 = 18.0;
 
 /// Receive statistics of one reception (`CRC:Pass MPD:03.2 SNR:31.3 ...`),
 /// the per-ping inputs of the error model (paper Eq. 4-6).

@@ -141,36 +141,27 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
     if body.is_empty() {
         return Err(Error::input(path, 0, "empty file: no modem log lines"));
     }
-    let style = opts.format.unwrap_or_else(|| {
-        // Only the start of each line matters for a prefix, so a huge line
-        // is not copied for detection.
-        let heads: Vec<Cow<str>> = lines(body)
-            .filter(|(_, l)| !l.iter().all(|b| b.is_ascii_whitespace()))
-            .take(DETECT_LINES)
-            .map(|(_, l)| String::from_utf8_lossy(l.get(..l.len().min(96)).unwrap_or(l)))
-            .collect();
-        detect_prefix_style(heads.iter().map(|s| s.as_ref()))
-    });
-    let file = path.display().to_string();
-    let mut log = ModemLog {
-        path: path.to_path_buf(),
-        prefix_style: style.name().to_string(),
-        ..ModemLog::default()
+    let style = opts.format.unwrap_or_else(|| detect_style(body));
+    let mut r = Reader {
+        path,
+        opts,
+        file: path.display().to_string(),
+        log: ModemLog {
+            path: path.to_path_buf(),
+            prefix_style: style.name().to_string(),
+            ..ModemLog::default()
+        },
+        ledger: LogLedger::default(),
+        last_stamp_s: None,
+        pending_tx: None,
+        pending_stats: None,
+        open_reply: None,
+        last_dst: None,
+        prev_sod: None,
+        day_offset: 0,
     };
-    let mut ledger = LogLedger::default();
-
-    let mut last_stamp_s: Option<f64> = None;
-    let mut pending_tx: Option<PendingTx> = None;
-    let mut pending_stats: Option<RxStats> = None;
-    // Index of the last reply that may still take statistics after it.
-    let mut open_reply: Option<usize> = None;
-    let mut last_dst: Option<u32> = None;
-    // No-prefix logs: the modem clock's day count since `opts.date`.
-    let mut prev_sod: Option<f64> = None;
-    let mut day_offset: i64 = 0;
-
     for (line_no, raw) in lines(body) {
-        ledger.lines_total += 1;
+        r.ledger.lines_total += 1;
         let (raw_head, overlong) = head(raw);
         let text_cow = String::from_utf8_lossy(raw_head);
         let text: &str = &text_cow;
@@ -179,7 +170,7 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
             None => (None, text),
         };
         if stamp.is_some() {
-            last_stamp_s = stamp;
+            r.last_stamp_s = stamp;
         }
         let rest = rest.trim_matches(|c| c == ' ' || c == '\t');
         let mut kind = classify(rest, c_mps);
@@ -191,159 +182,218 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
             if matches!(kind, LineKind::Range(_)) {
                 kind = LineKind::Range(Err(note));
             } else {
-                log.skipped.push(Skipped {
-                    file: file.clone(),
-                    line: line_no,
-                    reason: note,
-                });
+                r.skip(line_no, note);
             }
         }
+        r.line(line_no, stamp, rest, kind)?;
+    }
+    r.log.ledger = r.ledger;
+    Ok(r.log)
+}
+
+/// The prefix style from the first non-blank lines. Only the start of each
+/// line matters for a prefix, so a huge line is not copied for detection.
+fn detect_style(body: &[u8]) -> PrefixStyle {
+    let heads: Vec<Cow<str>> = lines(body)
+        .filter(|(_, l)| !l.iter().all(|b| b.is_ascii_whitespace()))
+        .take(DETECT_LINES)
+        .map(|(_, l)| String::from_utf8_lossy(l.get(..l.len().min(96)).unwrap_or(l)))
+        .collect();
+    detect_prefix_style(heads.iter().map(|s| s.as_ref()))
+}
+
+/// What reading a log carries from one line to the next.
+struct Reader<'a> {
+    path: &'a Path,
+    opts: &'a LogOptions,
+    file: String,
+    log: ModemLog,
+    ledger: LogLedger,
+    last_stamp_s: Option<f64>,
+    pending_tx: Option<PendingTx>,
+    pending_stats: Option<RxStats>,
+    /// Index of the last reply that may still take statistics after it.
+    open_reply: Option<usize>,
+    last_dst: Option<u32>,
+    /// No-prefix logs: the modem clock's day count since `opts.date`.
+    prev_sod: Option<f64>,
+    day_offset: i64,
+}
+
+impl Reader<'_> {
+    /// Lists a line as not (fully) used.
+    fn skip(&mut self, line: usize, reason: String) {
+        self.log.skipped.push(Skipped {
+            file: self.file.clone(),
+            line,
+            reason,
+        });
+    }
+
+    /// One classified line: into its ledger bucket, and into the log.
+    fn line(
+        &mut self,
+        line_no: usize,
+        stamp: Option<f64>,
+        rest: &str,
+        kind: LineKind,
+    ) -> Result<()> {
         match kind {
-            LineKind::Range(Ok(p)) => {
-                ledger.ranges += 1;
-                let tx_time_s = pending_tx
-                    .take()
-                    .map(|tx| match stamp.or(tx.fallback_ref_s) {
-                        Some(r) => roll_to(tx.t_s, r),
-                        None => tx.t_s,
-                    });
-                let had_stats = pending_stats.is_some();
-                log.ranges.push(RangeRecord {
-                    line: line_no,
-                    kind: p.kind,
-                    src_addr: p.src_addr,
-                    dst_addr: p.dst_addr,
-                    twtt_s: p.twtt_s,
-                    modem_range_m: p.modem_range_m,
-                    tx_time_s,
-                    reply_time_s: stamp,
-                    stats: pending_stats.take().unwrap_or_default(),
-                });
-                open_reply = (!had_stats).then(|| log.ranges.len() - 1);
-                last_dst = None;
-            }
+            LineKind::Range(Ok(p)) => self.range(line_no, stamp, p),
             LineKind::Range(Err(reason)) => {
-                ledger.malformed += 1;
-                log.skipped.push(Skipped {
-                    file: file.clone(),
-                    line: line_no,
-                    reason: format!("malformed range reply ({reason}): '{}'", excerpt(rest, 80)),
-                });
+                self.ledger.malformed += 1;
+                self.skip(
+                    line_no,
+                    format!("malformed range reply ({reason}): '{}'", excerpt(rest, 80)),
+                );
             }
             LineKind::Timeout => {
-                ledger.timeouts += 1;
-                log.timeouts.push(Timeout {
+                self.ledger.timeouts += 1;
+                self.log.timeouts.push(Timeout {
                     line: line_no,
                     time_s: stamp,
-                    dst_addr: last_dst.take(),
+                    dst_addr: self.last_dst.take(),
                 });
-                pending_tx = None;
-                pending_stats = None;
-                open_reply = None;
+                self.pending_tx = None;
+                self.pending_stats = None;
+                self.open_reply = None;
             }
-            LineKind::TxTime(clock) => {
-                ledger.other += 1;
-                ledger.tx_time_lines += 1;
-                pending_stats = None;
-                open_reply = None;
-                pending_tx = None;
-                match clock {
-                    Some(TxClock::Absolute(t_s)) => {
-                        pending_tx = Some(PendingTx {
-                            t_s,
-                            fallback_ref_s: stamp.or(last_stamp_s),
-                        })
-                    }
-                    Some(TxClock::SecondsOfDay(sod)) => {
-                        let day = match stamp.or(last_stamp_s) {
-                            Some(s) => Some((s / 86_400.0).floor() as i64),
-                            None => opts.date.map(|d| {
-                                if prev_sod.is_some_and(|p| sod < p - HALF_DAY_S) {
-                                    day_offset += 1;
-                                }
-                                prev_sod = Some(sod);
-                                unix_day(d) + day_offset
-                            }),
-                        };
-                        let Some(day) = day else {
-                            return Err(Error::input(
-                                path,
-                                line_no,
-                                "`TX time` gives only a clock time and the log has no date \
-                                 (no time-stamp prefix): give the log's UTC date (--date YYYY-MM-DD)",
-                            ));
-                        };
-                        pending_tx = Some(PendingTx {
-                            t_s: day as f64 * 86_400.0 + sod,
-                            fallback_ref_s: stamp.or(last_stamp_s),
-                        });
-                    }
-                    None => log.skipped.push(Skipped {
-                        file: file.clone(),
-                        line: line_no,
-                        reason: format!(
-                            "`TX time` line without a readable hh:mm:ss clock (counted as other; \
-                             the next reply gets no transmit time): '{}'",
-                            excerpt(rest, 80)
-                        ),
-                    }),
-                }
-            }
-            LineKind::Stats(stats, problems) => {
-                ledger.other += 1;
-                ledger.stats_lines += 1;
-                for p in problems {
-                    log.skipped.push(Skipped {
-                        file: file.clone(),
-                        line: line_no,
-                        reason: format!("statistics line: {p} (other fields kept)"),
-                    });
-                }
-                match open_reply.and_then(|i| log.ranges.get_mut(i)) {
-                    Some(r) if !collides(&r.stats, &stats) => r.stats = merge(r.stats, stats),
-                    _ => {
-                        // A field seen twice means a new reception.
-                        open_reply = None;
-                        pending_stats = Some(match pending_stats {
-                            Some(p) if !collides(&p, &stats) => merge(p, stats),
-                            _ => stats,
-                        });
-                    }
-                }
-            }
+            LineKind::TxTime(clock) => self.tx_time(line_no, stamp, rest, clock)?,
+            LineKind::Stats(stats, problems) => self.stats(line_no, stats, problems),
             LineKind::Tat(v) => {
-                ledger.other += 1;
+                self.ledger.other += 1;
                 match v {
-                    Some(ms) => log.tat_ms = Some(ms),
-                    None => log.skipped.push(Skipped {
-                        file: file.clone(),
-                        line: line_no,
-                        reason: format!("unreadable turn-around time: '{}'", excerpt(rest, 80)),
-                    }),
+                    Some(ms) => self.log.tat_ms = Some(ms),
+                    None => self.skip(
+                        line_no,
+                        format!("unreadable turn-around time: '{}'", excerpt(rest, 80)),
+                    ),
                 }
             }
             LineKind::LocalAddr(v) => {
-                ledger.other += 1;
+                self.ledger.other += 1;
                 match v {
-                    Some(a) => log.local_addr = Some(a),
-                    None => log.skipped.push(Skipped {
-                        file: file.clone(),
-                        line: line_no,
-                        reason: format!("unreadable local address: '{}'", excerpt(rest, 80)),
-                    }),
+                    Some(a) => self.log.local_addr = Some(a),
+                    None => self.skip(
+                        line_no,
+                        format!("unreadable local address: '{}'", excerpt(rest, 80)),
+                    ),
                 }
             }
             LineKind::Interrogation(dst) => {
-                ledger.other += 1;
-                pending_stats = None;
-                open_reply = None;
-                last_dst = dst;
+                self.ledger.other += 1;
+                self.pending_stats = None;
+                self.open_reply = None;
+                self.last_dst = dst;
             }
-            LineKind::Blank | LineKind::Other => ledger.other += 1,
+            LineKind::Blank | LineKind::Other => self.ledger.other += 1,
+        }
+        Ok(())
+    }
+
+    /// A range reply: it takes the pending `TX time` and statistics.
+    fn range(&mut self, line_no: usize, stamp: Option<f64>, p: ParsedRange) {
+        self.ledger.ranges += 1;
+        let tx_time_s = self
+            .pending_tx
+            .take()
+            .map(|tx| match stamp.or(tx.fallback_ref_s) {
+                Some(r) => roll_to(tx.t_s, r),
+                None => tx.t_s,
+            });
+        let had_stats = self.pending_stats.is_some();
+        self.log.ranges.push(RangeRecord {
+            line: line_no,
+            kind: p.kind,
+            src_addr: p.src_addr,
+            dst_addr: p.dst_addr,
+            twtt_s: p.twtt_s,
+            modem_range_m: p.modem_range_m,
+            tx_time_s,
+            reply_time_s: stamp,
+            stats: self.pending_stats.take().unwrap_or_default(),
+        });
+        self.open_reply = (!had_stats).then(|| self.log.ranges.len() - 1);
+        self.last_dst = None;
+    }
+
+    /// A `TX time` line: the transmit time of the next reply, dated from
+    /// the prefix, the last prefix, or `--date` with the modem clock's
+    /// midnight roll-overs counted.
+    fn tx_time(
+        &mut self,
+        line_no: usize,
+        stamp: Option<f64>,
+        rest: &str,
+        clock: Option<TxClock>,
+    ) -> Result<()> {
+        self.ledger.other += 1;
+        self.ledger.tx_time_lines += 1;
+        self.pending_stats = None;
+        self.open_reply = None;
+        self.pending_tx = None;
+        match clock {
+            Some(TxClock::Absolute(t_s)) => {
+                self.pending_tx = Some(PendingTx {
+                    t_s,
+                    fallback_ref_s: stamp.or(self.last_stamp_s),
+                })
+            }
+            Some(TxClock::SecondsOfDay(sod)) => {
+                let day = match stamp.or(self.last_stamp_s) {
+                    Some(s) => Some((s / 86_400.0).floor() as i64),
+                    None => self.opts.date.map(|d| {
+                        if self.prev_sod.is_some_and(|p| sod < p - HALF_DAY_S) {
+                            self.day_offset += 1;
+                        }
+                        self.prev_sod = Some(sod);
+                        unix_day(d) + self.day_offset
+                    }),
+                };
+                let Some(day) = day else {
+                    return Err(Error::input(
+                        self.path,
+                        line_no,
+                        "`TX time` gives only a clock time and the log has no date \
+                         (no time-stamp prefix): give the log's UTC date (--date YYYY-MM-DD)",
+                    ));
+                };
+                self.pending_tx = Some(PendingTx {
+                    t_s: day as f64 * 86_400.0 + sod,
+                    fallback_ref_s: stamp.or(self.last_stamp_s),
+                });
+            }
+            None => self.skip(
+                line_no,
+                format!(
+                    "`TX time` line without a readable hh:mm:ss clock (counted as other; \
+                     the next reply gets no transmit time): '{}'",
+                    excerpt(rest, 80)
+                ),
+            ),
+        }
+        Ok(())
+    }
+
+    /// A receive-statistics line: to the open reply, or held for the next.
+    fn stats(&mut self, line_no: usize, stats: RxStats, problems: Vec<String>) {
+        self.ledger.other += 1;
+        self.ledger.stats_lines += 1;
+        for p in problems {
+            self.skip(line_no, format!("statistics line: {p} (other fields kept)"));
+        }
+        match self.open_reply.and_then(|i| self.log.ranges.get_mut(i)) {
+            Some(r) if !collides(&r.stats, &stats) => r.stats = merge(r.stats, stats),
+            _ => {
+                // A field seen twice means a new reception.
+                self.open_reply = None;
+                self.pending_stats = Some(match self.pending_stats {
+                    Some(p) if !collides(&p, &stats) => merge(p, stats),
+                    _ => stats,
+                });
+            }
         }
     }
-    log.ledger = ledger;
-    Ok(log)
 }
 
 /// `a` with the fields it lacks taken from `b`.

@@ -14,70 +14,66 @@
 //! ```
 
 use super::text::Scan;
-use super::GPS_MINUS_UTC_S;
-use chrono::{NaiveDate, NaiveDateTime};
-use serde::Serialize;
+use crate::error::{Error, Result};
+use crate::time::unix_s;
+pub use crate::time::{roll_to, unix_day, TimeScale};
+use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
-/// Which clock a track's or log's time-stamps are in.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
-pub enum TimeScale {
-    /// Coordinated Universal Time (what loggers and WGMS exports write).
-    #[default]
-    Utc,
-    /// GPS time, ahead of UTC by [`GPS_MINUS_UTC_S`] (18 s since 2017).
-    Gps,
-}
-
-impl TimeScale {
-    /// A time-stamp read in this scale as UTC Unix seconds.
-    pub fn to_utc_s(self, t_s: f64) -> f64 {
-        match self {
-            TimeScale::Utc => t_s,
-            TimeScale::Gps => t_s - GPS_MINUS_UTC_S,
-        }
-    }
-}
-
-impl FromStr for TimeScale {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "utc" => Ok(TimeScale::Utc),
-            "gps" => Ok(TimeScale::Gps),
-            other => Err(format!(
-                "unknown time scale '{other}' (expected utc or gps)"
-            )),
-        }
-    }
-}
-
-/// The logger time-stamp prefix styles of FORMATS.md §1.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// The logger time-stamp prefix styles of FORMATS.md §1: the one list that
+/// `analyse --log-format`, `inspect` and `simulate --prefix-style` share, so
+/// that every style simulate writes is one analyse reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum PrefixStyle {
     /// `2016-03-14T18:22:10.530Z` (or a space for `T`, no `Z`, an offset).
     Iso,
+    /// `2016-03-14 18:22:10.530` (space, no `Z`): what simulate writes for
+    /// this name; read exactly as [`PrefixStyle::Iso`], which accepts it.
+    IsoSpace,
     /// `2016/03/14 18:22:10.530`.
     Slashed,
     /// `1457979730.530` followed by a blank or a comma.
     Unix,
-    /// Wave Glider SV2 payload: `week,sow,unix,YYYY/MM/DD hh:mm:ss.fff`.
+    /// `1457979730.530,`: what simulate writes for this name; read exactly
+    /// as [`PrefixStyle::Unix`], which accepts either separator.
+    UnixComma,
+    /// Wave Glider SV2 payload: `week,sow,unix,YYYY/MM/DD hh:mm:ss.fff`
+    /// (GPS week, GPS seconds of week, Unix seconds, UTC date-time).
     Sv2,
-    /// No prefix: the console text alone.
+    /// No prefix: the console text alone (times from `TX time` lines).
     None,
 }
 
 impl PrefixStyle {
-    /// The name used in `ModemLog::prefix_style` and on the command line.
+    /// Every style, for tests and help text.
+    pub const ALL: [PrefixStyle; 7] = [
+        PrefixStyle::Iso,
+        PrefixStyle::IsoSpace,
+        PrefixStyle::Slashed,
+        PrefixStyle::Unix,
+        PrefixStyle::UnixComma,
+        PrefixStyle::Sv2,
+        PrefixStyle::None,
+    ];
+
+    /// The name used in `ModemLog::prefix_style`, in TOML and on the command line.
     pub fn name(self) -> &'static str {
         match self {
             PrefixStyle::Iso => "iso",
+            PrefixStyle::IsoSpace => "iso-space",
             PrefixStyle::Slashed => "slashed",
             PrefixStyle::Unix => "unix",
+            PrefixStyle::UnixComma => "unix-comma",
             PrefixStyle::Sv2 => "sv2",
             PrefixStyle::None => "none",
         }
+    }
+
+    /// Parses a name (any case; `iso8601` for `iso`) as a usage error.
+    pub fn parse(s: &str) -> Result<Self> {
+        s.parse().map_err(Error::Usage)
     }
 }
 
@@ -89,55 +85,22 @@ impl fmt::Display for PrefixStyle {
 
 impl FromStr for PrefixStyle {
     type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "iso" | "iso8601" => Ok(PrefixStyle::Iso),
-            "slashed" => Ok(PrefixStyle::Slashed),
-            "unix" => Ok(PrefixStyle::Unix),
-            "sv2" => Ok(PrefixStyle::Sv2),
-            "none" => Ok(PrefixStyle::None),
-            other => Err(format!(
-                "unknown log prefix style '{other}' (expected iso, slashed, unix, sv2 or none)"
-            )),
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let s = s.trim();
+        if s.eq_ignore_ascii_case("iso8601") {
+            return Ok(PrefixStyle::Iso);
         }
-    }
-}
-
-/// Unix seconds of a calendar date and time of day (UTC), via chrono.
-fn unix_s(y: u64, mo: u64, d: u64, h: u64, mi: u64, s: u64, frac: f64) -> Option<f64> {
-    let date = NaiveDate::from_ymd_opt(
-        i32::try_from(y).ok()?,
-        u32::try_from(mo).ok()?,
-        u32::try_from(d).ok()?,
-    )?;
-    // Seconds 0-60: a leap second (60) is the next minute's 0, which is what
-    // a Unix clock shows for it.
-    if s > 60 {
-        return None;
-    }
-    let dt: NaiveDateTime = date.and_hms_opt(u32::try_from(h).ok()?, u32::try_from(mi).ok()?, 0)?;
-    Some(dt.and_utc().timestamp() as f64 + s as f64 + frac)
-}
-
-/// Days since 1970-01-01 of a date (for combining with a modem clock).
-pub fn unix_day(date: NaiveDate) -> i64 {
-    date.and_hms_opt(0, 0, 0)
-        .map(|dt| dt.and_utc().timestamp().div_euclid(86_400))
-        .unwrap_or(0)
-}
-
-/// `t_s` moved by whole days to within half a day of `reference_s`: a
-/// clock reading that carries only the time of day, dated with a nearby
-/// date, lands on the right side of midnight.
-pub fn roll_to(t_s: f64, reference_s: f64) -> f64 {
-    const HALF_DAY_S: f64 = 43_200.0;
-    let d = t_s - reference_s;
-    if d > HALF_DAY_S {
-        t_s - 86_400.0 * ((d + HALF_DAY_S) / 86_400.0).floor()
-    } else if d < -HALF_DAY_S {
-        t_s + 86_400.0 * ((-d + HALF_DAY_S) / 86_400.0).floor()
-    } else {
-        t_s
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|p| p.name()).collect();
+                format!(
+                    "unknown log prefix style '{}' (expected one of {})",
+                    s.to_ascii_lowercase(),
+                    names.join(", ")
+                )
+            })
     }
 }
 
@@ -265,9 +228,9 @@ pub fn parse_prefix(line: &str, style: PrefixStyle) -> Option<(f64, &str)> {
     c.skip_ws();
     let bracketed = c.eat(b'[');
     let t_s = match style {
-        PrefixStyle::Iso => scan_date_time(&mut c, b'-', true, true)?,
+        PrefixStyle::Iso | PrefixStyle::IsoSpace => scan_date_time(&mut c, b'-', true, true)?,
         PrefixStyle::Slashed => scan_date_time(&mut c, b'/', false, false)?,
-        PrefixStyle::Unix => scan_unix(&mut c)?,
+        PrefixStyle::Unix | PrefixStyle::UnixComma => scan_unix(&mut c)?,
         PrefixStyle::Sv2 => scan_sv2(&mut c)?,
         PrefixStyle::None => return None,
     };
@@ -486,7 +449,8 @@ mod tests {
         ));
         assert!(parse_track_time("yesterday").is_none());
         assert!(parse_track_time("13/14/2016 18:22:10").is_none());
-        assert!(close(TimeScale::Gps.to_utc_s(T0 + 18.0), T0));
+        // GPS − UTC was 17 s in 2016 (IERS Bulletin C; see crate::time).
+        assert!(close(TimeScale::Gps.to_utc_s(T0 + 17.0), T0));
     }
 
     #[test]

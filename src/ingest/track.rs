@@ -25,10 +25,14 @@ use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
-/// The track exports rangefit knows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The track exports rangefit knows: the one list that `analyse
+/// --track-format` and `simulate --track-format` share. In TOML the WGMS
+/// display export is `wgms-display` (or `wgms`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum TrackFormat {
     /// WGMS "Vehicle/Telemetry 6 Report" CSV with display names.
+    #[serde(alias = "wgms")]
     WgmsDisplay,
     /// WGMS "Telemetry 6 Report by WGMS Datetime" CSV with API names.
     WgmsApi,
@@ -41,6 +45,20 @@ pub enum TrackFormat {
 }
 
 impl TrackFormat {
+    /// Every format, for tests and help text.
+    pub const ALL: [TrackFormat; 5] = [
+        TrackFormat::WgmsDisplay,
+        TrackFormat::WgmsApi,
+        TrackFormat::Mbari,
+        TrackFormat::Generic,
+        TrackFormat::Nmea,
+    ];
+
+    /// Parses a name as [`FromStr`] does, as a usage error.
+    pub fn parse(s: &str) -> Result<Self> {
+        s.parse().map_err(Error::Usage)
+    }
+
     /// The name used in `Track::format` and on the command line.
     pub fn name(self) -> &'static str {
         match self {

@@ -136,6 +136,41 @@ impl Drop for ReportDir {
     }
 }
 
+/// Refuses to overwrite the file `path` unless `force` (simulate's outputs).
+pub fn check_free(path: &Path, force: bool) -> Result<()> {
+    if !force && path.exists() {
+        return Err(Error::Usage(format!(
+            "{} exists; pass --force to overwrite it",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Writes one file outside a report folder (simulate's mission files) through
+/// a temporary file in the same folder and a rename, so a reader never sees
+/// half a file; refuses an existing `path` unless `force`.
+pub fn write_file(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
+    use std::io::Write as _;
+    check_free(path, force)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path, e)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,67 +16,7 @@ use crate::analysis::Analysis;
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
-/// Seconds since the Unix epoch (UTC) as ISO 8601 with milliseconds.
-pub fn iso_utc(t_s: f64) -> String {
-    let mut s = String::with_capacity(24);
-    push_iso_utc(&mut s, t_s);
-    s
-}
-
-/// Appends [`iso_utc`] of `t_s` to `out` (nothing for a non-finite or
-/// unrepresentable time). A month of pings prints 170 k of these, so the
-/// years 1970-9999 are formatted here (Hinnant's civil-from-days, exact for
-/// the proleptic Gregorian calendar) rather than by interpreting a chrono
-/// format string each time; other years go through chrono. Same text.
-pub fn push_iso_utc(out: &mut String, t_s: f64) {
-    if !t_s.is_finite() {
-        return;
-    }
-    // Rounded to the printed millisecond: truncating would print a logged
-    // 19:29:09.080 (held as ...09.0799999) as 19:29:09.079.
-    let ms = (t_s * 1000.0).round() as i64;
-    const DAY_MS: i64 = 86_400_000;
-    // 10000-01-01T00:00:00Z in Unix milliseconds.
-    const Y10K_MS: i64 = 253_402_300_800_000;
-    if !(0..Y10K_MS).contains(&ms) {
-        if let Some(dt) = chrono::DateTime::from_timestamp_millis(ms) {
-            use std::fmt::Write;
-            let _ = write!(out, "{}", dt.format("%Y-%m-%dT%H:%M:%S%.3fZ"));
-        }
-        return;
-    }
-    let (days, in_day) = (ms / DAY_MS, ms % DAY_MS);
-    // Howard Hinnant, "chrono-Compatible Low-Level Date Algorithms",
-    // civil_from_days, for days >= 0 (era >= 4).
-    let z = days + 719_468;
-    let era = z / 146_097;
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    let digits = |out: &mut String, v: i64, width: u32| {
-        for k in (0..width).rev() {
-            out.push(char::from(b'0' + ((v / 10i64.pow(k)) % 10) as u8));
-        }
-    };
-    digits(out, year, 4);
-    out.push('-');
-    digits(out, month, 2);
-    out.push('-');
-    digits(out, day, 2);
-    out.push('T');
-    digits(out, in_day / 3_600_000, 2);
-    out.push(':');
-    digits(out, in_day / 60_000 % 60, 2);
-    out.push(':');
-    digits(out, in_day / 1000 % 60, 2);
-    out.push('.');
-    digits(out, in_day % 1000, 3);
-    out.push('Z');
-}
+pub use crate::time::{iso_utc, push_iso_utc};
 
 /// The figures of a report, by file stem.
 pub const FIGURES: [&str; 5] = [
@@ -173,55 +113,4 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
         r?;
     }
     dir.commit()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The old formatter, kept as the reference.
-    fn chrono_iso(t_s: f64) -> String {
-        if !t_s.is_finite() {
-            return String::new();
-        }
-        match chrono::DateTime::from_timestamp_millis((t_s * 1000.0).round() as i64) {
-            Some(dt) => dt.format("%Y-%m-%dT%H:%M:%S%.3fZ").to_string(),
-            None => String::new(),
-        }
-    }
-
-    #[test]
-    fn iso_utc_is_chronos_text() {
-        let mut cases = vec![
-            0.0,
-            -0.0004,
-            -0.0006,
-            -1.0,
-            951_782_400.0,     // 2000-02-29
-            951_868_799.999_6, // rounds to 2000-03-01
-            4_107_542_400.0,   // 2100-03-01 (2100 is not a leap year)
-            1_458_000_030.08,  // 19:29:09.080-like
-            253_402_300_799.999,
-            253_402_300_800.0, // year 10000: chrono's own text
-            -62_135_596_800.0, // year 1
-            1e18,
-            f64::NAN,
-            f64::INFINITY,
-        ];
-        // A deterministic spread over 1970-9999, and every day boundary of 2024.
-        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
-        for _ in 0..20_000 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            cases.push((x % 253_402_300_800_000) as f64 / 1000.0);
-        }
-        for d in 0..367 {
-            let t = 1_704_067_200.0 + d as f64 * 86_400.0;
-            cases.extend([t - 0.001, t, t + 0.0005]);
-        }
-        for t in cases {
-            assert_eq!(iso_utc(t), chrono_iso(t), "{t}");
-        }
-    }
 }

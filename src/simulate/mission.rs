@@ -21,6 +21,7 @@
 use super::path::{heading_deg_of, Path};
 use super::scenario::{ReplyFormat, Scenario};
 use super::writers;
+use crate::align::{lever_arm_enu_sin_cos_m, lever_arm_local_enu_m};
 use crate::error::{Error, Result};
 use crate::geodesy::{Geodetic, LocalFrame, WGS84_A_M, WGS84_E2, WGS84_F};
 use crate::ingest::RxStats;
@@ -182,7 +183,7 @@ impl Kinematics<'_> {
     /// rotated by the true heading in the local frame at the antenna.
     fn transducer_ecef(&self, t_s: f64) -> [f64; 3] {
         let (ant, heading_deg) = self.antenna(t_s);
-        LocalFrame::new(ant).enu_to_ecef(&lever_enu_m(self.sc.lever_arm_m, heading_deg))
+        LocalFrame::new(ant).enu_to_ecef(&lever_arm_local_enu_m(&self.sc.lever_arm_m, heading_deg))
     }
 
     /// As [`Self::antenna`], the latitude and longitude as sines and cosines
@@ -210,8 +211,7 @@ impl Kinematics<'_> {
     fn transducer_ecef_fast(&self, t_s: f64) -> [f64; 3] {
         let (f, [sh, ch]) = self.antenna_direction(t_s);
         let h = self.sc.antenna_height_m;
-        let [fwd, stbd, down] = self.sc.lever_arm_m;
-        let [le, ln, lu] = [fwd * sh + stbd * ch, fwd * ch - stbd * sh, -down];
+        let [le, ln, lu] = lever_arm_enu_sin_cos_m(&self.sc.lever_arm_m, sh, ch);
         let (s, c, so, co) = (f.sin_lat, f.cos_lat, f.sin_lon, f.cos_lon);
         let ecef = [
             (f.n_m + h) * c * co,
@@ -269,15 +269,6 @@ impl FootPoint {
             n_m,
         }
     }
-}
-
-/// The lever arm `[forward, starboard, down]` in East-North-Up for a heading
-/// (degrees clockwise from north): forward = (sin h, cos h, 0), starboard =
-/// (cos h, −sin h, 0), down = (0, 0, −1).
-pub fn lever_enu_m(lever_m: [f64; 3], heading_deg: f64) -> [f64; 3] {
-    let (s, c) = heading_deg.to_radians().sin_cos();
-    let [f, r, d] = lever_m;
-    [f * s + r * c, f * c - r * s, -d]
 }
 
 fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
@@ -342,6 +333,137 @@ pub(crate) struct Physics<'a> {
     end_track_s: f64,
 }
 
+/// Where the transducer was for one exchange: at transmit and at the
+/// (true) receive instant, with the two acoustic legs.
+struct Legs {
+    t0_s: f64,
+    t1_true_s: f64,
+    tx_ecef: [f64; 3],
+    rx_ecef: [f64; 3],
+    d0_m: f64,
+    d1_m: f64,
+}
+
+/// The receive instant: `t1 = t0 + (d0 + d1(t1))/c + tat`, by fixed-point
+/// iteration from the transducer at `t0` (it converges in a few steps, the
+/// glider moving millimetres per step).
+fn legs(t0_s: f64, p_ecef: &[f64; 3], c: f64, tat_s: f64, x_at: &dyn Fn(f64) -> [f64; 3]) -> Legs {
+    let tx_ecef = x_at(t0_s);
+    let d0 = dist(&tx_ecef, p_ecef);
+    let mut t1 = t0_s + 2.0 * d0 / c + tat_s;
+    let mut rx_ecef = tx_ecef;
+    for _ in 0..5 {
+        rx_ecef = x_at(t1);
+        let next = t0_s + (d0 + dist(p_ecef, &rx_ecef)) / c + tat_s;
+        // A fixed point reached stays put: the remaining steps would
+        // give the same `t1` and `rx_ecef` bit for bit.
+        let done = next == t1;
+        t1 = next;
+        if done {
+            break;
+        }
+    }
+    let d1 = dist(p_ecef, &rx_ecef);
+    Legs {
+        t0_s,
+        t1_true_s: t1,
+        tx_ecef,
+        rx_ecef,
+        d0_m: d0,
+        d1_m: d1,
+    }
+}
+
+/// A reply's noise, logged values and receive statistics, drawn from the
+/// `PINGS` (`rp`) and `STATS` (`rs`) streams in a fixed order.
+fn draw_reply(
+    sc: &Scenario,
+    rp: &mut ChaCha8Rng,
+    rs: &mut ChaCha8Rng,
+    legs: Legs,
+    p_ecef: &[f64; 3],
+    x_at: &dyn Fn(f64) -> [f64; 3],
+) -> Reply {
+    let (c, tat_s) = (sc.sound_speed_mps, sc.tat_ms / 1000.0);
+    let Legs {
+        t0_s,
+        t1_true_s: t1,
+        tx_ecef,
+        rx_ecef,
+        d0_m: d0,
+        d1_m: d1,
+    } = legs;
+    let p_ecef = *p_ecef;
+    let st = &sc.stats;
+    let snr_db = (st.snr_db_mean + st.snr_db_sigma * normal(rs)).clamp(0.0, 99.9);
+    let mpd_clean = (st.mpd_ms_mean + st.mpd_ms_sigma * normal(rs)).abs();
+    let mut noise_m = 0.0;
+    for (name, sigma_m) in &sc.range_sigma_terms_m {
+        let s = if sc.multipath_sigma_from_mpd && name == "multipath" {
+            // Eq. 5 at this ping's spread, as logged (0.1 ms).
+            0.25 * 1500.0 * round_to(mpd_clean.min(99.9), 1) / 1000.0
+        } else {
+            *sigma_m
+        };
+        noise_m += s * normal(rp);
+    }
+    let u_mp: f64 = rp.gen();
+    let u_extra: f64 = rp.gen();
+    let [lo, hi] = sc.multipath_extra_m;
+    let extra_m = if u_mp < sc.multipath_probability {
+        lo + (hi - lo) * u_extra
+    } else {
+        0.0
+    };
+    noise_m += extra_m;
+    let twtt_true_s = (d0 + d1) / c;
+    let twtt_meas_s = (twtt_true_s + 2.0 * noise_m / c).max(0.0);
+    let round_trip_ms = round_to(twtt_meas_s * 1000.0, sc.round_trip_decimals);
+    let modem_range_m = round_to(sc.modem_sound_speed_mps * twtt_meas_s / 2.0, 1);
+    let twtt_logged_s = match sc.reply_kind {
+        ReplyFormat::Atm900 => round_trip_ms / 1000.0,
+        ReplyFormat::Atm88x => 2.0 * modem_range_m / sc.modem_sound_speed_mps,
+    };
+    let rate_mps = dist(&x_at(t0_s + 0.5), &p_ecef) - dist(&x_at(t0_s - 0.5), &p_ecef);
+    let u_mpd: f64 = rs.gen();
+    let mpd_ms = if extra_m > 0.0 {
+        st.mpd_outlier_ms[0] + (st.mpd_outlier_ms[1] - st.mpd_outlier_ms[0]) * u_mpd
+    } else {
+        mpd_clean
+    }
+    .min(99.9);
+    let agc = (st.agc_mean + 5.0 * normal(rs)).round().clamp(0.0, 255.0);
+    // More corrected errors at low SNR.
+    let cc_mean = st.ccerr_mean * (1.0 + (st.snr_db_mean - snr_db).max(0.0) / 10.0);
+    let ccerr = (cc_mean + cc_mean.sqrt() * normal(rs))
+        .round()
+        .clamp(0.0, 999.0);
+    let spd_kn = rate_mps / MPS_PER_KNOT + st.spd_sigma_kn * normal(rs);
+    let stats = RxStats {
+        mpd_ms: Some(round_to(mpd_ms, 1)),
+        snr_db: Some(round_to(snr_db, 1)),
+        agc: Some(agc),
+        spd_kn: Some(round_to(spd_kn, 1)),
+        ccerr: Some(ccerr),
+        crc_pass: Some(true),
+    };
+    Reply {
+        t1_true_s: t1,
+        t1_meas_s: t0_s + twtt_meas_s + tat_s,
+        twtt_true_s,
+        legs_m: [d0, d1],
+        tx_ecef,
+        rx_ecef,
+        noise_m,
+        extra_m,
+        round_trip_ms,
+        modem_range_m,
+        twtt_logged_s,
+        speed_mps: round_to(rate_mps, 1),
+        stats,
+    }
+}
+
 /// Step 1 of a mission: the interrogations and their physics (the transducer
 /// at `t0` and `t1`, noise, receive statistics), from the `PINGS` and
 /// `STATS` streams of `seed`. `fast` places the glider with
@@ -385,98 +507,15 @@ pub(crate) fn physics(sc: &Scenario, seed: u64, fast: bool) -> Result<Physics<'_
             break;
         }
         let t0_s = round_ms(first_s + since_s);
-        let tx_ecef = x_at(t0_s);
-        let d0 = dist(&tx_ecef, &p_ecef);
-        let mut t1 = t0_s + 2.0 * d0 / c + tat_s;
-        let mut rx_ecef = tx_ecef;
-        for _ in 0..5 {
-            rx_ecef = x_at(t1);
-            let next = t0_s + (d0 + dist(&p_ecef, &rx_ecef)) / c + tat_s;
-            // A fixed point reached stays put: the remaining steps would
-            // give the same `t1` and `rx_ecef` bit for bit.
-            let done = next == t1;
-            t1 = next;
-            if done {
-                break;
-            }
-        }
-        let d1 = dist(&p_ecef, &rx_ecef);
+        let legs = legs(t0_s, &p_ecef, c, tat_s, &x_at);
+        let d0 = legs.d0_m;
         // The modem waits about one expected round trip and a second more.
         let timeout_s = t0_s + 2.0 * d0 / c + tat_s + 1.0;
         let timed_out = rp.gen::<f64>() < sc.timeout_probability;
         let reply = if timed_out {
             None
         } else {
-            let st = &sc.stats;
-            let snr_db = (st.snr_db_mean + st.snr_db_sigma * normal(&mut rs)).clamp(0.0, 99.9);
-            let mpd_clean = (st.mpd_ms_mean + st.mpd_ms_sigma * normal(&mut rs)).abs();
-            let mut noise_m = 0.0;
-            for (name, sigma_m) in &sc.range_sigma_terms_m {
-                let s = if sc.multipath_sigma_from_mpd && name == "multipath" {
-                    // Eq. 5 at this ping's spread, as logged (0.1 ms).
-                    0.25 * 1500.0 * round_to(mpd_clean.min(99.9), 1) / 1000.0
-                } else {
-                    *sigma_m
-                };
-                noise_m += s * normal(&mut rp);
-            }
-            let u_mp: f64 = rp.gen();
-            let u_extra: f64 = rp.gen();
-            let [lo, hi] = sc.multipath_extra_m;
-            let extra_m = if u_mp < sc.multipath_probability {
-                lo + (hi - lo) * u_extra
-            } else {
-                0.0
-            };
-            noise_m += extra_m;
-            let twtt_true_s = (d0 + d1) / c;
-            let twtt_meas_s = (twtt_true_s + 2.0 * noise_m / c).max(0.0);
-            let round_trip_ms = round_to(twtt_meas_s * 1000.0, sc.round_trip_decimals);
-            let modem_range_m = round_to(sc.modem_sound_speed_mps * twtt_meas_s / 2.0, 1);
-            let twtt_logged_s = match sc.reply_kind {
-                ReplyFormat::Atm900 => round_trip_ms / 1000.0,
-                ReplyFormat::Atm88x => 2.0 * modem_range_m / sc.modem_sound_speed_mps,
-            };
-            let rate_mps = dist(&x_at(t0_s + 0.5), &p_ecef) - dist(&x_at(t0_s - 0.5), &p_ecef);
-            let u_mpd: f64 = rs.gen();
-            let mpd_ms = if extra_m > 0.0 {
-                st.mpd_outlier_ms[0] + (st.mpd_outlier_ms[1] - st.mpd_outlier_ms[0]) * u_mpd
-            } else {
-                mpd_clean
-            }
-            .min(99.9);
-            let agc = (st.agc_mean + 5.0 * normal(&mut rs))
-                .round()
-                .clamp(0.0, 255.0);
-            // More corrected errors at low SNR.
-            let cc_mean = st.ccerr_mean * (1.0 + (st.snr_db_mean - snr_db).max(0.0) / 10.0);
-            let ccerr = (cc_mean + cc_mean.sqrt() * normal(&mut rs))
-                .round()
-                .clamp(0.0, 999.0);
-            let spd_kn = rate_mps / MPS_PER_KNOT + st.spd_sigma_kn * normal(&mut rs);
-            let stats = RxStats {
-                mpd_ms: Some(round_to(mpd_ms, 1)),
-                snr_db: Some(round_to(snr_db, 1)),
-                agc: Some(agc),
-                spd_kn: Some(round_to(spd_kn, 1)),
-                ccerr: Some(ccerr),
-                crc_pass: Some(true),
-            };
-            Some(Reply {
-                t1_true_s: t1,
-                t1_meas_s: t0_s + twtt_meas_s + tat_s,
-                twtt_true_s,
-                legs_m: [d0, d1],
-                tx_ecef,
-                rx_ecef,
-                noise_m,
-                extra_m,
-                round_trip_ms,
-                modem_range_m,
-                twtt_logged_s,
-                speed_mps: round_to(rate_mps, 1),
-                stats,
-            })
+            Some(draw_reply(sc, &mut rp, &mut rs, legs, &p_ecef, &x_at))
         };
         let end_s = match &reply {
             Some(r) => r.t1_meas_s.max(r.t1_true_s) + 0.03,

@@ -31,10 +31,10 @@ pub use mission::PingTruth;
 pub use plan::{plan_pings, PlanTruth};
 pub use scenario::{PathSpec, PrefixStyle, ReplyFormat, Scenario, StatsModel, TrackFormat};
 
-use crate::align::{Ping, PingTable};
+use crate::align::lever_arm_local_enu_m;
 use crate::error::{Error, Result};
 use crate::geodesy::Geodetic;
-use crate::ingest::RxStats;
+use crate::ingest::{Ping, PingTable, RxStats};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -220,7 +220,7 @@ pub fn simulate_to(scenario: &Scenario, out_dir: &Path, force: bool) -> Result<T
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let paths: Vec<_> = truth.files.iter().map(|f| out_dir.join(f)).collect();
     for p in &paths {
-        writers::check_free(p, force)?;
+        crate::report::atomic::check_free(p, force)?;
     }
     let json = serde_json::to_string_pretty(&truth)
         .map_err(|e| Error::Usage(format!("cannot serialise the truth: {e}")))?;
@@ -230,7 +230,7 @@ pub fn simulate_to(scenario: &Scenario, out_dir: &Path, force: bool) -> Result<T
         json + "\n",
     ];
     for (p, t) in paths.iter().zip(texts) {
-        writers::write_atomic(p, t.as_bytes(), force)?;
+        crate::report::atomic::write_file(p, t.as_bytes(), force)?;
     }
     Ok(truth)
 }
@@ -268,7 +268,7 @@ pub fn simulate_pings_in_memory(scenario: &Scenario, seed: u64) -> Result<(PingT
         let w = ((t - a.2) / (b.2 - a.2)).clamp(0.0, 1.0);
         let dh = (b.1 - a.1 + 540.0).rem_euclid(360.0) - 180.0;
         let h = a.1 + w * dh;
-        let l = mission::lever_enu_m(sc.lever_arm_m, h);
+        let l = lever_arm_local_enu_m(&sc.lever_arm_m, h);
         [
             a.0[0] + w * (b.0[0] - a.0[0]) + l[0],
             a.0[1] + w * (b.0[1] - a.0[1]) + l[1],

@@ -37,10 +37,9 @@
 use super::mission::{self, PingTruth};
 use super::scenario::{ReplyFormat, Scenario};
 use super::{writers, OriginTruth, TargetTruth};
-use crate::align::{Ping, PingTable};
 use crate::error::{Error, Result};
 use crate::geodesy::{Geodetic, LocalFrame};
-use crate::ingest::RxStats;
+use crate::ingest::{Ping, PingTable, RxStats};
 use serde::Serialize;
 
 /// What a planning run knows about its mission.
@@ -84,6 +83,89 @@ fn bracket(grid: &mission::FixGrid, t_s: f64) -> Option<(usize, usize)> {
     (k == j).then_some((j - 1, j))
 }
 
+/// The file path refuses a track of fewer than 2 fixes; so does this.
+fn check_two_fixes(grid: &mission::FixGrid) -> Result<()> {
+    let mut written = 0;
+    let mut k = 0;
+    while written < 2 && grid.exists(k) {
+        written += usize::from(!grid.in_gap(grid.time_s(k)));
+        k += 1;
+    }
+    if written < 2 {
+        return Err(Error::Usage(
+            "the track would have fewer than 2 fixes: shorten the gaps".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The fixes each ping needs, at t0 and at t1 (logged travel time): per
+/// ping the two brackets (`None` in a gap), and every fix index needed,
+/// sorted, once.
+#[allow(clippy::type_complexity)]
+fn fix_brackets(
+    grid: &mission::FixGrid,
+    pings: &[PingTruth],
+    tat_s: f64,
+) -> (Vec<Option<[(usize, usize); 2]>>, Vec<usize>) {
+    let brackets: Vec<Option<[(usize, usize); 2]>> = pings
+        .iter()
+        .map(|p| {
+            let t1_s = p.t0_utc_s + p.twtt_logged_s + tat_s;
+            Some([bracket(grid, p.t0_utc_s)?, bracket(grid, t1_s)?])
+        })
+        .collect();
+    let mut needed: Vec<usize> = brackets
+        .iter()
+        .flatten()
+        .flat_map(|b| [b[0].0, b[0].1, b[1].0, b[1].1])
+        .collect();
+    needed.sort_unstable();
+    needed.dedup();
+    (brackets, needed)
+}
+
+/// Those fixes, their noise drawn in fix order, as the export writes them:
+/// (time s, latitude deg, longitude deg, heading deg).
+fn written_fixes(
+    sc: &Scenario,
+    seed: u64,
+    ph: &mission::Physics,
+    grid: &mission::FixGrid,
+    needed: &[usize],
+) -> Vec<(f64, f64, f64, f64)> {
+    let mut rf = mission::rng(seed, mission::STREAM_PLAN_FIXES);
+    needed
+        .iter()
+        .map(|&k| {
+            let t_s = grid.time_s(k);
+            let noise = [
+                mission::normal(&mut rf),
+                mission::normal(&mut rf),
+                mission::normal(&mut rf),
+                0.0,
+            ];
+            let f = ph.fix_fast(sc, t_s, noise);
+            let (la, lo) = writers::written_lat_lon(sc, &f);
+            (t_s, la, lo, writers::written_heading_deg(f.sub_heading_deg))
+        })
+        .collect()
+}
+
+/// The frame at the fixes' mean position (what the analysis takes), or at
+/// the target when there are none.
+fn frame_of(sc: &Scenario, fixes: &[(f64, f64, f64, f64)]) -> LocalFrame {
+    let n = fixes.len().max(1) as f64;
+    let (lat, lon) = fixes
+        .iter()
+        .fold((0.0, 0.0), |(a, b), f| (a + f.1, b + f.2));
+    if fixes.is_empty() {
+        LocalFrame::new(Geodetic::new(sc.target_lat_deg, sc.target_lon_deg, 0.0))
+    } else {
+        LocalFrame::new(Geodetic::new(lat / n, lon / n, 0.0))
+    }
+}
+
 /// The ping table of the mission of `scenario` with `seed`, built only at
 /// the ping times (see the module notes for what differs from
 /// [`super::simulate_pings_in_memory`]), and its truth.
@@ -107,62 +189,11 @@ pub fn plan_pings(sc: &Scenario, seed: u64) -> Result<(PingTable, PlanTruth)> {
         ..
     } = mission::layout(sc, &ph);
     let grid = mission::FixGrid::new(sc, seed, &ph);
-    // The file path refuses a track of fewer than 2 fixes; so does this.
-    let mut written = 0;
-    let mut k = 0;
-    while written < 2 && grid.exists(k) {
-        written += usize::from(!grid.in_gap(grid.time_s(k)));
-        k += 1;
-    }
-    if written < 2 {
-        return Err(Error::Usage(
-            "the track would have fewer than 2 fixes: shorten the gaps".into(),
-        ));
-    }
-
-    // The fixes each ping needs, at t0 and at t1 (logged travel time).
+    check_two_fixes(&grid)?;
     let tat_s = sc.tat_ms / 1000.0;
-    let brackets: Vec<Option<[(usize, usize); 2]>> = pings
-        .iter()
-        .map(|p| {
-            let t1_s = p.t0_utc_s + p.twtt_logged_s + tat_s;
-            Some([bracket(&grid, p.t0_utc_s)?, bracket(&grid, t1_s)?])
-        })
-        .collect();
-    let mut needed: Vec<usize> = brackets
-        .iter()
-        .flatten()
-        .flat_map(|b| [b[0].0, b[0].1, b[1].0, b[1].1])
-        .collect();
-    needed.sort_unstable();
-    needed.dedup();
-
-    // Those fixes, their noise drawn in fix order, as the export writes them.
-    let mut rf = mission::rng(seed, mission::STREAM_PLAN_FIXES);
-    let fixes: Vec<(f64, f64, f64, f64)> = needed
-        .iter()
-        .map(|&k| {
-            let t_s = grid.time_s(k);
-            let noise = [
-                mission::normal(&mut rf),
-                mission::normal(&mut rf),
-                mission::normal(&mut rf),
-                0.0,
-            ];
-            let f = ph.fix_fast(sc, t_s, noise);
-            let (la, lo) = writers::written_lat_lon(sc, &f);
-            (t_s, la, lo, writers::written_heading_deg(f.sub_heading_deg))
-        })
-        .collect();
-    let n = fixes.len().max(1) as f64;
-    let (lat, lon) = fixes
-        .iter()
-        .fold((0.0, 0.0), |(a, b), f| (a + f.1, b + f.2));
-    let frame = if fixes.is_empty() {
-        LocalFrame::new(Geodetic::new(sc.target_lat_deg, sc.target_lon_deg, 0.0))
-    } else {
-        LocalFrame::new(Geodetic::new(lat / n, lon / n, 0.0))
-    };
+    let (brackets, needed) = fix_brackets(&grid, &pings, tat_s);
+    let fixes = written_fixes(sc, seed, &ph, &grid, &needed);
+    let frame = frame_of(sc, &fixes);
     let enu: Vec<[f64; 3]> = fixes
         .iter()
         .map(|f| frame.to_enu(&Geodetic::new(f.1, f.2, sc.antenna_height_m)))
@@ -179,7 +210,7 @@ pub fn plan_pings(sc: &Scenario, seed: u64) -> Result<(PingTable, PlanTruth)> {
             ((t_s - a.0) / (b.0 - a.0)).clamp(0.0, 1.0)
         };
         let dh = (b.3 - a.3 + 540.0).rem_euclid(360.0) - 180.0;
-        let l = mission::lever_enu_m(sc.lever_arm_m, a.3 + w * dh);
+        let l = crate::align::lever_arm_local_enu_m(&sc.lever_arm_m, a.3 + w * dh);
         let (pa, pb) = (enu[ia], enu[ib]);
         Some([
             pa[0] + w * (pb[0] - pa[0]) + l[0],

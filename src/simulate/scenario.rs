@@ -10,6 +10,7 @@
 //! - Headings are degrees clockwise from true north.
 
 use crate::error::{Error, Result};
+pub use crate::ingest::{PrefixStyle, TrackFormat};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -46,61 +47,6 @@ pub enum PathSpec {
     },
 }
 
-/// The logger's time-stamp prefix on each mission-log line (FORMATS.md §1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PrefixStyle {
-    /// `2016-03-14T18:22:10.530Z `
-    Iso,
-    /// `2016-03-14 18:22:10.530 ` (space, no `Z`)
-    IsoSpace,
-    /// `2016/03/14 18:22:10.530 `
-    Slashed,
-    /// `1457979730.530 `
-    Unix,
-    /// `1457979730.530,`
-    UnixComma,
-    /// `1888,152547,1457979730,2016/03/14 18:22:10.530 ` (GPS week, GPS
-    /// seconds of week, Unix seconds, UTC date-time).
-    Sv2,
-    /// No prefix: times come from the modem's `TX time` lines only.
-    None,
-}
-
-impl PrefixStyle {
-    /// Every style, for tests and help text.
-    pub const ALL: [PrefixStyle; 7] = [
-        PrefixStyle::Iso,
-        PrefixStyle::IsoSpace,
-        PrefixStyle::Slashed,
-        PrefixStyle::Unix,
-        PrefixStyle::UnixComma,
-        PrefixStyle::Sv2,
-        PrefixStyle::None,
-    ];
-
-    /// The kebab-case name used in TOML and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            PrefixStyle::Iso => "iso",
-            PrefixStyle::IsoSpace => "iso-space",
-            PrefixStyle::Slashed => "slashed",
-            PrefixStyle::Unix => "unix",
-            PrefixStyle::UnixComma => "unix-comma",
-            PrefixStyle::Sv2 => "sv2",
-            PrefixStyle::None => "none",
-        }
-    }
-
-    /// Parses a kebab-case name.
-    pub fn parse(s: &str) -> Result<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|p| p.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| Error::Usage(format!("unknown prefix style {s:?}")))
-    }
-}
-
 /// Which firmware's range reply the log carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -111,51 +57,10 @@ pub enum ReplyFormat {
     Atm88x,
 }
 
-/// The track export written next to the log (FORMATS.md §2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum TrackFormat {
-    /// WGMS "Vehicle/Telemetry 6 Report" CSV, display names, `%m/%d/%Y %H:%M:%S`.
-    WgmsDisplay,
-    /// WGMS "Telemetry 6 Report by WGMS Datetime" CSV, API names, ISO 8601.
-    WgmsApi,
-    /// MBARI tracking database CSV, newest first, Unix seconds.
-    Mbari,
-    /// Generic `time,lat,lon,heading` CSV, ISO 8601.
-    Generic,
-    /// NMEA 0183: `$GPGGA`, `$GPRMC`, `$HEHDT` per fix.
-    Nmea,
-}
-
+/// What simulate needs to know of a track export to write one: the
+/// format type itself is ingest's, so that every export simulate writes is
+/// one that `analyse --track-format` names and reads.
 impl TrackFormat {
-    /// Every format, for tests and help text.
-    pub const ALL: [TrackFormat; 5] = [
-        TrackFormat::WgmsDisplay,
-        TrackFormat::WgmsApi,
-        TrackFormat::Mbari,
-        TrackFormat::Generic,
-        TrackFormat::Nmea,
-    ];
-
-    /// The kebab-case name used in TOML and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            TrackFormat::WgmsDisplay => "wgms-display",
-            TrackFormat::WgmsApi => "wgms-api",
-            TrackFormat::Mbari => "mbari",
-            TrackFormat::Generic => "generic",
-            TrackFormat::Nmea => "nmea",
-        }
-    }
-
-    /// Parses a kebab-case name.
-    pub fn parse(s: &str) -> Result<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|p| p.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| Error::Usage(format!("unknown track format {s:?}")))
-    }
-
     /// The file name of the track in the output folder.
     pub fn file_name(self) -> &'static str {
         match self {

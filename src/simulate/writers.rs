@@ -1,10 +1,11 @@
 //! Text writers: the mission log and every track export, byte for byte as
-//! FORMATS.md §1-2 shows them, and atomic file output.
+//! FORMATS.md §1-2 shows them (files are written by
+//! [`crate::report::atomic::write_file`]).
 //!
 //! Choices the formats leave open, made here once:
 //! - Log prefixes and `TX time` print milliseconds; the SV2 prefix's GPS week
-//!   and seconds of week are GPS time (UTC + leap seconds at that date, IERS
-//!   Bulletin C), its Unix seconds are whole UTC seconds.
+//!   and seconds of week are GPS time (UTC + leap seconds at that date, from
+//!   the table in [`crate::time`]), its Unix seconds are whole UTC seconds.
 //! - The ATM-900 reply is `Range 1 to 2 : %.1f m  (Round-trip %7.1f ms) speed %4.1f m/s`
 //!   (the spacing of the FORMATS.md example, whose numbers are right-aligned).
 //! - CSV latitudes and longitudes carry [`Scenario::latlon_decimals`]
@@ -17,54 +18,13 @@
 
 use super::mission::{LineKind, Mission, SimFix, MPS_PER_KNOT};
 use super::scenario::{PrefixStyle, ReplyFormat, Scenario, TrackFormat};
-use crate::error::{Error, Result};
-use chrono::{DateTime, Datelike, NaiveDate, Timelike, Utc};
+use crate::time::gps_week_sow;
+use chrono::{DateTime, Datelike, Timelike, Utc};
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::path::Path;
 
 /// A UTC date-time at whole milliseconds.
 fn utc(t_s: f64) -> DateTime<Utc> {
     DateTime::from_timestamp_millis((t_s * 1000.0).round() as i64).unwrap_or_default()
-}
-
-/// GPS − UTC in seconds at a UTC Unix time (leap seconds since 1980-01-06).
-pub fn gps_minus_utc_s(t_s: f64) -> i64 {
-    const STEPS: [(i32, u32); 18] = [
-        (1981, 7),
-        (1982, 7),
-        (1983, 7),
-        (1985, 7),
-        (1988, 1),
-        (1990, 1),
-        (1991, 1),
-        (1992, 7),
-        (1993, 7),
-        (1994, 7),
-        (1996, 1),
-        (1997, 7),
-        (1999, 1),
-        (2006, 1),
-        (2009, 1),
-        (2012, 7),
-        (2015, 7),
-        (2017, 1),
-    ];
-    STEPS
-        .iter()
-        .filter(|(y, m)| {
-            NaiveDate::from_ymd_opt(*y, *m, 1)
-                .and_then(|d| d.and_hms_opt(0, 0, 0))
-                .is_some_and(|d| d.and_utc().timestamp() as f64 <= t_s)
-        })
-        .count() as i64
-}
-
-/// GPS week and whole seconds of week of a UTC Unix time.
-pub fn gps_week_sow(t_s: f64) -> (i64, i64) {
-    const GPS_EPOCH_UNIX_S: i64 = 315_964_800; // 1980-01-06T00:00:00Z
-    let gps_s = t_s.floor() as i64 + gps_minus_utc_s(t_s) - GPS_EPOCH_UNIX_S;
-    (gps_s.div_euclid(604_800), gps_s.rem_euclid(604_800))
 }
 
 /// The logger prefix of a line stamped at logger time `t_s` (with its
@@ -280,42 +240,41 @@ pub fn track_text(sc: &Scenario, m: &Mission) -> String {
     out
 }
 
-/// Refuses to overwrite `path` unless `force`.
-pub fn check_free(path: &Path, force: bool) -> Result<()> {
-    if !force && path.exists() {
-        return Err(Error::Usage(format!(
-            "{} exists; pass --force to overwrite it",
-            path.display()
-        )));
-    }
-    Ok(())
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same folder and
-/// a rename, so a reader never sees half a file.
-pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> Result<()> {
-    check_free(path, force)?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path, e)
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn every_prefix_style_simulate_writes_is_read_back() {
+        use crate::ingest::{parse_log, LogOptions};
+        let t_s = 1_457_979_730.53;
+        let reply = "Range 1 to 2 : 1499.6 m  (Round-trip  1999.5 ms) speed  0.0 m/s";
+        for style in PrefixStyle::ALL {
+            // As `analyse --log-format NAME` and `inspect` parse the name.
+            let named: PrefixStyle = style.name().parse().unwrap();
+            assert_eq!(named, style);
+            let text = format!("{}{reply}\n", prefix(style, t_s));
+            for format in [Some(named), None] {
+                let opts = LogOptions {
+                    format,
+                    ..LogOptions::default()
+                };
+                let log = parse_log(text.as_bytes(), Path::new("m.log"), &opts).unwrap();
+                assert_eq!(log.ranges.len(), 1, "{style} {format:?}: {text}");
+                let got = log.ranges[0].reply_time_s;
+                if style == PrefixStyle::None {
+                    assert_eq!(got, None);
+                } else {
+                    assert!(
+                        (got.unwrap() - t_s).abs() < 1e-6,
+                        "{style} {format:?}: {got:?}"
+                    );
+                }
+                assert!((log.ranges[0].twtt_s - 1.9995).abs() < 1e-9);
+            }
+        }
+    }
 
     #[test]
     fn sv2_prefix_matches_the_formats_example() {
@@ -330,16 +289,6 @@ mod tests {
             prefix(PrefixStyle::UnixComma, 1_457_979_730.53),
             "1457979730.530,"
         );
-    }
-
-    #[test]
-    fn leap_seconds() {
-        assert_eq!(gps_minus_utc_s(1_457_979_730.0), 17); // 2016
-        assert_eq!(gps_minus_utc_s(1_483_228_800.0), 18); // 2017-01-01
-        assert_eq!(gps_minus_utc_s(1_483_228_799.0), 17);
-        assert_eq!(gps_minus_utc_s(315_964_800.0), 0);
-        // 2021-07-23T00:00:00Z is a Friday: 5 days + 18 leap seconds into GPS week 2167.
-        assert_eq!(gps_week_sow(1_626_998_400.0), (2167, 5 * 86_400 + 18));
     }
 
     #[test]
