@@ -6,171 +6,61 @@
 //! solved depth → per-ping sigmas → final solve → statistics. Plots and files
 //! are the report stage's business ([`crate::report`]).
 
-use crate::align::{self, AlignOptions, PingTable};
+use crate::align::{self, PingTable};
 use crate::error::{Error, Result};
 use crate::geodesy::Geodetic;
 use crate::ingest::{self, LogLedger, ModemLog, Skipped, Track};
 use crate::model::{self, Budget, Params};
-use crate::solve::{self, RejectScale, Solution, SolveOptions};
+use crate::solve::{self, Solution, SolveOptions};
 use crate::stats::{self, Descriptive, Normality};
+use crate::warning::{Warning, WarningCode};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-/// Every option of an analysis; a mission TOML file (`--config`) holds the
-/// same keys, so a deployment is one reproducible file. Flags override it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Config {
-    /// The modem log, or an aligned ping table (detected from content).
-    pub log: PathBuf,
-    /// The glider track (not needed with an aligned ping table).
-    pub track: Option<PathBuf>,
-    /// Sound speed, m/s; overrides everything below.
-    pub sound_speed_mps: Option<f64>,
-    /// Water temperature, °C, for a TEOS-10 sound speed at the target's depth.
-    pub temperature_c: Option<f64>,
-    /// Practical salinity, PSU, with `temperature_c`.
-    pub salinity_psu: Option<f64>,
-    /// A CTD cast (depth + T + S, or depth + sound speed): harmonic mean
-    /// between transducer and target.
-    pub ctd: Option<PathBuf>,
-    /// Known target depth below the sea surface, m (pressure sensor).
-    pub depth_m: Option<f64>,
-    /// Fit a constant range bias (the paper's systematic error b(r)).
-    pub fit_bias: bool,
-    /// Fit the sound speed.
-    pub fit_sound_speed: bool,
-    /// GPS antenna to transducer, vehicle frame: forward, starboard, down (m).
-    pub lever_arm_m: [f64; 3],
-    /// Turn-around time of the target, ms: the reply leaves TAT after the
-    /// interrogation arrives, so `t1 = t0 + TWTT + TAT`. Default: the log's
-    /// `@TAT`, else 0.
-    pub tat_ms: Option<f64>,
-    /// The logged round trip still includes the turn-around (firmware set
-    /// not to remove it): TWTT = logged − TAT.
-    pub tat_in_twtt: bool,
-    /// Added to modem/logger times to put them on the track's clock, s.
-    pub clock_offset_s: f64,
-    /// Estimate the clock offset (on top of `clock_offset_s`) from the
-    /// ranges themselves.
-    pub estimate_clock_offset: bool,
-    /// Reply time-stamp latency of the logger, s (when there is no TX time).
-    pub latency_s: f64,
-    /// Longest track gap a ping may fall into, s.
-    pub max_gap_s: f64,
-    /// Frame origin `[lat_deg, lon_deg, height_m]` (default: mean track position).
-    pub origin: Option<[f64; 3]>,
-    /// Modem address of the target, when the log has several.
-    pub target_address: Option<u32>,
-    /// Date of a log without time-stamps (`YYYY-MM-DD`).
-    pub date: Option<String>,
-    /// Track times are GPS time rather than UTC.
-    pub track_gps_time: bool,
-    /// The log's time-stamp prefix style, overriding detection (`iso`,
-    /// `slashed`, `unix`, `sv2`, `none`).
-    pub log_format: Option<String>,
-    /// The track's export, overriding detection (`wgms`, `wgms-api`,
-    /// `mbari`, `generic`, `nmea`).
-    pub track_format: Option<String>,
-    /// The projected CRS of a track whose positions are easting/northing in
-    /// metres (`EPSG:32610`); needs the `proj` feature.
-    pub track_crs: Option<String>,
-    /// Column mapping of an unknown track CSV: `time=..,lat=..,lon=..[,heading=..]`.
-    pub track_columns: Option<String>,
-    /// Sound speed the modem assumed for ATM-88x `Range=` replies, m/s.
-    pub modem_sound_speed_mps: f64,
-    /// Error-model preset: `auto` (by solved depth), `deep` or `shallow`.
-    pub preset: String,
-    /// A TOML file of error-model parameters (overrides the preset).
-    pub params: Option<PathBuf>,
-    /// Outlier threshold in sigmas.
-    pub reject_k: f64,
-    /// What scales the threshold: `mad`, `rms` or `predicted`.
-    pub reject_scale: String,
-    /// Largest share of pings that may be outliers.
-    pub max_reject_share: f64,
-    /// Turn robust reweighting and rejection off.
-    pub no_robust: bool,
-    /// Significance level of the normality tests.
-    pub alpha: f64,
+pub use crate::config::{Config, Preset};
+
+/// Where the sound speed came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SoundSource {
+    /// `sound_speed_mps` (`--sound-speed-mps`).
+    Given,
+    /// A CTD cast's harmonic mean between transducer and target.
+    Ctd,
+    /// TEOS-10 from temperature and salinity at the target's depth.
+    Teos10,
+    /// The modem's own setting, recovered from its printed ranges.
+    Modem,
+    /// Nothing given or recoverable: 1500 m/s.
+    Default,
 }
 
-impl Default for Config {
-    fn default() -> Self {
-        Config {
-            log: PathBuf::new(),
-            track: None,
-            sound_speed_mps: None,
-            temperature_c: None,
-            salinity_psu: None,
-            ctd: None,
-            depth_m: None,
-            fit_bias: false,
-            fit_sound_speed: false,
-            lever_arm_m: [0.0; 3],
-            tat_ms: None,
-            tat_in_twtt: false,
-            clock_offset_s: 0.0,
-            estimate_clock_offset: false,
-            latency_s: 0.0,
-            max_gap_s: 10.0,
-            origin: None,
-            target_address: None,
-            date: None,
-            track_gps_time: false,
-            log_format: None,
-            track_format: None,
-            track_crs: None,
-            track_columns: None,
-            modem_sound_speed_mps: 1500.0,
-            preset: "auto".into(),
-            params: None,
-            reject_k: 3.0,
-            reject_scale: "mad".into(),
-            max_reject_share: 0.25,
-            no_robust: false,
-            alpha: 0.05,
+impl SoundSource {
+    /// The name in `result.json` and the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            SoundSource::Given => "given",
+            SoundSource::Ctd => "ctd",
+            SoundSource::Teos10 => "teos10",
+            SoundSource::Modem => "modem",
+            SoundSource::Default => "default",
         }
     }
 }
 
-impl Config {
-    /// Reads a mission TOML file; errors name the file and line. Relative
-    /// paths in it (`log`, `track`, `ctd`, `params`) are taken relative to
-    /// the file's own folder, so a mission folder can be moved whole.
-    pub fn from_toml_file(path: &Path) -> Result<Config> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let mut c: Config = toml::from_str(&text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
-                .unwrap_or(0);
-            Error::input(path, line, e.message().to_string())
-        })?;
-        let base = path.parent().unwrap_or(Path::new(""));
-        let rebase = |p: &mut PathBuf| {
-            if !p.as_os_str().is_empty() && p.is_relative() {
-                *p = base.join(&*p);
-            }
-        };
-        rebase(&mut c.log);
-        for p in [&mut c.track, &mut c.ctd, &mut c.params]
-            .into_iter()
-            .flatten()
-        {
-            rebase(p);
-        }
-        Ok(c)
+impl std::fmt::Display for SoundSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
-/// Where the sound speed came from, for the report.
+/// The sound speed used, for the report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SoundSpeed {
     /// The value used (or the start of the fit), m/s.
     pub value_mps: f64,
-    /// `given`, `ctd`, `teos10`, `modem` or `default`.
-    pub source: String,
+    /// Where it came from.
+    pub source: SoundSource,
     /// The modem's own setting recovered from its printed metres, m/s.
     pub modem_mps: Option<f64>,
 }
@@ -241,8 +131,8 @@ pub struct Analysis {
     pub weight_check: Option<stats::weights::SigmaSlope>,
     /// Whether the per-ping sigmas use the modem's logged statistics.
     pub weights_use_logged_stats: bool,
-    /// Warnings for the report.
-    pub warnings: Vec<String>,
+    /// Warnings for the report, each with its stable code.
+    pub warnings: Vec<Warning>,
 }
 
 impl Analysis {
@@ -265,13 +155,10 @@ impl Analysis {
     }
 }
 
-fn parse_date(s: &str) -> Result<chrono::NaiveDate> {
-    chrono::NaiveDate::parse_from_str(s, "%Y-%m-%d")
-        .map_err(|_| Error::Usage(format!("--date {s}: expected YYYY-MM-DD")))
-}
-
-/// Reads the inputs and aligns them into a ping table.
-pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Inputs, PingTable)> {
+/// Reads the inputs and aligns them into a ping table; the configuration
+/// is validated first ([`Config::validate`]).
+pub fn read_and_align(cfg: &Config, warnings: &mut Vec<Warning>) -> Result<(Inputs, PingTable)> {
+    cfg.validate()?;
     let bytes = std::fs::read(&cfg.log).map_err(|e| Error::io(&cfg.log, e))?;
     align_bytes(cfg, &bytes, None, warnings)
 }
@@ -285,8 +172,9 @@ pub fn align_bytes(
     cfg: &Config,
     bytes: &[u8],
     track_bytes: Option<&[u8]>,
-    warnings: &mut Vec<String>,
+    warnings: &mut Vec<Warning>,
 ) -> Result<(Inputs, PingTable)> {
+    cfg.validate()?;
     let (inputs, table) = read_bytes(cfg, bytes, track_bytes, warnings)?;
     let table = match table {
         Some(t) => t,
@@ -303,13 +191,16 @@ pub fn read_bytes(
     cfg: &Config,
     bytes: &[u8],
     track_bytes: Option<&[u8]>,
-    warnings: &mut Vec<String>,
+    warnings: &mut Vec<Warning>,
 ) -> Result<(Inputs, Option<PingTable>)> {
     if ingest::detect_log_kind(bytes) == ingest::LogKind::PingTable {
         if cfg.track.is_some() {
-            warnings.push(format!(
-                "{} is an aligned ping table; the track file is not needed and was not read",
-                cfg.log.display()
+            warnings.push(Warning::new(
+                WarningCode::TrackNotNeeded,
+                format!(
+                    "{} is an aligned ping table; the track file is not needed and was not read",
+                    cfg.log.display()
+                ),
             ));
         }
         let file = ingest::gnssa::parse_ping_table(bytes, &cfg.log)?;
@@ -328,41 +219,8 @@ pub fn read_bytes(
             cfg.log.display()
         ))
     })?;
-    let log_opts = ingest::modem::LogOptions {
-        format: cfg
-            .log_format
-            .as_deref()
-            .map(|f| {
-                f.parse()
-                    .map_err(|e: String| Error::Usage(format!("--log-format: {e}")))
-            })
-            .transpose()?,
-        date: cfg.date.as_deref().map(parse_date).transpose()?,
-        modem_sound_speed_mps: cfg.modem_sound_speed_mps,
-    };
-    let track_opts = (|| -> Result<ingest::track::TrackOptions> {
-        Ok(ingest::track::TrackOptions {
-            format: cfg
-                .track_format
-                .as_deref()
-                .map(|f| {
-                    f.parse()
-                        .map_err(|e: String| Error::Usage(format!("--track-format: {e}")))
-                })
-                .transpose()?,
-            columns: cfg
-                .track_columns
-                .as_deref()
-                .map(ingest::track::ColumnMap::parse)
-                .transpose()?,
-            time_scale: if cfg.track_gps_time {
-                ingest::timestamp::TimeScale::Gps
-            } else {
-                ingest::timestamp::TimeScale::Utc
-            },
-            projected: cfg.track_crs.is_some(),
-        })
-    })();
+    let log_opts = cfg.log_options();
+    let track_opts = cfg.track_options();
     // The track (a month: 250 MB) is read and parsed while the log is; the
     // errors are still reported in the old order: the log's, then the
     // track options', then the track's.
@@ -376,7 +234,7 @@ pub fn read_bytes(
         let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts);
         let track = track.map(|h| {
             h.join().unwrap_or_else(|_| {
-                Err(Error::Analysis("the track reading thread panicked".into()))
+                Err(Error::Internal("the track reading thread panicked".into()))
             })
         });
         (log, track)
@@ -430,7 +288,7 @@ fn unproject_track(_track: &mut Track, crs: &str) -> Result<()> {
 /// Never reached: the track is read whenever its options are valid, and
 /// invalid options returned before. An error rather than a panic all the same.
 fn unreachable_track() -> Result<Track> {
-    Err(Error::Analysis("internal: the track was not read".into()))
+    Err(Error::Internal("the track was not read".into()))
 }
 
 /// The align stage on inputs read by [`read_bytes`].
@@ -445,16 +303,7 @@ fn align_inputs_shifted(cfg: &Config, inputs: &Inputs, extra_offset_s: f64) -> R
             "an aligned ping table needs no alignment".into(),
         ));
     };
-    let align_opts = AlignOptions {
-        lever_arm_m: cfg.lever_arm_m,
-        clock_offset_s: cfg.clock_offset_s + extra_offset_s,
-        tat_ms: cfg.tat_ms.or(log.tat_ms).unwrap_or(0.0),
-        tat_in_twtt: cfg.tat_in_twtt,
-        latency_s: cfg.latency_s,
-        max_gap_s: cfg.max_gap_s,
-        origin: cfg.origin.map(|o| Geodetic::new(o[0], o[1], o[2])),
-        target_address: cfg.target_address,
-    };
+    let align_opts = cfg.align_options(log.tat_ms, extra_offset_s);
     align::align(log, track, &align_opts)
 }
 
@@ -642,15 +491,10 @@ pub fn run_bytes(cfg: &Config, log: &[u8], track: Option<&[u8]>) -> Result<Analy
     run_aligned(cfg, aligned, warnings)
 }
 
-/// The stages after alignment: solve, error model, statistics (what
-/// [`run`] does once the inputs are read and aligned).
-pub fn run_aligned(
-    cfg: &Config,
-    (inputs, mut table): (Inputs, PingTable),
-    mut warnings: Vec<String>,
-) -> Result<Analysis> {
-    warnings.extend(table.warnings.iter().cloned());
-    let surface_height_m = match &inputs {
+/// Ellipsoidal height of the sea surface, the reference of depth: the mean
+/// antenna height of the track, else (an aligned table) the transducer's.
+fn surface_height_m(inputs: &Inputs, table: &PingTable) -> f64 {
+    match inputs {
         Inputs::LogAndTrack { track, .. } => {
             let hs: Vec<f64> = track.fixes.iter().filter_map(|f| f.height_m).collect();
             if hs.is_empty() {
@@ -659,91 +503,106 @@ pub fn run_aligned(
                 hs.iter().sum::<f64>() / hs.len() as f64
             }
         }
-        Inputs::PingTable { .. } => transducer_mean_height_m(&table),
-    };
+        Inputs::PingTable { .. } => transducer_mean_height_m(table),
+    }
+}
 
-    // Sound speed: given, else the modem's own as a start.
-    let modem_mps = table.modem_sound_speed_mps;
-    let mut sound = match (cfg.sound_speed_mps, modem_mps) {
-        (Some(c), _) => SoundSpeed {
-            value_mps: c,
-            source: "given".into(),
-            modem_mps,
-        },
-        (None, Some(c)) => SoundSpeed {
-            value_mps: c,
-            source: "modem".into(),
-            modem_mps,
-        },
-        (None, None) => SoundSpeed {
-            value_mps: 1500.0,
-            source: "default".into(),
-            modem_mps,
-        },
+/// The sound speed to start from: given, else the modem's own, else 1500.
+fn initial_sound_speed(cfg: &Config, modem_mps: Option<f64>) -> SoundSpeed {
+    let (value_mps, source) = match (cfg.sound_speed_mps, modem_mps) {
+        (Some(c), _) => (c, SoundSource::Given),
+        (None, Some(c)) => (c, SoundSource::Modem),
+        (None, None) => (1500.0, SoundSource::Default),
     };
+    SoundSpeed {
+        value_mps,
+        source,
+        modem_mps,
+    }
+}
+
+/// Error-model parameters: a file, or a preset (auto picks by depth) with
+/// the deployment's own geometry and site in place of Table I's 4 km.
+struct ParamChoice {
+    file: Option<Params>,
+    preset: Preset,
+    lat_deg: f64,
+}
+
+impl ParamChoice {
+    fn at(&self, depth_m: f64, range_m: f64) -> (Params, String) {
+        if let Some(p) = &self.file {
+            return (p.clone(), "file".into());
+        }
+        let preset = self.preset.resolve(depth_m);
+        let mut p = if preset == Preset::Deep {
+            Params::deep()
+        } else {
+            Params::shallow()
+        };
+        p.depth_m = depth_m;
+        p.range_m = range_m;
+        p.latitude_deg = self.lat_deg;
+        (p, preset.name().into())
+    }
+}
+
+/// The middle used predicted range (the element a sort would put there),
+/// `fallback_m` when no ping is used.
+fn median_used_range_m(sol: &Solution, fallback_m: f64) -> f64 {
+    let mut ranges: Vec<f64> = sol
+        .pings
+        .iter()
+        .filter(|p| p.used)
+        .map(|p| p.predicted_m)
+        .collect();
+    let mid = ranges.len() / 2;
+    if ranges.is_empty() {
+        fallback_m
+    } else {
+        *ranges.select_nth_unstable_by(mid, f64::total_cmp).1
+    }
+}
+
+/// The product of the refinement passes.
+struct Refined {
+    sol: Solution,
+    params: Params,
+    preset_used: String,
+    budget: Budget,
+    median_range_m: f64,
+    sigma: Vec<f64>,
+}
+
+/// First a solve with a constant sigma, then two refinements: sound speed
+/// at the solved depth, per-ping sigmas from the error model at each ping's
+/// range (each starting where the last solve ended, see
+/// `solve::solve_warm`).
+fn refine(
+    cfg: &Config,
+    table: &PingTable,
+    surface_height_m: f64,
+    sound: &mut SoundSpeed,
+    opts: &mut SolveOptions,
+) -> Result<Refined> {
     let ctd = cfg
         .ctd
         .as_ref()
         .map(model::sound_speed::read_ctd)
         .transpose()?;
-    if cfg.temperature_c.is_some() != cfg.salinity_psu.is_some() {
-        return Err(Error::Usage(
-            "--temperature and --salinity go together (TEOS-10 needs both)".into(),
-        ));
-    }
-
-    let reject_scale: RejectScale = cfg.reject_scale.parse()?;
-    let mut opts = SolveOptions {
-        sound_speed_mps: sound.value_mps,
-        depth_m: cfg.depth_m,
-        surface_height_m,
-        fit_bias: cfg.fit_bias,
-        fit_sound_speed: cfg.fit_sound_speed,
-        robust: !cfg.no_robust,
-        reject_k: cfg.reject_k,
-        reject_scale,
-        max_reject_share: cfg.max_reject_share,
-    };
-
-    // Error-model parameters: a file, or a preset (auto picks by depth).
-    let file_params = cfg
-        .params
-        .as_ref()
-        .map(Params::from_toml_file)
-        .transpose()?;
     let lat_deg = table.frame.origin.lat_deg;
-    let choose_params = |depth_m: f64, range_m: f64| -> (Params, String) {
-        if let Some(p) = &file_params {
-            return (p.clone(), "file".into());
-        }
-        let name = match cfg.preset.as_str() {
-            "deep" => "deep",
-            "shallow" => "shallow",
-            _ if depth_m >= 1000.0 => "deep",
-            _ => "shallow",
-        };
-        let mut p = if name == "deep" {
-            Params::deep()
-        } else {
-            Params::shallow()
-        };
-        // The deployment's own geometry and site replace Table I's 4 km.
-        p.depth_m = depth_m;
-        p.range_m = range_m;
-        p.latitude_deg = lat_deg;
-        (p, name.into())
+    let choice = ParamChoice {
+        file: cfg
+            .params
+            .as_ref()
+            .map(Params::from_toml_file)
+            .transpose()?,
+        preset: cfg.preset,
+        lat_deg,
     };
-
-    // First pass: constant sigma from the preset at the nominal geometry.
-    let n = table.pings.len();
-    let mut sigma = vec![1.0; n];
-    let (mut sol, mut warm) = solve::solve_warm(&table, &sigma, &opts, None)?;
-    let mut params = Params::deep();
-    let mut preset_used = String::new();
-    let mut budget = model::budget(&params, 1000.0);
-    let mut median_range_m = 0.0;
-    let mut use_logged_stats = true;
-    // Two refinements: sound speed at the solved depth, per-ping sigmas.
+    let mut sigma = vec![1.0; table.pings.len()];
+    let (mut sol, mut warm) = solve::solve_warm(table, &sigma, opts, None)?;
+    let mut last = None;
     for _pass in 0..2 {
         let target_h = table.frame.to_geodetic(&sol.enu_m).height_m;
         let depth = (surface_height_m - target_h).max(0.0);
@@ -751,10 +610,10 @@ pub fn run_aligned(
             if let Some(cast) = &ctd {
                 let z_top = cfg.lever_arm_m[2].max(0.0);
                 sound.value_mps = cast.harmonic_mean_sound_speed_mps(z_top, depth, lat_deg)?;
-                sound.source = "ctd".into();
+                sound.source = SoundSource::Ctd;
             } else if let (Some(t), Some(s)) = (cfg.temperature_c, cfg.salinity_psu) {
                 sound.value_mps = model::sound_speed::teos10_sound_speed_mps(t, s, depth, lat_deg);
-                sound.source = "teos10".into();
+                sound.source = SoundSource::Teos10;
             }
         }
         opts.sound_speed_mps = if sol.sound_speed_fitted {
@@ -762,106 +621,142 @@ pub fn run_aligned(
         } else {
             sound.value_mps
         };
-        let mut ranges: Vec<f64> = sol
-            .pings
-            .iter()
-            .filter(|p| p.used)
-            .map(|p| p.predicted_m)
-            .collect();
-        // The middle element by selection (the one a sort would put there).
-        let mid = ranges.len() / 2;
-        median_range_m = if ranges.is_empty() {
-            depth
-        } else {
-            *ranges.select_nth_unstable_by(mid, f64::total_cmp).1
-        };
-        let (p, name) = choose_params(depth, median_range_m);
-        params = p;
-        preset_used = name;
-        budget = model::budget(&params, median_range_m);
-        ping_sigmas(
-            &table,
-            &sol,
-            &params,
-            median_range_m,
-            use_logged_stats,
-            &mut sigma,
-        );
-        // Each refinement starts where the last solve ended: same pings,
-        // sigmas and sound speed barely changed (see `solve::solve_warm`).
-        (sol, warm) = solve::solve_warm(&table, &sigma, &opts, Some(&warm))?;
+        let median_range_m = median_used_range_m(&sol, depth);
+        let (params, preset_used) = choice.at(depth, median_range_m);
+        ping_sigmas(table, &sol, &params, median_range_m, true, &mut sigma);
+        (sol, warm) = solve::solve_warm(table, &sigma, opts, Some(&warm))?;
+        last = Some((params, preset_used, median_range_m));
     }
-    // Do the logged statistics predict the residuals? If clearly not, their
-    // per-ping weights are wrong relative to each other: weight by range only.
+    let (params, preset_used, median_range_m) =
+        last.ok_or_else(|| Error::Internal("no refinement pass ran".into()))?;
+    Ok(Refined {
+        budget: model::budget(&params, median_range_m),
+        sol,
+        params,
+        preset_used,
+        median_range_m,
+        sigma,
+    })
+}
+
+/// Do the logged statistics predict the residuals? If clearly not, their
+/// per-ping weights are wrong relative to each other: the pings are
+/// re-weighted by range only and solved again. Returns the check and
+/// whether the logged statistics are still in the weights.
+fn check_logged_stats(
+    table: &PingTable,
+    r: &mut Refined,
+    opts: &SolveOptions,
+    warnings: &mut Vec<Warning>,
+) -> Result<(Option<stats::weights::SigmaSlope>, bool)> {
     let has_stats = table
         .pings
         .iter()
         .any(|p| p.stats.mpd_ms.is_some() || p.stats.snr_db.is_some() || p.stats.spd_kn.is_some());
-    let weight_check = stats::weights::sigma_slope(&sol.used_residuals_m(), &sol.used_sigmas_m());
+    let weight_check =
+        stats::weights::sigma_slope(&r.sol.used_residuals_m(), &r.sol.used_sigmas_m());
+    let mut use_logged_stats = true;
     if has_stats && weight_check.is_some_and(|w| !w.informative()) {
         use_logged_stats = false;
-        ping_sigmas(
-            &table,
-            &sol,
-            &params,
-            median_range_m,
-            use_logged_stats,
-            &mut sigma,
-        );
-        sol = solve::solve(&table, &sigma, &opts)?;
+        ping_sigmas(table, &r.sol, &r.params, r.median_range_m, false, &mut r.sigma);
+        r.sol = solve::solve(table, &r.sigma, opts)?;
         if let Some(w) = weight_check {
-            warnings.push(format!(
-                "the modem's logged statistics (MPD, SNR, SPD) do not predict the residuals (slope of log|r| on log sigma {:.2} ± {:.2}, 1 expected): pings are weighted by the error model at their range only",
-                w.slope, w.slope_se
+            warnings.push(Warning::new(
+                WarningCode::LoggedStatsNotPredictive,
+                format!(
+                    "the modem's logged statistics (MPD, SNR, SPD) do not predict the residuals (slope of log|r| on log sigma {:.2} ± {:.2}, 1 expected): pings are weighted by the error model at their range only",
+                    w.slope, w.slope_se
+                ),
             ));
         }
     }
-    let mut clock = None;
-    if cfg.estimate_clock_offset {
-        let est = estimate_clock_offset(cfg, &inputs, &sigma, &opts)?;
-        if est.applied {
-            table = align_inputs_shifted(cfg, &inputs, est.offset_s)?;
-            sol = solve::solve(&table, &sigma, &opts)?;
-        } else {
-            warnings.push(format!(
+    Ok((weight_check, use_logged_stats && has_stats))
+}
+
+/// `--estimate-clock-offset`: estimates the offset and, when observable,
+/// re-aligns and re-solves with it; else says why it is not applied.
+fn apply_clock_estimate(
+    cfg: &Config,
+    inputs: &Inputs,
+    table: &mut PingTable,
+    r: &mut Refined,
+    opts: &SolveOptions,
+    warnings: &mut Vec<Warning>,
+) -> Result<Option<crate::align::clock::ClockEstimate>> {
+    if !cfg.estimate_clock_offset {
+        return Ok(None);
+    }
+    let est = estimate_clock_offset(cfg, inputs, &r.sigma, opts)?;
+    if est.applied {
+        *table = align_inputs_shifted(cfg, inputs, est.offset_s)?;
+        r.sol = solve::solve(table, &r.sigma, opts)?;
+    } else {
+        warnings.push(Warning::new(
+            WarningCode::ClockOffsetUnobservable,
+            format!(
                 "the clock offset is not observable from this track (estimate {:+.2} ± {:.2} s, correlation with the position {:.3}): a glider at constant speed on a circle looks the same shifted in time, so a shift is absorbed by turning the target about the circle's centre; the estimate is NOT applied (use a path with straight legs or corners, or give --clock-offset-s)",
                 est.offset_s, est.sigma_s, est.max_correlation
-            ));
-        }
-        clock = Some(est);
-    }
-    if sound.source == "modem" {
-        warnings.push(format!(
-            "no sound speed given: using the modem's own setting {:.1} m/s recovered from its ranges; give --sound-speed, --temperature/--salinity or --ctd",
-            sound.value_mps
+            ),
         ));
-    } else if sound.source == "default" {
-        warnings
-            .push("no sound speed given and none recoverable from the log: using 1500 m/s".into());
     }
-    warnings.extend(sol.warnings.iter().cloned());
+    Ok(Some(est))
+}
+
+/// A warning when the sound speed was not given by the user.
+fn sound_speed_warning(sound: &SoundSpeed) -> Option<Warning> {
+    match sound.source {
+        SoundSource::Modem => Some(Warning::new(
+            WarningCode::SoundSpeedFromModem,
+            format!(
+                "no sound speed given: using the modem's own setting {:.1} m/s recovered from its ranges; give --sound-speed, --temperature/--salinity or --ctd",
+                sound.value_mps
+            ),
+        )),
+        SoundSource::Default => Some(Warning::new(
+            WarningCode::SoundSpeedDefault,
+            "no sound speed given and none recoverable from the log: using 1500 m/s",
+        )),
+        _ => None,
+    }
+}
+
+/// The stages after alignment: solve, error model, statistics (what
+/// [`run`] does once the inputs are read and aligned).
+pub fn run_aligned(
+    cfg: &Config,
+    (inputs, mut table): (Inputs, PingTable),
+    mut warnings: Vec<Warning>,
+) -> Result<Analysis> {
+    warnings.extend(Warning::all(WarningCode::Alignment, &table.warnings));
+    let surface_height_m = surface_height_m(&inputs, &table);
+    let mut sound = initial_sound_speed(cfg, table.modem_sound_speed_mps);
+    let mut opts = cfg.solve_options(sound.value_mps, surface_height_m);
+    let mut r = refine(cfg, &table, surface_height_m, &mut sound, &mut opts)?;
+    let (weight_check, weights_use_logged_stats) =
+        check_logged_stats(&table, &mut r, &opts, &mut warnings)?;
+    let clock = apply_clock_estimate(cfg, &inputs, &mut table, &mut r, &opts, &mut warnings)?;
+    warnings.extend(sound_speed_warning(&sound));
+    let sol = r.sol;
+    warnings.extend(Warning::all(WarningCode::Solve, &sol.warnings));
 
     let target = table.frame.to_geodetic(&sol.enu_m);
-    let target_depth_m = surface_height_m - target.height_m;
-    let uncertainty = solve::uncertainty::Uncertainty::from_cov(&sol.cov_enu_m2);
-    let crb = solve::uncertainty::Uncertainty::from_cov(&sol.cov_formal_enu_m2);
     let used = sol.used_residuals_m();
     let std_res = sol.used_standardised();
     Ok(Analysis {
         config: cfg.clone(),
         inputs,
-        params,
-        preset_used,
-        budget,
-        median_range_m,
+        params: r.params,
+        preset_used: r.preset_used,
+        budget: r.budget,
+        median_range_m: r.median_range_m,
         sound_speed: SoundSpeed {
             value_mps: sol.sound_speed_mps,
             ..sound
         },
-        crb,
-        uncertainty,
+        crb: solve::uncertainty::Uncertainty::from_cov(&sol.cov_formal_enu_m2),
+        uncertainty: solve::uncertainty::Uncertainty::from_cov(&sol.cov_enu_m2),
         target,
-        target_depth_m,
+        target_depth_m: surface_height_m - target.height_m,
         surface_height_m,
         residual_stats: Descriptive::of(&used),
         standardised_stats: Descriptive::of(&std_res),
@@ -871,7 +766,7 @@ pub fn run_aligned(
         table,
         clock,
         weight_check,
-        weights_use_logged_stats: use_logged_stats && has_stats,
+        weights_use_logged_stats,
         warnings,
     })
 }

@@ -1,8 +1,16 @@
 //! Errors that carry their context: which file, which line, and why.
 //!
-//! Every failure a user can cause (bad input, bad options) is an [`Error`]
-//! with exit code 2; failures of the analysis itself (a solve that cannot be
-//! trusted) exit with 1. A panic (exit 101) is always a bug.
+//! Exit codes ([`Error::exit_code`]), as `rangefit --help` and the README
+//! state them:
+//!
+//! | code | meaning | variants |
+//! |---|---|---|
+//! | 0 | success | |
+//! | 1 | the data were read but cannot give a trustworthy answer | [`Error::Analysis`] |
+//! | 2 | bad input or usage: the user can fix it | [`Error::Input`], [`Error::Usage`], [`Error::Io`] on a missing file |
+//! | 3 | an I/O failure (disk full, permission) or an internal failure | [`Error::Io`], [`Error::Internal`] |
+//!
+//! A panic (exit 101) is always a bug.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -31,7 +39,17 @@ pub enum Error {
     /// The data were read but cannot give a trustworthy answer (degenerate
     /// geometry, too many outliers, no convergence).
     Analysis(String),
+    /// A failure of rangefit itself (a worker thread panicked, a value
+    /// could not be serialised): not the user's doing, exit 3.
+    Internal(String),
 }
+
+/// Exit code of a bad input or usage.
+pub const EXIT_USAGE: i32 = 2;
+/// Exit code of data that cannot give a trustworthy answer.
+pub const EXIT_UNTRUSTWORTHY: i32 = 1;
+/// Exit code of an I/O or internal failure.
+pub const EXIT_IO_INTERNAL: i32 = 3;
 
 impl Error {
     /// An input error at `path:line`.
@@ -51,13 +69,17 @@ impl Error {
         }
     }
 
-    /// The process exit code for this error: 2 for bad input or usage, 1 for
-    /// an analysis that cannot be trusted or an I/O failure.
+    /// The process exit code for this error (see the module's table): 2 for
+    /// bad input or usage (a missing input file included), 1 for an
+    /// analysis that cannot be trusted, 3 for other I/O and internal failures.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Error::Input { .. } | Error::Usage(_) => 2,
-            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
-            Error::Io { .. } | Error::Analysis(_) => 1,
+            Error::Input { .. } | Error::Usage(_) => EXIT_USAGE,
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+                EXIT_USAGE
+            }
+            Error::Analysis(_) => EXIT_UNTRUSTWORTHY,
+            Error::Io { .. } | Error::Internal(_) => EXIT_IO_INTERNAL,
         }
     }
 }
@@ -78,11 +100,19 @@ impl fmt::Display for Error {
             Error::Io { path, source } => write!(f, "{}: {}", path.display(), source),
             Error::Usage(m) => write!(f, "usage: {m}"),
             Error::Analysis(m) => write!(f, "analysis: {m}"),
+            Error::Internal(m) => write!(f, "internal error (please report it): {m}"),
         }
     }
 }
 
-impl std::error::Error for Error {}
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Error::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
 
 /// Result alias used throughout rangefit.
 pub type Result<T> = std::result::Result<T, Error>;

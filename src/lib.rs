@@ -15,13 +15,16 @@
 //! | figures | [`plot`] | PNG and SVG files |
 //! | the report folder | [`report`] | `result.json`, `residuals.csv`, `report.md` |
 //!
-//! [`simulate`] writes missions with known truth in the real formats, and
-//! [`cmd`] holds one file per subcommand.
+//! [`config`] is the one typed, validated configuration every stage's
+//! options are built from; [`warning`] the report's warnings with their
+//! stable codes; [`simulate`] writes missions with known truth in the real
+//! formats. The command line (clap, one file per subcommand under
+//! `src/cmd/`) belongs to the binary: the library has no CLI dependency.
 #![warn(missing_docs)]
 
 pub mod align;
 pub mod analysis;
-pub mod cmd;
+pub mod config;
 pub mod error;
 pub mod geodesy;
 pub mod ingest;
@@ -31,5 +34,7 @@ pub mod report;
 pub mod simulate;
 pub mod solve;
 pub mod stats;
+pub mod warning;
 
 pub use error::{Error, Result};
+pub use warning::{Warning, WarningCode};

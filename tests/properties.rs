@@ -31,7 +31,7 @@ fn config() -> Config {
         track: Some(PathBuf::from("track.csv")),
         lever_arm_m: [0.0, 0.0, 7.0],
         sound_speed_mps: Some(1490.0),
-        date: Some("2016-03-14".into()),
+        date: "2016-03-14".parse().ok(),
         ..Config::default()
     }
 }

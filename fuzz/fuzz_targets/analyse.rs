@@ -19,7 +19,7 @@ fuzz_target!(|data: &[u8]| {
         track: Some(PathBuf::from("fuzz.csv")),
         lever_arm_m: [0.0, 0.0, 7.0],
         sound_speed_mps: Some(1490.0),
-        date: Some("2016-03-14".into()),
+        date: "2016-03-14".parse().ok(),
         ..Config::default()
     };
     if let Ok(a) = run_bytes(&cfg, log, Some(track)) {

@@ -40,7 +40,7 @@ pub(crate) fn ensure_fonts() -> Result<()> {
     if ok {
         Ok(())
     } else {
-        Err(Error::Analysis(
+        Err(Error::Internal(
             "the bundled DejaVu Sans font could not be parsed".to_string(),
         ))
     }

@@ -17,7 +17,7 @@ pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
         let h = s.spawn(|| series_and_map(a, dir));
         let first = distributions_and_budget(a, dir);
         let second = h.join().unwrap_or_else(|_| {
-            Err(crate::error::Error::Analysis(
+            Err(crate::error::Error::Internal(
                 "a figure thread panicked".into(),
             ))
         });

@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 /// The CSV text.
 pub fn residuals_csv(a: &Analysis) -> Result<String> {
     let mut w = csv::Writer::from_writer(Vec::with_capacity(160 * (a.table.pings.len() + 1)));
-    let err = |e: csv::Error| Error::Analysis(format!("writing residuals.csv: {e}"));
+    let err = |e: csv::Error| Error::Internal(format!("writing residuals.csv: {e}"));
     w.write_record([
         "t0_utc",
         "t1_utc",
@@ -72,7 +72,7 @@ pub fn residuals_csv(a: &Analysis) -> Result<String> {
     }
     let bytes = w
         .into_inner()
-        .map_err(|e| Error::Analysis(format!("writing residuals.csv: {e}")))?;
+        .map_err(|e| Error::Internal(format!("writing residuals.csv: {e}")))?;
     Ok(String::from_utf8(bytes)
         .unwrap_or_else(|e| String::from_utf8_lossy(e.as_bytes()).into_owned()))
 }

@@ -5,7 +5,7 @@ use crate::analysis::{Analysis, Inputs};
 use crate::ingest::Skipped;
 use crate::solve::uncertainty::{Ellipse, Uncertainty};
 use crate::stats::{Descriptive, Normality};
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// The whole `result.json`.
 #[derive(Debug, Serialize)]
@@ -33,20 +33,25 @@ pub struct ResultJson<'a> {
     /// Line accounting of the inputs.
     pub ledger: LedgerJson,
     /// What the user should know.
-    pub warnings: &'a [String],
+    pub warnings: &'a [crate::warning::Warning],
 }
 
 /// Tool identification.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Tool {
     /// `rangefit`.
-    pub name: &'static str,
+    pub name: String,
     /// Cargo package version.
-    pub version: &'static str,
+    pub version: String,
+}
+
+/// JSON writes a non-finite number as `null`; reading it back gives NaN.
+fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// `target` of FORMATS.md §4.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Target {
     /// Latitude, degrees.
     pub lat_deg: f64,
@@ -67,7 +72,7 @@ pub struct Target {
 }
 
 /// `origin` of FORMATS.md §4.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Origin {
     /// Latitude, degrees.
     pub lat_deg: f64,
@@ -119,7 +124,7 @@ pub struct Bound {
 }
 
 /// `residuals` of FORMATS.md §4.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Residuals {
     /// Pings in the table.
     pub n_pings: usize,
@@ -130,18 +135,25 @@ pub struct Residuals {
     /// Pings excluded before the fit (outside the track, no position).
     pub n_excluded: usize,
     /// Mean, m.
+    #[serde(deserialize_with = "nan_if_null")]
     pub mean_m: f64,
     /// Sample standard deviation (n − 1), m.
+    #[serde(deserialize_with = "nan_if_null")]
     pub std_m: f64,
     /// RMS, m.
+    #[serde(deserialize_with = "nan_if_null")]
     pub rms_m: f64,
     /// Skewness (biased g1).
+    #[serde(deserialize_with = "nan_if_null")]
     pub skewness: f64,
     /// Excess kurtosis (biased g2).
+    #[serde(deserialize_with = "nan_if_null")]
     pub excess_kurtosis: f64,
     /// All descriptive statistics, metres.
+    #[serde(skip_deserializing)]
     pub stats_m: Option<Descriptive>,
     /// The same on standardised residuals.
+    #[serde(skip_deserializing)]
     pub stats_standardised: Option<Descriptive>,
     /// 95% chi-square confidence interval of the observed sigma, m.
     pub std_ci95_m: Option<(f64, f64)>,
@@ -176,8 +188,8 @@ pub struct ModelJson<'a> {
 pub struct SolveJson {
     /// Sound speed used, m/s.
     pub sound_speed_mps: f64,
-    /// Where it came from.
-    pub sound_speed_source: String,
+    /// Where it came from (`given`, `ctd`, `teos10`, `modem`, `default`).
+    pub sound_speed_source: crate::analysis::SoundSource,
     /// The modem's own setting, m/s.
     pub modem_sound_speed_mps: Option<f64>,
     /// Whether c was fitted.
@@ -193,7 +205,7 @@ pub struct SolveJson {
     /// Threshold in sigmas.
     pub reject_k: f64,
     /// Threshold scaling.
-    pub reject_scale: String,
+    pub reject_scale: crate::solve::RejectScale,
     /// Clock offset applied to the log's times (given plus estimated), s.
     pub clock_offset_s: f64,
     /// The estimate of the clock offset, when asked for: the offset on top
@@ -261,8 +273,8 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
     let nan = f64::NAN;
     ResultJson {
         tool: Tool {
-            name: "rangefit",
-            version: env!("CARGO_PKG_VERSION"),
+            name: "rangefit".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
         },
         target: Target {
             lat_deg: a.target.lat_deg,
@@ -321,7 +333,7 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
         },
         solve: SolveJson {
             sound_speed_mps: s.sound_speed_mps,
-            sound_speed_source: a.sound_speed.source.clone(),
+            sound_speed_source: a.sound_speed.source,
             modem_sound_speed_mps: a.sound_speed.modem_mps,
             sound_speed_fitted: s.sound_speed_fitted,
             bias_m: s.bias_m,
@@ -334,7 +346,7 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
                 .collect(),
             iterations: s.iterations,
             reject_k: a.config.reject_k,
-            reject_scale: a.config.reject_scale.clone(),
+            reject_scale: a.config.reject_scale,
             clock_offset_s: a.config.clock_offset_s
                 + a.clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s),
             clock_estimate: a.clock,
@@ -350,4 +362,106 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
 pub fn to_string(a: &Analysis) -> String {
     serde_json::to_string_pretty(&result_json(a))
         .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+/// What `rangefit compare` reads back from a `result.json`: the written
+/// structs themselves ([`Tool`], [`Target`], [`Residuals`]) and the parts
+/// of the others it needs, so the reader follows the writer's types and
+/// names rather than string paths.
+#[derive(Debug, Deserialize)]
+pub struct ResultSummary {
+    /// Which program wrote it (`rangefit`).
+    pub tool: Tool,
+    /// The target.
+    pub target: Target,
+    /// Residual statistics.
+    pub residuals: Residuals,
+    /// The prediction.
+    pub model: ModelSummary,
+    /// Position uncertainty.
+    pub uncertainty: UncertaintySummary,
+    /// Normality tests on the residuals in metres.
+    pub normality: NormalitySummary,
+    /// The warnings, with their codes.
+    #[serde(default)]
+    pub warnings: Vec<crate::warning::Warning>,
+}
+
+/// The `model` object as read back.
+#[derive(Debug, Deserialize)]
+pub struct ModelSummary {
+    /// Predicted one-way sigma, m.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub sigma_m: f64,
+    /// Per-source terms, m.
+    pub terms_m: crate::model::Terms,
+}
+
+/// The `uncertainty` object as read back.
+#[derive(Debug, Deserialize)]
+pub struct UncertaintySummary {
+    /// DRMS, m.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub drms_m: f64,
+    /// Sigma of up, m.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub sigma_up_m: f64,
+}
+
+/// A test's p-value as read back.
+#[derive(Debug, Clone, Copy, Deserialize)]
+pub struct PValue {
+    /// The p-value (NaN when written as `null`).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub p_value: f64,
+}
+
+/// The `normality` object as read back, in [`Normality`]'s key order.
+#[derive(Debug, Deserialize)]
+pub struct NormalitySummary {
+    /// Shapiro-Wilk.
+    pub shapiro_wilk: Option<PValue>,
+    /// Anderson-Darling.
+    pub anderson_darling: Option<PValue>,
+    /// D'Agostino-Pearson.
+    pub dagostino_k2: Option<PValue>,
+    /// Jarque-Bera.
+    pub jarque_bera: Option<PValue>,
+    /// Lilliefors.
+    pub lilliefors: Option<PValue>,
+}
+
+impl NormalitySummary {
+    /// The five p-values in the written order.
+    pub fn p_values(&self) -> [Option<f64>; 5] {
+        [
+            self.shapiro_wilk,
+            self.anderson_darling,
+            self.dagostino_k2,
+            self.jarque_bera,
+            self.lilliefors,
+        ]
+        .map(|t| t.map(|t| t.p_value))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sample_report_reads_back_through_the_written_types() {
+        let text = include_str!("../../reports/sample-deep/result.json");
+        let r: ResultSummary = serde_json::from_str(text).unwrap();
+        let v: serde_json::Value = serde_json::from_str(text).unwrap();
+        assert_eq!(r.tool.name, "rangefit");
+        assert_eq!(r.target.depth_m, v["target"]["depth_m"].as_f64().unwrap());
+        assert_eq!(r.residuals.n_pings as u64, v["residuals"]["n_pings"].as_u64().unwrap());
+        assert_eq!(r.model.sigma_m, v["model"]["sigma_m"].as_f64().unwrap());
+        assert_eq!(r.uncertainty.drms_m, v["uncertainty"]["drms_m"].as_f64().unwrap());
+        assert_eq!(
+            r.normality.p_values()[0],
+            v["normality"]["shapiro_wilk"]["p_value"].as_f64()
+        );
+    }
 }

@@ -147,7 +147,7 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
             let html = markdown::report_html(a, dir.path())
                 .and_then(|h| dir.write("report.html", h.as_bytes()));
             let cfg = toml::to_string(&absolute_config(a))
-                .map_err(|e| Error::Analysis(format!("cannot write config.toml: {e}")))
+                .map_err(|e| Error::Internal(format!("cannot write config.toml: {e}")))
                 .and_then(|cfg| {
                     dir.write(
                         "config.toml",
@@ -160,7 +160,7 @@ pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
                 });
             [json, figures, md, html, cfg]
         };
-        let gone = || Err(Error::Analysis("a report file thread panicked".into()));
+        let gone = || Err(Error::Internal("a report file thread panicked".into()));
         let bulk = [
             csv.join().unwrap_or_else(|_| gone()),
             geo.join().unwrap_or_else(|_| gone()),

@@ -1,0 +1,113 @@
+//! Warnings for the report: a stable machine-readable code and the
+//! sentence a user reads.
+//!
+//! Programs reading `result.json` match on `warnings[].code` (a snake_case
+//! string that never changes meaning once released), people read
+//! `warnings[].message`. To add a warning: add a variant to [`WarningCode`]
+//! (its snake_case name is the code; document when it fires), then push
+//! `Warning::new(WarningCode::YourVariant, format!(...))` where it arises.
+//! Never rename or reuse a code; retire one by leaving it unused.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// What a warning is about; serialised as its snake_case name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum WarningCode {
+    /// An aligned ping table was given with a track, which is not read.
+    TrackNotNeeded,
+    /// No sound speed given: the modem's own setting, recovered from its
+    /// printed ranges, is used.
+    SoundSpeedFromModem,
+    /// No sound speed given or recoverable: 1500 m/s is used.
+    SoundSpeedDefault,
+    /// The modem's logged statistics (MPD, SNR, SPD) do not predict the
+    /// residuals, so the pings are weighted by range only.
+    LoggedStatsNotPredictive,
+    /// The clock offset estimate is not observable from the track and was
+    /// not applied.
+    ClockOffsetUnobservable,
+    /// A warning of the align stage (track, timing, lever arm, target
+    /// selection), until that stage gives each its own code.
+    Alignment,
+    /// A warning of the solve stage (rejection, covariance, scatter against
+    /// the model), until that stage gives each its own code.
+    Solve,
+}
+
+impl WarningCode {
+    /// The stable code as written in `result.json`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WarningCode::TrackNotNeeded => "track_not_needed",
+            WarningCode::SoundSpeedFromModem => "sound_speed_from_modem",
+            WarningCode::SoundSpeedDefault => "sound_speed_default",
+            WarningCode::LoggedStatsNotPredictive => "logged_stats_not_predictive",
+            WarningCode::ClockOffsetUnobservable => "clock_offset_unobservable",
+            WarningCode::Alignment => "alignment",
+            WarningCode::Solve => "solve",
+        }
+    }
+}
+
+impl fmt::Display for WarningCode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One warning: `{"code": "...", "message": "..."}` in `result.json`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Warning {
+    /// The stable code.
+    pub code: WarningCode,
+    /// What happened and what to do, for a person.
+    pub message: String,
+}
+
+impl Warning {
+    /// A warning with its code and message.
+    pub fn new(code: WarningCode, message: impl Into<String>) -> Self {
+        Warning {
+            code,
+            message: message.into(),
+        }
+    }
+
+    /// Wraps a stage's plain-text warnings under one code.
+    pub fn all(code: WarningCode, messages: &[String]) -> impl Iterator<Item = Warning> + '_ {
+        messages.iter().map(move |m| Warning::new(code, m.clone()))
+    }
+}
+
+/// The message alone: what the report and the terminal print.
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_serialise_as_their_stable_names() {
+        for c in [
+            WarningCode::TrackNotNeeded,
+            WarningCode::SoundSpeedFromModem,
+            WarningCode::SoundSpeedDefault,
+            WarningCode::LoggedStatsNotPredictive,
+            WarningCode::ClockOffsetUnobservable,
+            WarningCode::Alignment,
+            WarningCode::Solve,
+        ] {
+            let w = Warning::new(c, "m");
+            let v = serde_json::to_value(&w).unwrap();
+            assert_eq!(v["code"], c.as_str());
+            assert_eq!(serde_json::from_value::<Warning>(v).unwrap(), w);
+        }
+    }
+}
