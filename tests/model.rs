@@ -405,19 +405,21 @@ fn plan_matches_the_closed_form_crb() {
 }
 
 mod cli {
-    use clap::Parser;
-    use rangefit::cmd::model::{output, ModelArgs};
-
-    #[derive(Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: ModelArgs,
-    }
-
+    /// `rangefit model ARGV` through the real binary: its stdout, or its
+    /// stderr as the error when it exits non-zero.
     fn out(argv: &[&str]) -> rangefit::Result<String> {
-        let cli = Cli::try_parse_from(std::iter::once("model").chain(argv.iter().copied()))
-            .map_err(|e| rangefit::Error::Usage(e.to_string()))?;
-        output(&cli.args)
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_rangefit"))
+            .arg("model")
+            .args(argv)
+            .output()
+            .expect("run rangefit");
+        if o.status.success() {
+            Ok(String::from_utf8_lossy(&o.stdout).into_owned())
+        } else {
+            Err(rangefit::Error::Usage(
+                String::from_utf8_lossy(&o.stderr).into_owned(),
+            ))
+        }
     }
 
     #[test]

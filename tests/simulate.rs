@@ -4,8 +4,6 @@
 //! written track with the geodesy module.
 
 use chrono::{DateTime, NaiveDate, NaiveDateTime};
-use clap::Parser;
-use rangefit::cmd::simulate::SimulateArgs;
 use rangefit::geodesy::{Geodetic, LocalFrame};
 use rangefit::simulate::{
     simulate, simulate_pings_in_memory, simulate_to, PathSpec, PrefixStyle, Scenario, TrackFormat,
@@ -725,10 +723,13 @@ fn refuses_to_overwrite_unless_forced() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-#[derive(Parser)]
-struct Cli {
-    #[command(flatten)]
-    args: SimulateArgs,
+/// `rangefit simulate ARGV` through the real binary.
+fn simulate_cli(argv: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_rangefit"))
+        .arg("simulate")
+        .args(argv)
+        .output()
+        .expect("run rangefit")
 }
 
 #[test]
@@ -738,8 +739,7 @@ fn command_line_layers_flags_over_file_over_preset() {
     let toml = dir.join("s.toml");
     std::fs::write(&toml, "seed = 4\ntrack_format = \"nmea\"\ngps_gaps = 1\n").unwrap();
     let out = dir.join("out");
-    let cli = Cli::parse_from([
-        "x",
+    let argv = [
         "--preset",
         "shallow",
         "--scenario",
@@ -754,8 +754,12 @@ fn command_line_layers_flags_over_file_over_preset() {
         "sv2",
         "--sigma-m",
         "1.5",
-    ]);
-    let sc = cli.args.scenario().unwrap();
+    ];
+    let o = simulate_cli(&argv);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The scenario the layers made, as the binary recorded it.
+    let truth: Truth = serde_json::from_str(&read(&out.join("truth.json"))).unwrap();
+    let sc = &truth.scenario;
     assert_eq!(sc.seed, 4);
     assert_eq!(sc.track_format, TrackFormat::Nmea);
     assert_eq!(sc.n_pings, Some(12));
@@ -768,13 +772,12 @@ fn command_line_layers_flags_over_file_over_preset() {
         }
     );
     assert_eq!(sc.range_sigma_terms_m, vec![("total".to_string(), 1.5)]);
-    rangefit::cmd::simulate::run(&cli.args).unwrap();
-    let truth: Truth = serde_json::from_str(&read(&out.join("truth.json"))).unwrap();
     assert_eq!(truth.counts.pings, 12);
     assert!(out.join("track.nmea").exists() && out.join("mission.log").exists());
-    assert!(rangefit::cmd::simulate::run(&cli.args).is_err());
-    let bad = Cli::parse_from(["x", "--preset", "abyssal", "--out", "o"]);
-    assert!(bad.args.scenario().is_err());
+    assert!(!simulate_cli(&argv).status.success());
+    let bad_out = dir.join("o");
+    let bad = simulate_cli(&["--preset", "abyssal", "--out", bad_out.to_str().unwrap()]);
+    assert!(!bad.status.success());
     let _ = std::fs::remove_dir_all(dir);
 }
 

@@ -1,9 +1,14 @@
 //! `rangefit analyse`: a mission from log and track to a report folder.
 
-use crate::analysis::{self, Config};
-use crate::error::{Error, Result};
-use crate::report;
 use clap::Args;
+use rangefit::analysis::{self, Config, Preset};
+use rangefit::config::Names;
+use rangefit::error::{Error, Result};
+use rangefit::ingest::timestamp::PrefixStyle;
+use rangefit::ingest::track::TrackFormat;
+use rangefit::report;
+use rangefit::solve::RejectScale;
+use serde::Serialize;
 use std::path::PathBuf;
 
 /// Usage text shown by `rangefit analyse --help`.
@@ -13,124 +18,265 @@ Reads a Benthos modem log and a Wave Glider track (or an aligned GNSS-A ping
 table with --pings / as LOG), fits the target with a robust two-leg range model,
 and writes result.json, residuals.csv, figures (PNG and SVG), report.md,
 report.html, track.geojson and config.toml into --out (default
-reports/<log folder>-<log name>).
+reports/<log folder>-<log name>). With --json and no --out nothing is
+written: result.json goes to stdout.
+
+Every option is also a key of a mission TOML file (--config), named as the
+long flag with underscores (--max-gap-s is max_gap_s); flags override it,
+and the file is checked exactly as the flags are.
 
 Exit codes: 0 success, 2 bad input or usage, 1 the data cannot give a
-trustworthy answer (degenerate geometry, too many outliers, no convergence).";
+trustworthy answer (degenerate geometry, too many outliers, no convergence),
+3 an I/O or internal failure (disk full, permission denied, a bug).";
 
-/// Options of `rangefit analyse`; each overrides the same key of `--config`.
-#[derive(Debug, Args, Default)]
-pub struct AnalyseArgs {
-    /// Modem log (ATM-900/88x console capture) or an aligned ping table.
-    pub log: Option<PathBuf>,
-    /// Glider track (WGMS CSV, MBARI CSV, generic CSV or NMEA).
-    pub track: Option<PathBuf>,
-    /// An aligned ping table instead of LOG and TRACK.
-    #[arg(long, value_name = "TABLE")]
-    pub pings: Option<PathBuf>,
-    /// Mission TOML holding any of these options (flags override it).
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Report folder.
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Replace an existing report folder.
-    #[arg(long)]
-    pub force: bool,
-    /// Print result.json to stdout instead of the summary.
-    #[arg(long)]
-    pub json: bool,
-    /// Sound speed, m/s.
-    #[arg(long, value_name = "M/S")]
-    pub sound_speed: Option<f64>,
-    /// Water temperature, °C (TEOS-10 sound speed at the target's depth).
-    #[arg(long, value_name = "DEG_C")]
-    pub temperature: Option<f64>,
-    /// Practical salinity, PSU.
-    #[arg(long, value_name = "PSU")]
-    pub salinity: Option<f64>,
-    /// CTD cast CSV (depth_m + temperature_c + salinity_psu, or depth_m + sound_speed_mps).
-    #[arg(long, value_name = "FILE")]
-    pub ctd: Option<PathBuf>,
-    /// Known target depth below the sea surface, m.
-    #[arg(long, value_name = "M")]
-    pub depth: Option<f64>,
-    /// Fit a constant range bias.
-    #[arg(long)]
-    pub fit_bias: bool,
-    /// Fit the sound speed.
-    #[arg(long)]
-    pub fit_sound_speed: bool,
-    /// Lever arm GPS antenna → transducer, vehicle frame: FWD,STBD,DOWN metres.
-    #[arg(long, value_name = "F,S,D", allow_hyphen_values = true)]
-    pub lever_arm: Option<String>,
-    /// Target turn-around time, ms (default: the log's @TAT, else 0); t1 = t0 + TWTT + TAT.
-    #[arg(long, value_name = "MS")]
+/// Examples shown at the end of `rangefit analyse --help`.
+pub const EXAMPLES: &str = "Examples:
+  rangefit analyse data/deep/mission.log data/deep/track.csv \\
+      --lever-arm-m 0,0,7 --sound-speed-mps 1490 --out reports/deep
+  rangefit analyse --pings data/sfg_gnssa_sw/pings.txt --json
+  rangefit analyse --config reports/deep/config.toml --out reports/deep-again";
+
+/// `text [default: value]`, the value taken from [`Config::default`] so
+/// that a default is written once.
+pub fn with_default(text: &str, value: impl std::fmt::Display) -> String {
+    format!("{text} [default: {value}]")
+}
+
+/// A finite number (NaN and infinities are refused at the flag).
+pub fn finite(s: &str) -> std::result::Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) => Err(format!("{v} is not a finite number")),
+        Err(_) => Err(format!("'{s}' is not a number")),
+    }
+}
+
+/// `F,S,D` metres.
+fn lever_arm(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v = parse_list(s, "--lever-arm-m", 3, 3).map_err(|e| e.to_string())?;
+    Ok([v[0], v[1], v[2]])
+}
+
+/// `LAT,LON[,H]` degrees and metres, inside ±90° and ±180°.
+fn origin(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v = parse_list(s, "--origin", 2, 3).map_err(|e| e.to_string())?;
+    if v[0].abs() > 90.0 || v[1].abs() > 180.0 {
+        return Err(format!("{s}: latitude or longitude out of range"));
+    }
+    Ok([v[0], v[1], v.get(2).copied().unwrap_or(0.0)])
+}
+
+/// `YYYY-MM-DD`.
+pub fn date(s: &str) -> std::result::Result<chrono::NaiveDate, String> {
+    chrono::NaiveDate::parse_from_str(s.trim(), "%Y-%m-%d")
+        .map_err(|_| format!("{s}: expected YYYY-MM-DD"))
+}
+
+/// clap's parser for a library enum: its [`Names`] as the possible values
+/// (listed by `--help`), converted with its `FromStr`.
+pub fn names<T>() -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: Names + std::str::FromStr + Clone + Send + Sync + 'static,
+    T::Err: Into<Box<dyn std::error::Error + Send + Sync + 'static>>,
+{
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(T::NAMES).try_map(|s| s.parse::<T>())
+}
+
+/// The TOML / CLI spelling of an enum value (its serde name).
+pub fn name_of<T: Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => String::from("?"),
+    }
+}
+
+fn no(b: &bool) -> bool {
+    !*b
+}
+
+/// How to read the inputs: shared by `analyse` and `inspect`. Each field
+/// is the [`Config`] key of its name.
+#[derive(Debug, Args, Default, Serialize)]
+pub struct ReadArgs {
+    /// Date of a log without time-stamps, YYYY-MM-DD [default: none].
+    #[arg(long, value_name = "YYYY-MM-DD", value_parser = date, help_heading = "Inputs")]
+    #[serde(with = "rangefit::config::via_str", skip_serializing_if = "Option::is_none")]
+    pub date: Option<chrono::NaiveDate>,
+    /// Log time-stamp style, overriding detection [default: detected].
+    #[arg(long, value_name = "STYLE", value_parser = names::<PrefixStyle>(), help_heading = "Inputs")]
+    #[serde(with = "rangefit::config::via_str", skip_serializing_if = "Option::is_none")]
+    pub log_format: Option<PrefixStyle>,
+    /// Track export, overriding detection [default: detected].
+    #[arg(long, value_name = "FORMAT", value_parser = names::<TrackFormat>(), help_heading = "Inputs")]
+    #[serde(with = "rangefit::config::via_str", skip_serializing_if = "Option::is_none")]
+    pub track_format: Option<TrackFormat>,
+    /// Column map for an unknown track CSV: time=..,lat=..,lon=..[,heading=..][,height=..]
+    /// [default: from the header].
+    #[arg(long, value_name = "time=..,lat=..,lon=..", help_heading = "Inputs")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub track_columns: Option<String>,
+    /// Projected CRS of a track in easting/northing metres, e.g. EPSG:32610 (needs the proj
+    /// feature); name its columns with --track-columns time=..,easting=..,northing=..
+    /// [default: none, the track is in degrees].
+    #[arg(long, value_name = "CRS", help_heading = "Inputs")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub track_crs: Option<String>,
+    /// Modem address of the target when the log has several [default: the only one].
+    #[arg(long, value_name = "ADDR", help_heading = "Inputs")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_address: Option<u32>,
+    /// Track times are GPS time, not UTC.
+    #[arg(long, help_heading = "Time")]
+    #[serde(skip_serializing_if = "no")]
+    pub track_gps_time: bool,
+    /// Seconds added to log times to put them on the track's clock.
+    #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = finite,
+          help = with_default("Seconds added to log times to put them on the track's clock", Config::default().clock_offset_s),
+          help_heading = "Time")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clock_offset_s: Option<f64>,
+    /// Target turn-around time, ms; t1 = t0 + TWTT + TAT [default: the log's @TAT, else 0].
+    #[arg(long, value_name = "MS", value_parser = finite, help_heading = "Time")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub tat_ms: Option<f64>,
     /// The logged round trip still includes the turn-around time.
-    #[arg(long)]
+    #[arg(long, help_heading = "Time")]
+    #[serde(skip_serializing_if = "no")]
     pub tat_in_twtt: bool,
-    /// Seconds added to log times to put them on GPS-aligned UTC.
-    #[arg(long, value_name = "S", allow_hyphen_values = true)]
-    pub clock_offset_s: Option<f64>,
-    /// Estimate the clock offset from the ranges (on top of --clock-offset-s).
-    #[arg(long)]
-    pub estimate_clock_offset: bool,
     /// Logger latency of reply time-stamps, s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = finite,
+          help = with_default("Logger latency of reply time-stamps, s", Config::default().latency_s),
+          help_heading = "Time")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub latency_s: Option<f64>,
     /// Longest track gap a ping may fall in, s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = finite,
+          help = with_default("Longest track gap a ping may fall in, s", Config::default().max_gap_s),
+          help_heading = "Time")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_gap_s: Option<f64>,
-    /// Frame origin LAT,LON[,H].
-    #[arg(long, value_name = "LAT,LON[,H]", allow_hyphen_values = true)]
-    pub origin: Option<String>,
-    /// Target modem address when the log has several.
-    #[arg(long, value_name = "ADDR")]
-    pub target_address: Option<u32>,
-    /// Date of a log without time-stamps, YYYY-MM-DD.
-    #[arg(long, value_name = "DATE")]
-    pub date: Option<String>,
-    /// Track times are GPS time (UTC + 18 s), not UTC.
-    #[arg(long)]
-    pub track_gps_time: bool,
-    /// Log time-stamp style, overriding detection: iso, slashed, unix, sv2, none.
-    #[arg(long, value_name = "STYLE")]
-    pub log_format: Option<String>,
-    /// Projected CRS of a track in easting/northing metres, e.g. EPSG:32610 (needs the proj feature);
-    /// name its columns with --track-columns time=..,easting=..,northing=..
-    #[arg(long, value_name = "CRS")]
-    pub track_crs: Option<String>,
-    /// Track export, overriding detection: wgms, wgms-api, mbari, generic, nmea.
-    #[arg(long, value_name = "FORMAT")]
-    pub track_format: Option<String>,
-    /// Column map for an unknown track CSV: time=..,lat=..,lon=..[,heading=..][,height=..].
-    #[arg(long, value_name = "MAP")]
-    pub track_columns: Option<String>,
     /// Sound speed the modem assumed for ATM-88x replies, m/s.
-    #[arg(long, value_name = "M/S")]
-    pub modem_sound_speed: Option<f64>,
-    /// Error-model preset: auto (by depth), deep or shallow.
-    #[arg(long, value_name = "NAME")]
-    pub preset: Option<String>,
-    /// Error-model parameter TOML.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "M/S", value_parser = finite, visible_alias = "modem-sound-speed",
+          help = with_default("Sound speed the modem assumed for ATM-88x replies, m/s", Config::default().modem_sound_speed_mps),
+          help_heading = "Inputs")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modem_sound_speed_mps: Option<f64>,
+}
+
+/// Options of `rangefit analyse`; each overrides the same key of
+/// `--config` (see [`Config`]), laid over it by [`Config::overlaid`].
+#[derive(Debug, Args, Default, Serialize)]
+pub struct AnalyseArgs {
+    /// Modem log (ATM-900/88x console capture) or an aligned ping table.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub log: Option<PathBuf>,
+    /// Glider track (WGMS CSV, MBARI CSV, generic CSV or NMEA).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub track: Option<PathBuf>,
+    /// An aligned ping table instead of LOG and TRACK.
+    #[arg(long, value_name = "TABLE", help_heading = "Inputs")]
+    #[serde(skip)]
+    pub pings: Option<PathBuf>,
+    /// Mission TOML holding any of these options (flags override it) [default: none].
+    #[arg(long, value_name = "FILE", help_heading = "Inputs")]
+    #[serde(skip)]
+    pub config: Option<PathBuf>,
+    /// How to read the inputs.
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub read: ReadArgs,
+    /// Lever arm GPS antenna → transducer, vehicle frame: FWD,STBD,DOWN metres, comma-separated.
+    #[arg(long, value_name = "F,S,D", allow_hyphen_values = true, value_parser = lever_arm,
+          visible_alias = "lever-arm", help_heading = "Geometry",
+          help = with_default("Lever arm GPS antenna → transducer, vehicle frame: FWD,STBD,DOWN metres, comma-separated",
+              Config::default().lever_arm_m.map(|v| v.to_string()).join(",")))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lever_arm_m: Option<[f64; 3]>,
+    /// Known target depth below the sea surface, m [default: solved].
+    #[arg(long, value_name = "M", value_parser = finite, visible_alias = "depth", help_heading = "Geometry")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub depth_m: Option<f64>,
+    /// Frame origin LAT,LON[,H] [default: the mean track position].
+    #[arg(long, value_name = "LAT,LON[,H]", allow_hyphen_values = true, value_parser = origin, help_heading = "Geometry")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub origin: Option<[f64; 3]>,
+    /// Estimate the clock offset from the ranges (on top of --clock-offset-s).
+    #[arg(long, help_heading = "Time")]
+    #[serde(skip_serializing_if = "no")]
+    pub estimate_clock_offset: bool,
+    /// Sound speed, m/s [default: from --ctd, else --temperature-c/--salinity-psu, else the
+    /// modem's own setting, else 1500].
+    #[arg(long, value_name = "M/S", value_parser = finite, visible_alias = "sound-speed", help_heading = "Sound speed")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sound_speed_mps: Option<f64>,
+    /// Water temperature, °C, for a TEOS-10 sound speed at the target's depth [default: none].
+    #[arg(long, value_name = "DEG_C", value_parser = finite, visible_alias = "temperature", help_heading = "Sound speed")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature_c: Option<f64>,
+    /// Practical salinity, PSU, with --temperature-c [default: none].
+    #[arg(long, value_name = "PSU", value_parser = finite, visible_alias = "salinity", help_heading = "Sound speed")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub salinity_psu: Option<f64>,
+    /// CTD cast CSV (depth_m + temperature_c + salinity_psu, or depth_m + sound_speed_mps)
+    /// [default: none].
+    #[arg(long, value_name = "FILE", help_heading = "Sound speed")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ctd: Option<PathBuf>,
+    /// Fit the sound speed.
+    #[arg(long, help_heading = "Sound speed")]
+    #[serde(skip_serializing_if = "no")]
+    pub fit_sound_speed: bool,
+    /// Error-model preset: auto picks deep at 1000 m or more, else shallow.
+    #[arg(long, value_name = "NAME", value_parser = names::<Preset>(), help_heading = "Error model",
+          help = with_default("Error-model preset: auto picks deep at 1000 m or more, else shallow", Config::default().preset))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<Preset>,
+    /// Error-model parameter TOML, overriding the preset [default: none].
+    #[arg(long, value_name = "FILE", help_heading = "Error model")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub params: Option<PathBuf>,
+    /// Fit a constant range bias.
+    #[arg(long, help_heading = "Error model")]
+    #[serde(skip_serializing_if = "no")]
+    pub fit_bias: bool,
     /// Outlier threshold in sigmas.
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", value_parser = finite, help_heading = "Robustness",
+          help = with_default("Outlier threshold in sigmas", Config::default().reject_k))]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub reject_k: Option<f64>,
-    /// Threshold scale: mad (robust, default), rms (GNSS-A convention), predicted.
-    #[arg(long, value_name = "SCALE")]
-    pub reject_scale: Option<String>,
+    /// Threshold scale: mad (robust), rms (GNSS-A convention), predicted.
+    #[arg(long, value_name = "SCALE", value_parser = names::<RejectScale>(), help_heading = "Robustness",
+          help = with_default("Threshold scale: mad (robust), rms (GNSS-A convention), predicted",
+              name_of(&Config::default().reject_scale)))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reject_scale: Option<RejectScale>,
     /// Largest share of outliers before the data are declared inconsistent.
-    #[arg(long, value_name = "SHARE")]
+    #[arg(long, value_name = "SHARE", value_parser = finite, help_heading = "Robustness",
+          help = with_default("Largest share of outliers before the data are declared inconsistent", Config::default().max_reject_share))]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_reject_share: Option<f64>,
     /// No robust reweighting or rejection.
-    #[arg(long)]
+    #[arg(long, help_heading = "Robustness")]
+    #[serde(skip_serializing_if = "no")]
     pub no_robust: bool,
     /// Significance level of the normality tests.
-    #[arg(long, value_name = "ALPHA")]
+    #[arg(long, value_name = "ALPHA", value_parser = finite, help_heading = "Error model",
+          help = with_default("Significance level of the normality tests", Config::default().alpha))]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub alpha: Option<f64>,
+    /// Report folder [default: reports/<log folder>-<log name>; none with --json].
+    #[arg(long, value_name = "DIR", help_heading = "Output")]
+    #[serde(skip)]
+    pub out: Option<PathBuf>,
+    /// Replace an existing report folder (only one rangefit wrote).
+    #[arg(long, help_heading = "Output")]
+    #[serde(skip)]
+    pub force: bool,
+    /// Print result.json to stdout instead of the summary; without --out nothing is written.
+    #[arg(long, help_heading = "Output")]
+    #[serde(skip)]
+    pub json: bool,
 }
 
 /// Parses `a,b[,c]` into numbers.
@@ -149,8 +295,14 @@ pub fn parse_list(s: &str, what: &str, min: usize, max: usize) -> Result<Vec<f64
     }
 }
 
+/// The flags that were given, as a table of [`Config`] keys.
+pub fn overrides<T: Serialize>(args: &T) -> Result<serde_json::Value> {
+    serde_json::to_value(args).map_err(|e| Error::Internal(format!("options to a table: {e}")))
+}
+
 impl AnalyseArgs {
-    /// The configuration: `--config` if given, overridden by flags.
+    /// The configuration: `--config` if given, the flags laid over it,
+    /// validated once ([`Config::overlaid`]).
     pub fn to_config(&self) -> Result<Config> {
         let mut c = match &self.config {
             Some(p) => Config::from_toml_file(p)?,
@@ -160,85 +312,10 @@ impl AnalyseArgs {
             c.log = p.clone();
             c.track = None;
         }
-        if let Some(l) = &self.log {
-            c.log = l.clone();
-        }
-        if self.track.is_some() {
-            c.track = self.track.clone();
-        }
+        let c = c.overlaid(overrides(self)?)?;
         if c.log.as_os_str().is_empty() {
             return Err(Error::Usage(
                 "no input: rangefit analyse MISSION.log TRACK.csv (or --pings TABLE, or --config FILE)".into(),
-            ));
-        }
-        macro_rules! set {
-            ($field:ident, $val:expr) => {
-                if let Some(v) = $val {
-                    c.$field = v;
-                }
-            };
-        }
-        macro_rules! set_opt {
-            ($field:ident, $val:expr) => {
-                if $val.is_some() {
-                    c.$field = $val;
-                }
-            };
-        }
-        set_opt!(sound_speed_mps, self.sound_speed);
-        set_opt!(temperature_c, self.temperature);
-        set_opt!(salinity_psu, self.salinity);
-        set_opt!(ctd, self.ctd.clone());
-        set_opt!(depth_m, self.depth);
-        c.fit_bias |= self.fit_bias;
-        c.fit_sound_speed |= self.fit_sound_speed;
-        if let Some(s) = &self.lever_arm {
-            let v = parse_list(s, "--lever-arm", 3, 3)?;
-            c.lever_arm_m = [v[0], v[1], v[2]];
-        }
-        set_opt!(tat_ms, self.tat_ms);
-        c.tat_in_twtt |= self.tat_in_twtt;
-        set!(clock_offset_s, self.clock_offset_s);
-        set!(latency_s, self.latency_s);
-        c.estimate_clock_offset |= self.estimate_clock_offset;
-        set!(max_gap_s, self.max_gap_s);
-        if let Some(s) = &self.origin {
-            let v = parse_list(s, "--origin", 2, 3)?;
-            if v[0].abs() > 90.0 || v[1].abs() > 180.0 {
-                return Err(Error::Usage(format!(
-                    "--origin {s}: latitude or longitude out of range"
-                )));
-            }
-            c.origin = Some([v[0], v[1], v.get(2).copied().unwrap_or(0.0)]);
-        }
-        set_opt!(target_address, self.target_address);
-        set_opt!(date, self.date.clone());
-        c.track_gps_time |= self.track_gps_time;
-        set_opt!(track_columns, self.track_columns.clone());
-        set_opt!(log_format, self.log_format.clone());
-        set_opt!(track_format, self.track_format.clone());
-        set_opt!(track_crs, self.track_crs.clone());
-        set!(modem_sound_speed_mps, self.modem_sound_speed);
-        set!(preset, self.preset.clone());
-        set_opt!(params, self.params.clone());
-        set!(reject_k, self.reject_k);
-        set!(reject_scale, self.reject_scale.clone());
-        set!(max_reject_share, self.max_reject_share);
-        c.no_robust |= self.no_robust;
-        set!(alpha, self.alpha);
-        if !["auto", "deep", "shallow"].contains(&c.preset.as_str()) {
-            return Err(Error::Usage(format!(
-                "--preset {}: expected auto, deep or shallow",
-                c.preset
-            )));
-        }
-        if !(c.reject_k > 0.0)
-            || !(0.0..1.0).contains(&c.max_reject_share)
-            || !(c.alpha > 0.0 && c.alpha < 1.0)
-        {
-            return Err(Error::Usage(
-                "--reject-k must be positive, --max-reject-share in [0, 1), --alpha in (0, 1)"
-                    .into(),
             ));
         }
         Ok(c)
@@ -265,9 +342,16 @@ pub fn default_out(log: &std::path::Path) -> PathBuf {
 /// Runs `rangefit analyse`.
 pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     let cfg = args.to_config()?;
-    let out = args.out.clone().unwrap_or_else(|| default_out(&cfg.log));
+    // `--json` alone writes nothing, so it can be repeated.
+    let out = match (&args.out, args.json) {
+        (Some(o), _) => Some(o.clone()),
+        (None, true) => None,
+        (None, false) => Some(default_out(&cfg.log)),
+    };
     // Refuse a bad output before any work is done.
-    report::check_destination(&cfg, &out, args.force)?;
+    if let Some(out) = &out {
+        report::check_destination(&cfg, out, args.force)?;
+    }
     // Stage messages on a terminal, so a month-long mission does not look
     // hung; nothing when piped, with --quiet or --json. No colour is used,
     // so NO_COLOR holds trivially.
@@ -287,16 +371,21 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     let aligned = analysis::read_and_align(&cfg, &mut warnings)?;
     stage(&format!("solving {} pings ...", aligned.1.pings.len()));
     let a = analysis::run_aligned(&cfg, aligned, warnings)?;
-    stage("writing the report ...");
-    let dir = report::write(&a, &out, args.force)?;
+    let dir = match &out {
+        Some(out) => {
+            stage("writing the report ...");
+            Some(report::write(&a, out, args.force)?)
+        }
+        None => None,
+    };
     stage("");
     if show {
         eprint!("\r");
     }
     if args.json {
         println!("{}", report::json::to_string(&a));
-    } else if !quiet {
-        print!("{}", summary(&a, &dir));
+    } else if let (false, Some(dir)) = (quiet, &dir) {
+        print!("{}", summary(&a, dir));
     }
     Ok(())
 }
@@ -344,7 +433,7 @@ pub fn summary(a: &analysis::Analysis, dir: &std::path::Path) -> String {
     let _ = writeln!(
         s,
         "normality {}",
-        crate::stats::inference::verdict(&a.normality, a.config.alpha).text
+        rangefit::stats::inference::verdict(&a.normality, a.config.alpha).text
     );
     for w in &a.warnings {
         let _ = writeln!(s, "warning  {w}");

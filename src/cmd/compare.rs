@@ -1,12 +1,13 @@
 //! `rangefit compare`: deployments side by side, as the paper sets its deep
 //! (Fig. 3) against its shallow (Fig. 4) results.
 
-use crate::error::{Error, Result};
-use crate::report::atomic::ReportDir;
-use crate::stats::{self, inference};
+use rangefit::error::{Error, Result};
+use rangefit::report::atomic::ReportDir;
+use rangefit::report::json::ResultSummary;
+use rangefit::report::markdown::dominant_source;
+use rangefit::stats::{self, inference};
 use clap::Args;
 use serde::Serialize;
-use serde_json::Value;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -18,6 +19,10 @@ whether the residual variances differ (F test for two deployments, Brown-Forsyth
 for any number); overlaid residual distributions and standardised residuals
 (PNG and SVG). Writes compare.md and compare.json into --out.";
 
+/// Example shown at the end of `rangefit compare --help`.
+pub const EXAMPLES: &str = "Examples:
+  rangefit compare reports/deep reports/shallow --labels deep,shallow --out reports/compare";
+
 /// Options of `rangefit compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
@@ -25,13 +30,13 @@ pub struct CompareArgs {
     #[arg(required = true, num_args = 2..)]
     pub reports: Vec<PathBuf>,
     /// Output folder.
-    #[arg(long, default_value = "reports/compare")]
+    #[arg(long, value_name = "DIR", default_value = "reports/compare", help_heading = "Output")]
     pub out: PathBuf,
-    /// Labels for the reports, comma-separated (default: folder names).
-    #[arg(long)]
+    /// Labels for the reports, comma-separated [default: the folders' names].
+    #[arg(long, value_name = "A,B,..", help_heading = "Output")]
     pub labels: Option<String>,
     /// Replace an existing output folder.
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     pub force: bool,
 }
 
@@ -52,8 +57,11 @@ pub struct Deployment {
     pub std_ci95_m: (f64, f64),
     /// Predicted sigma, m.
     pub predicted_sigma_m: f64,
-    /// Dominant source and its sigma, m.
+    /// Dominant source (its `terms_m` key) and its sigma, m.
     pub dominant_source: (String, f64),
+    /// The dominant source as the report names it (`sound speed`).
+    #[serde(skip)]
+    pub dominant_label: &'static str,
     /// p-values: Shapiro-Wilk, Anderson-Darling, D'Agostino, Jarque-Bera, Lilliefors.
     pub p_values: [Option<f64>; 5],
     /// DRMS, m.
@@ -68,35 +76,9 @@ pub struct Deployment {
     pub standardised: Vec<f64>,
 }
 
-const TESTS: [&str; 5] = [
-    "shapiro_wilk",
-    "anderson_darling",
-    "dagostino_k2",
-    "jarque_bera",
-    "lilliefors",
-];
-
-fn f(v: &Value, path: &[&str]) -> f64 {
-    let mut x = v;
-    for k in path {
-        x = &x[*k];
-    }
-    x.as_f64().unwrap_or(f64::NAN)
-}
-
-/// Reads a report folder back.
-pub fn read_report(dir: &Path, label: String) -> Result<Deployment> {
-    let jp = dir.join("result.json");
-    let text = std::fs::read_to_string(&jp).map_err(|e| Error::io(&jp, e))?;
-    let v: Value = serde_json::from_str(&text)
-        .map_err(|e| Error::input(&jp, e.line(), format!("not a rangefit result.json: {e}")))?;
-    if v.get("target").is_none() || v.get("residuals").is_none() {
-        return Err(Error::input(
-            &jp,
-            0,
-            "not a rangefit result.json: no target or residuals",
-        ));
-    }
+/// The used residuals of a report's `residuals.csv` and the same divided
+/// by their sigma.
+fn read_residuals(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
     let cp = dir.join("residuals.csv");
     let mut rdr = csv::Reader::from_path(&cp).map_err(|e| Error::input(&cp, 0, e.to_string()))?;
     let headers = rdr
@@ -116,20 +98,23 @@ pub fn read_report(dir: &Path, label: String) -> Result<Deployment> {
         if rec.get(cu) != Some("true") {
             continue;
         }
-        let r: f64 = rec
-            .get(ci)
-            .and_then(|x| x.parse().ok())
-            .ok_or_else(|| Error::input(&cp, i + 2, "bad residual_m"))?;
-        let s: f64 = rec
-            .get(cs)
-            .and_then(|x| x.parse().ok())
-            .ok_or_else(|| Error::input(&cp, i + 2, "bad sigma_model_m"))?;
+        let num = |c: usize, what: &str| {
+            rec.get(c)
+                .and_then(|x| x.parse::<f64>().ok())
+                .ok_or_else(|| Error::input(&cp, i + 2, format!("bad {what}")))
+        };
+        let (r, s) = (num(ci, "residual_m")?, num(cs, "sigma_model_m")?);
         res.push(r);
         std.push(r / s);
     }
-    let terms = &v["model"]["terms_m"];
-    let dominant = terms
-        .as_object()
+    Ok((res, std))
+}
+
+/// The largest term of a budget by its `terms_m` key, through the same
+/// [`rangefit::model::Terms`] that wrote it.
+fn dominant_key(terms: &rangefit::model::Terms) -> (String, f64) {
+    let map = serde_json::to_value(terms).unwrap_or_default();
+    map.as_object()
         .map(|o| {
             o.iter()
                 .filter_map(|(k, x)| x.as_f64().map(|x| (k.clone(), x)))
@@ -138,21 +123,39 @@ pub fn read_report(dir: &Path, label: String) -> Result<Deployment> {
                     |b, t| if t.1 > b.1 { t } else { b },
                 )
         })
-        .unwrap_or((String::from("none"), f64::NAN));
+        .unwrap_or((String::from("none"), f64::NAN))
+}
+
+/// Reads a report folder back: its `result.json` through
+/// [`ResultSummary`] (the types that wrote it), its `residuals.csv`.
+pub fn read_report(dir: &Path, label: String) -> Result<Deployment> {
+    let jp = dir.join("result.json");
+    let text = std::fs::read_to_string(&jp).map_err(|e| Error::io(&jp, e))?;
+    let r: ResultSummary = serde_json::from_str(&text)
+        .map_err(|e| Error::input(&jp, e.line(), format!("not a rangefit result.json: {e}")))?;
+    if r.tool.name != "rangefit" {
+        return Err(Error::input(
+            &jp,
+            0,
+            format!("written by {}, not rangefit", r.tool.name),
+        ));
+    }
+    let (res, std) = read_residuals(dir)?;
     let d = stats::Descriptive::of(&res);
     let std_m = d.as_ref().map_or(f64::NAN, |d| d.std);
     Ok(Deployment {
         label,
-        depth_m: f(&v, &["target", "depth_m"]),
+        depth_m: r.target.depth_m,
         n_used: res.len(),
-        n_pings: f(&v, &["residuals", "n_pings"]) as usize,
+        n_pings: r.residuals.n_pings,
         std_m,
         std_ci95_m: inference::sigma_confidence_interval(std_m, res.len(), 0.95),
-        predicted_sigma_m: f(&v, &["model", "sigma_m"]),
-        dominant_source: dominant,
-        p_values: TESTS.map(|t| v["normality"][t]["p_value"].as_f64()),
-        drms_m: f(&v, &["uncertainty", "drms_m"]),
-        sigma_up_m: f(&v, &["uncertainty", "sigma_up_m"]),
+        predicted_sigma_m: r.model.sigma_m,
+        dominant_source: dominant_key(&r.model.terms_m),
+        dominant_label: dominant_source(&r.model.terms_m).0,
+        p_values: r.normality.p_values(),
+        drms_m: r.uncertainty.drms_m,
+        sigma_up_m: r.uncertainty.sigma_up_m,
         residuals_m: res,
         standardised: std,
     })
@@ -181,8 +184,8 @@ fn pval(x: f64) -> String {
     }
 }
 
-/// Runs `rangefit compare`.
-pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
+/// The labels: `--labels`, else the folders' names.
+fn labels(args: &CompareArgs) -> Result<Vec<String>> {
     let labels: Vec<String> = match &args.labels {
         Some(l) => l.split(',').map(|s| s.trim().to_string()).collect(),
         None => args
@@ -202,32 +205,17 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
             args.reports.len()
         )));
     }
-    let deps: Vec<Deployment> = args
-        .reports
-        .iter()
-        .zip(labels)
-        .map(|(d, l)| read_report(d, l))
-        .collect::<Result<_>>()?;
-    for d in &deps {
-        if d.residuals_m.len() < 3 {
-            return Err(Error::Usage(format!(
-                "{}: {} used residuals, too few to compare",
-                d.label,
-                d.residuals_m.len()
-            )));
-        }
-    }
-    let groups: Vec<&[f64]> = deps.iter().map(|d| d.residuals_m.as_slice()).collect();
-    let tests = VarianceTests {
-        f_test: (deps.len() == 2).then(|| inference::f_test_variances(groups[0], groups[1])),
-        brown_forsythe: inference::brown_forsythe(&groups),
-    };
+    Ok(labels)
+}
+
+/// `compare.md`: the side-by-side table and the variance tests.
+fn compare_md(deps: &[Deployment], tests: &VarianceTests) -> String {
     let mut md = String::from("# rangefit comparison\n\n");
     let _ = writeln!(
         md,
         "| deployment | depth (m) | pings used | observed σ (m) [95% CI] | predicted σ (m) | dominant source | p SW | p AD | p K² | p JB | p Lilliefors | DRMS (m) | σ up (m) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
-    for d in &deps {
+    for d in deps {
         let _ = writeln!(
             md,
             "| {} | {:.1} | {} of {} | {:.4} [{:.4}, {:.4}] | {:.4} | {} ({:.3} m) | {} | {} | {} | {} | {} | {:.3} | {:.3} |",
@@ -239,7 +227,7 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
             d.std_ci95_m.0,
             d.std_ci95_m.1,
             d.predicted_sigma_m,
-            d.dominant_source.0,
+            d.dominant_label,
             d.dominant_source.1,
             p(d.p_values[0]),
             p(d.p_values[1]),
@@ -273,7 +261,16 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
         }
     );
     md.push_str("![Residual distributions](compare_residuals.png)\n\n![Standardised residuals](compare_standardised.png)\n");
+    md
+}
 
+/// Writes the figures, `compare.md` and `compare.json` into `--out`.
+fn write_outputs(
+    args: &CompareArgs,
+    deps: &[Deployment],
+    tests: &VarianceTests,
+    md: &str,
+) -> Result<PathBuf> {
     let dir = ReportDir::create(&args.out, args.force)?;
     let pg: Vec<(&str, &[f64], f64)> = deps
         .iter()
@@ -285,7 +282,7 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
             )
         })
         .collect();
-    crate::plot::compare(
+    rangefit::plot::compare(
         &dir.file("compare_residuals"),
         &pg,
         "Range residuals by deployment",
@@ -294,20 +291,43 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
         .iter()
         .map(|d| (d.label.as_str(), d.standardised.as_slice()))
         .collect();
-    crate::plot::compare_standardised(
+    rangefit::plot::compare_standardised(
         &dir.file("compare_standardised"),
         &sg,
         "Residuals standardised by their predicted sigma",
     )?;
     dir.write("compare.md", md.as_bytes())?;
     let json = serde_json::json!({"deployments": deps, "variance_tests": tests});
-    dir.write(
-        "compare.json",
-        serde_json::to_string_pretty(&json)
-            .unwrap_or_default()
-            .as_bytes(),
-    )?;
-    let out = dir.commit()?;
+    let text = serde_json::to_string_pretty(&json)
+        .map_err(|e| Error::Internal(format!("compare.json: {e}")))?;
+    dir.write("compare.json", text.as_bytes())?;
+    dir.commit()
+}
+
+/// Runs `rangefit compare`.
+pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
+    let deps: Vec<Deployment> = args
+        .reports
+        .iter()
+        .zip(labels(args)?)
+        .map(|(d, l)| read_report(d, l))
+        .collect::<Result<_>>()?;
+    for d in &deps {
+        if d.residuals_m.len() < 3 {
+            return Err(Error::Usage(format!(
+                "{}: {} used residuals, too few to compare",
+                d.label,
+                d.residuals_m.len()
+            )));
+        }
+    }
+    let groups: Vec<&[f64]> = deps.iter().map(|d| d.residuals_m.as_slice()).collect();
+    let tests = VarianceTests {
+        f_test: (deps.len() == 2).then(|| inference::f_test_variances(groups[0], groups[1])),
+        brown_forsythe: inference::brown_forsythe(&groups),
+    };
+    let md = compare_md(&deps, &tests);
+    let out = write_outputs(args, &deps, &tests, &md)?;
     if !quiet {
         print!("{md}");
         println!("written to {}", out.display());

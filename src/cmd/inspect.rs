@@ -1,9 +1,11 @@
 //! `rangefit inspect`: what was read, before anything is solved.
 
-use crate::analysis::{self, Config, Inputs};
-use crate::error::Result;
-use crate::report::iso_utc;
+use crate::cmd::analyse::{overrides, ReadArgs};
 use clap::Args;
+use rangefit::analysis::{self, Config, Inputs};
+use rangefit::error::Result;
+use rangefit::report::iso_utc;
+use serde::Serialize;
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -12,33 +14,27 @@ pub const ABOUT: &str = "Show what rangefit reads from a mission: the formats de
 spans of log and track and their overlap, the line ledger, the number of
 aligned pings, and the first problems found. Nothing is solved or written.";
 
-/// Options of `rangefit inspect`.
-#[derive(Debug, Args)]
+/// Example shown at the end of `rangefit inspect --help`.
+pub const EXAMPLES: &str = "Examples:
+  rangefit inspect data/deep/mission.log data/deep/track.csv
+  rangefit inspect mission.log track.csv --clock-offset-s -2.5 --problems 20";
+
+/// Options of `rangefit inspect`: the reading and time options of
+/// `analyse`, under the same names.
+#[derive(Debug, Args, Serialize)]
 pub struct InspectArgs {
     /// Modem log or aligned ping table.
     pub log: PathBuf,
     /// Glider track.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub track: Option<PathBuf>,
-    /// Date of a log without time-stamps, YYYY-MM-DD.
-    #[arg(long)]
-    pub date: Option<String>,
-    /// Column map for an unknown track CSV.
-    #[arg(long)]
-    pub track_columns: Option<String>,
-    /// Log time-stamp style, overriding detection.
-    #[arg(long)]
-    pub log_format: Option<String>,
-    /// Track export, overriding detection.
-    #[arg(long)]
-    pub track_format: Option<String>,
-    /// Seconds added to log times.
-    #[arg(long, allow_hyphen_values = true)]
-    pub clock_offset_s: Option<f64>,
-    /// Target modem address.
-    #[arg(long)]
-    pub target_address: Option<u32>,
+    /// How to read the inputs (as `analyse`).
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub read: ReadArgs,
     /// How many problems to list.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, value_name = "N", default_value_t = 10, help_heading = "Output")]
+    #[serde(skip)]
     pub problems: usize,
 }
 
@@ -52,7 +48,7 @@ fn span(ts: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 /// The inspection text.
 pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
     let mut warnings = Vec::new();
-    let bytes = std::fs::read(&cfg.log).map_err(|e| crate::Error::io(&cfg.log, e))?;
+    let bytes = std::fs::read(&cfg.log).map_err(|e| rangefit::Error::io(&cfg.log, e))?;
     let (inputs, table) = analysis::read_bytes(cfg, &bytes, None, &mut warnings)?;
     // Alignment can fail (no ping on the track); show what was read anyway.
     let table = match table {
@@ -64,7 +60,7 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
         Some((a, b)) => format!("{} to {} ({:.0} s)", iso_utc(a), iso_utc(b), b - a),
         None => "empty".into(),
     };
-    let skipped: Vec<crate::ingest::Skipped> = match &inputs {
+    let skipped: Vec<rangefit::ingest::Skipped> = match &inputs {
         Inputs::LogAndTrack { log, track } => {
             let l = &log.ledger;
             let _ = writeln!(
@@ -145,7 +141,7 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
             if let Some(c) = table.modem_sound_speed_mps {
                 let _ = writeln!(s, "modem    assumed sound speed {c:.1} m/s");
             }
-            warnings.extend(table.warnings.iter().cloned());
+            warnings.extend(rangefit::Warning::all(rangefit::WarningCode::Alignment, &table.warnings));
         }
         Err(e) => {
             let _ = writeln!(s, "pings    none can be aligned: {e}");
@@ -169,18 +165,11 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
 }
 
 /// Runs `rangefit inspect`.
-pub fn run(args: &InspectArgs) -> Result<()> {
-    let cfg = Config {
-        log: args.log.clone(),
-        track: args.track.clone(),
-        date: args.date.clone(),
-        track_columns: args.track_columns.clone(),
-        log_format: args.log_format.clone(),
-        track_format: args.track_format.clone(),
-        clock_offset_s: args.clock_offset_s.unwrap_or(0.0),
-        target_address: args.target_address,
-        ..Config::default()
-    };
-    print!("{}", inspect_text(&cfg, args.problems)?);
+pub fn run(args: &InspectArgs, quiet: bool) -> Result<()> {
+    let cfg = Config::default().overlaid(overrides(args)?)?;
+    let text = inspect_text(&cfg, args.problems)?;
+    if !quiet {
+        print!("{text}");
+    }
     Ok(())
 }

@@ -1,9 +1,18 @@
 //! `rangefit model`: the paper's range-error budget, term by term, with its
 //! Monte Carlo check, its inverse use and survey planning.
 
-use crate::error::{Error, Result};
-use crate::model::{self, plan, Params};
+use rangefit::error::{Error, Result};
+use rangefit::model::{self, plan, Params};
 use std::path::PathBuf;
+
+/// The help heading of the error-model parameters.
+const PARAMS: &str = "Parameters [default: the preset's value; Table I's in brackets]";
+
+/// Examples shown at the end of `rangefit model --help`.
+pub const EXAMPLES: &str = "Examples:
+  rangefit model --preset shallow --range-m 60
+  rangefit model --invert spread_ms --observed-sigma 0.5 --range-m 4000
+  rangefit model --plan-radius-m 4000 --plan-pings 63 --out reports/plan";
 
 /// Options of `rangefit model`. Values are taken from the preset, then the
 /// `--params` TOML file, then the individual flags (each named as its TOML
@@ -11,116 +20,119 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ModelArgs {
     /// Starting values: `deep` (Table I, 4000 m) or `shallow` (the 40 m case, t_s = 5 ms).
-    #[arg(long, default_value = "deep")]
+    #[arg(long, default_value = "deep", value_parser = ["deep", "shallow"], help_heading = "Inputs")]
     pub preset: String,
     /// TOML file setting any subset of the parameters (keys as the flags, with underscores).
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = "Inputs")]
     pub params: Option<PathBuf>,
     /// CTD cast (CSV); its harmonic-mean sound speed from 0 to --depth-m becomes sound_speed_mps.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = "Sound speed")]
     pub ctd: Option<PathBuf>,
     /// Print the `model` object of result.json (sigma_m, terms_m) as JSON.
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     pub json: bool,
     /// Also draw the error budget (the paper's Fig. 2) as DIR/error_budget.png and .svg.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", help_heading = "Output")]
     pub out: Option<PathBuf>,
+    /// Replace an existing DIR/error_budget.png or .svg.
+    #[arg(long, help_heading = "Output")]
+    pub force: bool,
     /// Find the value of this parameter (e.g. spread_ms) that explains --observed-sigma.
-    #[arg(long, value_name = "PARAM", requires = "observed_sigma")]
+    #[arg(long, value_name = "PARAM", requires = "observed_sigma", help_heading = "Error model")]
     pub invert: Option<String>,
     /// Observed one-way range residual sigma, metres, for --invert.
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", help_heading = "Error model")]
     pub observed_sigma: Option<f64>,
     /// Planned circle radius, metres: report the predicted sigma and position bound.
-    #[arg(long, value_name = "R", requires = "plan_pings")]
+    #[arg(long, value_name = "R", requires = "plan_pings", help_heading = "Geometry")]
     pub plan_radius_m: Option<f64>,
     /// Number of evenly spaced pings on the planned circle.
-    #[arg(long, value_name = "N", requires = "plan_radius_m")]
+    #[arg(long, value_name = "N", requires = "plan_radius_m", help_heading = "Geometry")]
     pub plan_pings: Option<usize>,
     /// Monte Carlo trials for the GUM Supplement 1 check (0 to skip).
-    #[arg(long, default_value_t = 200_000)]
+    #[arg(long, default_value_t = 200_000, help_heading = "Error model")]
     pub mc_trials: usize,
     /// Seed of the Monte Carlo check.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, help_heading = "Error model")]
     pub seed: u64,
 
     /// Absorption formula: francois-garrison or thorp.
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub absorption: Option<String>,
     /// Eq. 7 partials: eq7 (as printed) or teos10 (at the site).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub sound_speed_method: Option<String>,
     /// Shipping activity s, 0..1 (Table I 0.5).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub shipping_activity: Option<f64>,
     /// Wind speed w, m/s (Table I 3).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub wind_speed_mps: Option<f64>,
     /// Temperature, °C (Table I 15).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub temperature_c: Option<f64>,
     /// Practical salinity, PSU (Table I 35).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub salinity_psu: Option<f64>,
     /// Site (and, for planning, target) depth, m (Table I 4000).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub depth_m: Option<f64>,
     /// pH (Table I 8).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub ph: Option<f64>,
     /// Latitude, degrees (Table I 36.7).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub latitude_deg: Option<f64>,
     /// Slant range at which to evaluate the budget, m (Table I 4000).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub range_m: Option<f64>,
     /// Carrier frequency, Hz (Table I 20000).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub carrier_frequency_hz: Option<f64>,
     /// Spreading coefficient k (Table I 1.3).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub spreading_coefficient: Option<f64>,
     /// Electrical transmit power, W (Table I 20).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub transmit_power_w: Option<f64>,
     /// Transducer efficiency, 0..1 (stated 0.5).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub transducer_efficiency: Option<f64>,
     /// Bandwidth B, Hz (Table I 1000).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub bandwidth_hz: Option<f64>,
     /// Multipath spread t_s, ms (Table I 0.5).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub spread_ms: Option<f64>,
     /// Transmission time T_i, s (Table I 1).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub transmission_time_s: Option<f64>,
     /// Relative speed v_r, m/s (Table I 0.25).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, help_heading = PARAMS)]
     pub relative_speed_mps: Option<f64>,
     /// Temperature error, °C (Table I 0.1).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub temperature_error_c: Option<f64>,
     /// Salinity error, PSU (Table I 0.1).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub salinity_error_psu: Option<f64>,
     /// Depth error, m (Table I 0.1).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub depth_error_m: Option<f64>,
     /// Modem resolution below the switch range, m (0.1).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub modem_resolution_short_m: Option<f64>,
     /// Modem resolution at and above the switch range, m (1).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub modem_resolution_long_m: Option<f64>,
     /// Range where the modem resolution changes, m (1000).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub modem_resolution_switch_m: Option<f64>,
     /// GPS precision, m (Table I 1.1).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub gps_precision_m: Option<f64>,
     /// Sound speed converting times to ranges, m/s (1500).
-    #[arg(long)]
+    #[arg(long, help_heading = PARAMS)]
     pub sound_speed_mps: Option<f64>,
 }
 
@@ -190,10 +202,24 @@ fn parse_enum<T: serde::de::DeserializeOwned>(flag: &str, s: &str) -> Result<T> 
         .map_err(|e| Error::Usage(format!("{flag} {s:?}: {e}")))
 }
 
-/// Run `rangefit model`: print [`output`].
-pub fn run(args: &ModelArgs) -> Result<()> {
-    print!("{}", output(args)?);
+/// Run `rangefit model`: print [`output`] (nothing with `quiet`), and
+/// draw the budget into `--out`, never over a figure already there
+/// without `--force`.
+pub fn run(args: &ModelArgs, quiet: bool) -> Result<()> {
+    let text = output(args)?;
+    if !quiet {
+        print!("{text}");
+    }
     if let Some(dir) = &args.out {
+        for ext in ["png", "svg"] {
+            let f = dir.join(format!("error_budget.{ext}"));
+            if f.exists() && !args.force {
+                return Err(Error::Usage(format!(
+                    "{} exists: rangefit does not replace a file without --force",
+                    f.display()
+                )));
+            }
+        }
         let p = args.params()?;
         let b = model::budget(&p, p.range_m);
         let terms: Vec<(String, f64)> = b
@@ -203,8 +229,8 @@ pub fn run(args: &ModelArgs) -> Result<()> {
             .map(|(name, eq, v)| (format!("{} ({eq})", name.replace('_', " ")), *v))
             .collect();
         let named: Vec<(&str, f64)> = terms.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
-        crate::plot::error_budget(
+        std::fs::create_dir_all(dir).map_err(|e| rangefit::Error::io(dir, e))?;
+        rangefit::plot::error_budget(
             &dir.join("error_budget"),
             &named,
             b.sigma_m,
@@ -213,10 +239,12 @@ pub fn run(args: &ModelArgs) -> Result<()> {
                 args.preset, p.range_m
             ),
         )?;
-        eprintln!(
-            "figure written to {}",
-            dir.join("error_budget.png").display()
-        );
+        if !quiet {
+            eprintln!(
+                "figure written to {}",
+                dir.join("error_budget.png").display()
+            );
+        }
     }
     Ok(())
 }
@@ -250,7 +278,7 @@ pub fn output(args: &ModelArgs) -> Result<String> {
 }
 
 fn to_json<T: serde::Serialize>(v: &T) -> Result<String> {
-    serde_json::to_string_pretty(v).map_err(|e| Error::Analysis(format!("JSON: {e}")))
+    serde_json::to_string_pretty(v).map_err(|e| Error::Internal(format!("JSON: {e}")))
 }
 
 /// The term-by-term table.

@@ -4,51 +4,54 @@
 //! under a TOML file (`--scenario`), laid under the flags: each layer
 //! overrides the one before, so a file need only name what differs.
 
-use crate::error::{Error, Result};
-use crate::simulate::{self, PathSpec, PrefixStyle, Scenario, TrackFormat};
+use rangefit::error::{Error, Result};
+use rangefit::simulate::{self, PathSpec, PrefixStyle, Scenario, TrackFormat};
 use std::path::PathBuf;
 
 /// Arguments of `rangefit simulate`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SimulateArgs {
     /// Base scenario: `deep` (4000 m, paper §V.A) or `shallow` (40 m, §V.B).
-    #[arg(long, default_value = "deep")]
+    #[arg(long, default_value = "deep", help_heading = "Inputs")]
     pub preset: String,
-    /// TOML file of scenario values laid over the preset.
-    #[arg(long)]
+    /// TOML file of scenario values laid over the preset [default: none].
+    #[arg(long, value_name = "FILE", help_heading = "Inputs")]
     pub scenario: Option<PathBuf>,
     /// Output folder (created if missing).
-    #[arg(long)]
+    #[arg(long, value_name = "DIR", help_heading = "Output")]
     pub out: PathBuf,
     /// Overwrite existing files.
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     pub force: bool,
-    /// Seed of the generator (same seed, same bytes).
-    #[arg(long)]
+    /// Seed of the generator (same seed, same bytes) [default: the scenario's].
+    #[arg(long, value_name = "N", help_heading = "Inputs")]
     pub seed: Option<u64>,
-    /// Log prefix style: iso, iso-space, slashed, unix, unix-comma, sv2, none.
-    #[arg(long)]
+    /// Log time-stamp style: iso, iso-space, slashed, unix, unix-comma, sv2, none
+    /// [default: the scenario's].
+    #[arg(long = "log-format", visible_alias = "prefix-style", value_name = "STYLE", help_heading = "Output")]
     pub prefix_style: Option<String>,
-    /// Track export: wgms-display, wgms-api, mbari, generic, nmea.
-    #[arg(long)]
+    /// Track export: wgms (alias wgms-display), wgms-api, mbari, generic, nmea
+    /// [default: the scenario's].
+    #[arg(long, value_name = "FORMAT", help_heading = "Output")]
     pub track_format: Option<String>,
-    /// Range replies wanted.
-    #[arg(long)]
+    /// Range replies wanted [default: the scenario's].
+    #[arg(long, value_name = "N", help_heading = "Geometry")]
     pub n_pings: Option<usize>,
-    /// Radius of every circle of a circle path, metres.
-    #[arg(long)]
+    /// Radius of every circle of a circle path, metres [default: the scenario's].
+    #[arg(long, value_name = "M", help_heading = "Geometry")]
     pub radius_m: Option<f64>,
-    /// Target depth below the sea surface, metres.
-    #[arg(long)]
+    /// Target depth below the sea surface, metres [default: the scenario's].
+    #[arg(long, value_name = "M", help_heading = "Geometry")]
     pub depth_m: Option<f64>,
-    /// Replace the range noise by one Gaussian term of this sigma, one-way metres.
-    #[arg(long)]
+    /// Replace the range noise by one Gaussian term of this sigma, one-way metres
+    /// [default: per --noise].
+    #[arg(long, value_name = "M", help_heading = "Error model")]
     pub sigma_m: Option<f64>,
     /// Range noise: `model` draws one Gaussian per source of the paper's
     /// error model (the preset's parameters at the scenario's slant range);
     /// `scenario` keeps the scenario's `range_sigma_terms_m`. Default: model,
     /// or scenario when --scenario is given.
-    #[arg(long, value_name = "SOURCE")]
+    #[arg(long, value_name = "SOURCE", help_heading = "Error model")]
     pub noise: Option<String>,
 }
 
@@ -67,15 +70,15 @@ fn mean_radius_m(path: &PathSpec) -> f64 {
 
 /// The error model's per-source sigmas for a scenario: the named preset's
 /// parameters with the scenario's depth and slant range (FORMATS of the
-/// model in `crate::model`).
+/// model in `rangefit::model`).
 pub fn model_noise_terms(sc: &Scenario, preset: &str) -> Result<Vec<(String, f64)>> {
-    let mut p = crate::model::Params::preset(preset)?;
+    let mut p = rangefit::model::Params::preset(preset)?;
     let r = mean_radius_m(&sc.path);
     let slant_m = (r * r + sc.target_depth_m * sc.target_depth_m).sqrt();
     p.depth_m = sc.target_depth_m;
     p.range_m = slant_m;
     p.latitude_deg = sc.target_lat_deg;
-    let b = crate::model::budget(&p, slant_m);
+    let b = rangefit::model::budget(&p, slant_m);
     Ok(b.terms_m
         .labelled()
         .iter()
@@ -106,6 +109,12 @@ impl SimulateArgs {
             sc.log_prefix = PrefixStyle::parse(p)?;
         }
         if let Some(t) = &self.track_format {
+            // One name for one thing: `wgms`, as `analyse --track-format`.
+            let t = if t.eq_ignore_ascii_case("wgms") {
+                "wgms-display"
+            } else {
+                t
+            };
             sc.track_format = TrackFormat::parse(t)?;
         }
         if let Some(n) = self.n_pings {
@@ -153,10 +162,19 @@ impl SimulateArgs {
     }
 }
 
-/// Runs `rangefit simulate`: writes the mission and prints a summary.
-pub fn run(args: &SimulateArgs) -> Result<()> {
+/// Examples shown at the end of `rangefit simulate --help`.
+pub const EXAMPLES: &str = "Examples:
+  rangefit simulate --preset shallow --out missions/shallow --seed 7
+  rangefit simulate --n-pings 200 --track-format nmea --log-format unix --out missions/nmea";
+
+/// Runs `rangefit simulate`: writes the mission and prints a summary
+/// (nothing with `quiet`).
+pub fn run(args: &SimulateArgs, quiet: bool) -> Result<()> {
     let sc = args.scenario()?;
     let truth = simulate::simulate_to(&sc, &args.out, args.force)?;
+    if quiet {
+        return Ok(());
+    }
     let c = &truth.counts;
     println!(
         "wrote {} in {}: {} pings, {} timeouts, {} outliers, {} fixes ({} in gaps); \
