@@ -16,14 +16,17 @@
 //! | the report folder | [`report`] | `result.json`, `residuals.csv`, `report.md` |
 //!
 //! [`time`] (below every stage) formats times and holds the GPS − UTC
-//! leap-second table; [`simulate`] writes missions with known truth in the
-//! real formats (ingest's), and
-//! [`cmd`] holds one file per subcommand.
+//! leap-second table; [`config`] is the one typed, validated configuration
+//! every stage's options are built from; [`warning`] the report's warnings
+//! with their stable codes; [`simulate`] writes missions with known truth in
+//! the real formats (ingest's). The command line (clap, one file per
+//! subcommand under `src/cmd/`) belongs to the binary: the library has no
+//! CLI dependency.
 #![warn(missing_docs)]
 
 pub mod align;
 pub mod analysis;
-pub mod cmd;
+pub mod config;
 pub mod error;
 pub mod geodesy;
 pub mod ingest;
@@ -34,5 +37,7 @@ pub mod simulate;
 pub mod solve;
 pub mod stats;
 pub mod time;
+pub mod warning;
 
 pub use error::{Error, Result};
+pub use warning::{Warning, WarningCode};
