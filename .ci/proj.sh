@@ -40,5 +40,7 @@ start=$(date +%s)
 # examples, and the integration tests that compare against PROJ / pyproj.
 cargo test --release --features proj --lib geodesy::
 cargo test --release --features proj --doc geodesy
-cargo test --release --features proj --test geodesy_proj --test geodesy --test track_crs
+# The proj modules of the one integration-test binary (tests/it/), with the
+# built-in geodesy tests they are compared with: filters on module paths.
+cargo test --release --features proj --test it -- geodesy:: geodesy_proj:: track_crs::
 echo "proj.sh: feature build and tests took $(($(date +%s) - start)) s"

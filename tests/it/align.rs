@@ -474,7 +474,7 @@ fn survey_site_ping_matches_pyproj_reference() {
     struct RefFile {
         align: AlignRef,
     }
-    let r: RefFile = serde_json::from_str(include_str!("data/geodesy_ref.json")).unwrap();
+    let r: RefFile = serde_json::from_str(include_str!("../data/geodesy_ref.json")).unwrap();
     let a = r.align;
     let track = Track {
         path: "t.csv".into(),

@@ -4,9 +4,7 @@
 //! business (tests/stats.rs); here the table must carry each report's own
 //! numbers, and the figures must exist.
 
-mod common;
-
-use common::{at, num, Workdir};
+use crate::common::{at, num, Workdir};
 use serde_json::Value;
 
 fn mission(w: &Workdir, preset: &str, extra: &[&str]) {

@@ -2,10 +2,8 @@
 //! whose truth is known, the output contract of FORMATS.md §4 key by key,
 //! the command-line behaviour, and the real GNSS-A survey of issue 3.
 
-mod common;
-
 use chrono::DateTime;
-use common::{at, cov_of, enu, metres_per_degree, num, origin_of, read_csv, Workdir};
+use crate::common::{at, cov_of, enu, metres_per_degree, num, origin_of, read_csv, Workdir};
 use serde_json::Value;
 
 /// A deep mission with what makes alignment hard: a lever arm with
@@ -35,7 +33,7 @@ fn truth_flags(truth: &Value) -> Vec<String> {
     ]
 }
 
-fn analyse(w: &Workdir, truth: &Value, out: &str, extra: &[&str]) -> common::Output {
+fn analyse(w: &Workdir, truth: &Value, out: &str, extra: &[&str]) -> crate::common::Output {
     let mut args: Vec<String> = vec![
         "analyse".into(),
         "sim/mission.log".into(),

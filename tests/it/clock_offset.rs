@@ -3,8 +3,7 @@
 //! observable (straight legs and corners), refused where it does not (a
 //! circle, where a time shift is a rotation of the whole geometry).
 
-mod common;
-use common::*;
+use crate::common::*;
 
 fn mission(w: &Workdir, name: &str, path: &str, log_offset_s: f64) -> serde_json::Value {
     let sc = format!(

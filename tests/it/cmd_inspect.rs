@@ -1,10 +1,8 @@
 //! `rangefit inspect` through the binary: what it says it read must be what
 //! the simulator wrote (truth.json, and the files read back here).
 
-mod common;
-
 use chrono::{DateTime, NaiveDateTime};
-use common::{at, num, Workdir};
+use crate::common::{at, num, Workdir};
 use serde_json::Value;
 
 fn iso(t_s: f64) -> String {
@@ -145,13 +143,13 @@ fn wgms_api_track_and_iso_log() {
             .take(2)
             .map(|x| x.parse().unwrap())
             .collect();
-        let x = common::ecef(c[0], c[1], 0.0);
+        let x = crate::common::ecef(c[0], c[1], 0.0);
         for k in 0..3 {
             sum[k] += x[k];
         }
         n += 1.0;
     }
-    let g = common::geodetic([sum[0] / n, sum[1] / n, sum[2] / n]);
+    let g = crate::common::geodetic([sum[0] / n, sum[1] / n, sum[2] / n]);
     let o = frame_origin(&o.stdout);
     assert!(
         (o[0] - g[0]).abs() < 1e-7 && (o[1] - g[1]).abs() < 1e-7,

@@ -1,9 +1,7 @@
 //! `rangefit model` through the binary, against the paper's numbers and the
 //! Python reference of tests/ref_model.py (tests/data/model_ref.json).
 
-mod common;
-
-use common::{at, num, Workdir};
+use crate::common::{at, num, Workdir};
 use serde_json::Value;
 
 const TERMS: [&str; 6] = [
@@ -29,7 +27,7 @@ fn case<'a>(r: &'a Value, name: &str) -> &'a Value {
         .unwrap_or_else(|| panic!("no reference case {name}"))
 }
 
-fn json_of(o: &common::Output) -> Value {
+fn json_of(o: &crate::common::Output) -> Value {
     serde_json::from_str(&o.stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {o}"))
 }
 

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 /// The corpus's small base mission (24 pings, 181 fixes) with `seed`.
 fn scenario(seed: u64) -> Scenario {
-    let text = include_str!("bad/base/scenario.toml");
+    let text = include_str!("../bad/base/scenario.toml");
     let mut sc = Scenario::from_toml_str(text, &Scenario::paper_deep(), Path::new("scenario.toml"))
         .expect("base scenario");
     sc.seed = seed;

@@ -6,7 +6,6 @@
 //! pipeline is built to carry the third dimension: `+proj=affine +zoff=h`
 //! sets the height before `+proj=cart`, and `+proj=axisswap +order=3,2,1`
 //! brings the up component out as x.
-#![cfg(feature = "proj")]
 
 use proj::Proj;
 use rangefit::geodesy::projected::ProjectedCrs;
@@ -91,7 +90,7 @@ struct RefFile {
 #[test]
 fn projected_crs_inverse_matches_pyproj() {
     let r: RefFile =
-        serde_json::from_str(include_str!("data/geodesy_ref.json")).expect("reference parses");
+        serde_json::from_str(include_str!("../data/geodesy_ref.json")).expect("reference parses");
     assert!(r.projected.len() >= 5);
     for c in &r.projected {
         let crs = ProjectedCrs::new(&c.crs).expect("known CRS");

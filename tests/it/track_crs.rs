@@ -2,10 +2,8 @@
 //! and northing) gives the same target as the same track in latitude and
 //! longitude. The projected copy is made here with PROJ's forward transform
 //! (the inverse the tool uses is checked against pyproj in geodesy_proj.rs).
-#![cfg(feature = "proj")]
 
-mod common;
-use common::*;
+use crate::common::*;
 
 #[test]
 fn utm_track_gives_the_same_target_as_lat_lon() {

@@ -2,9 +2,7 @@
 //! overwrite, and every log prefix style and track export a mission that
 //! `rangefit analyse` solves back to the truth.
 
-mod common;
-
-use common::{at, cov_of, mahalanobis2, num, target_error_enu, Workdir};
+use crate::common::{at, cov_of, mahalanobis2, num, target_error_enu, Workdir};
 
 const FILES: [&str; 3] = ["mission.log", "track.csv", "truth.json"];
 

@@ -22,7 +22,7 @@ struct RefFile {
 const TOL_M: f64 = 1e-3;
 
 fn cases() -> Vec<Case> {
-    let text = include_str!("data/geodesy_ref.json");
+    let text = include_str!("../data/geodesy_ref.json");
     let r: RefFile = serde_json::from_str(text).expect("reference JSON parses");
     assert!(r.cases.len() >= 40, "too few reference cases");
     r.cases
