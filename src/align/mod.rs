@@ -463,7 +463,7 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
 /// The options and the log can be aligned at all: a positive gap limit,
 /// finite times, at least one range reply.
 fn check_options(log: &ModemLog, opts: &AlignOptions) -> Result<()> {
-    if !(opts.max_gap_s > 0.0) {
+    if opts.max_gap_s.is_nan() || opts.max_gap_s <= 0.0 {
         return Err(Error::Usage(format!(
             "max gap must be positive, got {} s",
             opts.max_gap_s

@@ -156,7 +156,11 @@ impl<'a> TrackModel<'a> {
             if !fix.t_s.is_finite() {
                 return Err(bad("fix time is not a finite number"));
             }
-            if !(fix.lat_deg.abs() <= 90.0) || !fix.lon_deg.is_finite() || !h_m.is_finite() {
+            if fix.lat_deg.is_nan()
+                || fix.lat_deg.abs() > 90.0
+                || !fix.lon_deg.is_finite()
+                || !h_m.is_finite()
+            {
                 return Err(bad(&format!(
                     "fix position out of range: lat {} lon {} height {h_m}",
                     fix.lat_deg, fix.lon_deg
