@@ -142,6 +142,27 @@ pub mod via_str {
     }
 }
 
+/// Serde of a date as `"YYYY-MM-DD"`, the form `--date` takes.
+pub mod iso_date {
+    use chrono::NaiveDate;
+    use serde::{de::Error as _, Deserialize, Deserializer, Serializer};
+
+    /// Writes `Some(date)` as `"YYYY-MM-DD"`.
+    pub fn serialize<S: Serializer>(v: &Option<NaiveDate>, s: S) -> Result<S::Ok, S::Error> {
+        super::via_str::serialize(v, s)
+    }
+
+    /// Reads `"YYYY-MM-DD"`; anything else is an error saying so.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<NaiveDate>, D::Error> {
+        match Option::<String>::deserialize(d)? {
+            Some(s) => NaiveDate::parse_from_str(s.trim(), "%Y-%m-%d")
+                .map(Some)
+                .map_err(|_| D::Error::custom(format!("date '{s}': expected YYYY-MM-DD"))),
+            None => Ok(None),
+        }
+    }
+}
+
 /// Every option of an analysis; a mission TOML file (`--config`) holds the
 /// same keys, so a deployment is one reproducible file. Flags override it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -189,7 +210,7 @@ pub struct Config {
     /// Modem address of the target, when the log has several.
     pub target_address: Option<u32>,
     /// Date of a log without time-stamps (`"YYYY-MM-DD"` in TOML).
-    #[serde(with = "via_str", skip_serializing_if = "Option::is_none")]
+    #[serde(with = "iso_date", skip_serializing_if = "Option::is_none")]
     pub date: Option<NaiveDate>,
     /// Track times are GPS time rather than UTC.
     pub track_gps_time: bool,
@@ -525,7 +546,9 @@ mod tests {
         let e = "deap".parse::<Preset>().unwrap_err();
         assert_eq!(e, "unknown preset 'deap' (expected auto, deep or shallow)");
         let err = toml::from_str::<Config>("log = \"a\"\npreset = \"deap\"\n").unwrap_err();
-        assert!(err.message().contains("expected auto, deep or shallow"), "{err}");
+        let msg = err.message();
+        assert!(msg.contains("deap") && msg.contains("`auto`, `deep`, `shallow`"), "{err}");
+        assert_eq!(err.span().map(|s| s.start), Some(19));
     }
 
     #[test]
