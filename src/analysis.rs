@@ -708,7 +708,7 @@ fn sound_speed_warning(sound: &SoundSpeed) -> Option<Warning> {
         SoundSource::Modem => Some(Warning::new(
             WarningCode::SoundSpeedFromModem,
             format!(
-                "no sound speed given: using the modem's own setting {:.1} m/s recovered from its ranges; give --sound-speed, --temperature/--salinity or --ctd",
+                "no sound speed given: using the modem's own setting {:.1} m/s recovered from its ranges; give --sound-speed-mps, --temperature-c/--salinity-psu or --ctd",
                 sound.value_mps
             ),
         )),
