@@ -374,7 +374,8 @@ impl Config {
             return e;
         }
         if let Some([lat, lon, h]) = self.origin {
-            if !(lat.abs() <= 90.0) || !(lon.abs() <= 180.0) || !h.is_finite() {
+            let within = |v: f64, limit_deg: f64| v.is_finite() && v.abs() <= limit_deg;
+            if !within(lat, 90.0) || !within(lon, 180.0) || !h.is_finite() {
                 return bad(
                     "origin",
                     format!("[{lat}, {lon}, {h}]: latitude must lie in ±90°, longitude in ±180°, height finite"),
