@@ -5,13 +5,10 @@
 //! with a forward and starboard lever arm so that courses and headings
 //! matter.
 
+use crate::common::dist;
 use rangefit::align::{align, AlignOptions};
 use rangefit::ingest;
 use rangefit::simulate::{simulate_pings_in_memory, simulate_to, PathSpec, Scenario};
-
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
 
 #[test]
 fn a_long_mission_aligns_as_the_ideal_aligner() {

@@ -11,8 +11,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_rangefit");
-
 fn bad_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad")
 }
@@ -35,7 +33,7 @@ struct Run {
 
 /// Runs the binary with a deadline; a hang is a failure, not a stuck suite.
 fn run(args: &[String], limit: Duration) -> Run {
-    let mut child = Command::new(BIN)
+    let mut child = Command::new(crate::common::bin())
         .args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::null())

@@ -2,8 +2,8 @@
 //! whose truth is known, the output contract of FORMATS.md §4 key by key,
 //! the command-line behaviour, and the real GNSS-A survey of issue 3.
 
-use chrono::DateTime;
 use crate::common::{at, cov_of, enu, metres_per_degree, num, origin_of, read_csv, Workdir};
+use chrono::DateTime;
 use serde_json::Value;
 
 /// A deep mission with what makes alignment hard: a lever arm with

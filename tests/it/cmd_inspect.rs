@@ -1,8 +1,8 @@
 //! `rangefit inspect` through the binary: what it says it read must be what
 //! the simulator wrote (truth.json, and the files read back here).
 
-use chrono::{DateTime, NaiveDateTime};
 use crate::common::{at, num, Workdir};
+use chrono::{DateTime, NaiveDateTime};
 use serde_json::Value;
 
 fn iso(t_s: f64) -> String {

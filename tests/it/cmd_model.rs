@@ -14,8 +14,7 @@ const TERMS: [&str; 6] = [
 ];
 
 fn reference() -> Value {
-    let p = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/model_ref.json");
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    crate::common::reference_json("model_ref.json")
 }
 
 fn case<'a>(r: &'a Value, name: &str) -> &'a Value {

@@ -1,10 +1,17 @@
-//! Shared helpers of the `cmd_*` tests, in the style of xsv's test suite:
-//! each test gets its own scratch folder, runs the real `rangefit` binary
-//! in it, and looks at stdout, stderr, the exit code and the files written.
+//! The helpers every module of the integration tests shares, in one place.
 //!
-//! Nothing here calls into the library: the geodesy used to move the truth
-//! into a report's frame is written out below from the WGS84 definition,
-//! so that a test compares the tool against an independent computation.
+//! The command-line tests work in the style of xsv's test suite: each test
+//! gets its own scratch folder ([`Workdir`]), runs the real `rangefit`
+//! binary in it, and looks at stdout, stderr, the exit code and the files
+//! written. The reference files under tests/data/ (written by the
+//! tests/ref_*.py scripts) are read through [`data_path`] and
+//! [`reference_json`].
+//!
+//! Nothing here calls into the library except [`small_circle`], a scenario
+//! value: the geodesy used to move the truth into a report's frame and the
+//! distances and Mahalanobis distances are written out below from their
+//! definitions, so that a test compares the tool against an independent
+//! computation.
 
 #![allow(dead_code)]
 
@@ -97,6 +104,42 @@ impl Drop for Workdir {
         if !std::thread::panicking() {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
+    }
+}
+
+/// A file under tests/data/ (reference values, small inputs).
+pub fn data_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+/// A JSON reference file under tests/data/, parsed; panics naming the file
+/// and the script that writes it (tests/ref_*.py) when missing.
+pub fn reference_json(name: &str) -> Value {
+    let p = data_path(name);
+    let text = std::fs::read_to_string(&p)
+        .unwrap_or_else(|e| panic!("{}: {e} (written by a tests/ref_*.py script)", p.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Euclidean distance between two points, metres.
+pub fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// A small circle mission (300 m radius, 500 m deep, a ping every 15 s)
+/// quick to simulate, for the tests of the simulator and its planning path.
+pub fn small_circle(n_pings: usize) -> rangefit::simulate::Scenario {
+    use rangefit::simulate::{PathSpec, Scenario};
+    Scenario {
+        name: "small".into(),
+        path: PathSpec::Circle { radius_m: 300.0 },
+        target_depth_m: 500.0,
+        ping_interval_s: 15.0,
+        n_pings: Some(n_pings),
+        track_lead_s: 5.0,
+        ..Scenario::paper_deep()
     }
 }
 
@@ -231,13 +274,15 @@ pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
 }
 
 /// Mahalanobis distance squared of `d` under the symmetric 2×2 or 3×3
-/// covariance `cov` (row-major nested JSON arrays), by Cholesky.
-pub fn mahalanobis2(cov: &[Vec<f64>], d: &[f64]) -> f64 {
+/// covariance `cov` (rows: nested JSON arrays or fixed arrays), by
+/// Cholesky. For an estimate's error under its reported covariance this is
+/// the NEES; it panics when `cov` is not positive definite.
+pub fn mahalanobis2<R: AsRef<[f64]> + std::fmt::Debug>(cov: &[R], d: &[f64]) -> f64 {
     let n = d.len();
     let mut l = vec![vec![0.0; n]; n];
     for i in 0..n {
         for j in 0..=i {
-            let mut s = cov[i][j];
+            let mut s = cov[i].as_ref()[j];
             for k in 0..j {
                 s -= l[i][k] * l[j][k];
             }

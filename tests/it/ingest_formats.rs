@@ -12,14 +12,11 @@ use rangefit::ingest::{
 use std::path::PathBuf;
 
 fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
+    crate::common::data_path(name)
 }
 
 fn reference(key: &str) -> f64 {
-    let text = std::fs::read_to_string(data("ingest_times_ref.json")).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let v = crate::common::reference_json("ingest_times_ref.json");
     v[key]
         .as_f64()
         .unwrap_or_else(|| panic!("no reference value '{key}'"))

@@ -9,12 +9,7 @@ use rangefit::model::{
 use serde_json::Value;
 
 fn reference() -> Value {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/model_ref.json"
-    ))
-    .expect("tests/data/model_ref.json (run tests/ref_model.py)");
-    serde_json::from_str(&text).expect("valid JSON")
+    crate::common::reference_json("model_ref.json")
 }
 
 fn f(v: &Value, k: &str) -> f64 {

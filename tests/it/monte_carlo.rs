@@ -26,6 +26,7 @@
 //! Bias: each ENU component's mean error must lie within 4 standard
 //! errors of zero (the standard error estimated from the same runs).
 
+use crate::common::mahalanobis2;
 use rangefit::ingest::RxStats;
 use rangefit::model::{ping_budget, Params};
 use rangefit::simulate::{simulate_pings_in_memory, PathSpec, Scenario};
@@ -39,40 +40,6 @@ struct Summary {
     mean_err: [f64; 3],
     se_err: [f64; 3],
     runs: usize,
-}
-
-/// Inverse of a symmetric positive-definite 3×3 by cofactors.
-fn nees(c: &[[f64; 3]; 3], e: &[f64; 3]) -> f64 {
-    let det = c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
-        - c[0][1] * (c[1][0] * c[2][2] - c[1][2] * c[2][0])
-        + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0]);
-    assert!(det > 0.0, "covariance not positive definite: {c:?}");
-    let mut inv = [[0.0; 3]; 3];
-    for (i, row) in inv.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            // inv[i][j] = cofactor(j, i) / det
-            let (r0, r1) = match j {
-                0 => (1, 2),
-                1 => (0, 2),
-                _ => (0, 1),
-            };
-            let (c0, c1) = match i {
-                0 => (1, 2),
-                1 => (0, 2),
-                _ => (0, 1),
-            };
-            let minor = c[r0][c0] * c[r1][c1] - c[r0][c1] * c[r1][c0];
-            let sign = if (i + j) % 2 == 0 { 1.0 } else { -1.0 };
-            *v = sign * minor / det;
-        }
-    }
-    let mut s = 0.0;
-    for i in 0..3 {
-        for j in 0..3 {
-            s += e[i] * inv[i][j] * e[j];
-        }
-    }
-    s
 }
 
 fn run(sc: &Scenario, params: &Params, first_seed: u64) -> Summary {
@@ -113,7 +80,7 @@ fn run(sc: &Scenario, params: &Params, first_seed: u64) -> Summary {
             sol.enu_m[1] - t.north_m,
             sol.enu_m[2] - t.up_m,
         ];
-        sum_nees += nees(&sol.cov_enu_m2, &e);
+        sum_nees += mahalanobis2(&sol.cov_enu_m2, &e);
         errs.push(e);
     }
     let n = errs.len() as f64;

@@ -22,8 +22,7 @@ fn data(c: &Value) -> Vec<f64> {
 
 #[test]
 fn binning_matches_numpy() {
-    let text = std::fs::read_to_string("tests/data/plot_bins_ref.json").unwrap();
-    let refs: Value = serde_json::from_str(&text).unwrap();
+    let refs: Value = crate::common::reference_json("plot_bins_ref.json");
     for c in refs["cases"].as_array().unwrap() {
         let x = data(c);
         let s = sorted(&x);

@@ -3,6 +3,7 @@
 //! handling, chrono, an own XOR), and the physics is recomputed from the
 //! written track with the geodesy module.
 
+use crate::common::{dist, small_circle};
 use chrono::{DateTime, NaiveDate, NaiveDateTime};
 use clap::Parser;
 use rangefit::cmd::simulate::SimulateArgs;
@@ -17,19 +18,6 @@ fn tmpdir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("rangefit_sim_{name}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-/// A small circle mission quick to simulate.
-fn small(n_pings: usize) -> Scenario {
-    Scenario {
-        name: "small".into(),
-        path: PathSpec::Circle { radius_m: 300.0 },
-        target_depth_m: 500.0,
-        ping_interval_s: 15.0,
-        n_pings: Some(n_pings),
-        track_lead_s: 5.0,
-        ..Scenario::paper_deep()
-    }
 }
 
 /// `pattern` with `9` standing for any ASCII digit, everything else literal.
@@ -327,17 +315,13 @@ fn transducer_from_track(rows: &[TrackRow], t: f64, lever: [f64; 3]) -> [f64; 3]
     LocalFrame::new(ant).enu_to_ecef(&enu)
 }
 
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
 #[test]
 fn same_seed_same_bytes_different_seed_different_bytes() {
     let sc = Scenario {
         gps_gaps: 2,
         timeout_probability: 0.1,
         multipath_probability: 0.1,
-        ..small(20)
+        ..small_circle(20)
     };
     let (a, b, c) = (tmpdir("det_a"), tmpdir("det_b"), tmpdir("det_c"));
     simulate(&sc, &a).unwrap();
@@ -384,7 +368,7 @@ fn fixes_on_the_circle_transducer_below_and_legs_match_the_log() {
         timeout_probability: 0.0,
         track_format: TrackFormat::Generic,
         lever_arm_m: [0.0, 0.0, 7.0],
-        ..small(200)
+        ..small_circle(200)
     };
     let dir = tmpdir("geom");
     let truth = simulate(&sc, &dir).unwrap();
@@ -447,7 +431,7 @@ fn gps_noise_scatters_fixes_about_the_circle_at_its_sigma() {
     let sc = Scenario {
         gps_sigma_m: 1.0,
         track_format: TrackFormat::WgmsApi,
-        ..small(40)
+        ..small_circle(40)
     };
     let dir = tmpdir("gps");
     simulate(&sc, &dir).unwrap();
@@ -476,7 +460,7 @@ fn counts_add_up_and_gaps_are_removed() {
         multipath_probability: 0.1,
         gps_gaps: 3,
         gps_gap_duration_s: 60.0,
-        ..small(100)
+        ..small_circle(100)
     };
     let dir = tmpdir("counts");
     let truth = simulate(&sc, &dir).unwrap();
@@ -546,7 +530,7 @@ fn every_prefix_style_writes_the_formats_lines() {
             log_prefix: style,
             timeout_probability: 0.3,
             log_clock_offset_s: 2.5,
-            ..small(6)
+            ..small_circle(6)
         };
         let dir = tmpdir(&format!("prefix_{}", style.name()));
         let truth = simulate(&sc, &dir).unwrap();
@@ -578,7 +562,7 @@ fn atm88x_replies() {
     let sc = Scenario {
         reply_kind: rangefit::simulate::ReplyFormat::Atm88x,
         timeout_probability: 0.3,
-        ..small(10)
+        ..small_circle(10)
     };
     let dir = tmpdir("atm88x");
     let truth = simulate(&sc, &dir).unwrap();
@@ -605,7 +589,7 @@ fn every_track_format_reads_back_to_the_same_fixes() {
     for fmt in TrackFormat::ALL {
         let sc = Scenario {
             track_format: fmt,
-            ..small(8)
+            ..small_circle(8)
         };
         let dir = tmpdir(&format!("track_{}", fmt.name()));
         let truth = simulate(&sc, &dir).unwrap();
@@ -637,7 +621,7 @@ fn in_memory_table_matches_the_files() {
         gps_gaps: 2,
         gps_gap_duration_s: 40.0,
         timeout_probability: 0.1,
-        ..small(40)
+        ..small_circle(40)
     };
     let dir = tmpdir("inmem");
     let truth = simulate(&sc, &dir).unwrap();
@@ -710,7 +694,7 @@ fn shallow_preset_has_about_four_metres_of_noise() {
 
 #[test]
 fn refuses_to_overwrite_unless_forced() {
-    let sc = small(3);
+    let sc = small_circle(3);
     let dir = tmpdir("force");
     simulate(&sc, &dir).unwrap();
     let err = simulate(&sc, &dir).unwrap_err();
@@ -789,7 +773,7 @@ fn duration_mode_square_spiral_and_switches() {
         tx_time_lines: false,
         path: PathSpec::Square { side_m: 200.0 },
         round_trip_decimals: 2,
-        ..small(1)
+        ..small_circle(1)
     };
     let dir = tmpdir("duration");
     let truth = simulate(&sc, &dir).unwrap();
@@ -821,7 +805,7 @@ fn duration_mode_square_spiral_and_switches() {
         },
         gps_sigma_m: 0.0,
         ping_interval_s: 60.0,
-        ..small(40)
+        ..small_circle(40)
     };
     let d2 = tmpdir("spiral");
     simulate(&sp, &d2).unwrap();
@@ -850,7 +834,7 @@ fn duration_mode_square_spiral_and_switches() {
 fn too_short_a_ping_interval_is_refused() {
     let sc = Scenario {
         ping_interval_s: 0.5,
-        ..small(5)
+        ..small_circle(5)
     };
     let err = simulate_pings_in_memory(&sc, 1).unwrap_err();
     assert!(err.to_string().contains("ping_interval_s"), "{err}");

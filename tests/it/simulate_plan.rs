@@ -4,25 +4,10 @@
 //! micrometres when there is no GPS or compass noise, the same noise model
 //! when there is.
 
+use crate::common::{dist, small_circle};
 use rangefit::geodesy::LocalFrame;
 use rangefit::simulate::{plan_pings, simulate_pings_in_memory, PathSpec, Scenario};
 use rangefit::solve::{solve, SolveOptions};
-
-fn small(n_pings: usize) -> Scenario {
-    Scenario {
-        name: "small".into(),
-        path: PathSpec::Circle { radius_m: 300.0 },
-        target_depth_m: 500.0,
-        ping_interval_s: 15.0,
-        n_pings: Some(n_pings),
-        track_lead_s: 5.0,
-        ..Scenario::paper_deep()
-    }
-}
-
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
 
 /// ENU of a point of frame `from` in frame `to`.
 fn carry(from: &LocalFrame, to: &LocalFrame, enu: [f64; 3]) -> [f64; 3] {
@@ -44,7 +29,7 @@ fn exchanges_are_the_file_paths_bit_for_bit() {
             path: PathSpec::Square { side_m: 200.0 },
             stats_lines: false,
             tx_time_lines: false,
-            ..small(30)
+            ..small_circle(30)
         },
     ];
     for sc in &scenarios {
@@ -102,7 +87,7 @@ fn without_gps_noise_positions_agree_to_micrometres() {
             lever_arm_m: [1.5, -0.8, 7.0],
             gps_gaps: 2,
             gps_gap_duration_s: 30.0,
-            ..small(40)
+            ..small_circle(40)
         },
     ] {
         let (mem, _) = simulate_pings_in_memory(&sc, 4).unwrap();
@@ -198,14 +183,14 @@ fn planned_missions_solve_to_the_truth() {
 fn bad_scenarios_are_refused_as_by_the_file_path() {
     let sc = Scenario {
         ping_interval_s: 0.5,
-        ..small(5)
+        ..small_circle(5)
     };
     let err = plan_pings(&sc, 1).unwrap_err();
     assert!(err.to_string().contains("ping_interval_s"), "{err}");
     let gappy = Scenario {
         gps_gaps: 1,
         gps_gap_duration_s: 1e6,
-        ..small(5)
+        ..small_circle(5)
     };
     let a = simulate_pings_in_memory(&gappy, 1).unwrap_err().to_string();
     let b = plan_pings(&gappy, 1).unwrap_err().to_string();

@@ -1,6 +1,7 @@
 //! The solver on simulated missions with known truth (the truth is generated
 //! here, independently of `rangefit simulate`).
 
+use crate::common::{dist, mahalanobis2};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -18,10 +19,6 @@ struct Mission {
     outlier_share: f64,
     bias_m: f64,
     lever_down_m: f64,
-}
-
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 /// Glider at 1 m/s on circles centred on the origin; the transducer hangs
@@ -47,14 +44,13 @@ fn table_with_outliers(m: &Mission, seed: u64) -> (PingTable, Vec<bool>) {
             };
             let x0 = pos(0.0);
             // Receive time by fixed point: the reply reaches the moving glider.
-            let mut tw = 2.0 * dist(&x0, &m.target) / m.c_mps;
+            let mut tw = 2.0 * dist(x0, m.target) / m.c_mps;
             for _ in 0..5 {
-                tw = (dist(&x0, &m.target) + dist(&m.target, &pos(tw))) / m.c_mps;
+                tw = (dist(x0, m.target) + dist(m.target, pos(tw))) / m.c_mps;
             }
             let x1 = pos(tw);
-            let mut one_way = 0.5 * (dist(&x0, &m.target) + dist(&m.target, &x1))
-                + m.bias_m
-                + noise.sample(&mut rng);
+            let mut one_way =
+                0.5 * (dist(x0, m.target) + dist(m.target, x1)) + m.bias_m + noise.sample(&mut rng);
             let is_outlier = rng.gen::<f64>() < m.outlier_share;
             if is_outlier {
                 one_way += rng.gen_range(5.0..40.0);
@@ -110,9 +106,8 @@ fn solve_with(
 }
 
 fn nees(sol: &rangefit::solve::Solution, truth: &[f64; 3]) -> f64 {
-    let e = nalgebra::Vector3::from_iterator((0..3).map(|i| sol.enu_m[i] - truth[i]));
-    let c = nalgebra::Matrix3::from_fn(|i, j| sol.cov_enu_m2[i][j]);
-    (e.transpose() * c.try_inverse().unwrap() * e)[(0, 0)]
+    let e: Vec<f64> = (0..3).map(|i| sol.enu_m[i] - truth[i]).collect();
+    mahalanobis2(&sol.cov_enu_m2, &e)
 }
 
 #[test]

@@ -16,10 +16,7 @@ const STAT_REL: f64 = 1e-6;
 const P_ABS: f64 = 1e-4;
 
 fn reference() -> Value {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/stats_ref.json");
-    let text =
-        std::fs::read_to_string(path).expect("tests/data/stats_ref.json (run tests/ref_stats.py)");
-    serde_json::from_str(&text).expect("valid JSON")
+    crate::common::reference_json("stats_ref.json")
 }
 
 fn f(v: &Value) -> f64 {
