@@ -32,6 +32,8 @@ mod stats;
 // plot
 mod plot;
 mod plot_bins;
+// report
+mod geojson;
 // simulate
 mod simulate;
 mod simulate_plan;
