@@ -32,7 +32,7 @@ POINTS_PER_ORIGIN = 8
 
 
 def align_case():
-    """One ping of the align stage, for tests/align.rs: two fixes near the SW
+    """One ping of the align stage, for tests/it/align.rs: two fixes near the SW
     survey's origin, the antenna interpolated linearly in ECEF at t0 and t1,
     the lever arm (forward, starboard, down) rotated by the heading in the
     tangent frame at the antenna, expressed in the origin's ENU frame."""

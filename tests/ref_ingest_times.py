@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Reference values for the ingest tests (tests/ingest_formats.rs).
+"""Reference values for the ingest tests (tests/it/ingest_formats.rs).
 
 Computes, independently of rangefit, the UTC Unix seconds of every date-time
 the ingest test files contain (Python's datetime), the GPS week / seconds of

@@ -2,7 +2,7 @@
 """Independent reference values for rangefit's error model (src/model/).
 
 Run:  pip install numpy scipy gsw && python3 tests/ref_model.py
-Writes tests/data/model_ref.json, which tests/model.rs reads. Python is only
+Writes tests/data/model_ref.json, which tests/it/model.rs reads. Python is only
 used here, to produce reference numbers; `cargo test` never runs it.
 
 Everything is written again from the paper (Masmitja et al., Eq. 1-10,

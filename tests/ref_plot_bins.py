@@ -1,4 +1,4 @@
-"""Reference values for rangefit::plot::bins (tests/plot_bins.rs).
+"""Reference values for rangefit::plot::bins (tests/it/plot_bins.rs).
 
 Datasets are closed-form so the Rust test rebuilds them exactly:
   x_i = a * sin(b * i) * sqrt(i + 1) + c * i / n,  i = 0..n-1

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Reference values for rangefit's residual statistics (tests/stats.rs).
+"""Reference values for rangefit's residual statistics (tests/it/stats.rs).
 
 Writes tests/data/stats_ref.json: the samples themselves (full double
 precision) and what scipy / numpy / statsmodels report for them, so the

@@ -1,5 +1,5 @@
 //! Estimating a constant clock offset between the modem (or its logger) and
-//! GPS time, which FORMATS.md §1 asks the tool to be able to do.
+//! GPS time, which docs/FORMATS.md §1 asks the tool to be able to do.
 //!
 //! A clock error δ places every ping's transducer where the glider was δ
 //! seconds earlier or later. The offset is estimated jointly with the target

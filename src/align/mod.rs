@@ -1,7 +1,7 @@
 //! Stage 2, align: modem replies and GPS fixes become a ping table, each ping
 //! with its transmit and receive times and the transducer's position at both.
 //!
-//! A ping measures `c·TWTT = |X(t0) − P| + |P − X(t1)|` (FORMATS.md §2): the
+//! A ping measures `c·TWTT = |X(t0) − P| + |P − X(t1)|` (docs/FORMATS.md §2): the
 //! glider moves up to a few metres during a deep ping, so the two legs are
 //! kept apart and the transducer is placed at `t0` and at `t1` separately.
 
@@ -68,13 +68,13 @@ pub struct PingTable {
 #[derive(Debug, Clone, PartialEq)]
 pub struct AlignOptions {
     /// Antenna-to-transducer offset in the vehicle frame: forward, starboard,
-    /// down, metres (FORMATS.md §2). A sub hanging 7 m below is `[0, 0, 7]`.
+    /// down, metres (docs/FORMATS.md §2). A sub hanging 7 m below is `[0, 0, 7]`.
     pub lever_arm_m: [f64; 3],
     /// Added to every modem and logger time to get GPS-aligned UTC, seconds.
     pub clock_offset_s: f64,
     /// The remote modem's turn-around time, milliseconds: it waits this long
     /// between hearing the interrogation and replying, so the reply reaches
-    /// the glider at `t1 = t0 + twtt + tat` (FORMATS.md §1) while the
+    /// the glider at `t1 = t0 + twtt + tat` (docs/FORMATS.md §1) while the
     /// acoustic legs add up to `twtt` only. Used as given; a differing
     /// `@TAT` in the log is reported, not silently applied.
     pub tat_ms: f64,
@@ -377,7 +377,7 @@ fn select_target<'a>(
 }
 
 /// The median of `2·range/TWTT` over ATM-900 replies: the sound speed the
-/// modem used for its printed metres (FORMATS.md §1), reported so the user
+/// modem used for its printed metres (docs/FORMATS.md §1), reported so the user
 /// can compare it with the profile's.
 fn modem_sound_speed_mps(records: &[&RangeRecord]) -> Option<f64> {
     let mut c: Vec<f64> = records
@@ -412,7 +412,7 @@ fn place_reason(which: &str, t_s: f64, place: Place) -> Option<String> {
 
 /// Aligns the target's replies with the track: each ping gets its transmit
 /// time `t0`, its receive time `t1`, and the transducer's ENU position at
-/// both (FORMATS.md §1 "Time semantics", §2 "Geometry").
+/// both (docs/FORMATS.md §1 "Time semantics", §2 "Geometry").
 ///
 /// * `t0` = the `TX time`, or else the reply's logger time-stamp minus the
 ///   logged round trip (`twtt + tat`) and `latency_s`; then `+ clock_offset_s`.

@@ -1,4 +1,4 @@
-//! Aligned GNSS-Acoustic ping tables (FORMATS.md §3), such as the real
+//! Aligned GNSS-Acoustic ping tables (docs/FORMATS.md §3), such as the real
 //! survey in `data/sfg_gnssa_sw/` (Xie et al., Earth and Space
 //! Science): one ping per row, already placed by another tool.
 //!

@@ -26,7 +26,7 @@ pub use track::{parse_track, read_track, ColumnMap, TrackFormat, TrackOptions};
 pub enum LogKind {
     /// A Benthos modem console capture: read with [`read_log`].
     ModemLog,
-    /// An aligned GNSS-A ping table (FORMATS.md §3): read with [`read_ping_table`].
+    /// An aligned GNSS-A ping table (docs/FORMATS.md §3): read with [`read_ping_table`].
     PingTable,
 }
 
@@ -107,7 +107,7 @@ pub struct Timeout {
     pub dst_addr: Option<u32>,
 }
 
-/// A line or row that was not used, with where and why (FORMATS.md §4 `skipped`).
+/// A line or row that was not used, with where and why (docs/FORMATS.md §4 `skipped`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Skipped {
     /// The input file.
@@ -177,7 +177,7 @@ pub struct Fix {
     pub line: usize,
 }
 
-/// Where every row of a track went (FORMATS.md §4 `ledger.track`).
+/// Where every row of a track went (docs/FORMATS.md §4 `ledger.track`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct TrackLedger {
     /// Data rows (CSV rows after the header, or NMEA lines).

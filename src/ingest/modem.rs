@@ -1,4 +1,4 @@
-//! Teledyne Benthos modem logs (FORMATS.md §1) into a [`ModemLog`].
+//! Teledyne Benthos modem logs (docs/FORMATS.md §1) into a [`ModemLog`].
 //!
 //! Every line lands in exactly one ledger bucket: a range reply that
 //! parsed, a timeout, a malformed range reply (listed in `skipped` with its

@@ -1,5 +1,5 @@
-//! Time-stamps: the logger prefixes of modem logs (FORMATS.md §1) and the
-//! time columns of glider tracks (FORMATS.md §2), to UTC Unix seconds.
+//! Time-stamps: the logger prefixes of modem logs (docs/FORMATS.md §1) and the
+//! time columns of glider tracks (docs/FORMATS.md §2), to UTC Unix seconds.
 //!
 //! The prefixes are tokenised by hand because the parser must know exactly
 //! where the prefix ends (the rest of the line is the modem's text) and must
@@ -53,7 +53,7 @@ impl FromStr for TimeScale {
     }
 }
 
-/// The logger time-stamp prefix styles of FORMATS.md §1.
+/// The logger time-stamp prefix styles of docs/FORMATS.md §1.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum PrefixStyle {
     /// `2016-03-14T18:22:10.530Z` (or a space for `T`, no `Z`, an offset).

@@ -1,4 +1,4 @@
-//! Wave Glider tracks (FORMATS.md §2) into a sorted [`Track`].
+//! Wave Glider tracks (docs/FORMATS.md §2) into a sorted [`Track`].
 //!
 //! The export is recognised from its header (or forced with
 //! [`TrackOptions::format`], or mapped by hand with [`ColumnMap`] for

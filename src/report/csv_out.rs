@@ -1,6 +1,6 @@
 //! `residuals.csv`: one row per ping of the table, used or not, so nothing
 //! is lost between the log and the report. The first nine columns are the
-//! contract of FORMATS.md §4; the rest are additions.
+//! contract of docs/FORMATS.md §4; the rest are additions.
 
 use crate::analysis::Analysis;
 use crate::error::{Error, Result};

@@ -1,4 +1,4 @@
-//! `result.json`: the contract other programs read (FORMATS.md §4). Keys
+//! `result.json`: the contract other programs read (docs/FORMATS.md §4). Keys
 //! named there are kept exactly; everything added sits beside them.
 
 use crate::analysis::{Analysis, Inputs};
@@ -45,7 +45,7 @@ pub struct Tool {
     pub version: &'static str,
 }
 
-/// `target` of FORMATS.md §4.
+/// `target` of docs/FORMATS.md §4.
 #[derive(Debug, Serialize)]
 pub struct Target {
     /// Latitude, degrees.
@@ -66,7 +66,7 @@ pub struct Target {
     pub surface_height_m: f64,
 }
 
-/// `origin` of FORMATS.md §4.
+/// `origin` of docs/FORMATS.md §4.
 #[derive(Debug, Serialize)]
 pub struct Origin {
     /// Latitude, degrees.
@@ -77,7 +77,7 @@ pub struct Origin {
     pub height_m: f64,
 }
 
-/// `uncertainty` of FORMATS.md §4, plus the formal covariance and bound.
+/// `uncertainty` of docs/FORMATS.md §4, plus the formal covariance and bound.
 #[derive(Debug, Serialize)]
 pub struct UncertaintyJson {
     /// Reported ENU covariance, m², row-major.
@@ -118,7 +118,7 @@ pub struct Bound {
     pub drms_ratio: f64,
 }
 
-/// `residuals` of FORMATS.md §4.
+/// `residuals` of docs/FORMATS.md §4.
 #[derive(Debug, Serialize)]
 pub struct Residuals {
     /// Pings in the table.
@@ -147,7 +147,7 @@ pub struct Residuals {
     pub std_ci95_m: Option<(f64, f64)>,
 }
 
-/// `model` of FORMATS.md §4.
+/// `model` of docs/FORMATS.md §4.
 #[derive(Debug, Serialize)]
 pub struct ModelJson<'a> {
     /// Predicted one-way sigma for the deployment, m.
@@ -202,7 +202,7 @@ pub struct SolveJson {
     pub clock_estimate: Option<crate::align::clock::ClockEstimate>,
 }
 
-/// `ledger` of FORMATS.md §4: the log's buckets (flattened: `lines_total`,
+/// `ledger` of docs/FORMATS.md §4: the log's buckets (flattened: `lines_total`,
 /// `ranges`, `timeouts`, `malformed`, `other`, `tx_time_lines`,
 /// `stats_lines`), then the alignment's and the track's counts.
 #[derive(Debug, Serialize)]

@@ -1,4 +1,4 @@
-//! Stage 8, report: the folder of FORMATS.md §4, written atomically.
+//! Stage 8, report: the folder of docs/FORMATS.md §4, written atomically.
 //!
 //! `result.json` (the contract), `residuals.csv` (one row per ping), the
 //! figures (PNG and SVG), `report.md` (the human summary), `report.html`

@@ -4,7 +4,7 @@
 //!
 //! A ping transmitted at `t0` from the transducer at `X(t0)` reaches the
 //! target `P`, which answers after its turn-around time; the answer reaches
-//! the transducer at `X(t1)`, so (FORMATS.md §2)
+//! the transducer at `X(t1)`, so (docs/FORMATS.md §2)
 //!
 //! `t1 = t0 + (|X(t0) − P| + |P − X(t1)|) / c_true + TAT`,
 //!

@@ -1,5 +1,5 @@
 //! Synthetic missions with known truth, written in the real input formats
-//! (FORMATS.md §1-2), so that every stage of rangefit can be tested end to
+//! (docs/FORMATS.md §1-2), so that every stage of rangefit can be tested end to
 //! end against an answer known exactly.
 //!
 //! A [`Scenario`] (TOML-loadable; presets [`Scenario::paper_deep`] and
@@ -107,7 +107,7 @@ pub struct Truth {
     /// Counts.
     pub counts: Counts,
     /// The ledger expected of a parser.
-    /// The ledger a correct parser of `mission.log` must report (FORMATS.md §4).
+    /// The ledger a correct parser of `mission.log` must report (docs/FORMATS.md §4).
     pub ledger: crate::ingest::LogLedger,
     /// The true sound speed, m/s.
     pub sound_speed_mps: f64,

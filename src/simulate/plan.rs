@@ -24,7 +24,7 @@
 //!   the same numbers: transducer positions differ from the in-memory file
 //!   path's by the GPS noise (about `gps_sigma_m`), not by micrometres. With
 //!   `gps_sigma_m = 0` and no compass noise they agree to a micrometre
-//!   (tests/simulate.rs checks it).
+//!   (tests/it/simulate.rs checks it).
 //! - The frame is at the mean written position of the fixes built (those
 //!   bracketing the pings), height 0, not of the whole track: a different
 //!   origin, metres away, for the same geometry. The target's truth is given

@@ -6,7 +6,7 @@
 //!   so a target `depth_m` below the surface sits at ellipsoidal height
 //!   `-depth_m`, and the GPS antenna at `antenna_height_m` (default 0).
 //! - All times are UTC; the logger and modem clocks may run
-//!   `log_clock_offset_s` ahead of UTC (FORMATS.md §1, time semantics).
+//!   `log_clock_offset_s` ahead of UTC (docs/FORMATS.md §1, time semantics).
 //! - Headings are degrees clockwise from true north.
 
 use crate::error::{Error, Result};
@@ -46,7 +46,7 @@ pub enum PathSpec {
     },
 }
 
-/// The logger's time-stamp prefix on each mission-log line (FORMATS.md §1).
+/// The logger's time-stamp prefix on each mission-log line (docs/FORMATS.md §1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PrefixStyle {
@@ -111,7 +111,7 @@ pub enum ReplyFormat {
     Atm88x,
 }
 
-/// The track export written next to the log (FORMATS.md §2).
+/// The track export written next to the log (docs/FORMATS.md §2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TrackFormat {

@@ -1,12 +1,12 @@
 //! Text writers: the mission log and every track export, byte for byte as
-//! FORMATS.md §1-2 shows them, and atomic file output.
+//! docs/FORMATS.md §1-2 shows them, and atomic file output.
 //!
 //! Choices the formats leave open, made here once:
 //! - Log prefixes and `TX time` print milliseconds; the SV2 prefix's GPS week
 //!   and seconds of week are GPS time (UTC + leap seconds at that date, IERS
 //!   Bulletin C), its Unix seconds are whole UTC seconds.
 //! - The ATM-900 reply is `Range 1 to 2 : %.1f m  (Round-trip %7.1f ms) speed %4.1f m/s`
-//!   (the spacing of the FORMATS.md example, whose numbers are right-aligned).
+//!   (the spacing of the docs/FORMATS.md example, whose numbers are right-aligned).
 //! - CSV latitudes and longitudes carry [`Scenario::latlon_decimals`]
 //!   decimals; NMEA positions carry minutes to 6 decimals (≈ 2 mm); headings
 //!   0.1°. The WGMS API export's `gliderTimeStamp` is the fix time + 1 s
@@ -319,7 +319,7 @@ mod tests {
 
     #[test]
     fn sv2_prefix_matches_the_formats_example() {
-        // FORMATS.md §1: 1888,152547,1457979730,2016/03/14 18:22:10.530
+        // docs/FORMATS.md §1: 1888,152547,1457979730,2016/03/14 18:22:10.530
         let p = prefix(PrefixStyle::Sv2, 1_457_979_730.53);
         assert_eq!(p, "1888,152547,1457979730,2016/03/14 18:22:10.530 ");
         assert_eq!(

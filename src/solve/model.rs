@@ -1,6 +1,6 @@
 //! The two-leg range model and its Jacobian.
 //!
-//! A ping measures `c·TWTT = |X(t0) − P| + |P − X(t1)|` (FORMATS.md §2): the
+//! A ping measures `c·TWTT = |X(t0) − P| + |P − X(t1)|` (docs/FORMATS.md §2): the
 //! transmit and receive legs are kept apart because the glider moves during a
 //! ping. In one-way metres, the residual of ping i is
 //!

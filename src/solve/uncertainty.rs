@@ -33,7 +33,7 @@ pub struct Ellipse {
     pub azimuth_deg: f64,
 }
 
-/// Scalar summaries of a position covariance (FORMATS.md §4 `uncertainty`).
+/// Scalar summaries of a position covariance (docs/FORMATS.md §4 `uncertainty`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Uncertainty {
     /// The 3×3 ENU covariance, m².

@@ -4,7 +4,7 @@
 //!
 //! Pure Rust on statrs' special functions; every number is validated against
 //! scipy/numpy/statsmodels or R nortest's published formulas by
-//! `tests/stats.rs` (reference values from `tests/ref_stats.py`).
+//! `tests/it/stats.rs` (reference values from `tests/ref_stats.py`).
 
 pub mod descriptive;
 pub(crate) mod dist;

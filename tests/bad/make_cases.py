@@ -4,7 +4,7 @@ The base mission (base/mission.log, base/track.csv) was written by
 `rangefit simulate --preset deep --scenario base/scenario.toml --out base`.
 Each case below is that mission with one realistic defect; cases.toml says
 what rangefit must do with it. Run from this folder: `python3 make_cases.py`.
-The 100 MB-line case is built by tests/bad_inputs.rs at test time instead.
+The 100 MB-line case is built by tests/it/bad_inputs.rs at test time instead.
 Deterministic: same script, same bytes.
 """
 

@@ -1,6 +1,6 @@
 //! The align stage on constructed tracks whose geometry is known by hand.
 //! Tracks are laid on exact ENU coordinates through `LocalFrame::to_geodetic`
-//! (itself checked against PROJ in tests/geodesy.rs), so the expected
+//! (itself checked against PROJ in tests/it/geodesy.rs), so the expected
 //! transducer positions follow from the stated motion alone.
 
 use rangefit::align::{align, antenna_track_enu, mean_track_origin, AlignOptions, PingTable};

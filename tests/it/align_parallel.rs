@@ -1,7 +1,7 @@
 //! The aligner on a mission long enough (> 8192 pings) to be placed on all
 //! cores in chunks: every ping lands where the in-memory ideal aligner of
 //! `simulate_pings_in_memory` (checked against the written files in
-//! tests/simulate.rs) puts it, including the pings at the chunk boundaries,
+//! tests/it/simulate.rs) puts it, including the pings at the chunk boundaries,
 //! with a forward and starboard lever arm so that courses and headings
 //! matter.
 
@@ -60,7 +60,7 @@ fn a_long_mission_aligns_as_the_ideal_aligner() {
     }
     // Interpolating in different frames and turning the arm in the frame's
     // axes (ideal) or the antenna's (real): well under a millimetre, as in
-    // tests/simulate.rs.
+    // tests/it/simulate.rs.
     eprintln!("worst position difference {worst:.2e} m");
     assert!(worst < 1e-3, "{worst}");
     let _ = std::fs::remove_dir_all(dir);

@@ -1,5 +1,5 @@
 //! `rangefit analyse` driven through the real binary: a simulated mission
-//! whose truth is known, the output contract of FORMATS.md §4 key by key,
+//! whose truth is known, the output contract of docs/FORMATS.md §4 key by key,
 //! the command-line behaviour, and the real GNSS-A survey of issue 3.
 
 use crate::common::{at, cov_of, enu, metres_per_degree, num, origin_of, read_csv, Workdir};
@@ -285,7 +285,7 @@ fn residuals_csv_one_row_per_ping_in_contract_order() {
         assert!((t0 - num(p, "t0_utc_s")).abs() < 1e-3, "{row:?}");
         let twtt = num(p, "twtt_logged_s");
         assert!((f(2) - twtt).abs() < 1e-7);
-        // t1 = t0 + TWTT + TAT (FORMATS.md §1), to the printed millisecond.
+        // t1 = t0 + TWTT + TAT (docs/FORMATS.md §1), to the printed millisecond.
         assert!((unix_of(&row[1]) - (t0 + twtt + tat_s)).abs() < 1.5e-3);
         assert!((f(3) - c * twtt / 2.0).abs() < 1e-4);
         let (used, reason) = (&row[7], &row[8]);

@@ -1,7 +1,7 @@
 //! `rangefit compare` through the binary: two report folders written by
 //! `analyse` (a deep and a shallow mission simulated here) side by side.
 //! The variance tests' p-values against scipy are the stats module's
-//! business (tests/stats.rs); here the table must carry each report's own
+//! business (tests/it/stats.rs); here the table must carry each report's own
 //! numbers, and the figures must exist.
 
 use crate::common::{at, num, Workdir};

@@ -131,7 +131,7 @@ fn console_kind(text: &str) -> &'static str {
     }
     if text.starts_with("Range 1 to 2 : ") {
         let (m, rt, _) = parse_range(text);
-        // The modem's metres are 1500 m/s × round trip / 2 (FORMATS.md §1).
+        // The modem's metres are 1500 m/s × round trip / 2 (docs/FORMATS.md §1).
         assert!((m - 1500.0 * rt / 2000.0).abs() <= 0.05 + 0.0376, "{text}");
         return "range";
     }
@@ -857,7 +857,7 @@ fn example_toml_loads_and_runs() {
 #[test]
 fn in_memory_residuals_have_the_scenario_sigma() {
     // Residuals of the in-memory table against the true target, as the
-    // solver will form them (FORMATS.md §4): σ ≈ the 0.5 m range term,
+    // solver will form them (docs/FORMATS.md §4): σ ≈ the 0.5 m range term,
     // plus GPS noise seen along the steep line of sight (~0.1 m).
     let sc = Scenario::paper_deep();
     let mut res = Vec::new();

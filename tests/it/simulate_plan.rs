@@ -1,6 +1,6 @@
 //! The planning path `simulate::plan_pings` against the in-memory file path
 //! `simulate_pings_in_memory` (itself checked against the written files in
-//! tests/simulate.rs): the same exchanges bit for bit, the same positions to
+//! tests/it/simulate.rs): the same exchanges bit for bit, the same positions to
 //! micrometres when there is no GPS or compass noise, the same noise model
 //! when there is.
 

@@ -1,7 +1,7 @@
 //! `analyse --track-crs`: a track exported in a projected CRS (UTM easting
 //! and northing) gives the same target as the same track in latitude and
 //! longitude. The projected copy is made here with PROJ's forward transform
-//! (the inverse the tool uses is checked against pyproj in geodesy_proj.rs).
+//! (the inverse the tool uses is checked against pyproj in tests/it/geodesy_proj.rs).
 
 use crate::common::*;
 
