@@ -1,5 +1,5 @@
-//! Time-stamps: the logger prefixes of modem logs (FORMATS.md §1) and the
-//! time columns of glider tracks (FORMATS.md §2), to UTC Unix seconds.
+//! Time-stamps: the logger prefixes of modem logs (docs/FORMATS.md §1) and the
+//! time columns of glider tracks (docs/FORMATS.md §2), to UTC Unix seconds.
 //!
 //! The prefixes are tokenised by hand because the parser must know exactly
 //! where the prefix ends (the rest of the line is the modem's text) and must
@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
-/// The logger time-stamp prefix styles of FORMATS.md §1: the one list that
+/// The logger time-stamp prefix styles of docs/FORMATS.md §1: the one list that
 /// `analyse --log-format`, `inspect` and `simulate --prefix-style` share, so
 /// that every style simulate writes is one analyse reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -6,7 +6,7 @@
 //!   so a target `depth_m` below the surface sits at ellipsoidal height
 //!   `-depth_m`, and the GPS antenna at `antenna_height_m` (default 0).
 //! - All times are UTC; the logger and modem clocks may run
-//!   `log_clock_offset_s` ahead of UTC (FORMATS.md §1, time semantics).
+//!   `log_clock_offset_s` ahead of UTC (docs/FORMATS.md §1, time semantics).
 //! - Headings are degrees clockwise from true north.
 
 use crate::error::{Error, Result};
