@@ -307,7 +307,7 @@ mod tests {
         assert_eq!(gps_week_sow(GPS_EPOCH_UNIX_S as f64), (0, 0));
         // 2021-07-23T00:00:00Z is a Friday: 5 days + 18 leap seconds into GPS week 2167.
         assert_eq!(gps_week_sow(1_626_998_400.0), (2167, 5 * 86_400 + 18));
-        // FORMATS.md §1 SV2 example: 2016-03-14T18:22:10Z is week 1888, 152547 s.
+        // docs/FORMATS.md §1 SV2 example: 2016-03-14T18:22:10Z is week 1888, 152547 s.
         assert_eq!(gps_week_sow(1_457_979_730.53), (1888, 152_547));
     }
 

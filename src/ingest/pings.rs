@@ -2,7 +2,7 @@
 //! and the transducer's position at both, in one local frame.
 //!
 //! Align builds it from a modem log and a track; a GNSS-A ping table file
-//! (FORMATS.md §3) is read straight into it ([`super::gnssa`]); simulate
+//! (docs/FORMATS.md §3) is read straight into it ([`super::gnssa`]); simulate
 //! builds the one an ideal aligner would. It lives here, with the other
 //! ingested records, so that neither ingest nor simulate depends on align
 //! for it; [`crate::align`] re-exports it as `align::PingTable`.

@@ -4,9 +4,9 @@
 //! name for one thing, `--json` without `--out`, `-q` everywhere and
 //! `model --out` without `--force` (issue 17 items 3 and 4).
 
-mod common;
 
-use common::{at, num, Workdir};
+
+use crate::common::{at, num, Workdir};
 use serde_json::Value;
 
 /// A small shallow mission, quick to analyse.
@@ -44,7 +44,7 @@ fn the_mission_toml_is_checked_as_the_flags_are() {
         ("reject_k = 0.0", "reject_k"),
         ("max_reject_share = 1.5", "max_reject_share"),
         ("date = \"14/03/2016\"", "date"),
-        ("log_format = \"isoo\"", "expected iso, slashed, unix, sv2 or none"),
+        ("log_format = \"isoo\"", "expected one of iso, iso-space, slashed, unix, unix-comma, sv2, none"),
     ];
     for (line, says) in cases {
         w.write("m.toml", &format!("log = \"mission.log\"\ntrack = \"track.csv\"\n{line}\n"));

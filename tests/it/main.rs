@@ -39,8 +39,11 @@ mod simulate;
 mod simulate_plan;
 // the whole pipeline and the command line
 mod cmd_analyse;
+mod cmd_config;
 mod cmd_compare;
 mod cmd_inspect;
 mod cmd_model;
 mod cmd_simulate;
 mod properties;
+// the source itself
+mod module_graph;
