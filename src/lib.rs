@@ -15,6 +15,7 @@
 //! | figures | [`plot`] | PNG and SVG files |
 //! | the report folder | [`report`] | `result.json`, `residuals.csv`, `report.md` |
 //!
+//! [`repeat`] sets repeated surveys of one target against each other,
 //! [`simulate`] writes missions with known truth in the real formats, and
 //! [`cmd`] holds one file per subcommand.
 #![warn(missing_docs)]
@@ -27,6 +28,7 @@ pub mod geodesy;
 pub mod ingest;
 pub mod model;
 pub mod plot;
+pub mod repeat;
 pub mod report;
 pub mod simulate;
 pub mod solve;

@@ -22,6 +22,7 @@ mod histogram;
 mod map;
 mod qq;
 mod render;
+mod repeat;
 mod report_set;
 mod series;
 mod thin;
@@ -175,4 +176,19 @@ pub fn compare(stem: &Path, groups: &[(&str, &[f64], f64)], title: &str) -> Resu
 pub fn compare_standardised(stem: &Path, groups: &[(&str, &[f64])], title: &str) -> Result<()> {
     let fig = compare::Compare::standardised(groups, title);
     render::render(stem, &fig)
+}
+
+/// Repeated surveys of one target in plan view: each survey's position
+/// relative to the weighted mean with its 95% ellipse (true scale, equal
+/// axes), labelled, and the mean's own 95% ellipse dashed; the consistency
+/// verdict as a footnote. Writes `<stem>.png` and `<stem>.svg`.
+pub fn repeat_positions(stem: &Path, r: &crate::repeat::Repeat) -> Result<()> {
+    render::render(stem, &repeat::Positions { r })
+}
+
+/// East, north and up of repeated surveys against time, offsets from the
+/// weighted mean with ±1σ error bars, and the weighted straight-line fit
+/// with its velocity and σ in each panel's legend when there is one.
+pub fn repeat_time(stem: &Path, r: &crate::repeat::Repeat) -> Result<()> {
+    render::render(stem, &repeat::TimeSeries { r })
 }
