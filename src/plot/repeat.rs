@@ -193,7 +193,11 @@ impl Figure for TimeSeries<'_> {
     }
 }
 
-/// One axis' panel: points with error bars, and the fitted line if any.
+/// Width of the legend column right of each time panel, pixels.
+const TIME_SIDE_W: u32 = 300;
+
+/// One axis' panel: points with error bars, and the fitted line if any;
+/// the legend in a column of its own, so that it never hides a survey.
 fn panel<DB: DrawingBackend>(
     r: &Repeat,
     area: &DrawingArea<DB, Shift>,
@@ -215,8 +219,10 @@ fn panel<DB: DrawingBackend>(
         .zip(&sd)
         .fold(0.0f64, |m, (v, s)| m.max(v.abs() + s));
     let (k, unit) = unit_of(2.0 * ext);
-    let h = (ext * k * 1.25).max(1e-9);
-    let mut chart = ChartBuilder::on(area)
+    let h = (ext * k * 1.15).max(1e-9);
+    let (w, _) = area.dim_in_pixel();
+    let (plot, side) = area.split_horizontally(w.saturating_sub(TIME_SIDE_W));
+    let mut chart = ChartBuilder::on(&plot)
         .margin(10)
         .x_label_area_size(45)
         .y_label_area_size(85)
@@ -227,16 +233,15 @@ fn panel<DB: DrawingBackend>(
         &format!("{name} ({unit})"),
         (x1 - x0, 2.0 * h),
     )?;
+    let mut keys = Vec::new();
     for (i, ((&xi, &yi), &si)) in x.iter().zip(&y).zip(&sd).enumerate() {
         let c = series_colour(i);
         chart.draw_series(std::iter::once(PathElement::new(
             vec![(xi, (yi - si) * k), (xi, (yi + si) * k)],
             c.stroke_width(2),
         )))?;
-        chart
-            .draw_series(std::iter::once(Circle::new((xi, yi * k), 5, c.filled())))?
-            .label(r.surveys[i].label.clone())
-            .legend(move |(px, py)| Circle::new((px + 10, py), 5, c.filled()));
+        chart.draw_series(std::iter::once(Circle::new((xi, yi * k), 5, c.filled())))?;
+        keys.push((format!("{} ±1σ", r.surveys[i].label), Key::Dot(c)));
     }
     if let Some(v) = &r.velocity {
         let m = r.weighted_mean.enu_m[axis];
@@ -244,20 +249,29 @@ fn panel<DB: DrawingBackend>(
             let tau = ((xx / tk + t0) - v.t_ref_unix_s) / crate::repeat::velocity::YEAR_S;
             (v.enu_at_ref_m[axis] + v.enu_m_per_yr[axis] * tau - m) * k
         };
-        let label = format!(
-            "fit: {} ± {} {unit}/yr (1σ)",
-            fmt_num(v.enu_m_per_yr[axis] * k),
-            fmt_num(v.sigma_enu_m_per_yr[axis] * k)
-        );
-        chart
-            .draw_series(LineSeries::new(
-                [(x0, at(x0)), (x1, at(x1))],
-                BLACK.stroke_width(2),
-            ))?
-            .label(label)
-            .legend(|(px, py)| {
-                PathElement::new(vec![(px, py), (px + 20, py)], BLACK.stroke_width(2))
-            });
+        chart.draw_series(LineSeries::new(
+            [(x0, at(x0)), (x1, at(x1))],
+            BLACK.stroke_width(2),
+        ))?;
+        keys.push((
+            format!(
+                "fit {} ± {} {unit}/yr (1σ)",
+                fmt_num(v.enu_m_per_yr[axis] * k),
+                fmt_num(v.sigma_enu_m_per_yr[axis] * k)
+            ),
+            Key::Line(BLACK, 2, false),
+        ));
+        if v.misfit.scale_factor > 1.0 {
+            keys.push((
+                format!(
+                    "σ × misfit {:.2}: ± {} {unit}/yr",
+                    v.misfit.scale_factor,
+                    fmt_num(v.sigma_scaled_enu_m_per_yr[axis] * k)
+                ),
+                Key::Line(WHITE, 2, false),
+            ));
+        }
     }
-    draw_legend(&mut chart)
+    legend_box(&side, (4, 10), &keys)?;
+    Ok(())
 }
