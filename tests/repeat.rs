@@ -57,7 +57,9 @@ fn close(a: f64, b: f64, abs: f64, rel: f64, what: &str) {
 
 fn run(case: &Value) -> rangefit::repeat::Repeat {
     let opts = Options {
-        common_origin: case["common_origin"].as_array().map(|_| geo(&case["common_origin"])),
+        common_origin: case["common_origin"]
+            .as_array()
+            .map(|_| geo(&case["common_origin"])),
         alpha: 0.05,
     };
     analyse(&surveys(case), &opts).unwrap()
@@ -66,21 +68,50 @@ fn run(case: &Value) -> rangefit::repeat::Repeat {
 /// Every number of one case against the reference.
 fn check_case(name: &str, case: &Value) {
     let r = run(case);
-    for (i, (s, f)) in r.surveys.iter().zip(case["in_frame"].as_array().unwrap()).enumerate() {
+    for (i, (s, f)) in r
+        .surveys
+        .iter()
+        .zip(case["in_frame"].as_array().unwrap())
+        .enumerate()
+    {
         let (x, c) = (v3(&f["enu_m"]), m3(&f["cov_enu_m2"]));
         for a in 0..3 {
             // pyproj against src/geodesy: nanometres at kilometres.
-            close(s.enu_m[a], x[a], 1e-6, 0.0, &format!("{name} survey {i} enu {a}"));
+            close(
+                s.enu_m[a],
+                x[a],
+                1e-6,
+                0.0,
+                &format!("{name} survey {i} enu {a}"),
+            );
             for b in 0..3 {
-                close(s.cov_enu_m2[a][b], c[a][b], 1e-12, 1e-7, &format!("{name} cov {i}"));
+                close(
+                    s.cov_enu_m2[a][b],
+                    c[a][b],
+                    1e-12,
+                    1e-7,
+                    &format!("{name} cov {i}"),
+                );
             }
         }
     }
     let wm = &case["weighted_mean"];
     for a in 0..3 {
-        close(r.weighted_mean.enu_m[a], v3(&wm["enu_m"])[a], 1e-6, 0.0, name);
+        close(
+            r.weighted_mean.enu_m[a],
+            v3(&wm["enu_m"])[a],
+            1e-6,
+            0.0,
+            name,
+        );
         for b in 0..3 {
-            close(r.weighted_mean.cov_enu_m2[a][b], m3(&wm["cov_enu_m2"])[a][b], 1e-12, 1e-7, name);
+            close(
+                r.weighted_mean.cov_enu_m2[a][b],
+                m3(&wm["cov_enu_m2"])[a][b],
+                1e-12,
+                1e-7,
+                name,
+            );
         }
     }
     let g = v3(&wm["geodetic"]);
@@ -88,21 +119,57 @@ fn check_case(name: &str, case: &Value) {
     close(r.weighted_mean_geodetic.lon_deg, g[1], 1e-11, 0.0, name);
     close(r.weighted_mean_geodetic.height_m, g[2], 1e-6, 0.0, name);
     let c = &r.consistency;
-    for (t, key) in [(&c.all, "all"), (&c.horizontal, "horizontal"), (&c.vertical, "vertical")] {
+    for (t, key) in [
+        (&c.all, "all"),
+        (&c.horizontal, "horizontal"),
+        (&c.vertical, "vertical"),
+    ] {
         let rt = &case[key];
-        close(t.chi2, rt["chi2"].as_f64().unwrap(), 1e-9, 1e-6, &format!("{name} {key} chi2"));
-        assert_eq!(t.dof as u64, rt["dof"].as_u64().unwrap(), "{name} {key} dof");
-        close(t.p_value, rt["p_value"].as_f64().unwrap(), 1e-300, 1e-5, &format!("{name} {key} p"));
-        assert_eq!(t.consistent, rt["consistent"].as_bool().unwrap(), "{name} {key}");
+        close(
+            t.chi2,
+            rt["chi2"].as_f64().unwrap(),
+            1e-9,
+            1e-6,
+            &format!("{name} {key} chi2"),
+        );
+        assert_eq!(
+            t.dof as u64,
+            rt["dof"].as_u64().unwrap(),
+            "{name} {key} dof"
+        );
+        close(
+            t.p_value,
+            rt["p_value"].as_f64().unwrap(),
+            1e-300,
+            1e-5,
+            &format!("{name} {key} p"),
+        );
+        assert_eq!(
+            t.consistent,
+            rt["consistent"].as_bool().unwrap(),
+            "{name} {key}"
+        );
     }
     let rp = &case["repeatability"];
     for (v, k) in [
         (r.repeatability.horizontal_rms_m, "horizontal_rms_m"),
         (r.repeatability.vertical_rms_m, "vertical_rms_m"),
-        (r.repeatability.claimed_horizontal_rms_m, "claimed_horizontal_rms_m"),
-        (r.repeatability.claimed_vertical_rms_m, "claimed_vertical_rms_m"),
+        (
+            r.repeatability.claimed_horizontal_rms_m,
+            "claimed_horizontal_rms_m",
+        ),
+        (
+            r.repeatability.claimed_vertical_rms_m,
+            "claimed_vertical_rms_m",
+        ),
     ] {
-        close(v, rp[k].as_f64().unwrap(), 1e-7, 1e-6, &format!("{name} {k}"));
+        close(
+            v,
+            rp[k].as_f64().unwrap(),
+            1e-7,
+            1e-6,
+            &format!("{name} {k}"),
+        );
     }
     let pairs = case["pairs"].as_array().unwrap();
     assert_eq!(r.pairs.len(), pairs.len());
@@ -113,17 +180,56 @@ fn check_case(name: &str, case: &Value) {
             close(p.diff_enu_m[a], v3(&q["diff_enu_m"])[a], 1e-6, 0.0, name);
         }
         close(p.test.chi2, q["chi2"].as_f64().unwrap(), 1e-9, 1e-6, name);
-        close(p.test.p_value, q["p_value"].as_f64().unwrap(), 1e-300, 1e-5, name);
+        close(
+            p.test.p_value,
+            q["p_value"].as_f64().unwrap(),
+            1e-300,
+            1e-5,
+            name,
+        );
     }
-    let v = r.velocity.as_ref().expect("three or more surveys spread in time");
+    let v = r
+        .velocity
+        .as_ref()
+        .expect("three or more surveys spread in time");
     let rv = &case["velocity"];
-    close(v.t_ref_unix_s, rv["t_ref_unix_s"].as_f64().unwrap(), 1e-3, 0.0, name);
+    close(
+        v.t_ref_unix_s,
+        rv["t_ref_unix_s"].as_f64().unwrap(),
+        1e-3,
+        0.0,
+        name,
+    );
     for a in 0..3 {
-        close(v.enu_m_per_yr[a], v3(&rv["enu_m_per_yr"])[a], 1e-7, 1e-6, name);
-        close(v.sigma_enu_m_per_yr[a], v3(&rv["sigma_enu_m_per_yr"])[a], 1e-10, 1e-6, name);
+        close(
+            v.enu_m_per_yr[a],
+            v3(&rv["enu_m_per_yr"])[a],
+            1e-7,
+            1e-6,
+            name,
+        );
+        close(
+            v.sigma_enu_m_per_yr[a],
+            v3(&rv["sigma_enu_m_per_yr"])[a],
+            1e-10,
+            1e-6,
+            name,
+        );
     }
-    close(v.misfit.chi2, rv["misfit"]["chi2"].as_f64().unwrap(), 1e-8, 1e-6, name);
-    close(v.misfit.p_value, rv["misfit"]["p_value"].as_f64().unwrap(), 1e-300, 1e-5, name);
+    close(
+        v.misfit.chi2,
+        rv["misfit"]["chi2"].as_f64().unwrap(),
+        1e-8,
+        1e-6,
+        name,
+    );
+    close(
+        v.misfit.p_value,
+        rv["misfit"]["p_value"].as_f64().unwrap(),
+        1e-300,
+        1e-5,
+        name,
+    );
 }
 
 #[test]
@@ -142,7 +248,11 @@ fn each_survey_holds_the_truth() {
     let r = reference();
     for (name, case) in r["cases"].as_object().unwrap() {
         let a = run(case);
-        for (s, t) in a.surveys.iter().zip(case["truth_common_enu_m"].as_array().unwrap()) {
+        for (s, t) in a
+            .surveys
+            .iter()
+            .zip(case["truth_common_enu_m"].as_array().unwrap())
+        {
             let t = v3(t);
             let d = [0, 1, 2].map(|i| s.enu_m[i] - t[i]);
             let c = Matrix3::from_fn(|i, j| s.cov_enu_m2[i][j]);
@@ -160,22 +270,44 @@ fn a_known_step_is_detected_and_no_step_is_not_flagged() {
     assert!(run(&c["unmoved"]).consistency.all.consistent);
     assert!(run(&c["given_origin"]).consistency.all.consistent);
     let unmoved = run(&c["unmoved"]);
-    assert!(unmoved.consistency.verdict.starts_with("the reported ellipses explain"));
+    assert!(unmoved
+        .consistency
+        .verdict
+        .starts_with("the reported ellipses explain"));
     // Moved by (0.40, −0.30, 0.10) m after the second of four surveys,
     // sigmas about 5 cm: flagged, and the difference across the step is the
     // step within 3σ of that difference.
     let m = run(&c["moved"]);
     assert!(!m.consistency.all.consistent);
-    assert!(m.consistency.all.p_value < 1e-6, "{}", m.consistency.all.p_value);
-    assert!(m.consistency.verdict.contains("the target moved"), "{}", m.consistency.verdict);
+    assert!(
+        m.consistency.all.p_value < 1e-6,
+        "{}",
+        m.consistency.all.p_value
+    );
+    assert!(
+        m.consistency.verdict.contains("the target moved"),
+        "{}",
+        m.consistency.verdict
+    );
     let step = v3(&c["moved"]["step_enu_m"]);
-    let across = m.pairs.iter().find(|p| p.from == "m2" && p.to == "m3").unwrap();
+    let across = m
+        .pairs
+        .iter()
+        .find(|p| p.from == "m2" && p.to == "m3")
+        .unwrap();
     assert!(!across.test.consistent);
     for a in 0..3 {
         let s = across.cov_enu_m2[a][a].sqrt();
-        assert!((across.diff_enu_m[a] - step[a]).abs() < 3.0 * s, "axis {a}: {across:?}");
+        assert!(
+            (across.diff_enu_m[a] - step[a]).abs() < 3.0 * s,
+            "axis {a}: {across:?}"
+        );
     }
-    let same_side = m.pairs.iter().find(|p| p.from == "m1" && p.to == "m2").unwrap();
+    let same_side = m
+        .pairs
+        .iter()
+        .find(|p| p.from == "m1" && p.to == "m2")
+        .unwrap();
     assert!(same_side.test.p_value > 0.001, "{same_side:?}");
     // Moving at a known velocity: recovered within 3σ per axis.
     let v = run(&c["velocity"]);
@@ -223,22 +355,35 @@ fn error_rates_of_the_consistency_test() {
     }
     let binom = |q: f64| 3.5 * (q * (1.0 - q) / n as f64).sqrt();
     let fa_rate = fa as f64 / n as f64;
-    assert!((fa_rate - alpha).abs() < binom(alpha), "false alarms {fa_rate}");
+    assert!(
+        (fa_rate - alpha).abs() < binom(alpha),
+        "false alarms {fa_rate}"
+    );
     // Power against the step, as scipy's noncentral χ² predicts it.
     let power = p["power"].as_f64().unwrap();
     let rate = hit as f64 / n as f64;
-    assert!((rate - power).abs() < binom(power), "power {rate} vs {power}");
+    assert!(
+        (rate - power).abs() < binom(power),
+        "power {rate} vs {power}"
+    );
 }
 
 #[test]
 fn velocity_sigma_covers_the_truth() {
     // Five yearly surveys, 8 mm / 15 mm sigmas, a known velocity: the
     // reported 1σ holds the truth 68.3% of the time on each axis.
-    let c = [[6.4e-5, 1e-5, 0.0], [1e-5, 4.0e-5, 0.0], [0.0, 0.0, 2.25e-4]];
+    let c = [
+        [6.4e-5, 1e-5, 0.0],
+        [1e-5, 4.0e-5, 0.0],
+        [0.0, 0.0, 2.25e-4],
+    ];
     let covs = [c; 5];
     let v = [0.03, 0.045, -0.01];
     let t: Vec<f64> = (0..5).map(|i| i as f64 * velocity::YEAR_S).collect();
-    let mu: Vec<[f64; 3]> = t.iter().map(|ti| v.map(|x| x * ti / velocity::YEAR_S)).collect();
+    let mu: Vec<[f64; 3]> = t
+        .iter()
+        .map(|ti| v.map(|x| x * ti / velocity::YEAR_S))
+        .collect();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let n = 3000;
     let mut inside = [0usize; 3];
@@ -257,5 +402,8 @@ fn velocity_sigma_covers_the_truth() {
         assert!((rate - 0.6827).abs() < tol, "axis {a}: {rate}");
     }
     let rate = misfit_flagged as f64 / n as f64;
-    assert!((rate - 0.05).abs() < 3.5 * (0.05 * 0.95 / n as f64).sqrt(), "{rate}");
+    assert!(
+        (rate - 0.05).abs() < 3.5 * (0.05 * 0.95 / n as f64).sqrt(),
+        "{rate}"
+    );
 }

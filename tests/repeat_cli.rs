@@ -28,8 +28,14 @@ impl Dir {
             .current_dir(&self.0)
             .output()
             .unwrap();
-        let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-        assert!(o.status.success(), "rangefit {args:?} failed:\n{out}\n{err}");
+        let (out, err) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert!(
+            o.status.success(),
+            "rangefit {args:?} failed:\n{out}\n{err}"
+        );
         out.into_owned()
     }
     fn json(&self, rel: &str) -> Value {
@@ -54,21 +60,29 @@ fn f(v: &Value) -> f64 {
 }
 
 fn is_png(p: &Path) -> bool {
-    std::fs::read(p).map(|b| b.starts_with(b"\x89PNG\r\n\x1a\n")).unwrap_or(false)
+    std::fs::read(p)
+        .map(|b| b.starts_with(b"\x89PNG\r\n\x1a\n"))
+        .unwrap_or(false)
 }
 
 #[test]
 fn real_survey_halves() {
     let d = Dir::new("sfg");
-    let src = concat!(env!("CARGO_MANIFEST_DIR"), "/data/sfg_gnssa_sw/gnssa_data_20210723.txt");
+    let src = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/sfg_gnssa_sw/gnssa_data_20210723.txt"
+    );
     let text = std::fs::read_to_string(src).unwrap();
     let (head, rows): (Vec<&str>, Vec<&str>) = text
         .lines()
         .filter(|l| !l.trim().is_empty())
         .partition(|l| l.starts_with('#'));
     let refj: Value = serde_json::from_str(
-        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/repeat_ref.json"))
-            .unwrap(),
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/repeat_ref.json"
+        ))
+        .unwrap(),
     )
     .unwrap();
     let r = &refj["sfg_halves"];
@@ -76,15 +90,31 @@ fn real_survey_halves() {
     assert_eq!(rows.len(), r["n_rows"].as_u64().unwrap() as usize);
     for (name, part) in [("first", &rows[..half]), ("second", &rows[half..])] {
         std::fs::create_dir_all(d.p(name)).unwrap();
-        let body = head.iter().chain(part.iter()).cloned().collect::<Vec<_>>().join("\n");
+        let body = head
+            .iter()
+            .chain(part.iter())
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n");
         std::fs::write(d.p(&format!("{name}/pings.txt")), body + "\n").unwrap();
         d.ok(&args(&[
-            "analyse", &format!("{name}/pings.txt"), "--sound-speed", "1499.3", "--out",
-            &format!("{name}/report"), "-q",
+            "analyse",
+            &format!("{name}/pings.txt"),
+            "--sound-speed",
+            "1499.3",
+            "--out",
+            &format!("{name}/report"),
+            "-q",
         ]));
     }
     // Two folders both called `report`: labelled by their parents.
-    let md = d.ok(&args(&["compare", "first/report", "second/report", "--out", "cmp"]));
+    let md = d.ok(&args(&[
+        "compare",
+        "first/report",
+        "second/report",
+        "--out",
+        "cmp",
+    ]));
     let c = d.json("cmp/compare.json");
     let rep = &c["repeat"]["analysis"];
     assert_eq!(c["deployments"][0]["label"], "first");
@@ -116,13 +146,20 @@ fn real_survey_halves() {
         assert!((f(&dd[a]) - f(&dr[a])).abs() < 2e-3, "difference axis {a}");
     }
     assert!(rep["velocity"].is_null());
-    assert!(rep["velocity_note"].as_str().unwrap().contains("fewer than three"));
+    assert!(rep["velocity_note"]
+        .as_str()
+        .unwrap()
+        .contains("fewer than three"));
     assert!(is_png(&d.p("cmp/repeat_positions.png")) && is_png(&d.p("cmp/repeat_time.png")));
     let svg = std::fs::read_to_string(d.p("cmp/repeat_positions.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.contains("second"));
     // The first line after the title answers the question.
     let top = std::fs::read_to_string(d.p("cmp/compare.md")).unwrap();
-    assert!(top.lines().nth(2).unwrap().contains("Repeated surveys of one target: the scatter"));
+    assert!(top
+        .lines()
+        .nth(2)
+        .unwrap()
+        .contains("Repeated surveys of one target: the scatter"));
 }
 
 /// Simulates a deep survey of the target at (lat, lon), path centre offset
@@ -137,13 +174,27 @@ fn survey(d: &Dir, year: &str, seed: u64, lat: f64, offset: [f64; 2]) -> Value {
     std::fs::create_dir_all(d.p(year)).unwrap();
     std::fs::write(d.p(&format!("{year}/scenario.toml")), toml).unwrap();
     let sim = format!("{year}/sim");
-    d.ok(&args(&["simulate", "--scenario", &format!("{year}/scenario.toml"), "--out", &sim, "-q"]));
+    d.ok(&args(&[
+        "simulate",
+        "--scenario",
+        &format!("{year}/scenario.toml"),
+        "--out",
+        &sim,
+        "-q",
+    ]));
     let truth = d.json(&format!("{sim}/truth.json"));
     let la = &truth["lever_arm_m"];
     d.ok(&args(&[
-        "analyse", &format!("{sim}/mission.log"), &format!("{sim}/track.csv"), "--out",
-        &format!("{year}/report"), "-q", "--sound-speed", &f(&truth["sound_speed_mps"]).to_string(),
-        "--lever-arm", &format!("{},{},{}", f(&la[0]), f(&la[1]), f(&la[2])),
+        "analyse",
+        &format!("{sim}/mission.log"),
+        &format!("{sim}/track.csv"),
+        "--out",
+        &format!("{year}/report"),
+        "-q",
+        "--sound-speed",
+        &f(&truth["sound_speed_mps"]).to_string(),
+        "--lever-arm",
+        &format!("{},{},{}", f(&la[0]), f(&la[1]), f(&la[2])),
     ]));
     truth
 }
@@ -161,18 +212,35 @@ fn simulated_yearly_surveys_fixed_and_moved() {
     let t19 = survey(&d, "2019", 34, moved_lat, [100.0, 300.0]);
     let _ = (t16, t17, t18, t19);
 
-    d.ok(&args(&["compare", "2016/report", "2017/report", "2018/report", "--out", "fixed"]));
+    d.ok(&args(&[
+        "compare",
+        "2016/report",
+        "2017/report",
+        "2018/report",
+        "--out",
+        "fixed",
+    ]));
     let c = d.json("fixed/compare.json");
     let rep = &c["repeat"]["analysis"];
-    let labels: Vec<&str> = (0..3).map(|i| rep["surveys"][i]["label"].as_str().unwrap()).collect();
+    let labels: Vec<&str> = (0..3)
+        .map(|i| rep["surveys"][i]["label"].as_str().unwrap())
+        .collect();
     assert_eq!(labels, ["2016", "2017", "2018"]);
     // One fixed target, origins hundreds of metres apart: consistent at 5%
     // (a 5% false alarm by design; these seeds are one draw of it).
     assert_eq!(rep["consistency"]["all"]["dof"], 6);
-    assert_eq!(rep["consistency"]["all"]["consistent"], true, "{}", rep["consistency"]);
+    assert_eq!(
+        rep["consistency"]["all"]["consistent"], true,
+        "{}",
+        rep["consistency"]
+    );
     // The mean holds the truth: the frame conversion is right.
     let o = &rep["frame"]["origin"];
-    let common = LocalFrame::new(Geodetic::new(f(&o["lat_deg"]), f(&o["lon_deg"]), f(&o["height_m"])));
+    let common = LocalFrame::new(Geodetic::new(
+        f(&o["lat_deg"]),
+        f(&o["lon_deg"]),
+        f(&o["height_m"]),
+    ));
     let truth = common.to_enu(&Geodetic::new(lat, -122.4, -4000.0));
     let wm = &rep["weighted_mean"];
     for a in 0..3 {
@@ -182,14 +250,24 @@ fn simulated_yearly_surveys_fixed_and_moved() {
     // Three yearly surveys: a velocity, zero within its 3σ.
     let v = &rep["velocity"];
     for a in 0..3 {
-        assert!(f(&v["enu_m_per_yr"][a]).abs() < 3.0 * f(&v["sigma_enu_m_per_yr"][a]), "{v}");
+        assert!(
+            f(&v["enu_m_per_yr"][a]).abs() < 3.0 * f(&v["sigma_enu_m_per_yr"][a]),
+            "{v}"
+        );
     }
     assert!(is_png(&d.p("fixed/repeat_time.png")));
 
     // The 2019 survey's target is 4 m further north.
     d.ok(&args(&[
-        "compare", "2016/report", "2017/report", "2018/report", "2019/report", "--out", "moved",
-        "--labels", "a,b,c,d",
+        "compare",
+        "2016/report",
+        "2017/report",
+        "2018/report",
+        "2019/report",
+        "--out",
+        "moved",
+        "--labels",
+        "a,b,c,d",
     ]));
     let c = d.json("moved/compare.json");
     let rep = &c["repeat"]["analysis"];
@@ -212,18 +290,37 @@ fn different_targets_are_not_averaged() {
     // A deep and a shallow mission: the repeat section says why it is absent.
     let d = Dir::new("different");
     for p in ["deep", "shallow"] {
-        d.ok(&args(&["simulate", "--preset", p, "--seed", "3", "--out", &format!("sim_{p}"), "-q"]));
+        d.ok(&args(&[
+            "simulate",
+            "--preset",
+            p,
+            "--seed",
+            "3",
+            "--out",
+            &format!("sim_{p}"),
+            "-q",
+        ]));
         let t = d.json(&format!("sim_{p}/truth.json"));
         let la = &t["lever_arm_m"];
         d.ok(&args(&[
-            "analyse", &format!("sim_{p}/mission.log"), &format!("sim_{p}/track.csv"), "--out", p,
-            "-q", "--sound-speed", &f(&t["sound_speed_mps"]).to_string(), "--lever-arm",
+            "analyse",
+            &format!("sim_{p}/mission.log"),
+            &format!("sim_{p}/track.csv"),
+            "--out",
+            p,
+            "-q",
+            "--sound-speed",
+            &f(&t["sound_speed_mps"]).to_string(),
+            "--lever-arm",
             &format!("{},{},{}", f(&la[0]), f(&la[1]), f(&la[2])),
         ]));
     }
     d.ok(&args(&["compare", "deep", "shallow", "--out", "cmp"]));
     let c = d.json("cmp/compare.json");
     assert!(c["repeat"]["analysis"].is_null());
-    assert!(c["repeat"]["skipped"].as_str().unwrap().contains("not one target"));
+    assert!(c["repeat"]["skipped"]
+        .as_str()
+        .unwrap()
+        .contains("not one target"));
     assert!(!d.p("cmp/repeat_positions.png").exists());
 }

@@ -35,23 +35,8 @@ pub struct CompareArgs {
     pub force: bool,
     /// Common frame origin of the repeat analysis, LAT,LON,HEIGHT (degrees,
     /// degrees, metres above the ellipsoid); default: the first report's origin.
-    #[arg(long, value_name = "LAT,LON,H", value_parser = parse_origin)]
+    #[arg(long, value_name = "LAT,LON,H", value_parser = crate::repeat::parse_origin)]
     pub origin: Option<crate::geodesy::Geodetic>,
-}
-
-/// `LAT,LON,H` as a geodetic point.
-fn parse_origin(s: &str) -> std::result::Result<crate::geodesy::Geodetic, String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|e| format!("{s:?}: {e}"))?;
-    match v[..] {
-        [lat, lon, h] if lat.abs() <= 90.0 && lon.abs() <= 360.0 && h.is_finite() => {
-            Ok(crate::geodesy::Geodetic::new(lat, lon, h))
-        }
-        _ => Err(format!("{s:?}: want LAT,LON,HEIGHT with |LAT| ≤ 90")),
-    }
 }
 
 /// One deployment as read back from its report folder.
@@ -286,22 +271,11 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
     );
     md.push_str("![Residual distributions](compare_residuals.png)\n\n![Standardised residuals](compare_standardised.png)\n");
 
-    // repeat hook (issue 18): the surveys read before the output folder exists.
-    let surveys: Vec<crate::repeat::Survey> = args
-        .reports
-        .iter()
-        .zip(deps.iter())
-        .map(|(r, d)| crate::repeat::read_survey(r, d.label.clone()))
-        .collect::<Result<_>>()?;
     let dir = ReportDir::create(&args.out, args.force)?;
-    let repeat_opts = crate::repeat::Options {
-        common_origin: args.origin,
-        ..Default::default()
-    };
-    let repeat = crate::repeat::section(&surveys, &repeat_opts, &dir.file(""))?;
-    md.push_str(&crate::repeat::markdown(&repeat));
-    let top = md.find("\n\n").map_or(0, |i| i + 2);
-    md.insert_str(top, &crate::repeat::headline(&repeat));
+    // repeat hook (issue 18): repeated surveys of one target.
+    let labels: Vec<&str> = deps.iter().map(|d| d.label.as_str()).collect();
+    let repeat =
+        crate::repeat::compare_hook(&args.reports, &labels, args.origin, &dir.file(""), &mut md)?;
     let pg: Vec<(&str, &[f64], f64)> = deps
         .iter()
         .map(|d| {

@@ -322,6 +322,50 @@ pub fn section(surveys: &[Survey], opts: &Options, out: &std::path::Path) -> Res
     })
 }
 
+/// Everything `rangefit compare` needs, in one call: reads the report
+/// folders `reports` as surveys named `labels`, runs [`section`] with its
+/// figures into `out`, appends the section to `md` and puts its verdict
+/// under `md`'s title (the first blank line), and returns the section for
+/// compare.json's key `repeat`.
+pub fn compare_hook(
+    reports: &[std::path::PathBuf],
+    labels: &[&str],
+    common_origin: Option<Geodetic>,
+    out: &std::path::Path,
+    md: &mut String,
+) -> Result<Section> {
+    let surveys: Vec<Survey> = reports
+        .iter()
+        .zip(labels)
+        .map(|(r, l)| read_survey(r, l.to_string()))
+        .collect::<Result<_>>()?;
+    let opts = Options {
+        common_origin,
+        ..Default::default()
+    };
+    let s = section(&surveys, &opts, out)?;
+    md.push_str(&markdown(&s));
+    let top = md.find("\n\n").map_or(0, |i| i + 2);
+    md.insert_str(top, &headline(&s));
+    Ok(s)
+}
+
+/// `LAT,LON,H` (degrees, degrees, metres above the ellipsoid) as a
+/// geodetic point: the `--origin` of `rangefit compare`.
+pub fn parse_origin(s: &str) -> std::result::Result<Geodetic, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| format!("{s:?}: {e}"))?;
+    match v[..] {
+        [lat, lon, h] if lat.abs() <= 90.0 && lon.abs() <= 360.0 && h.is_finite() => {
+            Ok(Geodetic::new(lat, lon, h))
+        }
+        _ => Err(format!("{s:?}: want LAT,LON,HEIGHT with |LAT| ≤ 90")),
+    }
+}
+
 /// Why the surveys are not of one target, if they are not: a position more
 /// than [`SAME_TARGET_M`] from the first survey's.
 fn different_targets(surveys: &[Survey]) -> Option<String> {
