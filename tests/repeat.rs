@@ -2,6 +2,8 @@
 //! statistics) on simulated surveys with known truth, and the error rates of
 //! its consistency test and velocity fit by Monte Carlo against scipy's
 //! χ² and noncentral χ².
+// Axes are indexed 0..3 (east, north, up) across several arrays at once.
+#![allow(clippy::needless_range_loop)]
 
 use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;

@@ -153,6 +153,38 @@ fn real_survey_halves() {
     assert!(is_png(&d.p("cmp/repeat_positions.png")) && is_png(&d.p("cmp/repeat_time.png")));
     let svg = std::fs::read_to_string(d.p("cmp/repeat_positions.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.contains("second"));
+    // A stated common origin 300 m away: other coordinates, the same χ²
+    // (the frames differ by a rotation and a shift, which χ² does not see).
+    d.ok(&args(&[
+        "compare",
+        "first/report",
+        "second/report",
+        "--out",
+        "cmp_o",
+        "--origin",
+        "32.8695,-117.2701,-80",
+        "-q",
+    ]));
+    let o = d.json("cmp_o/compare.json");
+    let ro = &o["repeat"]["analysis"];
+    assert_eq!(ro["frame"]["origin_source"], "given");
+    assert!(f(&ro["surveys"][0]["enu_m"][1]) < -290.0);
+    let x2o = f(&ro["consistency"]["all"]["chi2"]);
+    assert!((x2o / x2 - 1.0).abs() < 1e-6, "{x2o} vs {x2}");
+    let bad = Command::new(env!("CARGO_BIN_EXE_rangefit"))
+        .args([
+            "compare",
+            "first/report",
+            "second/report",
+            "--out",
+            "x",
+            "--origin",
+            "95,0,0",
+        ])
+        .current_dir(&d.0)
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
     // The first line after the title answers the question.
     let top = std::fs::read_to_string(d.p("cmp/compare.md")).unwrap();
     assert!(top

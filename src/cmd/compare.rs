@@ -16,7 +16,13 @@ used, observed and predicted sigma with confidence intervals, dominant error
 source, normality p-values and position uncertainty, side by side; tests of
 whether the residual variances differ (F test for two deployments, Brown-Forsythe
 for any number); overlaid residual distributions and standardised residuals
-(PNG and SVG). Writes compare.md and compare.json into --out.";
+(PNG and SVG). For reports of one target (all within 100 m), also the
+repeated-survey analysis: positions in one frame (--origin, default the first
+report's), weighted mean, repeatability, differences, a chi-square test of
+whether the reported covariances explain the scatter, a velocity fit for three
+or more surveys spread in time, and their figures. Labels default to mission
+name and date, else folder names, parent folders when names repeat. Writes
+compare.md and compare.json into --out (contract: docs/COMPARE.md).";
 
 /// Options of `rangefit compare`.
 #[derive(Debug, Args)]

@@ -374,7 +374,7 @@ fn different_targets(surveys: &[Survey]) -> Option<String> {
     for s in &surveys[1..] {
         let b = LocalFrame::new(s.origin).enu_to_ecef(&s.enu_m);
         let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
-        if !(d <= SAME_TARGET_M) {
+        if d.is_nan() || d > SAME_TARGET_M {
             return Some(format!(
                 "not one target: {} lies {:.1} m from {} (more than {} m), so no repeat analysis",
                 s.label, d, first.label, SAME_TARGET_M
