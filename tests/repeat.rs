@@ -357,13 +357,14 @@ fn error_rates_of_the_consistency_test() {
     }
     let binom = |q: f64| 3.5 * (q * (1.0 - q) / n as f64).sqrt();
     let fa_rate = fa as f64 / n as f64;
+    let power = p["power"].as_f64().unwrap();
+    let rate = hit as f64 / n as f64;
+    eprintln!("false alarms {fa_rate} (alpha {alpha}), power {rate} (scipy ncx2 {power}), n = {n}");
     assert!(
         (fa_rate - alpha).abs() < binom(alpha),
         "false alarms {fa_rate}"
     );
     // Power against the step, as scipy's noncentral χ² predicts it.
-    let power = p["power"].as_f64().unwrap();
-    let rate = hit as f64 / n as f64;
     assert!(
         (rate - power).abs() < binom(power),
         "power {rate} vs {power}"
@@ -399,6 +400,7 @@ fn velocity_sigma_covers_the_truth() {
         misfit_flagged += !f.misfit.consistent as usize;
     }
     let tol = 3.5 * (0.683 * 0.317 / n as f64).sqrt();
+    eprintln!("velocity 1σ coverage {inside:?} of {n}, misfit flagged {misfit_flagged}");
     for (a, k) in inside.iter().enumerate() {
         let rate = *k as f64 / n as f64;
         assert!((rate - 0.6827).abs() < tol, "axis {a}: {rate}");
