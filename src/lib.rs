@@ -18,7 +18,8 @@
 //! [`time`] (below every stage) formats times and holds the GPS − UTC
 //! leap-second table; [`config`] is the one typed, validated configuration
 //! every stage's options are built from; [`warning`] the report's warnings
-//! with their stable codes; [`simulate`] writes missions with known truth in
+//! with their stable codes; [`repeat`] sets repeated surveys of one target
+//! against each other; [`simulate`] writes missions with known truth in
 //! the real formats (ingest's). The command line (clap, one file per
 //! subcommand under `src/cmd/`) belongs to the binary: the library has no
 //! CLI dependency.
@@ -32,6 +33,7 @@ pub mod geodesy;
 pub mod ingest;
 pub mod model;
 pub mod plot;
+pub mod repeat;
 pub mod report;
 pub mod simulate;
 pub mod solve;

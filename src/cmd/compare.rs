@@ -17,7 +17,13 @@ used, observed and predicted sigma with confidence intervals, dominant error
 source, normality p-values and position uncertainty, side by side; tests of
 whether the residual variances differ (F test for two deployments, Brown-Forsythe
 for any number); overlaid residual distributions and standardised residuals
-(PNG and SVG). Writes compare.md and compare.json into --out.";
+(PNG and SVG). For reports of one target (all within 100 m), also the
+repeated-survey analysis: positions in one frame (--origin, default the first
+report's), weighted mean, repeatability, differences, a chi-square test of
+whether the reported covariances explain the scatter, a velocity fit for three
+or more surveys spread in time, and their figures. Labels default to mission
+name and date, else folder names, parent folders when names repeat. Writes
+compare.md and compare.json into --out (contract: docs/COMPARE.md).";
 
 /// Example shown at the end of `rangefit compare --help`.
 pub const EXAMPLES: &str = "Examples:
@@ -38,6 +44,10 @@ pub struct CompareArgs {
     /// Replace an existing output folder.
     #[arg(long, help_heading = "Output")]
     pub force: bool,
+    /// Common frame origin of the repeat analysis, LAT,LON,HEIGHT (degrees,
+    /// degrees, metres above the ellipsoid); default: the first report's origin.
+    #[arg(long, value_name = "LAT,LON,H", value_parser = rangefit::repeat::parse_origin)]
+    pub origin: Option<rangefit::geodesy::Geodetic>,
 }
 
 /// One deployment as read back from its report folder.
@@ -188,15 +198,8 @@ fn pval(x: f64) -> String {
 fn labels(args: &CompareArgs) -> Result<Vec<String>> {
     let labels: Vec<String> = match &args.labels {
         Some(l) => l.split(',').map(|s| s.trim().to_string()).collect(),
-        None => args
-            .reports
-            .iter()
-            .map(|p| {
-                p.file_name()
-                    .map(|n| n.to_string_lossy().to_string())
-                    .unwrap_or_else(|| p.display().to_string())
-            })
-            .collect(),
+        // repeat hook (issue 18): labels that tell folders apart.
+        None => rangefit::repeat::default_labels(&args.reports),
     };
     if labels.len() != args.reports.len() {
         return Err(Error::Usage(format!(
@@ -269,9 +272,13 @@ fn write_outputs(
     args: &CompareArgs,
     deps: &[Deployment],
     tests: &VarianceTests,
-    md: &str,
-) -> Result<PathBuf> {
+    mut md: String,
+) -> Result<(PathBuf, String)> {
     let dir = ReportDir::create(&args.out, args.force)?;
+    // repeat hook (issue 18): repeated surveys of one target.
+    let labels: Vec<&str> = deps.iter().map(|d| d.label.as_str()).collect();
+    let repeat =
+        rangefit::report::repeat::compare_hook(&args.reports, &labels, args.origin, &dir.file(""), &mut md)?;
     let pg: Vec<(&str, &[f64], f64)> = deps
         .iter()
         .map(|d| {
@@ -297,11 +304,11 @@ fn write_outputs(
         "Residuals standardised by their predicted sigma",
     )?;
     dir.write("compare.md", md.as_bytes())?;
-    let json = serde_json::json!({"deployments": deps, "variance_tests": tests});
+    let json = serde_json::json!({"deployments": deps, "variance_tests": tests, "repeat": repeat});
     let text = serde_json::to_string_pretty(&json)
         .map_err(|e| Error::Internal(format!("compare.json: {e}")))?;
     dir.write("compare.json", text.as_bytes())?;
-    dir.commit()
+    Ok((dir.commit()?, md))
 }
 
 /// Runs `rangefit compare`.
@@ -327,7 +334,7 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
         brown_forsythe: inference::brown_forsythe(&groups),
     };
     let md = compare_md(&deps, &tests);
-    let out = write_outputs(args, &deps, &tests, &md)?;
+    let (out, md) = write_outputs(args, &deps, &tests, md)?;
     if !quiet {
         print!("{md}");
         println!("written to {}", out.display());

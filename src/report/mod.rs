@@ -11,6 +11,7 @@ pub mod csv_out;
 pub mod geojson;
 pub mod json;
 pub mod markdown;
+pub mod repeat;
 
 use crate::analysis::Analysis;
 use crate::error::{Error, Result};

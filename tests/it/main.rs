@@ -45,5 +45,7 @@ mod cmd_inspect;
 mod cmd_model;
 mod cmd_simulate;
 mod properties;
+mod repeat;
+mod repeat_cli;
 // the source itself
 mod module_graph;
