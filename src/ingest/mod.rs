@@ -9,9 +9,11 @@
 use serde::Serialize;
 use std::path::PathBuf;
 
+pub mod cnv;
 pub mod gnssa;
 pub mod modem;
 pub mod nmea;
+pub mod profile;
 mod text;
 pub mod timestamp;
 pub mod track;

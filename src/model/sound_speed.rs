@@ -109,210 +109,42 @@ pub fn teos10_partials(
     )
 }
 
-/// A CTD (or sound-velocity) cast: sound speed against depth.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CtdCast {
-    /// The file it came from.
-    pub path: std::path::PathBuf,
-    /// Depths, metres, positive down, strictly increasing.
-    pub depth_m: Vec<f64>,
-    /// In-situ temperature, °C, when the cast has it.
-    pub temperature_c: Option<Vec<f64>>,
-    /// Practical salinity, PSU, when the cast has it.
-    pub salinity_psu: Option<Vec<f64>>,
-    /// Sound speed, m/s, when the cast gives it directly (a velocimeter).
-    pub sound_speed_mps: Option<Vec<f64>>,
-}
+pub use crate::ingest::profile::CtdCast;
 
-/// Column roles recognised in a cast header.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Col {
-    Depth,
-    Temperature,
-    Salinity,
-    SoundSpeed,
-}
-
-/// Which role a header cell names: case-insensitive, units in brackets or
-/// parentheses and `_unit` suffixes ignored.
-fn classify(header: &str) -> Option<Col> {
-    let mut h = header.trim().to_ascii_lowercase();
-    if let Some(i) = h.find(['(', '[']) {
-        h.truncate(i);
-    }
-    let h = h.trim().replace([' ', '-'], "_");
-    let base = h
-        .trim_end_matches("_m_s")
-        .trim_end_matches("_mps")
-        .trim_end_matches("_m")
-        .trim_end_matches("_degc")
-        .trim_end_matches("_c")
-        .trim_end_matches("_psu")
-        .trim_end_matches("_pss78");
-    match base {
-        "depth" | "z" | "dep" => Some(Col::Depth),
-        "temperature" | "temp" | "t" | "t090" | "t90" | "t090c" => Some(Col::Temperature),
-        "salinity" | "sal" | "s" | "sp" | "psal" | "sal00" | "practical_salinity" => {
-            Some(Col::Salinity)
-        }
-        "sound_speed" | "soundspeed" | "sound_velocity" | "svel" | "sv" | "c" | "svpm" => {
-            Some(Col::SoundSpeed)
-        }
-        _ => None,
-    }
-}
-
-/// Read a cast from CSV. Accepted layouts (header required, any column
-/// order, extra columns ignored, `#` comment lines and blank lines skipped):
+/// Read a cast (CSV, whitespace table or Sea-Bird `.cnv`; see
+/// [`crate::ingest::profile`]). Accepted CSV layouts (header required, any
+/// column order, extra columns ignored, `#` comment lines and blank lines
+/// skipped):
 ///
 /// * `depth_m, temperature_c, salinity_psu` — sound speed by TEOS-10;
-/// * `depth_m, sound_speed_mps` — a velocimeter profile.
+/// * `depth_m, sound_speed_mps` (or GARPOS/GNATSS `depth,speed`) — a
+///   velocimeter profile.
 ///
 /// Header names are matched case-insensitively, ignoring units in brackets:
-/// depth: `depth`, `z`, `dep`; temperature: `temperature`, `temp`, `t`,
-/// `t090c`; salinity: `salinity`, `sal`, `s`, `sp`, `psal`, `sal00`;
-/// sound speed: `sound_speed`, `sound_velocity`, `svel`, `sv`, `c`.
-/// Depths must be finite, non-negative and strictly increasing; every error
-/// names the file and line.
+/// depth: `depth`, `z`, `dep`; pressure: `pressure`, `pres`, `prDM`;
+/// temperature: `temperature`, `temp`, `t`, `t090c`; salinity: `salinity`,
+/// `sal`, `s`, `sp`, `psal`, `sal00`; sound speed: `sound_speed`, `speed`,
+/// `sound_velocity`, `svel`, `sv`, `c`, `svCM`. Depths all ≤ 0 are read as
+/// positive up and flipped, a bottom-up profile is reversed (both noted in
+/// [`CtdCast::notes`]); otherwise depths must be finite, non-negative and
+/// strictly increasing. A pressure-only cast needs the latitude in its
+/// file: use [`read_ctd_at`] to give one. Every error names the file and
+/// line.
 pub fn read_ctd(path: impl AsRef<Path>) -> Result<CtdCast> {
-    let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut header: Option<(usize, Vec<Option<Col>>)> = None;
-    let mut rows: Vec<(usize, Vec<f64>)> = Vec::new();
-    for (i, raw) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = raw.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        match &header {
-            None => {
-                let roles: Vec<Option<Col>> = cells.iter().map(|c| classify(c)).collect();
-                header = Some((line_no, roles));
-            }
-            Some((_, roles)) => {
-                if cells.len() != roles.len() {
-                    return Err(Error::input(
-                        path,
-                        line_no,
-                        format!(
-                            "expected {} columns as in the header, found {}",
-                            roles.len(),
-                            cells.len()
-                        ),
-                    ));
-                }
-                let mut vals = Vec::with_capacity(4);
-                for (cell, role) in cells.iter().zip(roles) {
-                    if role.is_some() {
-                        let v: f64 = cell.parse().map_err(|_| {
-                            Error::input(path, line_no, format!("not a number: {cell:?}"))
-                        })?;
-                        if !v.is_finite() {
-                            return Err(Error::input(
-                                path,
-                                line_no,
-                                format!("not finite: {cell:?}"),
-                            ));
-                        }
-                        vals.push(v);
-                    }
-                }
-                rows.push((line_no, vals));
-            }
-        }
-    }
-    let (hline, roles) = header.ok_or_else(|| Error::input(path, 0, "empty cast: no header"))?;
-    let used: Vec<Col> = roles.iter().flatten().copied().collect();
-    let idx = |c: Col| -> Result<Option<usize>> {
-        let n = used.iter().filter(|&&x| x == c).count();
-        if n > 1 {
-            return Err(Error::input(
-                path,
-                hline,
-                format!("more than one {c:?} column in the header"),
-            ));
-        }
-        Ok(used.iter().position(|&x| x == c))
-    };
-    let (id, it, is, ic) = (
-        idx(Col::Depth)?,
-        idx(Col::Temperature)?,
-        idx(Col::Salinity)?,
-        idx(Col::SoundSpeed)?,
-    );
-    let id =
-        id.ok_or_else(|| Error::input(path, hline, "no depth column (depth_m) in the header"))?;
-    let ts = match (it, is) {
-        (Some(a), Some(b)) => Some((a, b)),
-        _ => None,
-    };
-    if ts.is_none() && ic.is_none() {
-        return Err(Error::input(
-            path,
-            hline,
-            "need temperature_c and salinity_psu columns, or a sound_speed_mps column",
-        ));
-    }
-    if rows.len() < 2 {
-        return Err(Error::input(path, 0, "a cast needs at least two data rows"));
-    }
-    let mut cast = CtdCast {
-        path: path.to_path_buf(),
-        depth_m: Vec::with_capacity(rows.len()),
-        temperature_c: ts.map(|_| Vec::new()),
-        salinity_psu: ts.map(|_| Vec::new()),
-        sound_speed_mps: ic.map(|_| Vec::new()),
-    };
-    for (line_no, v) in &rows {
-        let get = |k: usize| v.get(k).copied().unwrap_or(f64::NAN);
-        let z = get(id);
-        if z < 0.0 {
-            return Err(Error::input(
-                path,
-                *line_no,
-                format!("negative depth {z} (depth is positive down)"),
-            ));
-        }
-        if let Some(&prev) = cast.depth_m.last() {
-            if z <= prev {
-                return Err(Error::input(
-                    path,
-                    *line_no,
-                    format!("depth {z} m does not increase (previous {prev} m); give one down-cast, sorted"),
-                ));
-            }
-        }
-        cast.depth_m.push(z);
-        if let (Some((a, b)), Some(tv), Some(sv)) =
-            (ts, cast.temperature_c.as_mut(), cast.salinity_psu.as_mut())
-        {
-            let (t, s) = (get(a), get(b));
-            if !(-2.5..=40.0).contains(&t) || !(0.0..=42.0).contains(&s) {
-                return Err(Error::input(
-                    path,
-                    *line_no,
-                    format!("temperature {t} °C or salinity {s} PSU outside TEOS-10's oceanographic range"),
-                ));
-            }
-            tv.push(t);
-            sv.push(s);
-        }
-        if let (Some(k), Some(cv)) = (ic, cast.sound_speed_mps.as_mut()) {
-            let c = get(k);
-            if !(1300.0..=1800.0).contains(&c) {
-                return Err(Error::input(
-                    path,
-                    *line_no,
-                    format!("sound speed {c} m/s is not plausible for seawater"),
-                ));
-            }
-            cv.push(c);
-        }
-    }
-    Ok(cast)
+    crate::ingest::profile::read_profile(path.as_ref(), None)
 }
+
+/// [`read_ctd`] with the site latitude, degrees, for turning pressure into
+/// depth when the file has no latitude of its own.
+pub fn read_ctd_at(path: impl AsRef<Path>, lat_deg: f64) -> Result<CtdCast> {
+    crate::ingest::profile::read_profile(path.as_ref(), Some(lat_deg))
+}
+
+/// How far above a cast's first sample the harmonic mean may start, metres:
+/// casts begin a metre or two down (GNATSS's at 1.984 m) while a GNSS-A
+/// transducer sits at 0–7 m; over that gap the first sample's speed is
+/// held, which moves a 4000 m range by well under a millimetre.
+pub const MAX_TOP_GAP_M: f64 = 10.0;
 
 impl CtdCast {
     /// Sound speed at each cast depth, m/s: the measured one when the cast
@@ -347,7 +179,9 @@ impl CtdCast {
     /// `(z2 − z1) / ∫ dz / c(z)`, the speed that turns a vertical travel time
     /// into a distance. `c` is interpolated linearly at the bounds and `1/c`
     /// integrated by trapezoid over the cast's nodes in between. The bounds
-    /// must lie within the cast (no extrapolation); equal bounds give `c` there.
+    /// must lie within the cast (no extrapolation), except that the top may
+    /// be up to [`MAX_TOP_GAP_M`] above the first sample, whose speed is then
+    /// held up to it; equal bounds give `c` there.
     pub fn harmonic_mean_sound_speed_mps(
         &self,
         z_top_m: f64,
@@ -363,6 +197,14 @@ impl CtdCast {
                 "harmonic mean needs z_top <= z_bottom, got {z_top_m} and {z_bottom_m} m"
             )));
         }
+        // Held at the first sample's speed above the cast (MAX_TOP_GAP_M).
+        let z_asked_top_m = z_top_m;
+        let gap_m = if z_top_m < first && first - z_top_m <= MAX_TOP_GAP_M {
+            first - z_top_m
+        } else {
+            0.0
+        };
+        let z_top_m = z_top_m + gap_m;
         if z_top_m < first || z_bottom_m > last {
             return Err(Error::input(
                 &self.path,
@@ -371,6 +213,9 @@ impl CtdCast {
             ));
         }
         let c = self.sound_speed_profile_mps(lat_deg)?;
+        if gap_m > 0.0 && z_bottom_m <= first {
+            return Ok(c[0]);
+        }
         let z = &self.depth_m;
         let interp = |zq: f64| -> f64 {
             let k = z.partition_point(|&x| x < zq).clamp(1, z.len() - 1);
@@ -378,7 +223,7 @@ impl CtdCast {
             ca + (cb - ca) * (zq - za) / (zb - za)
         };
         let c_top = interp(z_top_m);
-        if z_bottom_m == z_top_m {
+        if z_bottom_m == z_top_m && gap_m == 0.0 {
             return Ok(c_top);
         }
         let mut zs = vec![z_top_m];
@@ -396,6 +241,6 @@ impl CtdCast {
             .zip(cs.windows(2))
             .map(|(zw, cw)| 0.5 * (zw[1] - zw[0]) * (1.0 / cw[0] + 1.0 / cw[1]))
             .sum();
-        Ok((z_bottom_m - z_top_m) / slowness_integral_s)
+        Ok((z_bottom_m - z_asked_top_m) / (slowness_integral_s + gap_m / c[0]))
     }
 }
