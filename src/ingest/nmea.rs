@@ -18,7 +18,11 @@
 //!   time-bearing sentence before it, and each fix takes the heading of the
 //!   `HDT` nearest in time, if one is within [`HDT_MAX_GAP_S`].
 //!
-//! Lines may carry a logger prefix before the `$`; it is ignored.
+//! Lines may carry a logger prefix before the `$`. A date-time prefix
+//! dates the line's `GGA` when the file has no `RMC` or `ZDA` (loggers that
+//! record only `GGA`); otherwise it is ignored. A line may hold several
+//! sentences, and a sentence may be quoted (`"$GPGGA,…*7C"`, a CSV cell):
+//! each sentence runs from its `$` to the end of its checksum.
 
 use super::text::{excerpt, head, lines, Scan, MAX_LINE_BYTES};
 use super::timestamp::{roll_to, unix_day, TimeScale};
@@ -79,14 +83,12 @@ pub fn verify_checksum(sentence: &str) -> std::result::Result<&str, String> {
 #[derive(Debug, Clone, Copy)]
 enum Ev {
     Gga {
-        line: usize,
         tod_s: f64,
         lat_deg: f64,
         lon_deg: f64,
         height_m: Option<f64>,
     },
     Rmc {
-        line: usize,
         t_s: Option<f64>,
         pos: Option<(f64, f64)>,
         status_ok: bool,
@@ -151,7 +153,7 @@ fn day_start_s(y: i32, m: u32, d: u32) -> Option<f64> {
 
 /// One sentence body (between `$` and `*`) into an event, `Ok(None)` for a
 /// sentence rangefit does not read, or why it is malformed.
-fn parse_body(body: &str, line: usize) -> std::result::Result<Option<Ev>, String> {
+fn parse_body(body: &str) -> std::result::Result<Option<Ev>, String> {
     let f: Vec<&str> = body.split(',').collect();
     let get = |i: usize| f.get(i).copied().unwrap_or("");
     let head = get(0);
@@ -171,7 +173,6 @@ fn parse_body(body: &str, line: usize) -> std::result::Result<Option<Ev>, String
             let alt = get(9).trim().parse::<f64>().ok().filter(|v| v.is_finite());
             let sep = get(11).trim().parse::<f64>().ok().filter(|v| v.is_finite());
             Ok(Some(Ev::Gga {
-                line,
                 tod_s,
                 lat_deg,
                 lon_deg,
@@ -203,7 +204,6 @@ fn parse_body(body: &str, line: usize) -> std::result::Result<Option<Ev>, String
                 return Err("RMC without a readable date or position".into());
             }
             Ok(Some(Ev::Rmc {
-                line,
                 t_s,
                 pos,
                 status_ok,
@@ -232,163 +232,269 @@ fn parse_body(body: &str, line: usize) -> std::result::Result<Option<Ev>, String
     }
 }
 
-/// An NMEA log into an unsorted track (the caller sorts and de-duplicates).
-pub(crate) fn parse_nmea(body: &[u8], path: &Path, scale: TimeScale) -> Result<Track> {
-    let file = path.display().to_string();
-    let mut ledger = TrackLedger::default();
-    let mut skipped = Vec::new();
-    let mut evs: Vec<Ev> = Vec::new();
-    let malformed = |skipped: &mut Vec<Skipped>, ledger: &mut TrackLedger, line, reason| {
-        ledger.malformed += 1;
-        skipped.push(Skipped {
-            file: file.clone(),
-            line,
-            reason,
-        });
-    };
+/// The sentences of a line: each from its `$` to the end of its checksum
+/// (or to the next `$`), so several sentences on one line, a sentence in
+/// quotes (`"$GPGGA,…*7C"`) or followed by more CSV fields are each read
+/// on their own. The text before the first `$` is the line's prefix.
+fn split_sentences(line: &str) -> (&str, Vec<&str>) {
+    let prefix = line.split('$').next().unwrap_or("");
+    let mut out = Vec::new();
+    let starts: Vec<usize> = line.match_indices('$').map(|(i, _)| i).collect();
+    for (k, &i) in starts.iter().enumerate() {
+        let end = starts.get(k + 1).copied().unwrap_or(line.len());
+        let seg = line.get(i..end).unwrap_or("");
+        let cut = match seg.rfind('*') {
+            Some(star) => {
+                let tail = seg.get(star + 1..).unwrap_or("");
+                let n = tail
+                    .find(|c: char| matches!(c, '"' | '\'' | ',' | ';' | ' ' | '\t'))
+                    .unwrap_or(tail.len());
+                seg.get(..star + 1 + n).unwrap_or(seg)
+            }
+            None => {
+                seg.trim_end_matches(|c: char| matches!(c, '"' | '\'' | ',' | ';' | ' ' | '\t'))
+            }
+        };
+        out.push(cut);
+    }
+    (prefix, out)
+}
+
+/// The time of a logger's date-time prefix before the first sentence
+/// (`2016-03-14T18:22:10Z $GPGGA…`, `"2016/03/14 18:22:10",$GPGGA…`), UTC
+/// Unix seconds: it dates `GGA`s in a log without `RMC` or `ZDA`.
+fn prefix_time_s(prefix: &str) -> Option<f64> {
+    let p = prefix
+        .trim()
+        .trim_matches(|c: char| matches!(c, '"' | '\'' | ',' | ';'));
+    if p.is_empty() {
+        return None;
+    }
+    super::timestamp::parse_any_prefix(p).map(|(_, t, _)| t)
+}
+
+/// One sentence (or the reason it is bad) with its line and the line's
+/// prefix time.
+struct Item {
+    line: usize,
+    prefix_s: Option<f64>,
+    ev: std::result::Result<Ev, String>,
+}
+
+/// Every line into `items` (lines with something rangefit reads) or the
+/// ledger (`other` for lines without such a sentence, `malformed` for
+/// overlong lines).
+fn scan(
+    body: &[u8],
+    file: &str,
+    ledger: &mut TrackLedger,
+    skipped: &mut Vec<Skipped>,
+) -> Vec<Item> {
+    let mut items = Vec::new();
     for (line_no, raw) in lines(body) {
         ledger.rows_total += 1;
         let (raw_head, overlong) = head(raw);
         if overlong {
-            let reason = format!("line of {} bytes, longer than {MAX_LINE_BYTES}", raw.len());
-            malformed(&mut skipped, &mut ledger, line_no, reason);
+            ledger.malformed += 1;
+            skipped.push(Skipped {
+                file: file.to_string(),
+                line: line_no,
+                reason: format!("line of {} bytes, longer than {MAX_LINE_BYTES}", raw.len()),
+            });
             continue;
         }
         let text = String::from_utf8_lossy(raw_head);
-        let Some(s) = sentence_start(&text) else {
+        let (prefix, sentences) = split_sentences(&text);
+        let prefix_s = prefix_time_s(prefix);
+        let before = items.len();
+        for s in sentences {
+            match verify_checksum(s).and_then(|b| parse_body(b)) {
+                Ok(Some(ev)) => items.push(Item {
+                    line: line_no,
+                    prefix_s,
+                    ev: Ok(ev),
+                }),
+                Ok(None) => {}
+                Err(r) => items.push(Item {
+                    line: line_no,
+                    prefix_s,
+                    ev: Err(r),
+                }),
+            }
+        }
+        if items.len() == before {
             ledger.other += 1;
-            continue;
-        };
-        match verify_checksum(s).and_then(|b| parse_body(b, line_no)) {
-            Ok(Some(ev)) => evs.push(ev),
-            Ok(None) => ledger.other += 1,
-            Err(reason) => malformed(&mut skipped, &mut ledger, line_no, reason),
         }
     }
+    items
+}
 
-    let use_gga = evs.iter().any(|e| matches!(e, Ev::Gga { .. }));
-    // Absolute times of the dated sentences, by event index.
-    let dated: Vec<(usize, f64)> = evs
+/// Each item's absolute time, where it has one: `RMC`/`ZDA` their own;
+/// `GGA` the date of the nearest dated sentence before it (after it at the
+/// top of the file), or, in a file without dated sentences, of its line's
+/// prefix; moved by a day across midnight.
+fn times_of(items: &[Item]) -> Vec<Option<f64>> {
+    let dated: Vec<(usize, f64)> = items
         .iter()
         .enumerate()
-        .filter_map(|(i, e)| match e {
-            Ev::Rmc { t_s: Some(t), .. } | Ev::Zda { t_s: t } => Some((i, *t)),
+        .filter_map(|(i, it)| match &it.ev {
+            Ok(Ev::Rmc { t_s: Some(t), .. }) | Ok(Ev::Zda { t_s: t }) => Some((i, *t)),
             _ => None,
         })
         .collect();
-    // Each event's absolute time, where it has one.
-    let mut times: Vec<Option<f64>> = vec![None; evs.len()];
+    let on_day = |tod_s: f64, anchor: f64| {
+        let day_s = (anchor / 86_400.0).floor() * 86_400.0;
+        roll_to(day_s + tod_s, anchor)
+    };
     let mut di = 0usize;
-    for (i, e) in evs.iter().enumerate() {
+    let mut times = vec![None; items.len()];
+    for (i, it) in items.iter().enumerate() {
         while dated.get(di + 1).is_some_and(|(j, _)| *j <= i) {
             di += 1;
         }
-        times[i] = match e {
-            Ev::Rmc { t_s, .. } => *t_s,
-            Ev::Zda { t_s } => Some(*t_s),
-            Ev::Gga { tod_s, .. } => dated.get(di).map(|(_, anchor)| {
-                let day_s = (anchor / 86_400.0).floor() * 86_400.0;
-                roll_to(day_s + tod_s, *anchor)
-            }),
-            Ev::Hdt { .. } => None,
+        times[i] = match &it.ev {
+            Ok(Ev::Rmc { t_s, .. }) => *t_s,
+            Ok(Ev::Zda { t_s }) => Some(*t_s),
+            Ok(Ev::Gga { tod_s, .. }) => match dated.get(di) {
+                Some((_, anchor)) => Some(on_day(*tod_s, *anchor)),
+                None if dated.is_empty() => it.prefix_s.map(|p| on_day(*tod_s, p)),
+                None => None,
+            },
+            Ok(Ev::Hdt { .. }) | Err(_) => None,
         };
     }
-    // HDT: the time of the last time-bearing sentence before it (or the
-    // first after it).
+    times
+}
+
+/// `(time, heading)` of each `HDT`, sorted by time: the time of the last
+/// time-bearing sentence before it (or the first after it).
+fn headings(items: &[Item], times: &[Option<f64>]) -> Vec<(f64, f64)> {
     let mut hdts: Vec<(f64, f64)> = Vec::new();
     let mut last_t: Option<f64> = None;
     let mut waiting: Vec<f64> = Vec::new();
-    for (e, t) in evs.iter().zip(&times) {
+    for (it, t) in items.iter().zip(times) {
         if let Some(t) = t {
             last_t = Some(*t);
-            for h in waiting.drain(..) {
-                hdts.push((*t, h));
-            }
+            hdts.extend(waiting.drain(..).map(|h| (*t, h)));
         }
-        if let Ev::Hdt { heading_deg } = e {
+        if let Ok(Ev::Hdt { heading_deg }) = it.ev {
             match last_t {
-                Some(t) => hdts.push((t, *heading_deg)),
-                None => waiting.push(*heading_deg),
+                Some(t) => hdts.push((t, heading_deg)),
+                None => waiting.push(heading_deg),
             }
         }
     }
-    ledger.other += waiting.len();
     hdts.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let heading_at = |t: f64| -> Option<f64> {
-        let i = hdts.partition_point(|(ht, _)| *ht < t);
-        [i.checked_sub(1), Some(i)]
-            .into_iter()
-            .flatten()
-            .filter_map(|k| hdts.get(k))
-            .filter(|(ht, _)| (ht - t).abs() <= HDT_MAX_GAP_S)
-            .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
-            .map(|(_, h)| *h)
-    };
+    hdts
+}
 
-    let mut fixes = Vec::new();
-    for (e, t) in evs.iter().zip(&times) {
-        match *e {
-            Ev::Gga {
-                line,
-                lat_deg,
-                lon_deg,
-                height_m,
-                ..
-            } => match t {
-                Some(t) => {
-                    ledger.fixes += 1;
-                    fixes.push(Fix {
-                        t_s: scale.to_utc_s(*t),
-                        lat_deg,
-                        lon_deg,
-                        height_m,
-                        heading_deg: heading_at(*t),
-                        line,
-                    });
-                }
-                None => malformed(
-                    &mut skipped,
-                    &mut ledger,
-                    line,
-                    "GGA has no date: no RMC or ZDA sentence in the file".into(),
-                ),
-            },
-            Ev::Rmc {
-                line,
-                t_s,
-                pos,
-                status_ok,
-            } if !use_gga => match (t_s, pos, status_ok) {
-                (Some(t), Some((lat_deg, lon_deg)), true) => {
-                    ledger.fixes += 1;
-                    fixes.push(Fix {
-                        t_s: scale.to_utc_s(t),
-                        lat_deg,
-                        lon_deg,
-                        height_m: None,
-                        heading_deg: heading_at(t),
-                        line,
-                    });
-                }
-                (_, _, false) => malformed(
-                    &mut skipped,
-                    &mut ledger,
-                    line,
-                    "RMC status is not A (no valid fix)".into(),
-                ),
-                _ => malformed(
-                    &mut skipped,
-                    &mut ledger,
-                    line,
-                    "RMC without a readable date and position".into(),
-                ),
-            },
-            Ev::Hdt { .. } => {}
-            Ev::Rmc { .. } | Ev::Zda { .. } => ledger.other += 1,
-        }
+/// The heading of the `HDT` nearest `t`, within [`HDT_MAX_GAP_S`].
+fn heading_at(hdts: &[(f64, f64)], t: f64) -> Option<f64> {
+    let i = hdts.partition_point(|(ht, _)| *ht < t);
+    [i.checked_sub(1), Some(i)]
+        .into_iter()
+        .flatten()
+        .filter_map(|k| hdts.get(k))
+        .filter(|(ht, _)| (ht - t).abs() <= HDT_MAX_GAP_S)
+        .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+        .map(|(_, h)| *h)
+}
+
+/// What one item gives: a fix, a reason it is bad, or nothing (other).
+fn outcome(
+    it: &Item,
+    t: Option<f64>,
+    use_gga: bool,
+    hdts: &[(f64, f64)],
+    scale: TimeScale,
+) -> std::result::Result<Option<Fix>, String> {
+    let fix = |t: f64, lat_deg, lon_deg, height_m| Fix {
+        t_s: scale.to_utc_s(t),
+        lat_deg,
+        lon_deg,
+        height_m,
+        heading_deg: heading_at(hdts, t),
+        line: it.line,
+    };
+    match &it.ev {
+        Err(r) => Err(r.clone()),
+        Ok(Ev::Gga {
+            lat_deg,
+            lon_deg,
+            height_m,
+            ..
+        }) => match t {
+            Some(t) => Ok(Some(fix(t, *lat_deg, *lon_deg, *height_m))),
+            None => Err("GGA has no date: no RMC or ZDA sentence in the file, \
+                         and no date-time prefix on its line"
+                .into()),
+        },
+        Ok(Ev::Rmc {
+            t_s,
+            pos,
+            status_ok,
+            ..
+        }) if !use_gga => match (t_s, pos, status_ok) {
+            (Some(t), Some((lat, lon)), true) => Ok(Some(fix(*t, *lat, *lon, None))),
+            (_, _, false) => Err("RMC status is not A (no valid fix)".into()),
+            _ => Err("RMC without a readable date and position".into()),
+        },
+        Ok(_) => Ok(None),
     }
-    // HDTs placed in time are other rows (those never placed were counted).
-    ledger.other += hdts.len();
+}
+
+/// An NMEA log into an unsorted track (the caller sorts and de-duplicates).
+/// Each line is one ledger row: a fix when one of its sentences gives one
+/// (the first; a second fix on the same line is listed in `skipped`),
+/// else malformed when one of its sentences is bad, else other.
+pub(crate) fn parse_nmea(body: &[u8], path: &Path, scale: TimeScale) -> Result<Track> {
+    let file = path.display().to_string();
+    let mut ledger = TrackLedger::default();
+    let mut skipped = Vec::new();
+    let items = scan(body, &file, &mut ledger, &mut skipped);
+    let use_gga = items.iter().any(|it| matches!(it.ev, Ok(Ev::Gga { .. })));
+    let times = times_of(&items);
+    let hdts = headings(&items, &times);
+    let mut fixes = Vec::new();
+    let mut note = |line, reason| {
+        skipped.push(Skipped {
+            file: file.clone(),
+            line,
+            reason,
+        })
+    };
+    let mut k = 0;
+    while k < items.len() {
+        let line = items[k].line;
+        let n = items[k..].iter().take_while(|it| it.line == line).count();
+        let (mut got, mut bad) = (None::<Fix>, Vec::new());
+        for (it, t) in items[k..k + n].iter().zip(&times[k..k + n]) {
+            match outcome(it, *t, use_gga, &hdts, scale) {
+                Ok(Some(f)) if got.is_none() => got = Some(f),
+                Ok(Some(_)) => note(line, "a second fix on the line (the first is used)".into()),
+                Ok(None) => {}
+                Err(r) => bad.push(r),
+            }
+        }
+        if got.is_some() {
+            for r in bad {
+                note(
+                    line,
+                    format!("{r} (the line's fix from another sentence is used)"),
+                );
+            }
+        } else if bad.is_empty() {
+            ledger.other += 1;
+        } else {
+            ledger.malformed += 1;
+            bad.into_iter().for_each(|r| note(line, r));
+        }
+        if let Some(f) = got {
+            ledger.fixes += 1;
+            fixes.push(f);
+        }
+        k += n;
+    }
     Ok(Track {
         path: path.to_path_buf(),
         format: "nmea".into(),

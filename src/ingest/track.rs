@@ -34,7 +34,8 @@ pub enum TrackFormat {
     WgmsApi,
     /// MBARI tracking database CSV (newest first).
     Mbari,
-    /// Generic CSV: `time`, `lat`, `lon`, optional `heading`, `height`.
+    /// Generic CSV: `time`, `lat`, `lon` (or ECEF `x`, `y`, `z`), optional
+    /// `heading`, `height`, under their common spellings.
     Generic,
     /// NMEA 0183 sentences.
     Nmea,
@@ -288,6 +289,10 @@ struct Columns {
     lon: usize,
     heading: Vec<usize>,
     height: Option<usize>,
+    /// Earth-centred X, Y, Z columns (metres, WGS 84) instead of `lat` and
+    /// `lon`, which then point at X and Y: converted by
+    /// [`crate::geodesy::Geodetic::from_ecef`].
+    ecef: Option<[usize; 3]>,
     /// Positions are projected metres, not degrees (see [`TrackOptions::projected`]).
     projected: bool,
     /// The largest of the indices above: later fields are never read.
@@ -302,6 +307,7 @@ impl Columns {
             .iter()
             .chain(&self.heading)
             .chain(self.height.iter())
+            .chain(self.ecef.iter().flatten())
             .chain([&self.lat, &self.lon])
             .copied()
             .max()
@@ -424,6 +430,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
                 .flatten()
                 .collect(),
             height: None,
+            ecef: None,
             projected: false,
             last: 0,
         })
@@ -445,6 +452,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
                 .flatten()
                 .collect(),
             height: None,
+            ecef: None,
             projected: false,
             last: 0,
         })
@@ -456,21 +464,12 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             lon: find("longitude")?,
             heading: Vec::new(),
             height: None,
+            ecef: None,
             projected: false,
             last: 0,
         })
     };
-    let generic = || {
-        Some(Columns {
-            time: vec![find("time")?],
-            lat: find("lat")?,
-            lon: find("lon")?,
-            heading: find("heading").into_iter().collect(),
-            height: find("height"),
-            projected: false,
-            last: 0,
-        })
-    };
+    let generic = || generic_columns(names);
     let try_one = |f: TrackFormat| -> Option<(TrackFormat, Columns)> {
         let c = match f {
             TrackFormat::WgmsDisplay => wgms_display(),
@@ -527,6 +526,84 @@ fn mapped_columns(
             Some(h) => Some(find(h)?),
             None => None,
         },
+        ecef: None,
+        projected: false,
+        last: 0,
+    })
+}
+
+/// A header name reduced for matching the generic spellings: lower case,
+/// units in brackets dropped, blanks, `-` and `/` as `_`, and unit suffixes
+/// (`_deg`, `_degrees`, `_m`, `_utc`) removed: `Latitude (deg)`,
+/// `latitude_deg` and `LATITUDE` all become `latitude`.
+fn generic_name(h: &str) -> String {
+    let mut h = h.trim().to_ascii_lowercase();
+    if let Some(i) = h.find(['(', '[']) {
+        h.truncate(i);
+    }
+    let h = h.trim().replace([' ', '-', '/'], "_");
+    let mut b = h.as_str();
+    for suffix in ["_degrees", "_deg", "_m", "_utc"] {
+        b = b.strip_suffix(suffix).unwrap_or(b);
+    }
+    b.to_string()
+}
+
+/// Generic CSV columns under their common spellings (GNSS post-processing
+/// and logger exports): time `time`/`timestamp`/`datetime`/`utc`/`gps_time`;
+/// `lat`/`latitude`, `lon`/`long`/`longitude`/`lng`; heading
+/// `heading`/`azimuth`/`yaw`/`hdg`/`true_heading` (in that preference);
+/// ellipsoidal height `height`/`h`/`ellipsoidal_height`/`hae`. Without
+/// latitude and longitude, Earth-centred `x`, `y`, `z` (`ecef_x`, `x_ecef`)
+/// columns give the position. (`altitude` is not read: it is usually above
+/// the geoid, not the ellipsoid.)
+fn generic_columns(names: &[String]) -> Option<Columns> {
+    let norm: Vec<String> = names.iter().map(|n| generic_name(n)).collect();
+    let find = |alts: &[&str]| alts.iter().find_map(|a| norm.iter().position(|h| h == a));
+    let time = find(&[
+        "time",
+        "timestamp",
+        "datetime",
+        "date_time",
+        "utc",
+        "gps_time",
+        "gpstime",
+    ])?;
+    let heading: Vec<usize> = [
+        "heading",
+        "azimuth",
+        "yaw",
+        "hdg",
+        "true_heading",
+        "heading_true",
+    ]
+    .iter()
+    .filter_map(|a| norm.iter().position(|h| h == a))
+    .collect();
+    let height = find(&[
+        "height",
+        "h",
+        "ellipsoidal_height",
+        "ellipsoid_height",
+        "hae",
+    ]);
+    let latlon = find(&["lat", "latitude"]).zip(find(&["lon", "long", "longitude", "lng"]));
+    let (lat, lon, ecef) = match latlon {
+        Some((lat, lon)) => (lat, lon, None),
+        None => {
+            let x = find(&["x", "ecef_x", "x_ecef", "ecefx"])?;
+            let y = find(&["y", "ecef_y", "y_ecef", "ecefy"])?;
+            let z = find(&["z", "ecef_z", "z_ecef", "ecefz"])?;
+            (x, y, Some([x, y, z]))
+        }
+    };
+    Some(Columns {
+        time: vec![time],
+        lat,
+        lon,
+        heading,
+        height,
+        ecef,
         projected: false,
         last: 0,
     })
@@ -582,7 +659,7 @@ impl CsvState {
                         format!(
                             "{what}: {}; known exports are WGMS (TimeStamp, Lat (deg), Lon (deg)), \
                              WGMS API (lastLocationFix, latitude, longitude), MBARI (epochSeconds, \
-                             latitude, longitude) and generic (time, lat, lon); map the columns with \
+                             latitude, longitude) and generic (time, lat, lon or ECEF x, y, z); map the columns with \
                              --track-columns time=NAME,lat=NAME,lon=NAME[,heading=NAME][,height=NAME]",
                             excerpt(header.trim(), 120)
                         ),
@@ -592,6 +669,14 @@ impl CsvState {
         };
         let mut cols = cols;
         cols.projected = opts.projected;
+        if opts.projected && cols.ecef.is_some() {
+            return Err(Error::input(
+                path,
+                header_line,
+                "the header has Earth-centred x, y, z columns, not a projected CRS's: \
+                 leave out --track-crs, or map easting and northing with --track-columns",
+            ));
+        }
         Ok(CsvState {
             format_name,
             cols: cols.with_last(),
@@ -615,7 +700,10 @@ impl CsvState {
     }
 
     /// The format and ledger into `track`; refuses a header without rows.
-    fn finish_into(self, track: &mut Track, path: &Path) -> Result<()> {
+    fn finish_into(mut self, track: &mut Track, path: &Path) -> Result<()> {
+        if !self.cols.projected && self.cols.ecef.is_none() {
+            longitudes_0_360(track, &mut self.ledger);
+        }
         if self.data_rows == 0 {
             return Err(Error::input(
                 path,
@@ -627,6 +715,41 @@ impl CsvState {
         track.ledger = self.ledger;
         Ok(())
     }
+}
+
+/// Longitudes above 180°: a file with no negative longitude is in the
+/// 0–360° convention, and they are brought to ±180°; in a file that also
+/// has negative ones, they are malformed rows (a −180..180 file has no
+/// longitude above 180°).
+fn longitudes_0_360(track: &mut Track, ledger: &mut TrackLedger) {
+    if !track.fixes.iter().any(|f| f.lon_deg > 180.0) {
+        return;
+    }
+    if !track.fixes.iter().any(|f| f.lon_deg < 0.0) {
+        for f in track.fixes.iter_mut().filter(|f| f.lon_deg > 180.0) {
+            f.lon_deg -= 360.0;
+        }
+        return;
+    }
+    let file = track.path.display().to_string();
+    let skipped = &mut track.skipped;
+    track.fixes.retain(|f| {
+        if f.lon_deg <= 180.0 {
+            return true;
+        }
+        ledger.fixes -= 1;
+        ledger.malformed += 1;
+        skipped.push(Skipped {
+            file: file.clone(),
+            line: f.line,
+            reason: format!(
+                "longitude {} outside [-180, 180] (other rows have negative longitudes, \
+                 so the file is not in the 0-360 convention)",
+                f.lon_deg
+            ),
+        });
+        false
+    });
 }
 
 /// The rows of one block of lines.
@@ -903,14 +1026,7 @@ fn row_fix(
         None if time_text.is_empty() => return Err("no time".into()),
         None => return Err(format!("unparsable time '{}'", excerpt(time_text, 40))),
     };
-    let lat_deg = number(get(cols.lat), "latitude")?;
-    let lon_deg = number(get(cols.lon), "longitude")?;
-    if !cols.projected && lat_deg.abs() > 90.0 {
-        return Err(format!("latitude {lat_deg} outside [-90, 90]"));
-    }
-    if !cols.projected && lon_deg.abs() > 180.0 {
-        return Err(format!("longitude {lon_deg} outside [-180, 180]"));
-    }
+    let (lat_deg, lon_deg, ecef_height_m) = position(fields, cols)?;
     let mut notes = Vec::new();
     let mut heading_deg = None;
     for &i in &cols.heading {
@@ -930,6 +1046,7 @@ fn row_fix(
         }
     }
     let height_m = match cols.height.map(get) {
+        _ if ecef_height_m.is_some() => ecef_height_m,
         None | Some("") => None,
         Some(f) => match f.parse::<f64>() {
             Ok(h) if h.is_finite() => Some(h),
@@ -953,6 +1070,47 @@ fn row_fix(
         },
         notes,
     ))
+}
+
+/// Latitude and longitude, degrees (up to 360°: see [`longitudes_0_360`]),
+/// and the ellipsoidal height when the row gives Earth-centred X, Y, Z.
+fn position(
+    fields: &[&str],
+    cols: &Columns,
+) -> std::result::Result<(f64, f64, Option<f64>), String> {
+    let get = |i: usize| fields.get(i).copied().unwrap_or("");
+    if let Some([x, y, z]) = cols.ecef {
+        let xyz = [
+            number(get(x), "ECEF x")?,
+            number(get(y), "ECEF y")?,
+            number(get(z), "ECEF z")?,
+        ];
+        let r_m = xyz.iter().map(|v| v * v).sum::<f64>().sqrt();
+        // The sea surface is 6357-6378 km from the centre; 100 km either side.
+        if !(6.25e6..=6.48e6).contains(&r_m) {
+            return Err(format!(
+                "ECEF position {r_m:.0} m from the Earth's centre is not at the surface"
+            ));
+        }
+        let g = crate::geodesy::Geodetic::from_ecef(&xyz);
+        return Ok((g.lat_deg, g.lon_deg, Some(g.height_m)));
+    }
+    let lat_deg = number(get(cols.lat), "latitude")?;
+    let lon_deg = number(get(cols.lon), "longitude")?;
+    if cols.projected {
+        return Ok((lat_deg, lon_deg, None));
+    }
+    if lat_deg.abs() > 90.0 {
+        return Err(format!("latitude {lat_deg} outside [-90, 90]"));
+    }
+    // Above 180° only in a 0–360° file: decided over all rows once the
+    // file is read (`longitudes_0_360`).
+    if !(-180.0..=360.0).contains(&lon_deg) {
+        return Err(format!(
+            "longitude {lon_deg} outside [-180, 180] (or [0, 360])"
+        ));
+    }
+    Ok((lat_deg, lon_deg, None))
 }
 
 /// A finite number from a field, or why not.

@@ -1,0 +1,213 @@
+//! Tracks from loggers and GNSS software (issue 16 item 6): NMEA with a
+//! date-time prefix, several and quoted sentences per line; CSV headers
+//! under common spellings, 0–360° longitudes, ECEF columns. Files and
+//! expected values from tests/ref_tracks.py (tests/data/tracks_ref.json).
+
+use rangefit::ingest::{parse_track, read_track, Track, TrackOptions};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/")).join(name)
+}
+
+fn reference() -> Value {
+    let text = std::fs::read_to_string(data("tracks_ref.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// The ledger matches the reference exactly and its buckets add up.
+fn check_ledger(t: &Track, r: &Value) {
+    let l = &t.ledger;
+    let n = |k: &str| r[k].as_u64().unwrap() as usize;
+    assert_eq!(
+        (l.rows_total, l.fixes, l.malformed, l.duplicates, l.other),
+        (
+            n("rows_total"),
+            n("fixes"),
+            n("malformed"),
+            n("duplicates"),
+            n("other")
+        ),
+        "{:?}",
+        t.skipped
+    );
+    assert_eq!(l.fixes + l.malformed + l.duplicates + l.other, l.rows_total);
+    assert_eq!(t.fixes.len(), l.fixes);
+}
+
+#[test]
+fn logger_nmea_prefix_dates_multi_and_quoted_sentences() {
+    let r = &reference()["nmea"];
+    let t = read_track(&data("track_logger.nmea"), &TrackOptions::default()).unwrap();
+    assert_eq!(t.format, "nmea");
+    check_ledger(&t, r);
+    let lines: Vec<usize> = t.fixes.iter().map(|f| f.line).collect();
+    let want: Vec<usize> = r["lines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as usize)
+        .collect();
+    assert_eq!(lines, want);
+    for (k, f) in t.fixes.iter().enumerate() {
+        assert!(
+            (f.t_s - r["t_s"][k].as_f64().unwrap()).abs() < 1e-6,
+            "fix {k}: {}",
+            f.t_s
+        );
+        assert!((f.lat_deg - r["lat_deg"].as_f64().unwrap()).abs() < 1e-12);
+        assert!((f.lon_deg - r["lon_deg"].as_f64().unwrap()).abs() < 1e-12);
+        assert_eq!(f.heading_deg, r["heading_deg"][k].as_f64(), "fix {k}");
+    }
+    let reasons: Vec<(usize, &str)> = t
+        .skipped
+        .iter()
+        .map(|s| (s.line, s.reason.as_str()))
+        .collect();
+    assert!(
+        reasons
+            .iter()
+            .any(|(l, m)| *l == 5 && m.contains("bad checksum")),
+        "{reasons:?}"
+    );
+    assert!(
+        reasons
+            .iter()
+            .any(|(l, m)| *l == 6 && m.contains("fix from another sentence")),
+        "{reasons:?}"
+    );
+    assert!(
+        reasons
+            .iter()
+            .any(|(l, m)| *l == 8 && m.contains("no date")),
+        "{reasons:?}"
+    );
+    assert!(
+        reasons
+            .iter()
+            .any(|(l, m)| *l == 11 && m.contains("duplicate")),
+        "{reasons:?}"
+    );
+}
+
+#[test]
+fn rmc_dates_win_over_prefixes() {
+    // With an RMC in the file, the prefix (a day off here) is not used.
+    let rmc = "GPRMC,182209.00,A,3652.5000,N,12201.5000,W,1.0,90.0,140316,,,A";
+    let gga = "GPGGA,182210.00,3652.5000,N,12201.5000,W,1,08,0.9,-5.2,M,-32.1,M,,";
+    let cs = |b: &str| b.bytes().fold(0u8, |a, x| a ^ x);
+    let text = format!(
+        "2016-03-15T18:22:09Z ${rmc}*{:02X}\n2016-03-15T18:22:10Z ${gga}*{:02X}\n",
+        cs(rmc),
+        cs(gga)
+    );
+    let t = parse_track(
+        text.as_bytes(),
+        Path::new("r.nmea"),
+        &TrackOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(t.fixes.len(), 1);
+    // 2016-03-14T18:22:10Z.
+    assert_eq!(t.fixes[0].t_s, 1_457_979_730.0);
+    assert_eq!(
+        (t.ledger.fixes, t.ledger.other, t.ledger.rows_total),
+        (1, 1, 2)
+    );
+}
+
+#[test]
+fn gnss_csv_spellings_and_0_360_longitudes() {
+    let r = &reference()["gnss_csv"];
+    let t = read_track(&data("track_gnss.csv"), &TrackOptions::default()).unwrap();
+    assert_eq!(t.format, "generic");
+    check_ledger(&t, r);
+    for (k, f) in t.fixes.iter().enumerate() {
+        assert!(
+            (f.lon_deg - r["lon_deg"][k].as_f64().unwrap()).abs() < 1e-9,
+            "{}",
+            f.lon_deg
+        );
+        assert!((f.heading_deg.unwrap() - r["heading_deg"][k].as_f64().unwrap()).abs() < 1e-12);
+    }
+    assert_eq!(t.fixes[0].height_m, Some(-37.3));
+    assert!(
+        t.skipped
+            .iter()
+            .any(|s| s.line == 5 && s.reason.contains("400")),
+        "{:?}",
+        t.skipped
+    );
+}
+
+#[test]
+fn other_header_spellings() {
+    let cases = [
+        "timestamp,latitude_deg,longitude_deg,yaw\n1457979730,36.5,-122.5,10\n",
+        "Time (UTC),Lat,Lon,Heading\n2016-03-14T18:22:10Z,36.5,-122.5,10\n",
+        "datetime;LATITUDE;LONGITUDE;hdg\n2016-03-14 18:22:10;36.5;237.5;10\n",
+    ];
+    for text in cases {
+        let t = parse_track(
+            text.as_bytes(),
+            Path::new("s.csv"),
+            &TrackOptions::default(),
+        )
+        .unwrap_or_else(|e| panic!("{text}: {e}"));
+        let f = t.fixes[0];
+        assert_eq!(
+            (f.t_s, f.lat_deg, f.lon_deg, f.heading_deg),
+            (1_457_979_730.0, 36.5, -122.5, Some(10.0)),
+            "{text}"
+        );
+    }
+    // `altitude` is not taken for an ellipsoidal height.
+    let t = parse_track(
+        b"time,lat,lon,altitude\n1,2,3,4\n",
+        Path::new("a.csv"),
+        &TrackOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(t.fixes[0].height_m, None);
+}
+
+#[test]
+fn ecef_columns_become_geodetic() {
+    let r = &reference()["ecef_csv"];
+    let t = read_track(&data("track_ecef.csv"), &TrackOptions::default()).unwrap();
+    check_ledger(&t, r);
+    for (f, g) in t.fixes.iter().zip(r["geodetic"].as_array().unwrap()) {
+        let g: Vec<f64> = g
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        // 0.1 mm in the file's coordinates is ~1e-9 degrees.
+        assert!((f.lat_deg - g[0]).abs() < 5e-9, "{} {}", f.lat_deg, g[0]);
+        assert!((f.lon_deg - g[1]).abs() < 5e-9, "{} {}", f.lon_deg, g[1]);
+        assert!(
+            (f.height_m.unwrap() - g[2]).abs() < 2e-4,
+            "{:?} {}",
+            f.height_m,
+            g[2]
+        );
+    }
+    assert!(t
+        .skipped
+        .iter()
+        .any(|s| s.line == 5 && s.reason.contains("not at the surface")));
+    // Not with --track-crs: x, y there are a projection's.
+    let opts = TrackOptions {
+        projected: true,
+        ..Default::default()
+    };
+    let e = read_track(&data("track_ecef.csv"), &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("track_ecef.csv:1:") && e.contains("Earth-centred"),
+        "{e}"
+    );
+}
