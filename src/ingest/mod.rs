@@ -10,6 +10,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 pub mod cnv;
+pub mod garpos;
 pub mod gnssa;
 pub mod modem;
 pub mod nmea;
