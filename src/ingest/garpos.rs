@@ -125,10 +125,16 @@ pub fn parse_garpos_ini(text: &str, path: &Path) -> Result<GarposIni> {
 /// `NAME-initcfg.ini` beside it, else the only `.ini` in its folder.
 pub fn read_garpos(obs_path: &Path, transponder: Option<&str>) -> Result<PingTableFile> {
     let obs = std::fs::read(obs_path).map_err(|e| Error::io(obs_path, e))?;
+    let ini = ini_for(obs_path)?;
+    parse_garpos(&obs, obs_path, Some(&ini), transponder)
+}
+
+/// Read the `.ini` that goes with the shot table at `obs_path` (see
+/// [`read_garpos`]), for a caller that holds the table's bytes already.
+pub fn ini_for(obs_path: &Path) -> Result<GarposIni> {
     let ini_path = find_ini(obs_path)?;
     let text = std::fs::read_to_string(&ini_path).map_err(|e| Error::io(&ini_path, e))?;
-    let ini = parse_garpos_ini(&text, &ini_path)?;
-    parse_garpos(&obs, obs_path, Some(&ini), transponder)
+    parse_garpos_ini(&text, &ini_path)
 }
 
 /// The `.ini` that goes with a shot table (see [`read_garpos`]).
