@@ -193,7 +193,8 @@ pub fn read_bytes(
     track_bytes: Option<&[u8]>,
     warnings: &mut Vec<Warning>,
 ) -> Result<(Inputs, Option<PingTable>)> {
-    if ingest::detect_log_kind(bytes) == ingest::LogKind::PingTable {
+    let garpos = ingest::garpos::looks_like_garpos(bytes);
+    if garpos || ingest::detect_log_kind(bytes) == ingest::LogKind::PingTable {
         if cfg.track.is_some() {
             warnings.push(Warning::new(
                 WarningCode::TrackNotNeeded,
@@ -203,7 +204,15 @@ pub fn read_bytes(
                 ),
             ));
         }
-        let file = ingest::gnssa::parse_ping_table(bytes, &cfg.log)?;
+        // A GARPOS shot table takes its origin, lever arm and date from the
+        // initcfg .ini beside it (docs/FORMATS.md); a GNSS-A table carries
+        // its own header.
+        let file = if garpos {
+            let ini = ingest::garpos::ini_for(&cfg.log)?;
+            ingest::garpos::parse_garpos(bytes, &cfg.log, Some(&ini), None)?
+        } else {
+            ingest::gnssa::parse_ping_table(bytes, &cfg.log)?
+        };
         return Ok((
             Inputs::PingTable {
                 path: cfg.log.clone(),

@@ -10,10 +10,13 @@
 use serde::Serialize;
 use std::path::PathBuf;
 
+pub mod cnv;
+pub mod garpos;
 pub mod gnssa;
 pub mod modem;
 pub mod nmea;
 pub mod pings;
+pub mod profile;
 mod text;
 pub mod timestamp;
 pub mod track;

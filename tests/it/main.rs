@@ -13,6 +13,9 @@ mod common;
 mod bad_inputs;
 mod ingest_formats;
 mod ingest_robust;
+mod formats_garpos;
+mod formats_profiles;
+mod formats_tracks;
 // align
 mod align;
 mod align_parallel;
