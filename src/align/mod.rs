@@ -11,6 +11,7 @@ use crate::ingest::{ModemLog, RangeRecord, ReplyKind, RxStats, Track};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
+pub mod attitude;
 pub mod clock;
 pub mod jumps;
 pub mod track;
