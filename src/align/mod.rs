@@ -10,6 +10,7 @@ use crate::geodesy::{Geodetic, LocalFrame};
 use crate::ingest::{ModemLog, RangeRecord, ReplyKind, Track};
 use std::collections::BTreeMap;
 
+pub mod attitude;
 pub mod clock;
 pub mod jumps;
 pub mod track;
