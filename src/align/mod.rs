@@ -10,7 +10,6 @@ use crate::geodesy::{Geodetic, LocalFrame};
 use crate::ingest::{ModemLog, RangeRecord, ReplyKind, Track};
 use std::collections::BTreeMap;
 
-pub mod attitude;
 pub mod clock;
 pub mod jumps;
 pub mod track;
@@ -21,6 +20,9 @@ use track::{Place, TrackModel};
 // records in ingest (a GNSS-A ping table file is read straight into it), so
 // that ingest does not import align.
 pub use crate::ingest::pings::{Ping, PingTable};
+/// The lever-arm rotations live with the geometry ([`crate::geodesy::attitude`]),
+/// below ingest and align, so that every reader of positions can use them.
+pub use crate::geodesy::attitude::{self, lever_arm_enu_sin_cos_m, lever_arm_local_enu_m};
 
 /// How to turn modem and logger times into transmit and receive instants,
 /// and where the transducer sits relative to the GPS antenna.
@@ -69,33 +71,6 @@ impl Default for AlignOptions {
     }
 }
 
-/// The lever arm (forward, starboard, down) in the East-North-Up frame
-/// tangent at the antenna, for a heading clockwise from true north:
-/// forward = (sin h, cos h, 0), starboard = heading + 90° = (cos h, −sin h, 0),
-/// down = −up. Pitch and roll are not in the track and are taken as zero.
-///
-/// ```
-/// use rangefit::align::lever_arm_local_enu_m;
-/// let d = lever_arm_local_enu_m(&[1.0, 2.0, 0.0], 0.0);
-/// assert!((d[0] - 2.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-12);
-/// ```
-pub fn lever_arm_local_enu_m(lever_arm_m: &[f64; 3], heading_deg: f64) -> [f64; 3] {
-    let (s, c) = heading_deg.to_radians().sin_cos();
-    lever_arm_enu_sin_cos_m(lever_arm_m, s, c)
-}
-
-/// [`lever_arm_local_enu_m`] for a heading given by its sine and cosine
-/// (e.g. the unit direction of motion, east and north components), so a
-/// caller that has them needs no `atan2` and `sin_cos` round trip; the one
-/// formula both use.
-pub fn lever_arm_enu_sin_cos_m(lever_arm_m: &[f64; 3], sin_h: f64, cos_h: f64) -> [f64; 3] {
-    let [fwd, stbd, down] = *lever_arm_m;
-    [
-        fwd * sin_h + stbd * cos_h,
-        fwd * cos_h - stbd * sin_h,
-        -down,
-    ]
-}
 
 /// The transducer's position in `frame` for an antenna at `antenna_enu_m`.
 ///

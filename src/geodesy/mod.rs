@@ -18,6 +18,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod attitude;
 #[cfg(feature = "proj")]
 pub mod projected;
 

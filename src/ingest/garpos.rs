@@ -21,7 +21,8 @@
 use super::gnssa::PingTableFile;
 use super::text::{excerpt, lines, strip_bom};
 use super::{LogLedger, Skipped};
-use crate::align::{lever_arm_local_enu_m, Ping, PingTable};
+use crate::geodesy::attitude::lever_arm_local_enu_m;
+use crate::ingest::pings::{Ping, PingTable};
 use crate::error::{Error, Result};
 use crate::geodesy::{Geodetic, LocalFrame};
 use chrono::NaiveDate;

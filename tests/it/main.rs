@@ -21,6 +21,7 @@ mod align;
 mod align_parallel;
 mod clock_offset;
 // geodesy
+mod attitude;
 mod geodesy;
 #[cfg(feature = "proj")]
 mod geodesy_proj;
@@ -33,6 +34,7 @@ mod solve;
 mod solve_warm;
 mod stats;
 // plot
+mod raytrace;
 mod plot;
 mod plot_bins;
 // report

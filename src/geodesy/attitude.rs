@@ -13,7 +13,7 @@
 //! decimetres from where heading alone would put it.
 //!
 //! ```
-//! use rangefit::align::attitude::lever_arm_enu_m;
+//! use rangefit::geodesy::attitude::lever_arm_enu_m;
 //! // 7 m straight down, bow up 10°: the point below the hull swings forward.
 //! let d = lever_arm_enu_m(&[0.0, 0.0, 7.0], 0.0, 10.0, 0.0);
 //! assert!((d[1] - 7.0 * 10f64.to_radians().sin()).abs() < 1e-12);
@@ -39,6 +39,34 @@ pub fn lever_arm_enu_m(
     // Rz(ψ): heading about the down axis, into North-East-Down.
     let (n, e, d) = (cy * x2 - sy * y2, sy * x2 + cy * y2, z2);
     [e, n, -d]
+}
+
+/// The lever arm (forward, starboard, down) in the East-North-Up frame
+/// tangent at the antenna, for a heading clockwise from true north:
+/// forward = (sin h, cos h, 0), starboard = heading + 90° = (cos h, −sin h, 0),
+/// down = −up. With pitch and roll, see [`lever_arm_enu_m`].
+///
+/// ```
+/// use rangefit::align::lever_arm_local_enu_m;
+/// let d = lever_arm_local_enu_m(&[1.0, 2.0, 0.0], 0.0);
+/// assert!((d[0] - 2.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-12);
+/// ```
+pub fn lever_arm_local_enu_m(lever_arm_m: &[f64; 3], heading_deg: f64) -> [f64; 3] {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    lever_arm_enu_sin_cos_m(lever_arm_m, s, c)
+}
+
+/// [`lever_arm_local_enu_m`] for a heading given by its sine and cosine
+/// (e.g. the unit direction of motion, east and north components), so a
+/// caller that has them needs no `atan2` and `sin_cos` round trip; the one
+/// formula both use.
+pub fn lever_arm_enu_sin_cos_m(lever_arm_m: &[f64; 3], sin_h: f64, cos_h: f64) -> [f64; 3] {
+    let [fwd, stbd, down] = *lever_arm_m;
+    [
+        fwd * sin_h + stbd * cos_h,
+        fwd * cos_h - stbd * sin_h,
+        -down,
+    ]
 }
 
 #[cfg(test)]

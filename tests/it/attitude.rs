@@ -2,7 +2,7 @@
 //! rotations (tests/ref_attitude.py): an independent implementation of the
 //! same stated convention.
 
-use rangefit::align::attitude::lever_arm_enu_m;
+use rangefit::geodesy::attitude::lever_arm_enu_m;
 use serde_json::Value;
 
 #[test]
