@@ -9,7 +9,7 @@
 use crate::align::{self, AlignOptions, PingTable};
 use crate::error::{Error, Result};
 use crate::geodesy::Geodetic;
-use crate::ingest::{self, LogLedger, ModemLog, Skipped, Track};
+use crate::ingest::{self, LogLedger, ModemLog, Track};
 use crate::model::{self, Budget, Params};
 use crate::solve::{self, RejectScale, Solution, SolveOptions};
 use crate::stats::{self, Descriptive, Normality};
@@ -192,7 +192,7 @@ pub enum Inputs {
         /// Line accounting of the table (ranges = pings, other = comments).
         ledger: LogLedger,
         /// Rows skipped.
-        skipped: Vec<Skipped>,
+        skipped: crate::ingest::SkippedList,
     },
 }
 
@@ -272,7 +272,7 @@ fn parse_date(s: &str) -> Result<chrono::NaiveDate> {
 
 /// Reads the inputs and aligns them into a ping table.
 pub fn read_and_align(cfg: &Config, warnings: &mut Vec<String>) -> Result<(Inputs, PingTable)> {
-    let bytes = std::fs::read(&cfg.log).map_err(|e| Error::io(&cfg.log, e))?;
+    let bytes = ingest::read_bounded(&cfg.log)?;
     align_bytes(cfg, &bytes, None, warnings)
 }
 
@@ -313,6 +313,7 @@ pub fn read_bytes(
             ));
         }
         let file = ingest::gnssa::parse_ping_table(bytes, &cfg.log)?;
+        warnings.extend(ingest::skipped::warning(&[&file.skipped]));
         return Ok((
             Inputs::PingTable {
                 path: cfg.log.clone(),
@@ -400,6 +401,7 @@ pub fn read_bytes(
     if let Some(crs) = &cfg.track_crs {
         unproject_track(&mut track, crs)?;
     }
+    warnings.extend(ingest::skipped::warning(&[&log.skipped, &track.skipped]));
     Ok((Inputs::LogAndTrack { log, track }, None))
 }
 

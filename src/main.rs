@@ -43,7 +43,7 @@ fn main() {
         Command::Compare(a) => cmd::compare::run(a, cli.quiet),
     };
     if let Err(e) = result {
-        eprintln!("rangefit: {e}");
+        eprintln!("rangefit: {}", rangefit::report::escape::terminal_message(&e.to_string()));
         std::process::exit(e.exit_code());
     }
 }

@@ -430,7 +430,7 @@ mod tests {
             format: "generic".into(),
             fixes,
             ledger: Default::default(),
-            skipped: Vec::new(),
+            skipped: Default::default(),
         }
     }
 

@@ -267,7 +267,8 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     let cfg = args.to_config()?;
     let out = args.out.clone().unwrap_or_else(|| default_out(&cfg.log));
     // Refuse a bad output before any work is done.
-    report::check_destination(&cfg, &out, args.force)?;
+    let config_input: Vec<&std::path::Path> = args.config.as_deref().into_iter().collect();
+    report::check_destination(&cfg, &out, args.force, &config_input)?;
     // Stage messages on a terminal, so a month-long mission does not look
     // hung; nothing when piped, with --quiet or --json. No colour is used,
     // so NO_COLOR holds trivially.
@@ -288,7 +289,7 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     stage(&format!("solving {} pings ...", aligned.1.pings.len()));
     let a = analysis::run_aligned(&cfg, aligned, warnings)?;
     stage("writing the report ...");
-    let dir = report::write(&a, &out, args.force)?;
+    let dir = report::write_guarded(&a, &out, args.force, &config_input)?;
     stage("");
     if show {
         eprint!("\r");

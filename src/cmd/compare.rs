@@ -274,7 +274,8 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
     );
     md.push_str("![Residual distributions](compare_residuals.png)\n\n![Standardised residuals](compare_standardised.png)\n");
 
-    let dir = ReportDir::create(&args.out, args.force)?;
+    let inputs: Vec<&std::path::Path> = args.reports.iter().map(|p| p.as_path()).collect();
+    let dir = ReportDir::create(&args.out, args.force, &inputs)?;
     let pg: Vec<(&str, &[f64], f64)> = deps
         .iter()
         .map(|d| {

@@ -52,7 +52,7 @@ fn span(ts: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 /// The inspection text.
 pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
     let mut warnings = Vec::new();
-    let bytes = std::fs::read(&cfg.log).map_err(|e| crate::Error::io(&cfg.log, e))?;
+    let bytes = crate::ingest::read_bounded(&cfg.log)?;
     let (inputs, table) = analysis::read_bytes(cfg, &bytes, None, &mut warnings)?;
     // Alignment can fail (no ping on the track); show what was read anyway.
     let table = match table {
@@ -123,7 +123,7 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
                 "         {} lines = {} pings + {} malformed + {} other (comments, blank)",
                 ledger.lines_total, ledger.ranges, ledger.malformed, ledger.other
             );
-            skipped.clone()
+            skipped.iter().cloned().collect()
         }
     };
     match &table {

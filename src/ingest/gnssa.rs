@@ -34,7 +34,7 @@ pub struct PingTableFile {
     /// Where every line went (see the module documentation).
     pub ledger: LogLedger,
     /// Rows not used, with reasons.
-    pub skipped: Vec<Skipped>,
+    pub skipped: super::SkippedList,
 }
 
 /// Unix seconds of the table's time origin, 2020-01-01 00:00:00 UTC.
@@ -47,7 +47,7 @@ pub fn epoch_2020_unix_s() -> f64 {
 
 /// Read the ping table at `path`.
 pub fn read_ping_table(path: &Path) -> Result<PingTableFile> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = super::read_bounded(path)?;
     parse_ping_table(&bytes, path)
 }
 
@@ -83,7 +83,7 @@ pub fn parse_ping_table(bytes: &[u8], path: &Path) -> Result<PingTableFile> {
     let file = path.display().to_string();
     let (mut lat0, mut lon0, mut h0) = (None, None, None);
     let mut ledger = LogLedger::default();
-    let mut skipped = Vec::new();
+    let mut skipped = super::SkippedList::new();
     let mut pings = Vec::new();
     let mut data_rows = 0usize;
     let t_epoch = epoch_2020_unix_s();

@@ -12,10 +12,13 @@ use std::path::PathBuf;
 pub mod gnssa;
 pub mod modem;
 pub mod nmea;
+pub mod plausible;
+pub mod skipped;
 mod text;
 pub mod timestamp;
 pub mod track;
 
+pub use skipped::SkippedList;
 pub use gnssa::{parse_ping_table, read_ping_table, PingTableFile};
 pub use modem::{parse_log, read_log, LogOptions};
 pub use timestamp::{PrefixStyle, TimeScale};
@@ -155,8 +158,8 @@ pub struct ModemLog {
     pub local_addr: Option<u32>,
     /// Line accounting.
     pub ledger: LogLedger,
-    /// Malformed or unusable lines with reasons.
-    pub skipped: Vec<Skipped>,
+    /// Malformed or unusable lines with reasons (bounded: see [`SkippedList`]).
+    pub skipped: SkippedList,
 }
 
 /// One GPS fix of the float, with the heading that rotates the lever arm.
@@ -204,6 +207,66 @@ pub struct Track {
     pub fixes: Vec<Fix>,
     /// Row accounting.
     pub ledger: TrackLedger,
-    /// Rows not used, with reasons.
-    pub skipped: Vec<Skipped>,
+    /// Rows not used, with reasons (bounded: see [`SkippedList`]).
+    pub skipped: SkippedList,
+}
+
+/// Longest run of bytes without a line end that an input may hold. A
+/// text log's lines are under a kilobyte (and the parsers already treat a
+/// line over 64 KiB as malformed); 16 MiB without a `\n` is a binary file
+/// or a device such as `/dev/zero`, which would otherwise be read until
+/// memory runs out.
+pub const MAX_UNBROKEN_BYTES: usize = 16 << 20;
+
+/// Reads a whole input file, refusing one that holds more than
+/// [`MAX_UNBROKEN_BYTES`] without a line end, with an error naming the
+/// file and the line where it happened.
+pub fn read_bounded(path: &std::path::Path) -> crate::error::Result<Vec<u8>> {
+    use crate::error::Error;
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut buf: Vec<u8> = Vec::new();
+    if let Ok(m) = f.metadata() {
+        if m.is_file() {
+            buf.reserve(m.len() as usize);
+        }
+    }
+    let mut run = 0usize; // bytes since the last line end
+    let mut line = 1usize;
+    let mut chunk = vec![0u8; 1 << 20];
+    loop {
+        let n = match f.read(&mut chunk) {
+            Ok(0) => return Ok(buf),
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(Error::io(path, e)),
+        };
+        let part = &chunk[..n];
+        match memchr::memrchr(b'\n', part) {
+            Some(last) => {
+                let first = memchr::memchr(b'\n', part).unwrap_or(last);
+                if run + first > MAX_UNBROKEN_BYTES || n - 1 - last > MAX_UNBROKEN_BYTES {
+                    return Err(unbroken(path, line));
+                }
+                line += memchr::memchr_iter(b'\n', part).count();
+                run = n - 1 - last;
+            }
+            None => run += n,
+        }
+        if run > MAX_UNBROKEN_BYTES {
+            return Err(unbroken(path, line));
+        }
+        buf.extend_from_slice(part);
+    }
+}
+
+fn unbroken(path: &std::path::Path, line: usize) -> crate::error::Error {
+    crate::error::Error::input(
+        path,
+        line,
+        format!(
+            "more than {} MiB without a line end: not a text file (a binary file or a device?); nothing was analysed",
+            MAX_UNBROKEN_BYTES >> 20
+        ),
+    )
 }

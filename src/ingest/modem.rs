@@ -86,7 +86,7 @@ impl ModemLog {
 
 /// Read and parse the modem log at `path`.
 pub fn read_log(path: &Path, opts: &LogOptions) -> Result<ModemLog> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = super::read_bounded(path)?;
     parse_log(&bytes, path, opts)
 }
 
@@ -623,6 +623,7 @@ fn parse_range(text: &str, c_mps: f64) -> std::result::Result<ParsedRange, Strin
     if !(rtt_ms.is_finite() && rtt_ms > 0.0) {
         return Err(format!("round-trip time {rtt_ms} ms is not positive"));
     }
+    super::plausible::plausible_reply(range_m, rtt_ms)?;
     Ok(ParsedRange {
         kind: ReplyKind::Atm900,
         src_addr: Some(src),

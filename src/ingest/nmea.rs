@@ -236,9 +236,9 @@ fn parse_body(body: &str, line: usize) -> std::result::Result<Option<Ev>, String
 pub(crate) fn parse_nmea(body: &[u8], path: &Path, scale: TimeScale) -> Result<Track> {
     let file = path.display().to_string();
     let mut ledger = TrackLedger::default();
-    let mut skipped = Vec::new();
+    let mut skipped = super::SkippedList::new();
     let mut evs: Vec<Ev> = Vec::new();
-    let malformed = |skipped: &mut Vec<Skipped>, ledger: &mut TrackLedger, line, reason| {
+    let malformed = |skipped: &mut super::SkippedList, ledger: &mut TrackLedger, line, reason| {
         ledger.malformed += 1;
         skipped.push(Skipped {
             file: file.clone(),

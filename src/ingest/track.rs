@@ -633,7 +633,7 @@ impl CsvState {
 #[derive(Default)]
 struct Part {
     fixes: Vec<Fix>,
-    skipped: Vec<Skipped>,
+    skipped: super::SkippedList,
     ledger: TrackLedger,
     data_rows: usize,
     /// Lines consumed.

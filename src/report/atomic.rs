@@ -1,12 +1,39 @@
-//! Writing a report folder so that a crash never leaves half of one and an
-//! existing report is replaced only on request.
+//! Writing a report folder so that a crash never leaves half of one, an
+//! existing report is replaced only on request, and nothing rangefit did not
+//! write is ever deleted.
 //!
-//! Files are written into a hidden sibling folder `.NAME.tmp-PID`, which is
-//! renamed onto `NAME` at the end. With `force`, an existing `NAME` is first
-//! moved aside and removed only after the new folder is in place.
+//! - Files are written into a hidden sibling folder `.NAME.tmp-PID` that
+//!   holds the marker file [`MARKER`] from its first moment.
+//! - `--force` replaces only a folder rangefit wrote (it holds [`MARKER`], or
+//!   a `result.json` whose `tool.name` is `rangefit`) or an empty one;
+//!   anything else is refused, naming what is there.
+//! - The finished folder is swapped onto `NAME` in one step with Linux
+//!   `renameat2(RENAME_EXCHANGE)`, so there is no moment when `NAME` holds no
+//!   report; the old report, now at the temporary name, is removed after.
+//!   Where the exchange is not available (another OS, or a file system that
+//!   refuses it: `EINVAL`/`ENOSYS`), the fallback renames the old folder to
+//!   `.NAME.old-PID` and the new one onto `NAME`: between the two renames
+//!   `NAME` is briefly absent, and the old report is still complete at the
+//!   `.old` name, where the next run removes it.
+//! - Runs on one destination serialise on an `flock` of `.NAME.lock` beside
+//!   it (kept, empty: removing a lock file races with its waiters); a run
+//!   that waits longer than [`LOCK_WAIT`] fails saying the folder is in use.
+//! - SIGINT, SIGTERM and SIGHUP remove the temporary folders of this
+//!   process (see [`signals`]); leftovers of a killed run (`.NAME.tmp-PID`
+//!   or `.NAME.old-PID` whose PID no longer runs, holding the marker) are
+//!   removed by the next run on the same destination.
 
 use crate::error::{Error, Result};
+use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// The marker file in every folder rangefit writes: `--force` replaces only
+/// folders that hold it (or an old report's `result.json`).
+pub const MARKER: &str = ".rangefit-report";
+
+/// How long a run waits for another run on the same destination to finish.
+pub const LOCK_WAIT: Duration = Duration::from_secs(120);
 
 /// A report folder being written.
 #[derive(Debug)]
@@ -15,74 +42,176 @@ pub struct ReportDir {
     tmp_dir: PathBuf,
     force: bool,
     committed: bool,
+    /// Held from creation to commit: the `flock` on `.NAME.lock`.
+    _lock: DestinationLock,
 }
 
 /// Refuses an output folder that is, or holds, one of the inputs: writing
-/// the report must never touch an input file.
+/// the report must never touch an input file. Symbolic links are resolved
+/// on both sides, so a link to an input, or into the output, is caught.
 pub fn check_not_input(out: &Path, inputs: &[&Path]) -> Result<()> {
-    let norm = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
-    let out_abs = match std::fs::canonicalize(out) {
-        Ok(p) => p,
-        Err(_) => {
-            // Not there yet: compare against its parent made absolute.
-            let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
-            let base = parent.map(norm).unwrap_or_else(|| norm(Path::new(".")));
-            base.join(out.file_name().unwrap_or_default())
-        }
-    };
+    let out_abs = absolute(out);
     for input in inputs {
-        let i = norm(input);
+        let i = absolute(input);
         if i == out_abs || i.starts_with(&out_abs) {
             return Err(Error::Usage(format!(
                 "the output folder {} is or contains the input {}: choose another --out",
-                out.display(),
-                input.display()
+                crate::report::escape::terminal(&out.display().to_string()),
+                crate::report::escape::terminal(&input.display().to_string())
             )));
         }
     }
     Ok(())
 }
 
+/// `p` made absolute, links resolved as far as the path exists (a folder
+/// not made yet is its resolved parent joined with its name).
+fn absolute(p: &Path) -> PathBuf {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return c;
+    }
+    let parent = p.parent().filter(|q| !q.as_os_str().is_empty());
+    let base = parent.map(absolute).unwrap_or_else(|| {
+        std::fs::canonicalize(".").unwrap_or_else(|_| PathBuf::from("."))
+    });
+    match p.file_name() {
+        Some(n) => base.join(n),
+        None => base,
+    }
+}
+
 /// The error for an output folder that exists when `--force` is off.
 pub fn exists_error(dir: &Path) -> Error {
     Error::Usage(format!(
         "{} already exists: pass --force to replace it, or choose another --out",
-        dir.display()
+        crate::report::escape::terminal(&dir.display().to_string())
     ))
 }
 
+/// Whether `dir` is a folder rangefit wrote: it holds [`MARKER`], or a
+/// `result.json` that starts with rangefit's `tool` key (reports written
+/// before the marker existed).
+pub fn is_rangefit_folder(dir: &Path) -> bool {
+    if dir.join(MARKER).is_file() {
+        return true;
+    }
+    let Ok(f) = File::open(dir.join("result.json")) else {
+        return false;
+    };
+    use std::io::Read;
+    let mut head = Vec::with_capacity(512);
+    if f.take(512).read_to_end(&mut head).is_err() {
+        return false;
+    }
+    let text = String::from_utf8_lossy(&head);
+    let compact: String = text.chars().filter(|c| !c.is_whitespace()).collect();
+    compact.starts_with("{\"tool\":{\"name\":\"rangefit\"")
+}
+
+/// Refuses to replace `dir` unless it is absent, empty, or rangefit's.
+/// The refusal names what is there, so the user sees what was protected.
+pub fn check_replaceable(dir: &Path) -> Result<()> {
+    let shown = || crate::report::escape::terminal(&dir.display().to_string());
+    let meta = match std::fs::symlink_metadata(dir) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(Error::io(dir, e)),
+    };
+    if meta.file_type().is_symlink() {
+        return Err(Error::Usage(format!(
+            "{} is a symbolic link: rangefit replaces only a report folder it wrote; choose another --out",
+            shown()
+        )));
+    }
+    if !meta.is_dir() {
+        return Err(Error::Usage(format!(
+            "{} exists and is not a folder: rangefit will not replace it; choose another --out",
+            shown()
+        )));
+    }
+    if is_rangefit_folder(dir) {
+        return Ok(());
+    }
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .collect();
+    if names.is_empty() {
+        return Ok(());
+    }
+    names.sort();
+    let n = names.len();
+    let listed: Vec<String> = names
+        .iter()
+        .take(5)
+        .map(|s| crate::report::escape::terminal(s))
+        .collect();
+    Err(Error::Usage(format!(
+        "{} holds {n} entr{} rangefit did not write ({}{}): --force replaces only a report folder \
+         rangefit wrote or an empty folder; choose another --out",
+        shown(),
+        if n == 1 { "y" } else { "ies" },
+        listed.join(", "),
+        if n > 5 { ", …" } else { "" }
+    )))
+}
+
+/// The parent folder and the file name of a destination.
+fn split(dir: &Path) -> Result<(PathBuf, String)> {
+    let parent = dir
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+        .to_path_buf();
+    let name = dir
+        .file_name()
+        .ok_or_else(|| {
+            Error::Usage(format!(
+                "{}: not a folder name",
+                crate::report::escape::terminal(&dir.display().to_string())
+            ))
+        })?
+        .to_string_lossy()
+        .to_string();
+    Ok((parent, name))
+}
+
 impl ReportDir {
-    /// Starts a report at `dir`. Fails when `dir` exists and `force` is off.
-    pub fn create(dir: &Path, force: bool) -> Result<ReportDir> {
-        if dir.exists() && !force {
+    /// Starts a report at `dir`, refusing it when it is or holds one of
+    /// `inputs`, when it exists and `force` is off, or when it exists and is
+    /// not a folder rangefit wrote. Takes the destination's lock (waiting
+    /// for another run), then removes leftovers of killed runs.
+    pub fn create(dir: &Path, force: bool, inputs: &[&Path]) -> Result<ReportDir> {
+        check_not_input(dir, inputs)?;
+        let exists = std::fs::symlink_metadata(dir).is_ok();
+        if exists && !force {
             return Err(exists_error(dir));
         }
-        if dir.exists() && !dir.is_dir() {
-            return Err(Error::Usage(format!(
-                "{} exists and is not a folder",
-                dir.display()
-            )));
-        }
-        let parent = dir
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
-        let name = dir
-            .file_name()
-            .ok_or_else(|| Error::Usage(format!("{}: not a folder name", dir.display())))?
-            .to_string_lossy()
-            .to_string();
+        check_replaceable(dir)?;
+        let (parent, name) = split(dir)?;
+        std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
+        let lock = DestinationLock::acquire(&parent.join(format!(".{name}.lock")), dir)?;
+        remove_leftovers(&parent, &name);
         let tmp_dir = parent.join(format!(".{name}.tmp-{}", std::process::id()));
         if tmp_dir.exists() {
             std::fs::remove_dir_all(&tmp_dir).map_err(|e| Error::io(&tmp_dir, e))?;
         }
+        signals::install();
+        signals::register(&tmp_dir);
         std::fs::create_dir(&tmp_dir).map_err(|e| Error::io(&tmp_dir, e))?;
+        let marker = tmp_dir.join(MARKER);
+        std::fs::write(
+            &marker,
+            "This folder was written by rangefit; `--force` may replace it.\n",
+        )
+        .map_err(|e| Error::io(&marker, e))?;
         Ok(ReportDir {
             final_dir: dir.to_path_buf(),
             tmp_dir,
             force,
             committed: false,
+            _lock: lock,
         })
     }
 
@@ -102,36 +231,300 @@ impl ReportDir {
         std::fs::write(&p, bytes).map_err(|e| Error::io(&p, e))
     }
 
-    /// Moves the finished report into place.
+    /// Moves the finished report into place (see the module notes).
     pub fn commit(mut self) -> Result<PathBuf> {
-        let old = if self.final_dir.exists() && self.force {
-            let parent = self.tmp_dir.parent().unwrap_or(Path::new("."));
-            let name = self
-                .final_dir
-                .file_name()
-                .unwrap_or_default()
-                .to_string_lossy()
-                .to_string();
+        let exists = std::fs::symlink_metadata(&self.final_dir).is_ok();
+        if exists {
+            // Checked again under the lock: the folder may have changed
+            // since `create`.
+            if !self.force {
+                return Err(exists_error(&self.final_dir));
+            }
+            check_replaceable(&self.final_dir)?;
+            if exchange(&self.tmp_dir, &self.final_dir)? {
+                // The old report is now at the temporary name.
+                self.committed = true;
+                signals::unregister(&self.tmp_dir);
+                remove_quietly(&self.tmp_dir);
+                return Ok(self.final_dir.clone());
+            }
+            let (parent, name) = split(&self.final_dir)?;
             let old = parent.join(format!(".{name}.old-{}", std::process::id()));
             std::fs::rename(&self.final_dir, &old).map_err(|e| Error::io(&self.final_dir, e))?;
-            Some(old)
-        } else {
-            None
-        };
+            std::fs::rename(&self.tmp_dir, &self.final_dir)
+                .map_err(|e| Error::io(&self.final_dir, e))?;
+            self.committed = true;
+            signals::unregister(&self.tmp_dir);
+            remove_quietly(&old);
+            return Ok(self.final_dir.clone());
+        }
         std::fs::rename(&self.tmp_dir, &self.final_dir)
             .map_err(|e| Error::io(&self.final_dir, e))?;
         self.committed = true;
-        if let Some(old) = old {
-            std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
-        }
+        signals::unregister(&self.tmp_dir);
         Ok(self.final_dir.clone())
+    }
+}
+
+/// Best-effort removal of a folder rangefit made (a failure leaves a
+/// leftover that the next run removes; it is never an error of the run).
+fn remove_quietly(dir: &Path) {
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Swaps `a` and `b` in one step. `Ok(false)` when the system cannot (the
+/// caller falls back to two renames).
+#[cfg(target_os = "linux")]
+fn exchange(a: &Path, b: &Path) -> Result<bool> {
+    use std::os::unix::ffi::OsStrExt;
+    let ca = std::ffi::CString::new(a.as_os_str().as_bytes())
+        .map_err(|_| Error::Usage(format!("{}: NUL in path", a.display())))?;
+    let cb = std::ffi::CString::new(b.as_os_str().as_bytes())
+        .map_err(|_| Error::Usage(format!("{}: NUL in path", b.display())))?;
+    // SAFETY: both are valid NUL-terminated paths, relative to the current
+    // folder (AT_FDCWD); renameat2 reads them and touches no memory of ours.
+    let r = unsafe {
+        libc::renameat2(
+            libc::AT_FDCWD,
+            ca.as_ptr(),
+            libc::AT_FDCWD,
+            cb.as_ptr(),
+            libc::RENAME_EXCHANGE,
+        )
+    };
+    if r == 0 {
+        return Ok(true);
+    }
+    let err = std::io::Error::last_os_error();
+    match err.raw_os_error() {
+        Some(libc::EINVAL) | Some(libc::ENOSYS) | Some(libc::EOPNOTSUPP) => Ok(false),
+        _ => Err(Error::io(b, err)),
+    }
+}
+
+/// No atomic exchange off Linux: the documented two-rename fallback.
+#[cfg(not(target_os = "linux"))]
+fn exchange(_a: &Path, _b: &Path) -> Result<bool> {
+    Ok(false)
+}
+
+/// Whether process `pid` still runs (a PID reused by another process
+/// counts as running: its leftover then waits for a later run).
+fn pid_alive(pid: u32) -> bool {
+    #[cfg(unix)]
+    {
+        let Ok(p) = libc::pid_t::try_from(pid) else {
+            return false;
+        };
+        // SAFETY: signal 0 only checks that the process exists.
+        let r = unsafe { libc::kill(p, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
+}
+
+/// Removes `.NAME.tmp-PID` and `.NAME.old-PID` beside the destination whose
+/// PID is dead (or is this process: a PID reused after a kill) and that
+/// hold rangefit's marker or report, or nothing. Called under the lock.
+fn remove_leftovers(parent: &Path, name: &str) {
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    let own = std::process::id();
+    for e in entries.filter_map(|e| e.ok()) {
+        let file = e.file_name().to_string_lossy().to_string();
+        let Some(pid) = leftover_pid(&file, name) else {
+            continue;
+        };
+        if pid != own && pid_alive(pid) {
+            continue;
+        }
+        let p = e.path();
+        let is_dir = std::fs::symlink_metadata(&p).is_ok_and(|m| m.is_dir());
+        if is_dir && check_replaceable(&p).is_ok() {
+            remove_quietly(&p);
+        }
+    }
+}
+
+/// The PID of a leftover name `.NAME.tmp-PID` or `.NAME.old-PID`.
+fn leftover_pid(file: &str, name: &str) -> Option<u32> {
+    let rest = file.strip_prefix('.')?.strip_prefix(name)?;
+    let digits = rest
+        .strip_prefix(".tmp-")
+        .or_else(|| rest.strip_prefix(".old-"))?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+/// An exclusive `flock` on a destination's lock file, released when the
+/// file is closed (also when the process dies).
+#[derive(Debug)]
+struct DestinationLock {
+    _file: File,
+}
+
+impl DestinationLock {
+    fn acquire(lock_path: &Path, dir: &Path) -> Result<DestinationLock> {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(lock_path)
+            .map_err(|e| Error::io(lock_path, e))?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::io::AsRawFd;
+            let start = std::time::Instant::now();
+            loop {
+                // SAFETY: a valid open descriptor; flock touches no memory.
+                let r = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+                if r == 0 {
+                    break;
+                }
+                let err = std::io::Error::last_os_error();
+                if err.raw_os_error() != Some(libc::EWOULDBLOCK) {
+                    return Err(Error::io(lock_path, err));
+                }
+                if start.elapsed() > LOCK_WAIT {
+                    return Err(Error::Usage(format!(
+                        "{} is in use by another rangefit run (lock {} held for over {} s): wait for it, or choose another --out",
+                        crate::report::escape::terminal(&dir.display().to_string()),
+                        crate::report::escape::terminal(&lock_path.display().to_string()),
+                        LOCK_WAIT.as_secs()
+                    )));
+                }
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        }
+        #[cfg(not(unix))]
+        let _ = dir;
+        Ok(DestinationLock { _file: file })
     }
 }
 
 impl Drop for ReportDir {
     fn drop(&mut self) {
         if !self.committed {
-            let _ = std::fs::remove_dir_all(&self.tmp_dir);
+            remove_quietly(&self.tmp_dir);
+            signals::unregister(&self.tmp_dir);
+        }
+    }
+}
+
+/// Removing the temporary folders when the run is interrupted.
+///
+/// A signal handler may only do async-signal-safe work, so the handler
+/// (installed with `sigaction` for SIGINT, SIGTERM and SIGHUP) writes the
+/// signal number to a pipe, which is all it does. A watcher thread reads the
+/// pipe, removes the registered temporary folders with ordinary code, puts
+/// the signal's default action back and raises it again, so the process ends
+/// as the signal asked (the shell sees 130 for Ctrl-C).
+pub mod signals {
+    use std::path::{Path, PathBuf};
+    use std::sync::{Mutex, Once};
+
+    static TEMPS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+    static INSTALL: Once = Once::new();
+    #[cfg(unix)]
+    static PIPE_WRITE: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(-1);
+
+    /// Adds a folder to remove on SIGINT, SIGTERM or SIGHUP.
+    pub fn register(dir: &Path) {
+        if let Ok(mut t) = TEMPS.lock() {
+            t.push(dir.to_path_buf());
+        }
+    }
+
+    /// Forgets a folder (committed or removed).
+    pub fn unregister(dir: &Path) {
+        if let Ok(mut t) = TEMPS.lock() {
+            t.retain(|p| p != dir);
+        }
+    }
+
+    #[cfg(unix)]
+    extern "C" fn on_signal(sig: libc::c_int) {
+        let fd = PIPE_WRITE.load(std::sync::atomic::Ordering::Relaxed);
+        if fd >= 0 {
+            let b = sig as u8;
+            // SAFETY: write(2) is async-signal-safe; one byte from the stack.
+            unsafe {
+                libc::write(fd, (&b as *const u8).cast(), 1);
+            }
+        }
+    }
+
+    /// Installs the handlers and the watcher thread, once per process.
+    pub fn install() {
+        INSTALL.call_once(|| {
+            #[cfg(unix)]
+            install_unix();
+        });
+    }
+
+    #[cfg(unix)]
+    fn install_unix() {
+        let mut fds = [0 as libc::c_int; 2];
+        // SAFETY: fds has room for the two descriptors pipe(2) writes.
+        if unsafe { libc::pipe(fds.as_mut_ptr()) } != 0 {
+            return;
+        }
+        let (read_fd, write_fd) = (fds[0], fds[1]);
+        PIPE_WRITE.store(write_fd, std::sync::atomic::Ordering::Relaxed);
+        let spawned = std::thread::Builder::new()
+            .name("rangefit-signals".into())
+            .spawn(move || watch(read_fd));
+        if spawned.is_err() {
+            return;
+        }
+        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+            // SAFETY: a zeroed sigaction with a plain handler and an empty
+            // mask is a valid argument; the handler only calls write(2).
+            unsafe {
+                let mut sa: libc::sigaction = std::mem::zeroed();
+                sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
+                libc::sigemptyset(&mut sa.sa_mask);
+                sa.sa_flags = libc::SA_RESTART;
+                libc::sigaction(sig, &sa, std::ptr::null_mut());
+            }
+        }
+    }
+
+    #[cfg(unix)]
+    fn watch(read_fd: libc::c_int) {
+        let mut b = 0u8;
+        loop {
+            // SAFETY: reads one byte into `b`.
+            let n = unsafe { libc::read(read_fd, (&mut b as *mut u8).cast(), 1) };
+            if n == 1 {
+                break;
+            }
+            if n == 0 {
+                return;
+            }
+        }
+        let dirs: Vec<PathBuf> = TEMPS.lock().map(|t| t.clone()).unwrap_or_default();
+        for d in &dirs {
+            // The writer may still be adding files: try a few times.
+            for _ in 0..5 {
+                if std::fs::remove_dir_all(d).is_ok() || !d.exists() {
+                    break;
+                }
+            }
+        }
+        let sig = libc::c_int::from(b);
+        // SAFETY: restoring the default action and raising the signal again
+        // ends the process as the signal asked.
+        unsafe {
+            libc::signal(sig, libc::SIG_DFL);
+            libc::raise(sig);
         }
     }
 }
@@ -140,36 +533,94 @@ impl Drop for ReportDir {
 mod tests {
     use super::*;
 
+    fn base(tag: &str) -> PathBuf {
+        let b = std::env::temp_dir().join(format!("rangefit-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&b);
+        std::fs::create_dir_all(&b).unwrap();
+        b
+    }
+
     #[test]
     fn existing_folder_needs_force_and_failed_report_leaves_nothing() {
-        let base = std::env::temp_dir().join(format!("rangefit-atomic-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&base);
+        let base = base("atomic");
         let dir = base.join("r");
-        let r = ReportDir::create(&dir, false).unwrap();
+        let r = ReportDir::create(&dir, false, &[]).unwrap();
         r.write("a.txt", b"1").unwrap();
         let tmp = r.path().to_path_buf();
         drop(r); // a crash before commit
         assert!(!dir.exists() && !tmp.exists());
-        let r = ReportDir::create(&dir, false).unwrap();
+        let r = ReportDir::create(&dir, false, &[]).unwrap();
         r.write("a.txt", b"1").unwrap();
         r.commit().unwrap();
-        assert!(ReportDir::create(&dir, false).is_err());
-        let r = ReportDir::create(&dir, true).unwrap();
+        assert!(ReportDir::create(&dir, false, &[]).is_err());
+        let r = ReportDir::create(&dir, true, &[]).unwrap();
         r.write("b.txt", b"2").unwrap();
         r.commit().unwrap();
         assert!(dir.join("b.txt").exists() && !dir.join("a.txt").exists());
+        assert!(dir.join(MARKER).exists());
         std::fs::remove_dir_all(&base).unwrap();
     }
 
     #[test]
     fn output_over_an_input_is_refused() {
-        let base = std::env::temp_dir().join(format!("rangefit-in-{}", std::process::id()));
-        std::fs::create_dir_all(&base).unwrap();
+        let base = base("in");
         let input = base.join("mission.log");
         std::fs::write(&input, b"x").unwrap();
         assert!(check_not_input(&base, &[input.as_path()]).is_err());
         assert!(check_not_input(&input, &[input.as_path()]).is_err());
         assert!(check_not_input(&base.join("out"), &[input.as_path()]).is_ok());
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn force_refuses_a_folder_rangefit_did_not_write() {
+        let base = base("foreign");
+        let dir = base.join("thesis");
+        std::fs::create_dir_all(dir.join(".ssh")).unwrap();
+        std::fs::write(dir.join("thesis.tex"), b"years of work").unwrap();
+        let e = ReportDir::create(&dir, true, &[]).unwrap_err().to_string();
+        assert!(e.contains("thesis.tex") && e.contains(".ssh"), "{e}");
+        assert!(dir.join("thesis.tex").exists());
+        // An empty folder and an old report (result.json only) are replaceable.
+        let empty = base.join("empty");
+        std::fs::create_dir_all(&empty).unwrap();
+        assert!(check_replaceable(&empty).is_ok());
+        let old = base.join("old");
+        std::fs::create_dir_all(&old).unwrap();
+        std::fs::write(
+            old.join("result.json"),
+            "{\n  \"tool\": {\n    \"name\": \"rangefit\",\n    \"version\": \"0.0.1\"\n  }\n}",
+        )
+        .unwrap();
+        assert!(check_replaceable(&old).is_ok());
+        std::fs::write(old.join("result.json"), "{\"tool\": {\"name\": \"other\"}}").unwrap();
+        assert!(check_replaceable(&old).is_err());
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn leftovers_of_dead_runs_are_removed_and_live_ones_kept() {
+        let base = base("leftover");
+        let dir = base.join("r");
+        // PID 0x7fff_fff0 does not run; PID 1 (init) always does.
+        let dead = base.join(".r.tmp-2147483632");
+        let dead_old = base.join(".r.old-2147483632");
+        let live = base.join(".r.tmp-1");
+        let foreign = base.join(".r.old-2147483633");
+        for d in [&dead, &dead_old, &live, &foreign] {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        for d in [&dead, &dead_old, &live] {
+            std::fs::write(d.join(MARKER), b"").unwrap();
+        }
+        std::fs::write(foreign.join("notes.txt"), b"mine").unwrap();
+        ReportDir::create(&dir, false, &[]).unwrap().commit().unwrap();
+        assert!(!dead.exists() && !dead_old.exists());
+        assert!(live.exists(), "a running PID's folder is kept");
+        assert!(foreign.join("notes.txt").exists(), "a folder without the marker is kept");
+        assert_eq!(leftover_pid(".r.tmp-12", "r"), Some(12));
+        assert_eq!(leftover_pid(".r.tmp-", "r"), None);
+        assert_eq!(leftover_pid(".rr.tmp-12", "r"), None);
         std::fs::remove_dir_all(&base).unwrap();
     }
 }

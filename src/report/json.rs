@@ -212,8 +212,14 @@ pub struct LedgerJson {
     pub log: crate::ingest::LogLedger,
     /// Pings outside the track or in a gap.
     pub pings_outside_track: usize,
-    /// Every skipped line, with file and reason.
+    /// Skipped lines with file and reason: the first
+    /// [`KEEP_PER_REASON`](crate::ingest::skipped::KEEP_PER_REASON) of each
+    /// reason of each file; all of them are in the report's `skipped.csv`.
     pub skipped: Vec<Skipped>,
+    /// How many lines were skipped in all (`skipped` may hold fewer).
+    pub skipped_total: usize,
+    /// Exact number of skipped lines per kind of reason.
+    pub skipped_by_reason: std::collections::BTreeMap<String, usize>,
     /// The track's own counts.
     pub track: Option<crate::ingest::TrackLedger>,
 }
@@ -245,17 +251,25 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
         [sig[0], sig[sig.len() / 2], sig[sig.len() - 1]]
     };
     let l = a.log_ledger();
-    let (skipped, track) = match &a.inputs {
+    let (lists, track) = match &a.inputs {
         Inputs::LogAndTrack { log, track } => (
-            log.skipped.iter().chain(&track.skipped).cloned().collect(),
+            vec![&log.skipped, &track.skipped],
             Some(track.ledger.clone()),
         ),
-        Inputs::PingTable { skipped, .. } => (skipped.clone(), None),
+        Inputs::PingTable { skipped, .. } => (vec![skipped], None),
     };
+    let mut skipped_by_reason = std::collections::BTreeMap::new();
+    for l in &lists {
+        for (k, n) in l.counts() {
+            *skipped_by_reason.entry(k.clone()).or_insert(0) += n;
+        }
+    }
     let ledger = LedgerJson {
         log: l.clone(),
         pings_outside_track: a.table.pings_outside_track,
-        skipped,
+        skipped: lists.iter().flat_map(|l| l.iter().cloned()).collect(),
+        skipped_total: lists.iter().map(|l| l.len()).sum(),
+        skipped_by_reason,
         track,
     };
     let nan = f64::NAN;

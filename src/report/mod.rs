@@ -3,11 +3,14 @@
 //! `result.json` (the contract), `residuals.csv` (one row per ping), the
 //! figures (PNG and SVG), `report.md` (the human summary), `report.html`
 //! (self-contained: SVG figures inline), `track.geojson` (track, pings and the
-//! target with its ellipse, for GIS tools) and `config.toml` (the exact
-//! configuration, so the run can be repeated).
+//! target with its ellipse, for GIS tools), `config.toml` (the exact
+//! configuration, so the run can be repeated) and `skipped.csv` (every
+//! skipped line: columns `file`, `line` (1-based), `reason`; `result.json`
+//! keeps only the first lines of each reason, with exact counts).
 
 pub mod atomic;
 pub mod csv_out;
+pub mod escape;
 pub mod geojson;
 pub mod json;
 pub mod markdown;
@@ -78,6 +81,20 @@ pub fn push_iso_utc(out: &mut String, t_s: f64) {
     out.push('Z');
 }
 
+/// `skipped.csv`: every skipped line of every input, `file,line,reason`.
+fn skipped_csv(a: &Analysis) -> Vec<u8> {
+    let mut out = b"file,line,reason\n".to_vec();
+    let lists: Vec<&crate::ingest::SkippedList> = match &a.inputs {
+        crate::analysis::Inputs::LogAndTrack { log, track } => vec![&log.skipped, &track.skipped],
+        crate::analysis::Inputs::PingTable { skipped, .. } => vec![skipped],
+    };
+    for l in lists {
+        // Writing to memory cannot fail; the spill file is read back whole.
+        let _ = l.write_csv_rows(&mut out);
+    }
+    out
+}
+
 /// The figures of a report, by file stem.
 pub const FIGURES: [&str; 5] = [
     "residual_histogram",
@@ -106,23 +123,52 @@ fn absolute_config(a: &Analysis) -> crate::analysis::Config {
     abs
 }
 
-/// Refuses a report folder that would overwrite an input of `cfg`, or an
-/// existing folder without `force`. [`write`] checks it; `analyse` calls it
-/// first as well, so a bad `--out` fails before a month of data is read.
-pub fn check_destination(cfg: &crate::analysis::Config, out: &Path, force: bool) -> Result<()> {
+/// Every input file of `cfg` (log, track, CTD, parameters) and `extra`
+/// (the `--config` file), which the report folder must not be or hold.
+fn inputs_of<'a>(cfg: &'a crate::analysis::Config, extra: &[&'a Path]) -> Vec<&'a Path> {
     let mut inputs: Vec<&Path> = vec![cfg.log.as_path()];
     inputs.extend(cfg.track.as_deref());
-    atomic::check_not_input(out, &inputs)?;
-    if out.exists() && !force {
+    inputs.extend(cfg.ctd.as_deref());
+    inputs.extend(cfg.params.as_deref());
+    inputs.extend_from_slice(extra);
+    inputs
+}
+
+/// Refuses a report folder that would overwrite an input of `cfg` or one
+/// of `extra_inputs` (the `--config` file), an existing folder without
+/// `force`, and with `force` a folder rangefit did not write. [`write`]
+/// checks it; `analyse` calls it first as well, so a bad `--out` fails
+/// before a month of data is read.
+pub fn check_destination(
+    cfg: &crate::analysis::Config,
+    out: &Path,
+    force: bool,
+    extra_inputs: &[&Path],
+) -> Result<()> {
+    atomic::check_not_input(out, &inputs_of(cfg, extra_inputs))?;
+    if std::fs::symlink_metadata(out).is_ok() && !force {
         return Err(atomic::exists_error(out));
     }
-    Ok(())
+    atomic::check_replaceable(out)
 }
 
 /// Writes the whole report folder and returns its final path.
 pub fn write(a: &Analysis, out: &Path, force: bool) -> Result<PathBuf> {
-    check_destination(&a.config, out, force)?;
-    let dir = atomic::ReportDir::create(out, force)?;
+    write_guarded(a, out, force, &[])
+}
+
+/// As [`write`], also refusing a folder that is or holds one of
+/// `extra_inputs` (inputs that are not in the configuration, such as the
+/// `--config` file itself).
+pub fn write_guarded(
+    a: &Analysis,
+    out: &Path,
+    force: bool,
+    extra_inputs: &[&Path],
+) -> Result<PathBuf> {
+    check_destination(&a.config, out, force, extra_inputs)?;
+    let dir = atomic::ReportDir::create(out, force, &inputs_of(&a.config, extra_inputs))?;
+    dir.write("skipped.csv", &skipped_csv(a))?;
     // The two bulk files (a month: 13 MB of CSV, 90 MB of GeoJSON, most of
     // it time stamps and coordinates to format and bytes to copy into the
     // page cache) are written on threads of their own while the figures
