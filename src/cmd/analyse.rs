@@ -297,7 +297,7 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     if args.json {
         println!("{}", report::json::to_string(&a));
     } else if !quiet {
-        print!("{}", summary(&a, &dir));
+        print!("{}", report::escape::terminal_message(&summary(&a, &dir)));
     }
     Ok(())
 }

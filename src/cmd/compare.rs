@@ -310,8 +310,9 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
     )?;
     let out = dir.commit()?;
     if !quiet {
-        print!("{md}");
-        println!("written to {}", out.display());
+        let shown = crate::report::escape::terminal_message;
+        print!("{}", shown(&md));
+        println!("written to {}", shown(&out.display().to_string()));
     }
     Ok(())
 }

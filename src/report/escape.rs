@@ -7,28 +7,43 @@
 //! are, never as an image, a script or a terminal command.
 
 /// `s` as Markdown that renders as exactly its characters (CommonMark
-/// §2.4: any ASCII punctuation may be backslash-escaped). Line ends and
+/// §2.4: any ASCII punctuation may be backslash-escaped; parentheses need
+/// none once brackets are escaped, so they stay readable). Line ends and
 /// other control characters become visible escapes (`\n`), so an input
 /// can never start a new Markdown block.
 ///
 /// ```
 /// use rangefit::report::escape::markdown;
 /// assert_eq!(markdown("a*b*"), r"a\*b\*");
-/// assert_eq!(markdown("x\n![i](y.svg)"), r"x\\n\!\[i\]\(y.svg\)");
+/// assert_eq!(markdown("x\n![i](y.svg)"), r"x\\n\!\[i\](y.svg)");
 /// ```
 pub fn markdown(s: &str) -> String {
     let mut out = String::with_capacity(s.len() + 8);
-    for c in s.chars() {
+    // At the start of a list item a leading `-`, `+`, `=` or `1.` would
+    // open a nested block.
+    let lead_digits = s.bytes().take_while(u8::is_ascii_digit).count();
+    let mut chars = s.chars().peekable();
+    if let Some(&c) = chars.peek() {
+        if matches!(c, '-' | '+' | '=') {
+            out.push('\\');
+        } else if lead_digits > 0 && matches!(s.as_bytes().get(lead_digits), Some(b'.' | b')')) {
+            out.push_str(&s[..lead_digits]);
+            out.push('\\');
+            for _ in 0..lead_digits {
+                chars.next();
+            }
+        }
+    }
+    for c in chars {
         match c {
-            '\\' | '`' | '*' | '_' | '[' | ']' | '(' | ')' | '<' | '>' | '&' | '!' | '|' | '#'
-            | '~' | '{' | '}' | '$' | '^' | '"' => {
+            '\\' | '`' | '*' | '_' | '[' | ']' | '<' | '>' | '&' | '!' | '|' | '#' | '~' | '$' => {
                 out.push('\\');
                 out.push(c);
             }
             c if is_unsafe_char(c) => {
                 // Shown as `\u{..}`; its backslash escaped for Markdown.
                 for e in c.escape_default() {
-                    if e == '\\' || e == '{' || e == '}' {
+                    if e == '\\' {
                         out.push('\\');
                     }
                     out.push(e);
@@ -115,6 +130,9 @@ mod tests {
             "a `b` **c** _d_ [e](f) | g | # h ~~i~~ &amp; \\",
             "line\n![fig](track.svg)\n- item",
             "\u{1b}[31mred",
+            "- not a list",
+            "12. not a list either",
+            "+ or this",
         ] {
             let md = format!("x {} y", markdown(s));
             let mut text = String::new();

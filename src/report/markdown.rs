@@ -1,10 +1,18 @@
 //! `report.md`, the human summary, and `report.html`, the same text as a
 //! self-contained page (figures inline as SVG). The HTML is rendered from the
-//! Markdown by a converter for exactly the subset written here, so the two
-//! can never say different things.
+//! Markdown by pulldown-cmark, so the two can never say different things.
+//!
+//! Every text that comes from an input (file names, quoted log lines,
+//! reasons, warnings) goes through [`escape::markdown`] and so shows as the
+//! characters it is; the HTML renderer turns any raw HTML into text as well
+//! and inlines figures only from the report's own files, by bare name.
+//!
+//! The report opens with a summary (target with its uncertainty, observed
+//! against predicted σ with the verdict, the warnings), then the details.
 
 use crate::analysis::{Analysis, Inputs};
 use crate::error::Result;
+use crate::report::escape;
 use crate::stats::inference;
 use crate::stats::normality::TestResult;
 use std::fmt::Write;
@@ -29,9 +37,27 @@ fn sig3(v: f64) -> String {
     }
 }
 
+/// A p-value as the report prints it: four decimals, scientific notation
+/// below 1e-4 (where four decimals would print a misleading 0.0000).
+///
+/// ```
+/// use rangefit::report::markdown::p_value;
+/// assert_eq!(p_value(0.0312), "0.0312");
+/// assert_eq!(p_value(2.77e-12), "2.77e-12");
+/// ```
+pub fn p_value(p: f64) -> String {
+    if !p.is_finite() {
+        "n/a".into()
+    } else if p > 0.0 && p < 1e-4 {
+        format!("{p:.2e}")
+    } else {
+        format!("{p:.4}")
+    }
+}
+
 fn test_cells(t: &Option<TestResult>) -> String {
     match t {
-        Some(t) => format!("{} | {}", num(t.statistic, 4), num(t.p_value, 4)),
+        Some(t) => format!("{} | {}", num(t.statistic, 4), p_value(t.p_value)),
         None => "n/a | n/a".into(),
     }
 }
@@ -50,44 +76,100 @@ pub fn dominant_source(terms: &crate::model::Terms) -> (&'static str, f64) {
         .fold(("none", 0.0), |best, t| if t.1 > best.1 { t } else { best })
 }
 
-/// The Markdown report.
-pub fn report_md(a: &Analysis) -> String {
-    let s = &a.solution;
-    let u = &a.uncertainty;
-    let mut m = String::new();
+
+/// The input file's name, escaped, for the title.
+fn log_name(a: &Analysis) -> String {
     let name = a
         .config
         .log
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    let _ = writeln!(m, "# rangefit report: {name}\n");
+    escape::markdown(&name)
+}
+
+/// The 95% ellipse in words: semi-axes and the major axis' bearing.
+fn ellipse_text(u: &crate::solve::uncertainty::Uncertainty) -> String {
+    format!(
+        "semi-axes {} m × {} m, major axis at {}° clockwise from north",
+        num(u.ellipse95.semi_major_m, 3),
+        num(u.ellipse95.semi_minor_m, 3),
+        num(u.ellipse95.azimuth_deg, 1)
+    )
+}
+
+/// The Markdown report: a summary first, the details below.
+pub fn report_md(a: &Analysis) -> String {
+    let mut m = String::new();
+    let _ = writeln!(m, "# rangefit report: {}\n", log_name(a));
     let _ = writeln!(
         m,
         "rangefit {} · model of Masmitja et al., *Range-Only Underwater Target Localization: Error Characterization*.\n",
         env!("CARGO_PKG_VERSION")
     );
-    if !a.warnings.is_empty() {
-        let _ = writeln!(m, "## Warnings\n");
-        for w in &a.warnings {
-            let _ = writeln!(m, "- {w}");
+    summary(&mut m, a);
+    target_section(&mut m, a);
+    residuals_section(&mut m, a);
+    normality_section(&mut m, a);
+    model_section(&mut m, a);
+    inputs_section(&mut m, a);
+    figures_section(&mut m);
+    m
+}
+
+/// The answer first: where the target is and how well, whether the
+/// residuals match the predicted σ, and the warnings.
+fn summary(m: &mut String, a: &Analysis) {
+    let u = &a.uncertainty;
+    let _ = writeln!(m, "## Summary\n");
+    let _ = writeln!(
+        m,
+        "- **Target**: {:.7}°, {:.7}°, {} m below the sea surface; 95% ellipse {}; DRMS {} m, σ up {} m.",
+        a.target.lat_deg,
+        a.target.lon_deg,
+        num(a.target_depth_m, 2),
+        ellipse_text(u),
+        num(u.drms_m, 3),
+        num(u.sigma_up_m, 3)
+    );
+    match &a.residual_stats {
+        Some(d) => {
+            let _ = writeln!(
+                m,
+                "- **Residuals against the error model**: {}.",
+                inference::compare_sigma(d.std, d.n, a.budget.sigma_m, 0.95)
+            );
         }
-        m.push('\n');
+        None => {
+            let _ = writeln!(m, "- **Residuals against the error model**: no residuals to compare.");
+        }
     }
+    let _ = writeln!(
+        m,
+        "- **Normality**: {}",
+        inference::verdict(&a.normality, a.config.alpha).text
+    );
+    if a.warnings.is_empty() {
+        let _ = writeln!(m, "- **Warnings**: none.\n");
+        return;
+    }
+    let _ = writeln!(m, "- **Warnings** ({}):", a.warnings.len());
+    for w in &a.warnings {
+        let _ = writeln!(m, "  - {}", escape::markdown(w));
+    }
+    m.push('\n');
+}
+
+/// The target's position and uncertainty in full.
+fn target_section(m: &mut String, a: &Analysis) {
+    let s = &a.solution;
+    let u = &a.uncertainty;
     let _ = writeln!(m, "## Target\n");
     let _ = writeln!(m, "| quantity | value |\n|---|---|");
     let _ = writeln!(m, "| latitude | {:.7}° |", a.target.lat_deg);
     let _ = writeln!(m, "| longitude | {:.7}° |", a.target.lon_deg);
-    let _ = writeln!(
-        m,
-        "| depth below the sea surface | {} m{} |",
-        num(a.target_depth_m, 2),
-        if s.depth_fixed {
-            " (held: known depth)"
-        } else {
-            ""
-        }
-    );
+    let held = if s.depth_fixed { " (held: known depth)" } else { "" };
+    let _ = writeln!(m, "| depth below the sea surface | {} m{held} |", num(a.target_depth_m, 2));
     let _ = writeln!(
         m,
         "| east, north, up | {}, {}, {} m |",
@@ -101,13 +183,7 @@ pub fn report_md(a: &Analysis) -> String {
         "| frame origin | {:.7}°, {:.7}°, {:.3} m (ellipsoidal) |",
         o.lat_deg, o.lon_deg, o.height_m
     );
-    let _ = writeln!(
-        m,
-        "| 95% ellipse | {} × {} m, major axis at {}° |",
-        num(u.ellipse95.semi_major_m, 3),
-        num(u.ellipse95.semi_minor_m, 3),
-        num(u.ellipse95.azimuth_deg, 1)
-    );
+    let _ = writeln!(m, "| 95% ellipse | {} |", ellipse_text(u));
     let _ = writeln!(
         m,
         "| DRMS, CEP50, σ up | {}, {}, {} m |",
@@ -125,7 +201,7 @@ pub fn report_md(a: &Analysis) -> String {
         m,
         "| sound speed | {} m/s ({}{}) |",
         num(s.sound_speed_mps, 2),
-        a.sound_speed.source,
+        escape::markdown(&a.sound_speed.source),
         if s.sound_speed_fitted { ", fitted" } else { "" }
     );
     if let Some(c) = &a.clock {
@@ -135,11 +211,7 @@ pub fn report_md(a: &Analysis) -> String {
             c.offset_s,
             c.sigma_s,
             a.config.clock_offset_s,
-            if c.applied {
-                "applied"
-            } else {
-                "not applied: not observable"
-            }
+            if c.applied { "applied" } else { "not applied: not observable" }
         );
     }
     if let Some(b) = s.bias_m {
@@ -166,7 +238,11 @@ pub fn report_md(a: &Analysis) -> String {
             "about what"
         }
     );
+}
 
+/// Residual statistics in metres and standardised.
+fn residuals_section(m: &mut String, a: &Analysis) {
+    let s = &a.solution;
     let _ = writeln!(m, "## Residuals\n");
     let _ = writeln!(
         m,
@@ -176,35 +252,39 @@ pub fn report_md(a: &Analysis) -> String {
         s.n_rejected,
         s.n_excluded
     );
-    if let (Some(d), Some(z)) = (&a.residual_stats, &a.standardised_stats) {
-        let _ = writeln!(
-            m,
-            "One-way range residuals against the error model's prediction for this deployment: {}.\n",
-            inference::compare_sigma(d.std, d.n, a.budget.sigma_m, 0.95)
-        );
-        let _ = writeln!(m, "| statistic | metres | standardised |\n|---|---|---|");
-        let rows: [(&str, f64, f64); 9] = [
-            ("mean", d.mean, z.mean),
-            ("standard deviation", d.std, z.std),
-            ("RMS", d.rms, z.rms),
-            ("median", d.median, z.median),
-            ("MAD (normalised)", d.mad_normal, z.mad_normal),
-            ("skewness", d.skewness, z.skewness),
-            ("excess kurtosis", d.excess_kurtosis, z.excess_kurtosis),
-            ("min", d.min, z.min),
-            ("max", d.max, z.max),
-        ];
-        for (k, x, y) in rows {
-            let _ = writeln!(m, "| {k} | {} | {} |", num(x, 4), num(y, 4));
-        }
-        let _ = writeln!(
-            m,
-            "| share beyond 3σ | {} | {} |\n",
-            num(d.share_beyond_3sigma, 4),
-            num(z.share_beyond_3sigma, 4)
-        );
+    let (Some(d), Some(z)) = (&a.residual_stats, &a.standardised_stats) else {
+        return;
+    };
+    let _ = writeln!(
+        m,
+        "One-way range residuals against the error model's prediction for this deployment: {}.\n",
+        inference::compare_sigma(d.std, d.n, a.budget.sigma_m, 0.95)
+    );
+    let _ = writeln!(m, "| statistic | metres | standardised |\n|---|---|---|");
+    let rows: [(&str, f64, f64); 9] = [
+        ("mean", d.mean, z.mean),
+        ("standard deviation", d.std, z.std),
+        ("RMS", d.rms, z.rms),
+        ("median", d.median, z.median),
+        ("MAD (normalised)", d.mad_normal, z.mad_normal),
+        ("skewness", d.skewness, z.skewness),
+        ("excess kurtosis", d.excess_kurtosis, z.excess_kurtosis),
+        ("min", d.min, z.min),
+        ("max", d.max, z.max),
+    ];
+    for (k, x, y) in rows {
+        let _ = writeln!(m, "| {k} | {} | {} |", num(x, 4), num(y, 4));
     }
+    let _ = writeln!(
+        m,
+        "| share beyond 3σ | {} | {} |\n",
+        num(d.share_beyond_3sigma, 4),
+        num(z.share_beyond_3sigma, 4)
+    );
+}
 
+/// The five normality tests, in metres and standardised.
+fn normality_section(m: &mut String, a: &Analysis) {
     let _ = writeln!(m, "## Normality\n");
     let _ = writeln!(
         m,
@@ -213,29 +293,24 @@ pub fn report_md(a: &Analysis) -> String {
     let (n1, n2) = (&a.normality, &a.normality_standardised);
     for (k, t1, t2) in [
         ("Shapiro-Wilk W", &n1.shapiro_wilk, &n2.shapiro_wilk),
-        (
-            "Anderson-Darling A²",
-            &n1.anderson_darling,
-            &n2.anderson_darling,
-        ),
+        ("Anderson-Darling A²", &n1.anderson_darling, &n2.anderson_darling),
         ("D'Agostino K²", &n1.dagostino_k2, &n2.dagostino_k2),
         ("Jarque-Bera", &n1.jarque_bera, &n2.jarque_bera),
         ("Lilliefors D", &n1.lilliefors, &n2.lilliefors),
     ] {
         let _ = writeln!(m, "| {k} | {} | {} |", test_cells(t1), test_cells(t2));
     }
-    let _ = writeln!(
-        m,
-        "\n{}\n",
-        inference::verdict(&a.normality, a.config.alpha).text
-    );
+    let _ = writeln!(m, "\n{}\n", inference::verdict(&a.normality, a.config.alpha).text);
+}
 
+/// The error model's budget (paper Eq. 4-10).
+fn model_section(m: &mut String, a: &Analysis) {
     let _ = writeln!(m, "## Error model\n");
     let (dom, dom_v) = dominant_source(&a.budget.terms_m);
     let _ = writeln!(
         m,
-        "Preset `{}` at a slant range of {} m: predicted one-way sigma {} m, dominated by {} ({} m).\n",
-        a.preset_used,
+        "Preset {} at a slant range of {} m: predicted one-way sigma {} m, dominated by {} ({} m).\n",
+        escape::markdown(&a.preset_used),
         num(a.median_range_m, 1),
         num(a.budget.sigma_m, 4),
         dom,
@@ -255,16 +330,20 @@ pub fn report_md(a: &Analysis) -> String {
         let _ = writeln!(m, "| {k} | {e} | {} |", num(v, 4));
     }
     m.push('\n');
+}
 
+/// Where every input line went, and the first skipped lines.
+fn inputs_section(m: &mut String, a: &Analysis) {
     let _ = writeln!(m, "## Inputs and ledger\n");
+    let path = |p: &Path| escape::markdown(&p.display().to_string());
     match &a.inputs {
         Inputs::LogAndTrack { log, track } => {
             let l = &log.ledger;
             let _ = writeln!(
                 m,
-                "Mission log `{}` ({} time-stamps): {} lines = {} ranges + {} timeouts + {} malformed + {} other ({} TX time, {} statistics).\n",
-                log.path.display(),
-                log.prefix_style,
+                "Mission log {} ({} time-stamps): {} lines = {} ranges + {} timeouts + {} malformed + {} other ({} TX time, {} statistics).\n",
+                path(&log.path),
+                escape::markdown(&log.prefix_style),
                 l.lines_total,
                 l.ranges,
                 l.timeouts,
@@ -276,9 +355,9 @@ pub fn report_md(a: &Analysis) -> String {
             let t = &track.ledger;
             let _ = writeln!(
                 m,
-                "Track `{}` ({}): {} rows = {} fixes + {} malformed + {} duplicates + {} other.\n",
-                track.path.display(),
-                track.format,
+                "Track {} ({}): {} rows = {} fixes + {} malformed + {} duplicates + {} other.\n",
+                path(&track.path),
+                escape::markdown(&track.format),
                 t.rows_total,
                 t.fixes,
                 t.malformed,
@@ -286,11 +365,11 @@ pub fn report_md(a: &Analysis) -> String {
                 t.other
             );
         }
-        Inputs::PingTable { path, ledger, .. } => {
+        Inputs::PingTable { path: p, ledger, .. } => {
             let _ = writeln!(
                 m,
-                "Aligned ping table `{}`: {} lines = {} pings + {} malformed + {} other (comments, blank).\n",
-                path.display(),
+                "Aligned ping table {}: {} lines = {} pings + {} malformed + {} other (comments, blank).\n",
+                path(p),
                 ledger.lines_total,
                 ledger.ranges,
                 ledger.malformed,
@@ -303,132 +382,155 @@ pub fn report_md(a: &Analysis) -> String {
         "{} pings fall outside the track or in a gap longer than {} s.\n",
         a.table.pings_outside_track, a.config.max_gap_s
     );
-    let skipped: Vec<&crate::ingest::Skipped> = match &a.inputs {
-        Inputs::LogAndTrack { log, track } => log.skipped.iter().chain(&track.skipped).collect(),
-        Inputs::PingTable { skipped, .. } => skipped.iter().collect(),
-    };
-    if !skipped.is_empty() {
-        let _ = writeln!(m, "Skipped lines ({}):\n", skipped.len());
-        for sk in skipped.iter().take(50) {
-            let _ = writeln!(m, "- {}:{}: {}", sk.file, sk.line, sk.reason);
-        }
-        if skipped.len() > 50 {
-            let _ = writeln!(
-                m,
-                "- … and {} more, all listed in `result.json` under `ledger.skipped`",
-                skipped.len() - 50
-            );
-        }
-        m.push('\n');
-    }
+    skipped_lines(m, a);
+}
 
+/// The first skipped lines, with counts and where the rest are.
+fn skipped_lines(m: &mut String, a: &Analysis) {
+    let lists: Vec<&crate::ingest::SkippedList> = match &a.inputs {
+        Inputs::LogAndTrack { log, track } => vec![&log.skipped, &track.skipped],
+        Inputs::PingTable { skipped, .. } => vec![skipped],
+    };
+    let total: usize = lists.iter().map(|l| l.len()).sum();
+    if total == 0 {
+        return;
+    }
+    let _ = writeln!(m, "Skipped lines ({total}, all of them in `skipped.csv`):\n");
+    let shown: Vec<&crate::ingest::Skipped> = lists.iter().flat_map(|l| l.iter()).take(50).collect();
+    for sk in &shown {
+        let _ = writeln!(
+            m,
+            "- {}:{}: {}",
+            escape::markdown(&sk.file),
+            sk.line,
+            escape::markdown(&sk.reason)
+        );
+    }
+    if total > shown.len() {
+        let _ = writeln!(
+            m,
+            "- … and {} more: the first of each reason in `result.json` under `ledger.skipped`, all in `skipped.csv`",
+            total - shown.len()
+        );
+    }
+    m.push('\n');
+}
+
+/// The figure stems and their captions, in report order.
+const FIGURE_TITLES: [(&str, &str); 5] = [
+    ("residual_histogram", "Residual histogram with fitted and predicted normals"),
+    ("qq", "Normal Q-Q plot"),
+    ("residual_series", "Residuals against time and horizontal range"),
+    ("track", "Track, pings and target"),
+    ("error_budget", "Error budget"),
+];
+
+fn figures_section(m: &mut String) {
     let _ = writeln!(m, "## Figures\n");
-    for (stem, title) in [
-        (
-            "residual_histogram",
-            "Residual histogram with fitted and predicted normals",
-        ),
-        ("qq", "Normal Q-Q plot"),
-        (
-            "residual_series",
-            "Residuals against time and horizontal range",
-        ),
-        ("track", "Track, pings and target"),
-        ("error_budget", "Error budget"),
-    ] {
+    for (stem, title) in FIGURE_TITLES {
         let _ = writeln!(m, "![{title}]({stem}.png)\n");
     }
-    m
 }
 
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
+/// The page's head: title and a small style sheet.
+const HTML_HEAD: &str = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>rangefit report</title>\
+     <style>body{font-family:sans-serif;max-width:60em;margin:auto;padding:1em}\
+     table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:.2em .5em}\
+     th{background:#f3f3f3}svg{max-width:100%;height:auto}</style></head><body>\n";
 
-/// Inline Markdown (code spans, emphasis) to HTML.
-fn inline(s: &str) -> String {
-    let mut out = String::new();
-    for (i, part) in escape(s).split('`').enumerate() {
-        if i % 2 == 1 {
-            let _ = write!(out, "<code>{part}</code>");
-        } else {
-            out.push_str(part);
-        }
+/// The SVG of figure `png_name` from the report folder `dir`, when the name
+/// is a bare file name of the report (no folder, no `..`) whose `.svg`
+/// exists there; `None` otherwise, so nothing outside the report is read.
+fn own_figure_svg(dir: &Path, png_name: &str) -> Option<String> {
+    let stem = png_name.strip_suffix(".png")?;
+    let bare = !stem.is_empty()
+        && stem
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    if !bare {
+        return None;
     }
-    out
+    let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).ok()?;
+    let i = svg.find("<svg")?;
+    Some(svg[i..].to_string())
 }
 
-/// The self-contained HTML page: the Markdown report rendered, with each
-/// figure's SVG from `dir` inlined.
+/// The self-contained HTML page: the Markdown report rendered by
+/// pulldown-cmark (tables on, raw HTML shown as text), with each figure of
+/// the report replaced by its SVG from `dir`.
 pub fn report_html(a: &Analysis, dir: &Path) -> Result<String> {
-    let md = report_md(a);
-    let mut h = String::from(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>rangefit report</title>\
-         <style>body{font-family:sans-serif;max-width:60em;margin:auto;padding:1em}\
-         table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:.2em .5em}\
-         svg{max-width:100%;height:auto}</style></head><body>\n",
-    );
-    let mut in_table = false;
-    let mut in_list = false;
-    for line in md.lines() {
-        let t = line.trim();
-        if in_table && !t.starts_with('|') {
-            h.push_str("</table>\n");
-            in_table = false;
-        }
-        if in_list && !t.starts_with("- ") {
-            h.push_str("</ul>\n");
-            in_list = false;
-        }
-        if let Some(rest) = t.strip_prefix("## ") {
-            let _ = writeln!(h, "<h2>{}</h2>", inline(rest));
-        } else if let Some(rest) = t.strip_prefix("# ") {
-            let _ = writeln!(h, "<h1>{}</h1>", inline(rest));
-        } else if t.starts_with("|---") {
-            continue;
-        } else if t.starts_with('|') {
-            if !in_table {
-                h.push_str("<table>\n");
-                in_table = true;
+    Ok(markdown_to_html(&report_md(a), dir))
+}
+
+/// Renders report Markdown to a page; see [`report_html`].
+pub fn markdown_to_html(md: &str, dir: &Path) -> String {
+    use pulldown_cmark::{CowStr, Event, Options, Parser, Tag, TagEnd};
+    let mut events: Vec<Event> = Vec::new();
+    // Inside an image: its alt text is collected and the image replaced.
+    let mut image: Option<(String, String)> = None;
+    for e in Parser::new_ext(md, Options::ENABLE_TABLES) {
+        match (&mut image, e) {
+            (None, Event::Start(Tag::Image { dest_url, .. })) => {
+                image = Some((dest_url.to_string(), String::new()));
             }
-            let cells: Vec<String> = t
-                .trim_matches('|')
-                .split(" | ")
-                .map(|c| format!("<td>{}</td>", inline(c.trim())))
-                .collect();
-            let _ = writeln!(h, "<tr>{}</tr>", cells.concat());
-        } else if let Some(rest) = t.strip_prefix("- ") {
-            if !in_list {
-                h.push_str("<ul>\n");
-                in_list = true;
+            (Some((_, alt)), Event::Text(t) | Event::Code(t)) => alt.push_str(&t),
+            (Some(_), Event::End(TagEnd::Image)) => {
+                let Some((url, alt)) = image.take() else { continue };
+                let alt = escape::html(&alt);
+                let html = match own_figure_svg(dir, &url) {
+                    Some(svg) => format!("<figure>{svg}<figcaption>{alt}</figcaption></figure>"),
+                    None => format!("[figure not in the report: {alt}]"),
+                };
+                events.push(Event::Html(CowStr::from(html)));
             }
-            let _ = writeln!(h, "<li>{}</li>", inline(rest));
-        } else if let Some(rest) = t.strip_prefix("![") {
-            let (title, file) = rest.split_once("](").unwrap_or((rest, ""));
-            let stem = file.trim_end_matches(')').trim_end_matches(".png");
-            let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap_or_default();
-            let svg = svg.trim_start_matches(|c| c != '<');
-            let svg = match svg.find("<svg") {
-                Some(i) => &svg[i..],
-                None => svg,
-            };
-            let _ = writeln!(
-                h,
-                "<figure>{svg}<figcaption>{}</figcaption></figure>",
-                inline(title)
-            );
-        } else if !t.is_empty() {
-            let _ = writeln!(h, "<p>{}</p>", inline(t));
+            (Some(_), _) => {}
+            // The report writes no links; none from an input becomes one.
+            (None, Event::Start(Tag::Link { .. }) | Event::End(TagEnd::Link)) => {}
+            // Raw HTML in the Markdown is shown as the text it is.
+            (None, Event::Html(t) | Event::InlineHtml(t)) => events.push(Event::Text(t)),
+            (None, e) => events.push(e),
         }
     }
-    if in_table {
-        h.push_str("</table>\n");
-    }
-    if in_list {
-        h.push_str("</ul>\n");
-    }
+    let mut h = String::from(HTML_HEAD);
+    pulldown_cmark::html::push_html(&mut h, events.into_iter());
     h.push_str("</body></html>\n");
-    Ok(h)
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn html_has_header_rows_no_raw_html_and_only_own_figures() {
+        let dir = std::env::temp_dir().join(format!("rangefit-html-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("qq.svg"), "<?xml?>\n<svg id=\"own\"></svg>").unwrap();
+        let outside = dir.join("secret.svg");
+        std::fs::write(&outside, "<svg id=\"secret\"></svg>").unwrap();
+        let md = format!(
+            "# t\n\n*Paper title*\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n<img src=x onerror=alert(1)>\n\n\
+             raw <script>x</script> inline\n\n![Q-Q](qq.png)\n\n![s](../{0}/secret.png)\n\n![m](missing.png)\n\n\
+             [click](javascript:alert(1))\n\n- item {1}\n",
+            dir.file_name().unwrap().to_string_lossy(),
+            escape::markdown("<b>bold</b> ![x](secret.png)")
+        );
+        let h = markdown_to_html(&md, &dir);
+        assert!(h.contains("<em>Paper title</em>"), "{h}");
+        assert!(h.contains("<thead>") && h.contains("<th>a</th>"), "{h}");
+        assert!(!h.contains("<img") && !h.contains("<script") && !h.contains("<b>"), "{h}");
+        assert!(h.contains("&lt;img src=x onerror=alert(1)&gt;"), "{h}");
+        assert!(h.contains("<svg id=\"own\">"), "{h}");
+        assert!(!h.contains("secret\"") && !h.contains("javascript"), "{h}");
+        assert!(h.contains("[figure not in the report: m]"), "{h}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn p_values_print_scientific_below_1e4() {
+        assert_eq!(p_value(0.0), "0.0000");
+        assert_eq!(p_value(9.99e-5), "9.99e-5");
+        assert_eq!(p_value(f64::NAN), "n/a");
+    }
 }
