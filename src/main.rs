@@ -43,7 +43,10 @@ fn main() {
         Command::Compare(a) => cmd::compare::run(a, cli.quiet),
     };
     if let Err(e) = result {
-        eprintln!("rangefit: {}", rangefit::report::escape::terminal_message(&e.to_string()));
+        eprintln!(
+            "rangefit: {}",
+            rangefit::report::escape::terminal_message(&e.to_string())
+        );
         std::process::exit(e.exit_code());
     }
 }

@@ -325,6 +325,9 @@ fn existing_report_needs_force_and_inputs_are_never_outputs() {
     let out = dir.join("report");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("notes.txt"), b"the user's own file").unwrap();
+    // A report folder (rangefit's marker) the user put a file into: --force
+    // may replace it; a folder without the marker is refused (tests/safety.rs).
+    std::fs::write(out.join(".rangefit-report"), b"").unwrap();
     let r = run(&analyse_args(&bad, &out, false), Duration::from_secs(120));
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("already exists") && r.stderr.contains("--force"));

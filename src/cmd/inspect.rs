@@ -181,6 +181,9 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         target_address: args.target_address,
         ..Config::default()
     };
-    print!("{}", crate::report::escape::terminal_message(&inspect_text(&cfg, args.problems)?));
+    print!(
+        "{}",
+        crate::report::escape::terminal_message(&inspect_text(&cfg, args.problems)?)
+    );
     Ok(())
 }

@@ -18,9 +18,9 @@ mod text;
 pub mod timestamp;
 pub mod track;
 
-pub use skipped::SkippedList;
 pub use gnssa::{parse_ping_table, read_ping_table, PingTableFile};
 pub use modem::{parse_log, read_log, LogOptions};
+pub use skipped::SkippedList;
 pub use timestamp::{PrefixStyle, TimeScale};
 pub use track::{parse_track, read_track, ColumnMap, TrackFormat, TrackOptions};
 
@@ -212,11 +212,12 @@ pub struct Track {
 }
 
 /// Longest run of bytes without a line end that an input may hold. A
-/// text log's lines are under a kilobyte (and the parsers already treat a
-/// line over 64 KiB as malformed); 16 MiB without a `\n` is a binary file
+/// text log's lines are under a kilobyte, and the parsers count a line over
+/// 64 KiB as one malformed line (a logger's 100 MB burst of serial noise is
+/// survived: tests/bad_inputs.rs); 128 MiB without a `\n` is a binary file
 /// or a device such as `/dev/zero`, which would otherwise be read until
 /// memory runs out.
-pub const MAX_UNBROKEN_BYTES: usize = 16 << 20;
+pub const MAX_UNBROKEN_BYTES: usize = 128 << 20;
 
 /// Reads a whole input file, refusing one that holds more than
 /// [`MAX_UNBROKEN_BYTES`] without a line end, with an error naming the

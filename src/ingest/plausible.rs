@@ -53,7 +53,9 @@ const PRINT_HALF_MS: f64 = 0.05;
 /// ```
 pub fn plausible_reply(range_m: f64, rtt_ms: f64) -> Result<(), String> {
     if !(rtt_ms.is_finite() && rtt_ms > 0.0) {
-        return Err(format!("round-trip time {rtt_ms} ms is not a positive number"));
+        return Err(format!(
+            "round-trip time {rtt_ms} ms is not a positive number"
+        ));
     }
     if rtt_ms > MAX_ROUND_TRIP_MS {
         return Err(format!(
@@ -92,7 +94,14 @@ mod tests {
         assert!(plausible_reply(1650.0, 2000.0).is_ok());
         assert!(plausible_reply(1300.0, 2000.0).is_err());
         assert!(plausible_reply(1700.0, 2000.0).is_err());
-        for bad in [f64::NAN, f64::INFINITY, -1.0, 0.0, 1e308, MAX_ROUND_TRIP_MS + 1.0] {
+        for bad in [
+            f64::NAN,
+            f64::INFINITY,
+            -1.0,
+            0.0,
+            1e308,
+            MAX_ROUND_TRIP_MS + 1.0,
+        ] {
             assert!(plausible_reply(1000.0, bad).is_err(), "{bad}");
         }
         assert!((MAX_ROUND_TRIP_MS - 22_222.2).abs() < 0.1);

@@ -171,7 +171,8 @@ impl SkippedList {
     }
 
     fn keep(&self, class: &str) -> bool {
-        self.kept.len() < KEEP_TOTAL && self.counts.get(class).copied().unwrap_or(0) <= KEEP_PER_REASON
+        self.kept.len() < KEEP_TOTAL
+            && self.counts.get(class).copied().unwrap_or(0) <= KEEP_PER_REASON
     }
 
     /// Records a skipped line.
@@ -223,12 +224,19 @@ impl SkippedList {
             let class = reason_class(&s.reason);
             let k = seen.entry(class.clone()).or_insert(0);
             *k += 1;
-            let had = self.kept.iter().filter(|x| reason_class(&x.reason) == class).count();
+            let had = self
+                .kept
+                .iter()
+                .filter(|x| reason_class(&x.reason) == class)
+                .count();
             if self.kept.len() < KEEP_TOTAL && had < KEEP_PER_REASON {
                 self.kept.push(s.clone());
             }
         }
-        if other.file.is_none() && self.file.is_none() && self.mem.len() + other.mem.len() <= SPILL_AT {
+        if other.file.is_none()
+            && self.file.is_none()
+            && self.mem.len() + other.mem.len() <= SPILL_AT
+        {
             self.mem.extend(other.mem);
             return;
         }
@@ -318,7 +326,10 @@ mod tests {
         let mut l = SkippedList::new();
         let n = SPILL_AT * 3 + 7;
         for i in 0..n {
-            l.push(sk(i + 1, &format!("malformed range reply (bad {i}): 'x{i}'")));
+            l.push(sk(
+                i + 1,
+                &format!("malformed range reply (bad {i}): 'x{i}'"),
+            ));
         }
         l.push(sk(n + 1, "unreadable turn-around time: 'q'"));
         assert_eq!(l.len(), n + 1);
@@ -355,6 +366,9 @@ mod tests {
         assert_eq!(text.lines().count(), SPILL_AT + 7);
         assert!(text.contains("\"bad \"\"quoted\"\"\""));
         assert!(text.ends_with("\"a.log\",99,\"last\"\n"));
-        assert_eq!(a.iter().filter(|s| s.reason.starts_with("bad")).count(), KEEP_PER_REASON);
+        assert_eq!(
+            a.iter().filter(|s| s.reason.starts_with("bad")).count(),
+            KEEP_PER_REASON
+        );
     }
 }

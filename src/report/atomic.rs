@@ -71,9 +71,9 @@ fn absolute(p: &Path) -> PathBuf {
         return c;
     }
     let parent = p.parent().filter(|q| !q.as_os_str().is_empty());
-    let base = parent.map(absolute).unwrap_or_else(|| {
-        std::fs::canonicalize(".").unwrap_or_else(|_| PathBuf::from("."))
-    });
+    let base = parent
+        .map(absolute)
+        .unwrap_or_else(|| std::fs::canonicalize(".").unwrap_or_else(|_| PathBuf::from(".")));
     match p.file_name() {
         Some(n) => base.join(n),
         None => base,
@@ -351,12 +351,14 @@ fn remove_leftovers(parent: &Path, name: &str) {
     }
 }
 
-/// The PID of a leftover name `.NAME.tmp-PID` or `.NAME.old-PID`.
+/// The PID of a leftover name `.NAME.tmp-PID`, `.NAME.old-PID` or
+/// `.NAME.dead-PID` (an interrupted run's folder being removed).
 fn leftover_pid(file: &str, name: &str) -> Option<u32> {
     let rest = file.strip_prefix('.')?.strip_prefix(name)?;
     let digits = rest
         .strip_prefix(".tmp-")
-        .or_else(|| rest.strip_prefix(".old-"))?;
+        .or_else(|| rest.strip_prefix(".old-"))
+        .or_else(|| rest.strip_prefix(".dead-"))?;
     if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
         return None;
     }
@@ -512,12 +514,22 @@ pub mod signals {
         }
         let dirs: Vec<PathBuf> = TEMPS.lock().map(|t| t.clone()).unwrap_or_default();
         for d in &dirs {
-            // The writer may still be adding files: try a few times.
-            for _ in 0..5 {
-                if std::fs::remove_dir_all(d).is_ok() || !d.exists() {
+            // The report's threads are still writing into it: first move it
+            // out of their way (new files by its old path now fail), then
+            // remove it there, then whatever a thread re-made at the old path.
+            let dead = d.with_extension(format!("dead-{}", std::process::id()));
+            let target = if std::fs::rename(d, &dead).is_ok() {
+                dead
+            } else {
+                d.clone()
+            };
+            for _ in 0..100 {
+                if std::fs::remove_dir_all(&target).is_ok() || !target.exists() {
                     break;
                 }
+                std::thread::sleep(std::time::Duration::from_millis(1));
             }
+            let _ = std::fs::remove_dir_all(d);
         }
         let sig = libc::c_int::from(b);
         // SAFETY: restoring the default action and raising the signal again
@@ -614,12 +626,19 @@ mod tests {
             std::fs::write(d.join(MARKER), b"").unwrap();
         }
         std::fs::write(foreign.join("notes.txt"), b"mine").unwrap();
-        ReportDir::create(&dir, false, &[]).unwrap().commit().unwrap();
+        ReportDir::create(&dir, false, &[])
+            .unwrap()
+            .commit()
+            .unwrap();
         assert!(!dead.exists() && !dead_old.exists());
         assert!(live.exists(), "a running PID's folder is kept");
-        assert!(foreign.join("notes.txt").exists(), "a folder without the marker is kept");
+        assert!(
+            foreign.join("notes.txt").exists(),
+            "a folder without the marker is kept"
+        );
         assert_eq!(leftover_pid(".r.tmp-12", "r"), Some(12));
         assert_eq!(leftover_pid(".r.tmp-", "r"), None);
+        assert_eq!(leftover_pid(".r.dead-7", "r"), Some(7));
         assert_eq!(leftover_pid(".rr.tmp-12", "r"), None);
         std::fs::remove_dir_all(&base).unwrap();
     }

@@ -107,12 +107,7 @@ pub fn terminal(s: &str) -> String {
 /// line ends and tabs kept, so multi-line errors stay readable.
 pub fn terminal_message(s: &str) -> String {
     s.split('\n')
-        .map(|l| {
-            l.split('\t')
-                .map(terminal)
-                .collect::<Vec<_>>()
-                .join("\t")
-        })
+        .map(|l| l.split('\t').map(terminal).collect::<Vec<_>>().join("\t"))
         .collect::<Vec<_>>()
         .join("\n")
 }

@@ -76,7 +76,6 @@ pub fn dominant_source(terms: &crate::model::Terms) -> (&'static str, f64) {
         .fold(("none", 0.0), |best, t| if t.1 > best.1 { t } else { best })
 }
 
-
 /// The input file's name, escaped, for the title.
 fn log_name(a: &Analysis) -> String {
     let name = a
@@ -141,7 +140,10 @@ fn summary(m: &mut String, a: &Analysis) {
             );
         }
         None => {
-            let _ = writeln!(m, "- **Residuals against the error model**: no residuals to compare.");
+            let _ = writeln!(
+                m,
+                "- **Residuals against the error model**: no residuals to compare."
+            );
         }
     }
     let _ = writeln!(
@@ -168,8 +170,16 @@ fn target_section(m: &mut String, a: &Analysis) {
     let _ = writeln!(m, "| quantity | value |\n|---|---|");
     let _ = writeln!(m, "| latitude | {:.7}° |", a.target.lat_deg);
     let _ = writeln!(m, "| longitude | {:.7}° |", a.target.lon_deg);
-    let held = if s.depth_fixed { " (held: known depth)" } else { "" };
-    let _ = writeln!(m, "| depth below the sea surface | {} m{held} |", num(a.target_depth_m, 2));
+    let held = if s.depth_fixed {
+        " (held: known depth)"
+    } else {
+        ""
+    };
+    let _ = writeln!(
+        m,
+        "| depth below the sea surface | {} m{held} |",
+        num(a.target_depth_m, 2)
+    );
     let _ = writeln!(
         m,
         "| east, north, up | {}, {}, {} m |",
@@ -211,7 +221,11 @@ fn target_section(m: &mut String, a: &Analysis) {
             c.offset_s,
             c.sigma_s,
             a.config.clock_offset_s,
-            if c.applied { "applied" } else { "not applied: not observable" }
+            if c.applied {
+                "applied"
+            } else {
+                "not applied: not observable"
+            }
         );
     }
     if let Some(b) = s.bias_m {
@@ -293,14 +307,22 @@ fn normality_section(m: &mut String, a: &Analysis) {
     let (n1, n2) = (&a.normality, &a.normality_standardised);
     for (k, t1, t2) in [
         ("Shapiro-Wilk W", &n1.shapiro_wilk, &n2.shapiro_wilk),
-        ("Anderson-Darling A²", &n1.anderson_darling, &n2.anderson_darling),
+        (
+            "Anderson-Darling A²",
+            &n1.anderson_darling,
+            &n2.anderson_darling,
+        ),
         ("D'Agostino K²", &n1.dagostino_k2, &n2.dagostino_k2),
         ("Jarque-Bera", &n1.jarque_bera, &n2.jarque_bera),
         ("Lilliefors D", &n1.lilliefors, &n2.lilliefors),
     ] {
         let _ = writeln!(m, "| {k} | {} | {} |", test_cells(t1), test_cells(t2));
     }
-    let _ = writeln!(m, "\n{}\n", inference::verdict(&a.normality, a.config.alpha).text);
+    let _ = writeln!(
+        m,
+        "\n{}\n",
+        inference::verdict(&a.normality, a.config.alpha).text
+    );
 }
 
 /// The error model's budget (paper Eq. 4-10).
@@ -365,7 +387,9 @@ fn inputs_section(m: &mut String, a: &Analysis) {
                 t.other
             );
         }
-        Inputs::PingTable { path: p, ledger, .. } => {
+        Inputs::PingTable {
+            path: p, ledger, ..
+        } => {
             let _ = writeln!(
                 m,
                 "Aligned ping table {}: {} lines = {} pings + {} malformed + {} other (comments, blank).\n",
@@ -395,8 +419,12 @@ fn skipped_lines(m: &mut String, a: &Analysis) {
     if total == 0 {
         return;
     }
-    let _ = writeln!(m, "Skipped lines ({total}, all of them in `skipped.csv`):\n");
-    let shown: Vec<&crate::ingest::Skipped> = lists.iter().flat_map(|l| l.iter()).take(50).collect();
+    let _ = writeln!(
+        m,
+        "Skipped lines ({total}, all of them in `skipped.csv`):\n"
+    );
+    let shown: Vec<&crate::ingest::Skipped> =
+        lists.iter().flat_map(|l| l.iter()).take(50).collect();
     for sk in &shown {
         let _ = writeln!(
             m,
@@ -418,9 +446,15 @@ fn skipped_lines(m: &mut String, a: &Analysis) {
 
 /// The figure stems and their captions, in report order.
 const FIGURE_TITLES: [(&str, &str); 5] = [
-    ("residual_histogram", "Residual histogram with fitted and predicted normals"),
+    (
+        "residual_histogram",
+        "Residual histogram with fitted and predicted normals",
+    ),
     ("qq", "Normal Q-Q plot"),
-    ("residual_series", "Residuals against time and horizontal range"),
+    (
+        "residual_series",
+        "Residuals against time and horizontal range",
+    ),
     ("track", "Track, pings and target"),
     ("error_budget", "Error budget"),
 ];
@@ -475,7 +509,9 @@ pub fn markdown_to_html(md: &str, dir: &Path) -> String {
             }
             (Some((_, alt)), Event::Text(t) | Event::Code(t)) => alt.push_str(&t),
             (Some(_), Event::End(TagEnd::Image)) => {
-                let Some((url, alt)) = image.take() else { continue };
+                let Some((url, alt)) = image.take() else {
+                    continue;
+                };
                 let alt = escape::html(&alt);
                 let html = match own_figure_svg(dir, &url) {
                     Some(svg) => format!("<figure>{svg}<figcaption>{alt}</figcaption></figure>"),
@@ -519,7 +555,10 @@ mod tests {
         let h = markdown_to_html(&md, &dir);
         assert!(h.contains("<em>Paper title</em>"), "{h}");
         assert!(h.contains("<thead>") && h.contains("<th>a</th>"), "{h}");
-        assert!(!h.contains("<img") && !h.contains("<script") && !h.contains("<b>"), "{h}");
+        assert!(
+            !h.contains("<img") && !h.contains("<script") && !h.contains("<b>"),
+            "{h}"
+        );
         assert!(h.contains("&lt;img src=x onerror=alert(1)&gt;"), "{h}");
         assert!(h.contains("<svg id=\"own\">"), "{h}");
         assert!(!h.contains("secret\"") && !h.contains("javascript"), "{h}");

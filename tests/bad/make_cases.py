@@ -188,3 +188,28 @@ table("pings_one_spot.txt", [(300.0, 200.0)] * 40)
 table("pings_straight_line.txt", [(-600 + 30 * k, 0.5 * (-600 + 30 * k)) for k in range(40)])
 table("pings_too_few.txt", circle[::14])
 table("pings_outliers.txt", circle, outlier_every=2)
+
+# --- implausible numbers (issue 14 item 5) -----------------------------
+# Serial noise that keeps the shape of a reply: a round trip of 1e308 ms,
+# one of 99999 ms (beyond any ATM-900 range), and one whose round trip
+# disagrees with its metres (1283.9 m in 855.9 ms implies 3000 m/s).
+bad = list(log_lines)
+for k, i in enumerate((range_idx[2], range_idx[4], range_idx[6])):
+    pre, rest = bad[i].split(" Range ", 1)
+    metres = rest.split(":", 1)[1].split(" m", 1)[0].strip()
+    rtt = ["1e308", "99999.0", f"{float(metres) / 1.5:.1f}"][k]
+    bad[i] = f"{pre} Range 1 to 2 : {metres} m  (Round-trip  {rtt} ms) speed  0.0 m/s"
+w("implausible_rtt.log", lf(bad))
+
+# --- hostile text in log lines (issue 14 item 3) ------------------------
+# Reply-like lines carrying HTML, a remote image and a backtick run: they
+# are malformed and quoted in the report, where they must stay text.
+bad = list(log_lines)
+for k, i in enumerate((range_idx[1], range_idx[3], range_idx[5])):
+    pre = bad[i].split(" Range ", 1)[0]
+    bad[i] = pre + [
+        " Range 1 to 2 : <img src=x onerror=alert(1)> m",
+        " Range 1 to 2 : ![t](http://example.invalid/t.png) m",
+        " Range 1 to 2 : ``` <script>alert(1)</script> | # *x* m",
+    ][k]
+w("hostile_text.log", lf(bad))
