@@ -303,7 +303,7 @@ pub fn warning(lists: &[&SkippedList]) -> Option<String> {
         .collect();
     let total: usize = lists.iter().map(|l| l.len()).sum();
     Some(format!(
-        "{total} lines were skipped ({}{}): result.json lists the first {KEEP_PER_REASON} of each reason,          the report's skipped.csv all of them; so much noise may mean a wrong --log-format or a damaged file",
+        "{total} lines were skipped ({}{}): result.json lists the first {KEEP_PER_REASON} of each reason, the report's skipped.csv all of them; so much noise may mean a wrong --log-format or a damaged file",
         listed.join(", "),
         if top.len() > 5 { ", …" } else { "" }
     ))

@@ -81,18 +81,21 @@ pub fn push_iso_utc(out: &mut String, t_s: f64) {
     out.push('Z');
 }
 
-/// `skipped.csv`: every skipped line of every input, `file,line,reason`.
-fn skipped_csv(a: &Analysis) -> Vec<u8> {
-    let mut out = b"file,line,reason\n".to_vec();
+/// Streams `skipped.csv` to `path`: every skipped line of every input,
+/// `file,line,reason` (10 M lines are 1.1 GB: never held in memory).
+fn skipped_csv(a: &Analysis, path: &Path) -> Result<()> {
+    use std::io::Write;
     let lists: Vec<&crate::ingest::SkippedList> = match &a.inputs {
         crate::analysis::Inputs::LogAndTrack { log, track } => vec![&log.skipped, &track.skipped],
         crate::analysis::Inputs::PingTable { skipped, .. } => vec![skipped],
     };
+    let io = |e| Error::io(path, e);
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+    out.write_all(b"file,line,reason\n").map_err(io)?;
     for l in lists {
-        // Writing to memory cannot fail; the spill file is read back whole.
-        let _ = l.write_csv_rows(&mut out);
+        l.write_csv_rows(&mut out).map_err(io)?;
     }
-    out
+    out.flush().map_err(io)
 }
 
 /// The figures of a report, by file stem.
@@ -168,7 +171,7 @@ pub fn write_guarded(
 ) -> Result<PathBuf> {
     check_destination(&a.config, out, force, extra_inputs)?;
     let dir = atomic::ReportDir::create(out, force, &inputs_of(&a.config, extra_inputs))?;
-    dir.write("skipped.csv", &skipped_csv(a))?;
+    skipped_csv(a, &dir.file("skipped.csv"))?;
     // The two bulk files (a month: 13 MB of CSV, 90 MB of GeoJSON, most of
     // it time stamps and coordinates to format and bytes to copy into the
     // page cache) are written on threads of their own while the figures
