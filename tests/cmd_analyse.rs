@@ -402,6 +402,9 @@ fn existing_out_needs_force() {
     let truth = simulate(&w);
     std::fs::create_dir_all(w.path("rep")).unwrap();
     w.write("rep/keep.txt", "mine");
+    // A report folder (rangefit's marker) with a user's file in it: --force
+    // may replace it; one without the marker is refused (tests/safety.rs).
+    w.write("rep/.rangefit-report", "");
     let mut args: Vec<String> = [
         "analyse",
         "sim/mission.log",

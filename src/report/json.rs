@@ -234,6 +234,33 @@ fn bound(u: &Uncertainty, reported: &Uncertainty) -> Bound {
     }
 }
 
+/// `ledger`: the log's counts, the track's, and the skipped lines (the
+/// first of each reason, with exact totals).
+fn ledger_json(a: &Analysis) -> LedgerJson {
+    let l = a.log_ledger();
+    let (lists, track) = match &a.inputs {
+        Inputs::LogAndTrack { log, track } => (
+            vec![&log.skipped, &track.skipped],
+            Some(track.ledger.clone()),
+        ),
+        Inputs::PingTable { skipped, .. } => (vec![skipped], None),
+    };
+    let mut skipped_by_reason = std::collections::BTreeMap::new();
+    for l in &lists {
+        for (k, n) in l.counts() {
+            *skipped_by_reason.entry(k.clone()).or_insert(0) += n;
+        }
+    }
+    LedgerJson {
+        log: l.clone(),
+        pings_outside_track: a.table.pings_outside_track,
+        skipped: lists.iter().flat_map(|l| l.iter().cloned()).collect(),
+        skipped_total: lists.iter().map(|l| l.len()).sum(),
+        skipped_by_reason,
+        track,
+    }
+}
+
 /// Builds the `result.json` object of an analysis.
 pub fn result_json(a: &Analysis) -> ResultJson<'_> {
     let s = &a.solution;
@@ -250,28 +277,7 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
     } else {
         [sig[0], sig[sig.len() / 2], sig[sig.len() - 1]]
     };
-    let l = a.log_ledger();
-    let (lists, track) = match &a.inputs {
-        Inputs::LogAndTrack { log, track } => (
-            vec![&log.skipped, &track.skipped],
-            Some(track.ledger.clone()),
-        ),
-        Inputs::PingTable { skipped, .. } => (vec![skipped], None),
-    };
-    let mut skipped_by_reason = std::collections::BTreeMap::new();
-    for l in &lists {
-        for (k, n) in l.counts() {
-            *skipped_by_reason.entry(k.clone()).or_insert(0) += n;
-        }
-    }
-    let ledger = LedgerJson {
-        log: l.clone(),
-        pings_outside_track: a.table.pings_outside_track,
-        skipped: lists.iter().flat_map(|l| l.iter().cloned()).collect(),
-        skipped_total: lists.iter().map(|l| l.len()).sum(),
-        skipped_by_reason,
-        track,
-    };
+    let ledger = ledger_json(a);
     let nan = f64::NAN;
     ResultJson {
         tool: Tool {
