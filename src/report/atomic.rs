@@ -529,6 +529,12 @@ pub mod signals {
                 }
                 std::thread::sleep(std::time::Duration::from_millis(1));
             }
+            // A figure thread may re-make the folder (create_dir_all) until
+            // the process ends: keep removing it for a moment.
+            for _ in 0..50 {
+                let _ = std::fs::remove_dir_all(d);
+                std::thread::sleep(std::time::Duration::from_millis(2));
+            }
             let _ = std::fs::remove_dir_all(d);
         }
         let sig = libc::c_int::from(b);
