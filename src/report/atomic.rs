@@ -533,7 +533,6 @@ pub mod signals {
             // the process ends: keep removing it for a moment.
             for _ in 0..50 {
                 let _ = std::fs::remove_dir_all(d);
-                std::thread::sleep(std::time::Duration::from_millis(2));
             }
             let _ = std::fs::remove_dir_all(d);
         }
