@@ -9,7 +9,7 @@
 use crate::align::{self, PingTable};
 use crate::error::{Error, Result};
 use crate::geodesy::Geodetic;
-use crate::ingest::{self, LogLedger, ModemLog, Skipped, Track};
+use crate::ingest::{self, LogLedger, ModemLog, Track};
 use crate::model::{self, Budget, Params};
 use crate::solve::{self, Solution, SolveOptions};
 use crate::stats::{self, Descriptive, Normality};
@@ -82,7 +82,7 @@ pub enum Inputs {
         /// Line accounting of the table (ranges = pings, other = comments).
         ledger: LogLedger,
         /// Rows skipped.
-        skipped: Vec<Skipped>,
+        skipped: crate::ingest::SkippedList,
     },
 }
 
@@ -159,7 +159,7 @@ impl Analysis {
 /// is validated first ([`Config::validate`]).
 pub fn read_and_align(cfg: &Config, warnings: &mut Vec<Warning>) -> Result<(Inputs, PingTable)> {
     cfg.validate()?;
-    let bytes = std::fs::read(&cfg.log).map_err(|e| Error::io(&cfg.log, e))?;
+    let bytes = ingest::read_bounded(&cfg.log)?;
     align_bytes(cfg, &bytes, None, warnings)
 }
 
@@ -213,6 +213,10 @@ pub fn read_bytes(
         } else {
             ingest::gnssa::parse_ping_table(bytes, &cfg.log)?
         };
+        warnings.extend(
+            ingest::skipped::warning(&[&file.skipped])
+                .map(|m| Warning::new(WarningCode::SkippedListCut, m)),
+        );
         return Ok((
             Inputs::PingTable {
                 path: cfg.log.clone(),
@@ -267,6 +271,10 @@ pub fn read_bytes(
     if let Some(crs) = &cfg.track_crs {
         unproject_track(&mut track, crs)?;
     }
+    warnings.extend(
+        ingest::skipped::warning(&[&log.skipped, &track.skipped])
+            .map(|m| Warning::new(WarningCode::SkippedListCut, m)),
+    );
     Ok((Inputs::LogAndTrack { log, track }, None))
 }
 

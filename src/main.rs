@@ -77,7 +77,10 @@ fn main() {
         Command::Compare(a) => cmd::compare::run(a, q),
     };
     if let Err(e) = result {
-        eprintln!("rangefit: {e}");
+        eprintln!(
+            "rangefit: {}",
+            rangefit::report::escape::terminal_message(&e.to_string())
+        );
         std::process::exit(e.exit_code());
     }
 }

@@ -29,6 +29,9 @@ pub enum WarningCode {
     /// The clock offset estimate is not observable from the track and was
     /// not applied.
     ClockOffsetUnobservable,
+    /// So many input lines were skipped that result.json lists only the
+    /// first of each reason (all are in the report's skipped.csv).
+    SkippedListCut,
     /// A warning of the align stage (track, timing, lever arm, target
     /// selection), until that stage gives each its own code.
     Alignment,
@@ -46,6 +49,7 @@ impl WarningCode {
             WarningCode::SoundSpeedDefault => "sound_speed_default",
             WarningCode::LoggedStatsNotPredictive => "logged_stats_not_predictive",
             WarningCode::ClockOffsetUnobservable => "clock_offset_unobservable",
+            WarningCode::SkippedListCut => "skipped_list_cut",
             WarningCode::Alignment => "alignment",
             WarningCode::Solve => "solve",
         }
@@ -101,6 +105,7 @@ mod tests {
             WarningCode::SoundSpeedDefault,
             WarningCode::LoggedStatsNotPredictive,
             WarningCode::ClockOffsetUnobservable,
+            WarningCode::SkippedListCut,
             WarningCode::Alignment,
             WarningCode::Solve,
         ] {

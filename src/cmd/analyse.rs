@@ -349,8 +349,9 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
         (None, false) => Some(default_out(&cfg.log)),
     };
     // Refuse a bad output before any work is done.
+    let config_input: Vec<&std::path::Path> = args.config.as_deref().into_iter().collect();
     if let Some(out) = &out {
-        report::check_destination(&cfg, out, args.force)?;
+        report::check_destination(&cfg, out, args.force, &config_input)?;
     }
     // Stage messages on a terminal, so a month-long mission does not look
     // hung; nothing when piped, with --quiet or --json. No colour is used,
@@ -374,7 +375,7 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     let dir = match &out {
         Some(out) => {
             stage("writing the report ...");
-            Some(report::write(&a, out, args.force)?)
+            Some(report::write_guarded(&a, out, args.force, &config_input)?)
         }
         None => None,
     };
@@ -385,7 +386,7 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     if args.json {
         println!("{}", report::json::to_string(&a));
     } else if let (false, Some(dir)) = (quiet, &dir) {
-        print!("{}", summary(&a, dir));
+        print!("{}", report::escape::terminal_message(&summary(&a, dir)));
     }
     Ok(())
 }

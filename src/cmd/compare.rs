@@ -274,7 +274,8 @@ fn write_outputs(
     tests: &VarianceTests,
     mut md: String,
 ) -> Result<(PathBuf, String)> {
-    let dir = ReportDir::create(&args.out, args.force)?;
+    let inputs: Vec<&std::path::Path> = args.reports.iter().map(|p| p.as_path()).collect();
+    let dir = ReportDir::create(&args.out, args.force, &inputs)?;
     // repeat hook (issue 18): repeated surveys of one target.
     let labels: Vec<&str> = deps.iter().map(|d| d.label.as_str()).collect();
     let repeat =
@@ -336,8 +337,9 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
     let md = compare_md(&deps, &tests);
     let (out, md) = write_outputs(args, &deps, &tests, md)?;
     if !quiet {
-        print!("{md}");
-        println!("written to {}", out.display());
+        let shown = rangefit::report::escape::terminal_message;
+        print!("{}", shown(&md));
+        println!("written to {}", shown(&out.display().to_string()));
     }
     Ok(())
 }

@@ -363,6 +363,6 @@ fn into_table(
             )],
         },
         ledger,
-        skipped,
+        skipped: skipped.into(),
     }
 }

@@ -288,7 +288,7 @@ fn scan(
     body: &[u8],
     file: &str,
     ledger: &mut TrackLedger,
-    skipped: &mut Vec<Skipped>,
+    skipped: &mut super::SkippedList,
 ) -> Vec<Item> {
     let mut items = Vec::new();
     for (line_no, raw) in lines(body) {
@@ -450,7 +450,7 @@ fn outcome(
 pub(crate) fn parse_nmea(body: &[u8], path: &Path, scale: TimeScale) -> Result<Track> {
     let file = path.display().to_string();
     let mut ledger = TrackLedger::default();
-    let mut skipped = Vec::new();
+    let mut skipped = super::SkippedList::new();
     let items = scan(body, &file, &mut ledger, &mut skipped);
     let use_gga = items.iter().any(|it| matches!(it.ev, Ok(Ev::Gga { .. })));
     let times = times_of(&items);

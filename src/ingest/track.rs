@@ -774,7 +774,7 @@ fn longitudes_0_360(track: &mut Track, ledger: &mut TrackLedger) {
 #[derive(Default)]
 struct Part {
     fixes: Vec<Fix>,
-    skipped: Vec<Skipped>,
+    skipped: super::SkippedList,
     ledger: TrackLedger,
     data_rows: usize,
     /// Lines consumed.

@@ -102,7 +102,15 @@ pub(crate) fn render(stem: &Path, fig: &impl Figure) -> Result<()> {
     let png = with_ext(stem, "png");
     let svg = with_ext(stem, "svg");
     if let Some(dir) = png.parent().filter(|d| !d.as_os_str().is_empty()) {
-        fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        // A hidden folder is a report's temporary folder (report::atomic),
+        // made before any figure: if it is gone, the run was interrupted and
+        // its cleanup removed it, so it must not be made again.
+        let hidden = dir
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with('.'));
+        if !(hidden && !dir.exists()) {
+            fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        }
     }
 
     let tmp_png = temp_sibling(&png, "png");

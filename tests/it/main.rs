@@ -50,6 +50,7 @@ mod cmd_inspect;
 mod cmd_model;
 mod cmd_simulate;
 mod properties;
+mod safety;
 mod repeat;
 mod repeat_cli;
 // the source itself
