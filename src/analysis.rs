@@ -486,11 +486,7 @@ fn estimate_clock_offset(
         Ok(t.pings
             .iter()
             .map(|p| {
-                let o = Obs {
-                    x0: p.tx_enu_m,
-                    x1: p.rx_enu_m,
-                    twtt_s: p.twtt_s,
-                };
+                let o = Obs::from(p);
                 o.measured_m(state) - o.predicted_m(state)
             })
             .collect())
@@ -524,12 +520,7 @@ fn estimate_clock_offset(
             if !sol.pings[i].used {
                 continue;
             }
-            let o = Obs {
-                x0: p.tx_enu_m,
-                x1: p.rx_enu_m,
-                twtt_s: p.twtt_s,
-            };
-            let r = o.residual_and_gradient(&state, &layout, &mut g);
+            let r = Obs::from(p).residual_and_gradient(&state, &layout, &mut g);
             let dd = (rp[i] - rm[i]) / (2.0 * STEP_S);
             let row = nalgebra::Vector4::new(g[0], g[1], g[2], dd) / sigma[i];
             if row.iter().all(|v| v.is_finite()) && r.is_finite() {
@@ -768,12 +759,11 @@ pub fn run_aligned(
             .filter(|p| p.used)
             .map(|p| p.predicted_m)
             .collect();
-        // The middle element by selection (the one a sort would put there).
-        let mid = ranges.len() / 2;
+        // The upper-middle element (one of the ranges), as before the one median.
         median_range_m = if ranges.is_empty() {
             depth
         } else {
-            *ranges.select_nth_unstable_by(mid, f64::total_cmp).1
+            crate::stats::upper_median_in_place(&mut ranges)
         };
         let (p, name) = choose_params(depth, median_range_m);
         params = p;

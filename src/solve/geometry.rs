@@ -80,6 +80,34 @@ pub fn worst_correlation(cov: &nalgebra::DMatrix<f64>) -> Option<(usize, usize, 
     worst
 }
 
+/// Refuses extra unknowns (range bias, sound speed) that this geometry
+/// cannot tell apart from the position: checked on the formal covariance of
+/// the `full` layout over every usable ping at `x_full`, the position-only
+/// solution; a correlation of 0.995 or more, or a singular normal matrix,
+/// is refused with the remedy.
+pub(crate) fn check_separable(
+    obs: &[super::model::Obs],
+    sig: &[f64],
+    full: &super::model::Layout,
+    c0: f64,
+    x_full: &[f64],
+) -> Result<()> {
+    let used_all = vec![true; obs.len()];
+    let cov = super::covariance::formal_covariance(obs, sig, &used_all, full, c0, x_full);
+    let names = full.names();
+    match cov.as_ref().and_then(worst_correlation) {
+        Some((_, _, rho)) if rho.abs() < 0.995 => Ok(()),
+        Some((i, j, rho)) => Err(Error::Analysis(format!(
+            "this geometry cannot separate {} from {} (correlation {:.4}): on a single circle the slant range is the same from every ping, so {} and {} trade off; give one of them (--depth, --sound-speed) or add a circle of another radius",
+            names[i], names[j], rho, names[i], names[j]
+        ))),
+        None => Err(Error::Analysis(format!(
+            "the unknowns {} cannot all be estimated from this geometry (singular normal matrix)",
+            names.join(", ")
+        ))),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -82,9 +82,7 @@ pub fn closed_form(obs: &[Obs], c_mps: f64, fixed_up_m: Option<f64>) -> Option<[
             up = mbar[2];
             continue;
         }
-        // The middle element, by selection (as a sort would give it).
-        let mid = ups.len() / 2;
-        up = *ups.select_nth_unstable_by(mid, f64::total_cmp).1;
+        up = crate::stats::upper_median_in_place(&mut ups);
     }
     let p = [h[0], h[1], up];
     p.iter().all(|v| v.is_finite()).then_some(p)

@@ -141,6 +141,17 @@ pub struct Obs {
     pub twtt_s: f64,
 }
 
+impl From<&crate::align::Ping> for Obs {
+    /// The model's view of a ping: its two transducer positions and TWTT.
+    fn from(p: &crate::align::Ping) -> Self {
+        Obs {
+            x0: p.tx_enu_m,
+            x1: p.rx_enu_m,
+            twtt_s: p.twtt_s,
+        }
+    }
+}
+
 /// `|to − from|`, the distance of [`dist_and_unit`] (same operations, and
 /// the same 0 for a NaN distance).
 fn dist(from: &[f64; 3], to: &[f64; 3]) -> f64 {

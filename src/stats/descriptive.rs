@@ -80,10 +80,9 @@ impl Descriptive {
         };
         let mut sorted = xs.to_vec();
         sorted.sort_by(f64::total_cmp);
-        let median = median_sorted(&sorted);
+        let median = median(&sorted);
         let mut dev: Vec<f64> = sorted.iter().map(|x| (x - median).abs()).collect();
-        dev.sort_by(f64::total_cmp);
-        let mad = median_sorted(&dev);
+        let mad = median_in_place(&mut dev);
         let beyond = xs.iter().filter(|x| (*x - mean).abs() > 3.0 * std).count();
         Some(Descriptive {
             n,
@@ -102,19 +101,40 @@ impl Descriptive {
     }
 }
 
-/// Median of a sorted, non-empty slice.
-fn median_sorted(v: &[f64]) -> f64 {
+/// Median by selection, O(n), reordering `v`: the middle element, or the
+/// mean of the two middle ones, the value a sort would give. The one median
+/// of the crate (descriptive summaries, robust scales, the solver's MAD).
+pub fn median_in_place(v: &mut [f64]) -> f64 {
     let n = v.len();
-    match n {
-        0 => f64::NAN,
-        _ if n % 2 == 1 => v[n / 2],
-        _ => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    if n == 0 {
+        return f64::NAN;
+    }
+    let (below, mid, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
+    let mid = *mid;
+    if n % 2 == 1 {
+        mid
+    } else {
+        // The largest of the lower half is the other middle element.
+        let lower = below.iter().copied().max_by(f64::total_cmp).unwrap_or(mid);
+        0.5 * (lower + mid)
     }
 }
 
-/// Median of any finite sample (NaN when empty), for callers that need only that.
-pub(crate) fn median(xs: &[f64]) -> f64 {
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    median_sorted(&v)
+/// Median of any sample (NaN when empty), leaving it untouched.
+pub fn median(xs: &[f64]) -> f64 {
+    median_in_place(&mut xs.to_vec())
+}
+
+/// The upper of the two middle elements for an even count (the middle one
+/// for an odd count): element `n/2` of the sorted sample, reordering `v`.
+/// Not the median of an even sample; kept where a value that is one of the
+/// data is wanted (a typical slant range for the error budget, a starting
+/// depth), because replacing it by the mean of the middle two would move
+/// every reported number that depends on it.
+pub fn upper_median_in_place(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mid = v.len() / 2;
+    *v.select_nth_unstable_by(mid, f64::total_cmp).1
 }

@@ -12,7 +12,7 @@ pub mod inference;
 pub mod normality;
 pub mod weights;
 
-pub use descriptive::Descriptive;
+pub use descriptive::{median, median_in_place, upper_median_in_place, Descriptive};
 pub use inference::{
     band_ranks, brown_forsythe, compare_sigma, f_test_variances, qq_band, qq_band_at, qq_points,
     sigma_confidence_interval, verdict, Verdict,
