@@ -235,6 +235,9 @@ pub struct Analysis {
     pub normality: Normality,
     /// Normality tests on the standardised residuals.
     pub normality_standardised: Normality,
+    /// The one verdict on the standardised residuals: s₀ with its interval,
+    /// serial correlation, normality by one primary test.
+    pub assessment: stats::Assessment,
     /// The estimated clock offset, when asked for.
     pub clock: Option<crate::align::clock::ClockEstimate>,
     /// How well the per-ping sigmas predicted the residuals.
@@ -573,22 +576,6 @@ fn transducer_mean_height_m(table: &PingTable) -> f64 {
     }
 }
 
-/// One-way line-of-sight sigma of a ping's transducer positions, m:
-/// ½√(Σ(û0ₖσ0ₖ)² + Σ(û1ₖσ1ₖ)²) for independent axis sigmas.
-fn position_sigma_m(p: &align::Ping, target: &[f64; 3]) -> Option<f64> {
-    let (s0, s1) = (p.tx_sigma_enu_m?, p.rx_sigma_enu_m?);
-    let unit = |x: &[f64; 3]| {
-        let d = [target[0] - x[0], target[1] - x[1], target[2] - x[2]];
-        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
-        [d[0] / r, d[1] / r, d[2] / r]
-    };
-    let (u0, u1) = (unit(&p.tx_enu_m), unit(&p.rx_enu_m));
-    let v: f64 = (0..3)
-        .map(|k| (u0[k] * s0[k]).powi(2) + (u1[k] * s1[k]).powi(2))
-        .sum();
-    Some(0.5 * v.sqrt())
-}
-
 /// Per-ping sigmas (m) at each ping's modelled range: the error model with
 /// the modem's logged statistics (or without, `use_logged_stats` false),
 /// the GNSS position sigmas projected on the line of sight replacing the
@@ -607,7 +594,7 @@ fn ping_sigmas(
         let r = if r.is_finite() { r } else { fallback_range_m };
         let stats = if use_logged_stats { &ping.stats } else { &none };
         let b = model::ping_budget(params, r, stats);
-        sigma[i] = match position_sigma_m(ping, &sol.enu_m) {
+        sigma[i] = match model::table::line_of_sight_sigma_m(ping, &sol.enu_m) {
             // Measured GNSS sigmas replace the model's generic GPS term.
             Some(sp) => (b.sigma_m.powi(2) - b.terms_m.gps_m.powi(2) + sp * sp)
                 .max(1e-12)
@@ -728,14 +715,22 @@ pub fn run_aligned(
     // First pass: constant sigma from the preset at the nominal geometry.
     let n = table.pings.len();
     let mut sigma = vec![1.0; n];
-    let (mut sol, mut warm) = solve::solve_warm(&table, &sigma, &opts, None)?;
+    // The share cap applies to the final state only: the first passes run
+    // with a provisional sigma and sound speed (the CTD's is evaluated at the
+    // solved depth), which may reject what the final fit keeps.
+    let provisional = |o: &SolveOptions| SolveOptions {
+        max_reject_share: 1.0,
+        ..o.clone()
+    };
+    let (mut sol, mut warm) = solve::solve_warm(&table, &sigma, &provisional(&opts), None)?;
+    let mut table_note = None;
     let mut params = Params::deep();
     let mut preset_used = String::new();
     let mut budget = model::budget(&params, 1000.0);
     let mut median_range_m = 0.0;
     let mut use_logged_stats = true;
     // Two refinements: sound speed at the solved depth, per-ping sigmas.
-    for _pass in 0..2 {
+    for pass in 0..2 {
         let target_h = table.frame.to_geodetic(&sol.enu_m).height_m;
         let depth = (surface_height_m - target_h).max(0.0);
         if cfg.sound_speed_mps.is_none() {
@@ -777,9 +772,25 @@ pub fn run_aligned(
             use_logged_stats,
             &mut sigma,
         );
+        if matches!(inputs, Inputs::PingTable { .. }) {
+            let gnssa = opts.reject_scale == RejectScale::Rms;
+            if let Some(tm) =
+                model::table::table_model(&table, &sol.enu_m, opts.sound_speed_mps, gnssa)
+            {
+                for (s, t) in sigma.iter_mut().zip(&tm.sigma_m) {
+                    *s = if t.is_finite() { *t } else { *s };
+                }
+                (budget, preset_used, table_note) = (tm.budget, "ping_table".into(), Some(tm.note));
+            }
+        }
         // Each refinement starts where the last solve ended: same pings,
         // sigmas and sound speed barely changed (see `solve::solve_warm`).
-        (sol, warm) = solve::solve_warm(&table, &sigma, &opts, Some(&warm))?;
+        let o = if pass == 1 {
+            opts.clone()
+        } else {
+            provisional(&opts)
+        };
+        (sol, warm) = solve::solve_warm(&table, &sigma, &o, Some(&warm))?;
     }
     // Do the logged statistics predict the residuals? If clearly not, their
     // per-ping weights are wrong relative to each other: weight by range only.
@@ -830,6 +841,8 @@ pub fn run_aligned(
             .push("no sound speed given and none recoverable from the log: using 1500 m/s".into());
     }
     warnings.extend(sol.warnings.iter().cloned());
+    warnings.extend(table_note);
+    let assessment = sol.assessment(cfg.alpha);
 
     let target = table.frame.to_geodetic(&sol.enu_m);
     let target_depth_m = surface_height_m - target.height_m;
@@ -857,6 +870,7 @@ pub fn run_aligned(
         standardised_stats: Descriptive::of(&std_res),
         normality: stats::normality::normality(&used),
         normality_standardised: stats::normality::normality(&std_res),
+        assessment,
         solution: sol,
         table,
         clock,

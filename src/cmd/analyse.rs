@@ -319,7 +319,7 @@ pub fn summary(a: &analysis::Analysis, dir: &std::path::Path) -> String {
     );
     let _ = writeln!(
         s,
-        "95% ellipse {:.3} x {:.3} m at {:.1}°   DRMS {:.3} m  CEP50 {:.3} m  sigma up {:.3} m  (bound DRMS {:.3} m)",
+        "95% ellipse {:.3} x {:.3} m at {:.1}°   DRMS {:.3} m  CEP50 {:.3} m  sigma up {:.3} m  (predicted DRMS {:.3} m)",
         u.ellipse95.semi_major_m,
         u.ellipse95.semi_minor_m,
         u.ellipse95.azimuth_deg,
@@ -341,11 +341,7 @@ pub fn summary(a: &analysis::Analysis, dir: &std::path::Path) -> String {
             a.preset_used
         );
     }
-    let _ = writeln!(
-        s,
-        "normality {}",
-        crate::stats::inference::verdict(&a.normality, a.config.alpha).text
-    );
+    let _ = writeln!(s, "verdict  {}", a.assessment.text);
     for w in &a.warnings {
         let _ = writeln!(s, "warning  {w}");
     }

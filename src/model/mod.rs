@@ -86,6 +86,7 @@ mod monte_carlo;
 pub mod params;
 pub mod plan;
 pub mod sound_speed;
+pub mod table;
 pub mod terms;
 
 pub use invert_impl::invert;

@@ -24,8 +24,11 @@ pub struct ResultJson<'a> {
     pub normality: &'a Normality,
     /// The same tests on residuals standardised by their predicted sigma.
     pub normality_standardised: &'a Normality,
-    /// Plain-language verdict of the tests at `alpha`.
+    /// The one verdict in words (s₀, serial correlation, the primary
+    /// normality test); the same as `assessment.text`.
     pub normality_verdict: String,
+    /// The one verdict on the standardised residuals, field by field.
+    pub assessment: &'a crate::stats::Assessment,
     /// The error model's prediction for this deployment (`sigma_m`, `terms_m`).
     pub model: ModelJson<'a>,
     /// Solver settings and by-products.
@@ -103,9 +106,14 @@ pub struct UncertaintyJson {
     pub geometry_bound: Bound,
 }
 
-/// The Cramér-Rao bound summaries.
+/// Summaries of the formal covariance under the predicted sigmas (kept
+/// under the key `geometry_bound`).
 #[derive(Debug, Serialize)]
 pub struct Bound {
+    /// What this is, in a few words.
+    pub name: &'static str,
+    /// What it means and when it is a bound.
+    pub description: &'static str,
     /// 95% ellipse of the bound.
     pub ellipse95: Ellipse,
     /// DRMS of the bound, m.
@@ -220,12 +228,25 @@ pub struct LedgerJson {
 
 fn bound(u: &Uncertainty, reported: &Uncertainty) -> Bound {
     Bound {
+        name: "formal covariance under the predicted sigmas",
+        description: "(JᵀWJ)⁻¹ with W from the error model's per-ping sigmas: the uncertainty the error model predicts for this geometry. It is the Cramér-Rao bound only if the predicted sigmas are right; a reported DRMS below it means the observed scatter is below the predicted one (the model is pessimistic), not a fit better than the geometry allows.",
         ellipse95: u.ellipse95,
         drms_m: u.drms_m,
         cep50_m: u.cep50_m,
         sigma_up_m: u.sigma_up_m,
         drms_ratio: reported.drms_m / u.drms_m,
     }
+}
+
+/// The 95% interval of the residuals' σ in metres: chi-square only when the
+/// verdict found them Gaussian and independent, else the s₀ interval's
+/// relative width (kurtosis- and correlation-adjusted) applied to σ.
+fn std_interval(d: &Descriptive, v: &crate::stats::Assessment) -> (f64, f64) {
+    if v.s0_ci_method == "chi_square" {
+        return crate::stats::inference::sigma_confidence_interval(d.std, d.n, 0.95);
+    }
+    let (lo, hi) = v.s0_ci95;
+    (d.std * lo / v.s0, d.std * hi / v.s0)
 }
 
 /// Builds the `result.json` object of an analysis.
@@ -303,12 +324,12 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             excess_kurtosis: d.map_or(nan, |d| d.excess_kurtosis),
             stats_m: a.residual_stats.clone(),
             stats_standardised: a.standardised_stats.clone(),
-            std_ci95_m: d
-                .map(|d| crate::stats::inference::sigma_confidence_interval(d.std, d.n, 0.95)),
+            std_ci95_m: d.map(|d| std_interval(d, &a.assessment)),
         },
         normality: &a.normality,
         normality_standardised: &a.normality_standardised,
-        normality_verdict: crate::stats::inference::verdict(&a.normality, a.config.alpha).text,
+        normality_verdict: a.assessment.text.clone(),
+        assessment: &a.assessment,
         model: ModelJson {
             sigma_m: a.budget.sigma_m,
             terms_m: &a.budget.terms_m,

@@ -5,7 +5,6 @@
 
 use crate::analysis::{Analysis, Inputs};
 use crate::error::Result;
-use crate::stats::inference;
 use crate::stats::normality::TestResult;
 use std::fmt::Write;
 use std::path::Path;
@@ -117,7 +116,7 @@ pub fn report_md(a: &Analysis) -> String {
     );
     let _ = writeln!(
         m,
-        "| geometry bound (Cramér-Rao, predicted σ) | DRMS {} m, σ up {} m |",
+        "| formal covariance under the predicted σ (the model's prediction, not a bound) | DRMS {} m, σ up {} m |",
         num(a.crb.drms_m, 3),
         num(a.crb.sigma_up_m, 3)
     );
@@ -161,7 +160,7 @@ pub fn report_md(a: &Analysis) -> String {
         if u.drms_m > 1.5 * a.crb.drms_m {
             "clearly worse than"
         } else if u.drms_m < a.crb.drms_m / 1.5 {
-            "better than the error model predicts and"
+            "better than the error model predicts: the model is pessimistic, not"
         } else {
             "about what"
         }
@@ -179,8 +178,8 @@ pub fn report_md(a: &Analysis) -> String {
     if let (Some(d), Some(z)) = (&a.residual_stats, &a.standardised_stats) {
         let _ = writeln!(
             m,
-            "One-way range residuals against the error model's prediction for this deployment: {}.\n",
-            inference::compare_sigma(d.std, d.n, a.budget.sigma_m, 0.95)
+            "Standardised residuals against the error model's per-ping sigmas: {}\n",
+            a.assessment.text
         );
         let _ = writeln!(m, "| statistic | metres | standardised |\n|---|---|---|");
         let rows: [(&str, f64, f64); 9] = [
@@ -226,8 +225,13 @@ pub fn report_md(a: &Analysis) -> String {
     }
     let _ = writeln!(
         m,
-        "\n{}\n",
-        inference::verdict(&a.normality, a.config.alpha).text
+        "\nVerdict: {} {}.\n",
+        if a.assessment.gaussian {
+            "consistent with a Gaussian"
+        } else {
+            "not Gaussian"
+        },
+        a.assessment.family_wise
     );
 
     let _ = writeln!(m, "## Error model\n");

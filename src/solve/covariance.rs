@@ -59,41 +59,89 @@ pub(crate) fn enu_covariance(cov: &DMatrix<f64>, layout: &Layout, state: &State)
 
 /// The covariances of a solution, ENU m² unless said otherwise.
 pub(crate) struct Covariances {
-    /// A-posteriori variance factor s₀² (NaN without degrees of freedom).
+    /// A-posteriori variance factor s₀² (NaN without degrees of freedom),
+    /// corrected for the truncation of the Gaussian tails by the rejection.
     pub variance_factor: f64,
     /// Formal ENU covariance from the predicted sigmas.
     pub formal_enu: [[f64; 3]; 3],
     /// The sandwich ENU covariance.
     pub sandwich_enu: [[f64; 3]; 3],
+    /// The serial-correlation-consistent (HAC) ENU covariance.
+    pub hac_enu: [[f64; 3]; 3],
+    /// The formal covariance scaled by the variance factor.
+    pub scaled_enu: [[f64; 3]; 3],
     /// The reported ENU covariance.
     pub reported_enu: [[f64; 3]; 3],
-    /// Which one is reported: `a_posteriori` or `sandwich`.
+    /// Which one is reported: `a_posteriori`, `sandwich` or `hac`.
     pub basis: &'static str,
     /// The reported covariance of all parameters (for their sigmas).
     pub reported_params: DMatrix<f64>,
+    /// Lag-1 autocorrelation of the used standardised residuals, in ping order.
+    pub lag1: f64,
 }
 
-/// Computes the covariances over the used pings at the solution `x`, from
-/// the standardised residuals `z`, pushing the warnings the choice implies.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn covariances(
-    obs: &[Obs],
-    sig: &[f64],
-    used: &[bool],
-    layout: &Layout,
-    c0: f64,
-    x: &[f64],
-    z: &[f64],
-    warnings: &mut Vec<String>,
-) -> Result<Covariances> {
-    let n = obs.len();
+/// E[z² | |z| < k] for a standard normal z: the share of the variance a
+/// symmetric truncation at ±k keeps, 1 − 2kφ(k)/(2Φ(k) − 1).
+pub fn truncated_variance(k: f64) -> f64 {
+    if !(k > 0.0) || k > 38.0 {
+        return 1.0;
+    }
+    let phi = (-0.5 * k * k).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let inside = 1.0 - 2.0 * crate::stats::dist::norm_sf(k);
+    1.0 - 2.0 * k * phi / inside
+}
+
+/// Σz²/(n − p) over the used pings, divided by the share of the variance
+/// that a rejection at ±`truncation_z` (standardised units) keeps of a
+/// Gaussian, so that it is unbiased under the Gaussian hypothesis even
+/// though the rejection cut the tails.
+fn variance_factor(z: &[f64], used: &[bool], p: usize, truncation_z: Option<f64>) -> f64 {
+    let n_used = used.iter().filter(|&&u| u).count();
+    let chi2: f64 = (0..z.len())
+        .filter(|&i| used[i])
+        .map(|i| z[i].powi(2))
+        .sum();
+    let dof = n_used.saturating_sub(p);
+    if dof == 0 {
+        return f64::NAN;
+    }
+    let raw = chi2 / dof as f64;
+    match truncation_z {
+        Some(t) if raw > 0.0 => raw / truncated_variance(t / raw.sqrt()),
+        _ => raw,
+    }
+}
+
+/// The inputs every covariance needs.
+pub(crate) struct CovInput<'a> {
+    /// The usable pings.
+    pub obs: &'a [Obs],
+    /// Their sigmas, metres.
+    pub sig: &'a [f64],
+    /// Which are in the final fit.
+    pub used: &'a [bool],
+    /// The parameters.
+    pub layout: &'a Layout,
+    /// Sound speed when not fitted, m/s.
+    pub c0: f64,
+    /// The solution.
+    pub x: &'a [f64],
+    /// Standardised residuals at the solution.
+    pub z: &'a [f64],
+    /// The rejection threshold in standardised units, when it truncated.
+    pub truncation_z: Option<f64>,
+}
+
+/// Computes the covariances over the used pings at the solution, pushing
+/// the warnings the choice of the reported one implies.
+pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Covariances> {
+    let (layout, used) = (c.layout, c.used);
     let p = layout.n_params();
     let n_used = used.iter().filter(|&&u| u).count();
-    let state = layout.unpack(x, c0);
-    let chi2: f64 = (0..n).filter(|&i| used[i]).map(|i| z[i].powi(2)).sum();
+    let state = layout.unpack(c.x, c.c0);
     let dof = n_used.saturating_sub(p);
-    let variance_factor = if dof > 0 { chi2 / dof as f64 } else { f64::NAN };
-    let cov = formal_covariance(obs, sig, used, layout, c0, x).ok_or_else(|| {
+    let variance_factor = variance_factor(c.z, used, p, c.truncation_z);
+    let cov = formal_covariance(c.obs, c.sig, used, layout, c.c0, c.x).ok_or_else(|| {
         Error::Analysis(
             "the normal matrix is singular at the solution: the geometry cannot fix the target"
                 .into(),
@@ -106,20 +154,24 @@ pub(crate) fn covariances(
         1.0
     };
     let cov_scaled = cov.clone() * vf;
-    let sandwich = sandwich(obs, sig, used, layout, &state, &cov, dof);
+    let sandwich = sandwich(c.obs, c.sig, used, layout, &state, &cov, dof);
     let sandwich_enu = enu_covariance(&sandwich, layout, &state);
-    let trace = |c: &[[f64; 3]; 3]| c[0][0] + c[1][1] + c[2][2];
+    let hac = super::hac::hac(c.obs, c.sig, used, layout, &state, &cov, dof);
+    let hac_enu = enu_covariance(&hac, layout, &state);
     let scaled_enu = enu_covariance(&cov_scaled, layout, &state);
-    let (reported_enu, basis, reported_params) = if trace(&sandwich_enu) > 1.5 * trace(&scaled_enu)
-    {
-        warnings.push(format!(
-                "the residuals do not follow the per-ping sigmas (the sandwich covariance is {:.1} times the scaled formal one): the sandwich covariance is reported",
-                trace(&sandwich_enu) / trace(&scaled_enu)
-            ));
-        (sandwich_enu, "sandwich", sandwich)
-    } else {
-        (scaled_enu, "a_posteriori", cov_scaled.clone())
+    let z_used: Vec<f64> = (0..c.z.len())
+        .filter(|&i| used[i])
+        .map(|i| c.z[i])
+        .collect();
+    let lag1 = crate::stats::serial::lag1_autocorrelation(&z_used);
+    let pick = Pick {
+        scaled: (scaled_enu, cov_scaled),
+        sandwich: (sandwich_enu, sandwich),
+        hac: (hac_enu, hac),
+        lag1,
+        n_used,
     };
+    let (reported_enu, basis, reported_params) = pick.choose(warnings);
     if dof < 10 {
         warnings.push(format!(
             "only {dof} degrees of freedom: the a-posteriori variance factor, and so the reported uncertainty, is itself uncertain"
@@ -129,10 +181,56 @@ pub(crate) fn covariances(
         variance_factor,
         formal_enu,
         sandwich_enu,
+        hac_enu,
+        scaled_enu,
         reported_enu,
         basis,
         reported_params,
+        lag1,
     })
+}
+
+/// The candidates for the reported covariance.
+struct Pick {
+    scaled: ([[f64; 3]; 3], DMatrix<f64>),
+    sandwich: ([[f64; 3]; 3], DMatrix<f64>),
+    hac: ([[f64; 3]; 3], DMatrix<f64>),
+    lag1: f64,
+    n_used: usize,
+}
+
+impl Pick {
+    /// Serially correlated residuals (lag-1 autocorrelation significantly
+    /// positive) report the HAC covariance when it is the larger; otherwise
+    /// the sandwich when it is clearly (1.5×) larger than the scaled formal
+    /// one; otherwise the scaled formal one.
+    fn choose(self, warnings: &mut Vec<String>) -> ([[f64; 3]; 3], &'static str, DMatrix<f64>) {
+        let trace = |c: &[[f64; 3]; 3]| c[0][0] + c[1][1] + c[2][2];
+        let (ts, tw, th) = (
+            trace(&self.scaled.0),
+            trace(&self.sandwich.0),
+            trace(&self.hac.0),
+        );
+        let correlated = crate::stats::serial::significant_positive(self.lag1, self.n_used);
+        if correlated && th > ts.max(tw) {
+            warnings.push(format!(
+                "consecutive residuals are correlated (lag-1 autocorrelation {:.2}, about {:.0} independent pings of {}): the reported covariance accounts for it (Newey-West with AR(1) prewhitening), which widens the uncertainty {:.2} times over the one that assumes independent pings",
+                self.lag1,
+                crate::stats::serial::effective_n(self.n_used, self.lag1),
+                self.n_used,
+                (th / ts).sqrt()
+            ));
+            return (self.hac.0, "hac", self.hac.1);
+        }
+        if tw > 1.5 * ts {
+            warnings.push(format!(
+                "the residuals do not follow the per-ping sigmas (the sandwich covariance is {:.1} times the scaled formal one): the sandwich covariance is reported",
+                tw / ts
+            ));
+            return (self.sandwich.0, "sandwich", self.sandwich.1);
+        }
+        (self.scaled.0, "a_posteriori", self.scaled.1)
+    }
 }
 
 /// The sandwich (heteroscedasticity-consistent, White 1980) covariance

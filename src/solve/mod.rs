@@ -5,13 +5,18 @@
 //!    weighted by 1/σ_i² from its predicted sigma.
 //! 3. Robust by default: Huber reweighting (k = 1.345 on the MAD scale of the
 //!    standardised residuals), then iterated rejection of pings beyond
-//!    `reject_k` scaled sigmas, re-admitting pings that come back inside, until
-//!    the used set stops changing; capped at `max_reject_share`.
+//!    k scaled sigmas, k = max(`reject_k`, Chauvenet's k(n)) so that blunders
+//!    go and the Gaussian tails stay, re-admitting pings that come back
+//!    inside, until the used set stops changing; capped at
+//!    `max_reject_share`. `RejectScale::Rms` is the GNSS-A convention instead.
 //! 4. Covariance: formal (J^T W J)⁻¹ from the predicted sigmas, and scaled by
-//!    the a-posteriori variance factor s₀² = Σ(r/σ)²/(n − p). The scaled one
-//!    is reported (it is honest when the model's sigma is off); both are kept.
-//!    The formal covariance at the solution with the predicted sigmas is the
-//!    Cramér-Rao bound of the geometry for Gaussian errors.
+//!    the a-posteriori variance factor s₀² = Σ(r/σ)²/(n − p), corrected for
+//!    the tails the rejection cut. The scaled one is reported (it is honest
+//!    when the model's sigma is off), or the sandwich one when the residuals
+//!    do not follow the weights, or the HAC one when consecutive residuals are
+//!    correlated. The formal covariance is the one the error model predicts
+//!    for this geometry: the Cramér-Rao bound only if the predicted sigmas
+//!    are right, which the residuals test.
 //!
 //! The stages live in their own modules, in the order a solve runs them:
 //! `rows` (usable pings), [`init`], `robust`, the separability check in
@@ -20,6 +25,7 @@
 
 pub(crate) mod covariance;
 pub mod geometry;
+pub(crate) mod hac;
 pub mod init;
 pub(crate) mod lsq;
 pub mod model;
@@ -117,6 +123,9 @@ pub struct PingFit {
     pub sigma_m: f64,
     /// Whether the ping is in the final fit.
     pub used: bool,
+    /// Whether the solver flagged it as an outlier (it could enter the fit
+    /// and was rejected).
+    pub flagged: bool,
     /// Why not, when not used.
     pub reason: Option<String>,
 }
@@ -145,9 +154,21 @@ pub struct Solution {
     pub covariance_basis: &'static str,
     /// The sandwich (heteroscedasticity-consistent) ENU covariance, m².
     pub cov_sandwich_enu_m2: [[f64; 3]; 3],
-    /// Formal ENU covariance from the predicted sigmas, m² (the Cramér-Rao
-    /// bound of this geometry when the predicted sigmas are right).
+    /// Formal ENU covariance from the predicted sigmas, m²: what the error
+    /// model predicts for this geometry (the Cramér-Rao bound only when the
+    /// predicted sigmas are right, which s₀ tests).
     pub cov_formal_enu_m2: [[f64; 3]; 3],
+    /// The serial-correlation-consistent (HAC) ENU covariance, m².
+    pub cov_hac_enu_m2: [[f64; 3]; 3],
+    /// The formal covariance scaled by the variance factor, m².
+    pub cov_scaled_enu_m2: [[f64; 3]; 3],
+    /// Lag-1 autocorrelation of the used standardised residuals in ping order.
+    pub lag1_autocorrelation: f64,
+    /// The rejection threshold k used, in (scaled) sigmas.
+    pub reject_k_used: f64,
+    /// The rejection threshold in units of the standardised residual
+    /// (k · s), when a k-sigma rule truncated the residuals (not `rms`).
+    pub threshold_z: Option<f64>,
     /// A-posteriori variance factor s₀² = Σ(r/σ)²/(n − p).
     pub variance_factor: f64,
     /// One row per ping of the table, in its order.
@@ -182,6 +203,31 @@ impl Solution {
             .filter(|p| p.used)
             .map(|p| p.residual_m / p.sigma_m)
             .collect()
+    }
+
+    /// Standardised residuals of every ping that entered the fit (used or
+    /// flagged as an outlier), in ping order, and whether each is used: the
+    /// set the Gaussian hypothesis speaks of.
+    pub fn fit_standardised(&self) -> (Vec<f64>, Vec<bool>) {
+        self.pings
+            .iter()
+            .filter(|p| p.used || p.flagged)
+            .map(|p| (p.residual_m / p.sigma_m, p.used))
+            .unzip()
+    }
+
+    /// The one verdict on the standardised residuals at level `alpha` (see
+    /// [`crate::stats::assess`]).
+    pub fn assessment(&self, alpha: f64) -> crate::stats::Assessment {
+        let (z_all, used) = self.fit_standardised();
+        crate::stats::assess(&crate::stats::AssessInput {
+            z_all: &z_all,
+            used: &used,
+            n_params: self.param_names.len(),
+            variance_factor: self.variance_factor,
+            threshold_z: self.threshold_z,
+            alpha,
+        })
     }
 
     /// The sigmas of the pings in the final fit, metres.
@@ -255,27 +301,35 @@ pub fn solve_warm(
         None => vec![1.0; obs.len()],
     };
     let mut layout = base;
-    let mut x = robust::reweighted_fit(
-        obs,
-        sig,
-        layout,
-        c0,
-        opts.robust,
-        base.pack(&start),
-        &mut weights,
-    )?;
+    // Huber reweighting also gives `--no-robust` its start, so that one
+    // blunder cannot drag the plain fit into a far local minimum; the GNSS-A
+    // convention (`rms`) has no robust stage at all.
+    let huber = opts.reject_scale != RejectScale::Rms || !opts.robust;
+    let x0 = base.pack(&start);
+    let mut x = robust::reweighted_fit(obs, sig, layout, c0, huber, x0, &mut weights)?;
     if full != base {
         let xf = full.pack(&base.unpack(&x, c0));
         geometry::check_separable(obs, sig, &full, c0, &xf)?;
         layout = full;
-        x = robust::reweighted_fit(obs, sig, layout, c0, opts.robust, xf, &mut weights)?;
+        x = robust::reweighted_fit(obs, sig, layout, c0, huber, xf, &mut weights)?;
     }
 
     let rej = reject::reject(obs, sig, layout, c0, x, opts, &mut warnings)?;
     let n_used = rej.used.iter().filter(|&&u| u).count();
     let z = lsq::standardised(obs, sig, &layout, c0, &rej.x);
-    reject::check_share(&z, n_used, rej.scale_s0, opts, &mut warnings)?;
-    let cov = covariance::covariances(obs, sig, &rej.used, &layout, c0, &rej.x, &z, &mut warnings)?;
+    reject::check_share(&z, &rej, opts, &mut warnings)?;
+    let threshold_z = (opts.robust && !rej.rms).then_some(rej.k * rej.scale_s0);
+    let cov_in = covariance::CovInput {
+        obs,
+        sig,
+        used: &rej.used,
+        layout: &layout,
+        c0,
+        x: &rej.x,
+        z: &z,
+        truncation_z: threshold_z,
+    };
+    let cov = covariance::covariances(&cov_in, &mut warnings)?;
     let state = layout.unpack(&rej.x, c0);
     if state.p_enu_m[2]
         > obs
@@ -292,8 +346,21 @@ pub fn solve_warm(
         state: &state,
         used: &rej.used,
         r_m: &r,
-        reject_k: opts.reject_k,
-        scale_s0: rej.scale_s0,
+        threshold_m: sig
+            .iter()
+            .map(|s| {
+                if rej.rms {
+                    rej.k * rej.scale_s0
+                } else {
+                    rej.k * rej.scale_s0 * s
+                }
+            })
+            .collect(),
+        rule: if rej.rms {
+            format!("{} x the weighted RMS", rej.k)
+        } else {
+            format!("{:.2} x {:.3} x sigma", rej.k, rej.scale_s0)
+        },
     };
     let pings = rows::ping_rows(table, sigma_m, &usable, &outcome);
     let p = layout.n_params();
@@ -313,6 +380,11 @@ pub fn solve_warm(
         covariance_basis: cov.basis,
         cov_sandwich_enu_m2: cov.sandwich_enu,
         cov_formal_enu_m2: cov.formal_enu,
+        cov_hac_enu_m2: cov.hac_enu,
+        cov_scaled_enu_m2: cov.scaled_enu,
+        lag1_autocorrelation: cov.lag1,
+        reject_k_used: rej.k,
+        threshold_z,
         variance_factor: cov.variance_factor,
         n_used,
         n_rejected: n - n_used,

@@ -1,7 +1,18 @@
-//! Iterated outlier rejection with re-admission: pings beyond `reject_k`
-//! scaled sigmas leave the fit, pings that come back inside re-enter, until
-//! the used set stops changing; then the checks that the rejected share is
+//! Iterated outlier rejection with re-admission: pings beyond k scaled
+//! sigmas leave the fit, pings that come back inside re-enter, until the
+//! used set stops changing; then the checks that the rejected share is
 //! small enough for the data to be one target and one sound speed.
+//!
+//! The threshold rejects blunders, not the Gaussian tails: k grows with the
+//! number of pings n as Chauvenet's criterion, k(n) = Φ⁻¹(1 − 1/(4n)), the
+//! level a Gaussian exceeds (two-sided) with probability 1/(2n), so that a
+//! clean mission of any size loses half a ping on average; the user's
+//! `reject_k` is its floor (3 by default, which rules below n ≈ 185).
+//!
+//! `RejectScale::Rms` is instead the convention of GNSS-A processing (Xie et
+//! al., the survey in `data/sfg_gnssa_sw`): no robust stage; drop the single
+//! ping whose |residual| is largest if it exceeds `reject_k` times the
+//! weighted RMS Σwᵢrᵢ²/Σwᵢ (wᵢ = 1/σᵢ²), refit, repeat ([`reject_worst`]).
 
 use super::lsq::{fit, standardised};
 use super::model::{Layout, Obs};
@@ -19,6 +30,25 @@ pub(crate) struct Rejection {
     pub iterations: usize,
     /// The scale s of the threshold k · s · σ_i (1 for `predicted`).
     pub scale_s0: f64,
+    /// Whether the threshold is k × the weighted RMS in metres (`rms`)
+    /// rather than k · s · σᵢ.
+    pub rms: bool,
+    /// The k actually used: max(`reject_k`, Chauvenet's k(n)), or `reject_k`
+    /// for `rms`.
+    pub k: f64,
+}
+
+/// Chauvenet's threshold for `n` values, in sigmas: Φ⁻¹(1 − 1/(4n)).
+pub fn chauvenet_k(n: usize) -> f64 {
+    crate::stats::dist::norm_ppf(1.0 - 0.25 / n.max(1) as f64)
+}
+
+/// The threshold k of a solve with `n` usable pings.
+pub(crate) fn threshold_k(opts: &SolveOptions, n: usize) -> f64 {
+    match opts.reject_scale {
+        RejectScale::Rms => opts.reject_k,
+        _ => opts.reject_k.max(chauvenet_k(n)),
+    }
 }
 
 /// Runs the rejection from the robust solution `x` (with `opts.robust`
@@ -37,6 +67,7 @@ pub(crate) fn reject(
     let mut used = vec![true; n];
     let mut iterations = 0;
     let mut scale_s0 = 1.0;
+    let k = threshold_k(opts, n);
     if !opts.robust {
         let scale: Vec<f64> = sig.iter().map(|s| 1.0 / s).collect();
         x = fit(obs, scale, layout, c0, &x)?.as_slice().to_vec();
@@ -45,7 +76,12 @@ pub(crate) fn reject(
             used,
             iterations,
             scale_s0,
+            rms: false,
+            k,
         });
+    }
+    if opts.reject_scale == RejectScale::Rms {
+        return reject_worst(obs, sig, layout, c0, x, k);
     }
     let z0 = standardised(obs, sig, &layout, c0, &x);
     scale_s0 = match opts.reject_scale {
@@ -56,10 +92,7 @@ pub(crate) fn reject(
     loop {
         iterations += 1;
         let z = standardised(obs, sig, &layout, c0, &x);
-        let next: Vec<bool> = z
-            .iter()
-            .map(|zi| zi.abs() <= opts.reject_k * scale_s0)
-            .collect();
+        let next: Vec<bool> = z.iter().map(|zi| zi.abs() <= k * scale_s0).collect();
         let n_next = next.iter().filter(|&&u| u).count();
         if n_next < p + 1 {
             return Err(Error::Analysis(format!(
@@ -82,9 +115,8 @@ pub(crate) fn reject(
             .map(|i| if used[i] { 1.0 / sig[i] } else { 0.0 })
             .collect();
         x = fit(obs, scale, layout, c0, &x)?.as_slice().to_vec();
-        if opts.reject_scale != RejectScale::Predicted {
-            let z = standardised(obs, sig, &layout, c0, &x);
-            scale_s0 = rescale(opts.reject_scale, &z, &used, p);
+        if opts.reject_scale == RejectScale::Mad {
+            scale_s0 = mad_scale(&standardised(obs, sig, &layout, c0, &x)).max(1e-12);
         }
         if iterations >= 50 {
             warnings.push("outlier rejection stopped after 50 passes".into());
@@ -96,21 +128,58 @@ pub(crate) fn reject(
         used,
         iterations,
         scale_s0,
+        rms: false,
+        k,
     })
 }
 
-/// The threshold's scale after a refit: the MAD of all standardised
-/// residuals, or the RMS s₀ of the used ones with n − p degrees of freedom.
-fn rescale(scale: RejectScale, z: &[f64], used: &[bool], p: usize) -> f64 {
-    match scale {
-        RejectScale::Mad => mad_scale(z).max(1e-12),
-        _ => {
-            let nu = used.iter().filter(|&&u| u).count();
-            let chi2: f64 = (0..z.len())
-                .filter(|&i| used[i])
-                .map(|i| z[i].powi(2))
-                .sum();
-            (chi2 / (nu.saturating_sub(p)).max(1) as f64).sqrt()
+/// The GNSS-A convention: weighted least squares of the used pings; while
+/// the largest |residual| exceeds `k` times the weighted RMS
+/// √(Σrᵢ²/σᵢ² / Σ1/σᵢ²), drop that ping (all pings sharing that largest
+/// value) and refit. `scale_s0` of the result is the final weighted RMS
+/// over the mean σ-weight, so that `k · scale_s0` is the threshold in the
+/// units of the standardised residual of a ping of unit sigma.
+fn reject_worst(
+    obs: &[Obs],
+    sig: &[f64],
+    layout: Layout,
+    c0: f64,
+    mut x: Vec<f64>,
+    k: f64,
+) -> Result<Rejection> {
+    let n = obs.len();
+    let p = layout.n_params();
+    let mut used = vec![true; n];
+    let mut iterations = 0;
+    loop {
+        iterations += 1;
+        let scale: Vec<f64> = (0..n)
+            .map(|i| if used[i] { 1.0 / sig[i] } else { 0.0 })
+            .collect();
+        x = fit(obs, scale, layout, c0, &x)?.as_slice().to_vec();
+        let r = super::lsq::residuals_m(obs, &layout, c0, &x);
+        let (mut num, mut den, mut worst) = (0.0, 0.0, 0.0f64);
+        for i in (0..n).filter(|&i| used[i]) {
+            num += (r[i] / sig[i]).powi(2);
+            den += sig[i].powi(-2);
+            worst = worst.max(r[i].abs());
+        }
+        let wrms_m = (num / den).sqrt();
+        let n_used = used.iter().filter(|&&u| u).count();
+        if !(worst > k * wrms_m) || n_used <= p + 1 || iterations > n {
+            return Ok(Rejection {
+                x,
+                used,
+                iterations,
+                scale_s0: wrms_m,
+                rms: true,
+                k,
+            });
+        }
+        for i in 0..n {
+            if used[i] && !(r[i].abs() < worst) {
+                used[i] = false;
+            }
         }
     }
 }
@@ -121,11 +190,12 @@ fn rescale(scale: RejectScale, z: &[f64], used: &[bool], p: usize) -> f64 {
 /// the data; warns when the scatter is far from the predicted one.
 pub(crate) fn check_share(
     z: &[f64],
-    n_used: usize,
-    scale_s0: f64,
+    rej: &Rejection,
     opts: &SolveOptions,
     warnings: &mut Vec<String>,
 ) -> Result<()> {
+    let n_used = rej.used.iter().filter(|&&u| u).count();
+    let scale_s0 = if rej.rms { 1.0 } else { rej.scale_s0 };
     let n = z.len();
     let n_rej = n - n_used;
     if n > 0 && n_rej as f64 > opts.max_reject_share * n as f64 {
@@ -134,11 +204,11 @@ pub(crate) fn check_share(
             n_rej,
             n,
             100.0 * n_rej as f64 / n as f64,
-            opts.reject_k,
+            rej.k,
             100.0 * opts.max_reject_share
         )));
     }
-    if !(opts.robust && n > 0) {
+    if !(opts.robust && n > 0) || rej.rms {
         return Ok(());
     }
     // Observed scatter above the predicted one and many pings beyond k

@@ -48,10 +48,10 @@ pub(crate) struct FitOutcome<'a> {
     pub used: &'a [bool],
     /// Residual of each usable ping at the solution, metres.
     pub r_m: &'a [f64],
-    /// Rejection threshold, in scaled sigmas.
-    pub reject_k: f64,
-    /// Scale of the threshold.
-    pub scale_s0: f64,
+    /// Rejection threshold of each usable ping, metres.
+    pub threshold_m: Vec<f64>,
+    /// How the threshold was set, for the reason column.
+    pub rule: String,
 }
 
 /// One row per ping of the table, in its order, with why a ping is not used.
@@ -87,11 +87,12 @@ pub(crate) fn ping_rows(
         if fit.used[k] {
             pings[i].used = true;
         } else {
+            pings[i].flagged = true;
             pings[i].reason = Some(format!(
-                "outlier: |residual| {:.3} m > {} x {:.3} m",
+                "outlier: |residual| {:.3} m > {:.3} m ({})",
                 fit.r_m[k].abs(),
-                fit.reject_k,
-                fit.scale_s0 * usable.sig[k]
+                fit.threshold_m[k],
+                fit.rule
             ));
         }
     }
@@ -116,6 +117,7 @@ fn row(o: &Obs, state: &State, sigma_m: f64) -> PingFit {
         residual_m: range_m - predicted_m,
         sigma_m,
         used: false,
+        flagged: false,
         reason: None,
     }
 }

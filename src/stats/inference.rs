@@ -249,7 +249,7 @@ pub struct Verdict {
 const NUMBER_WORDS: [&str; 6] = ["no", "one", "two", "three", "four", "five"];
 
 /// "5%", "1%", "0.1%" for a probability.
-fn percent(p: f64) -> String {
+pub(crate) fn percent(p: f64) -> String {
     let s = format!("{:.4}", 100.0 * p);
     let s = s.trim_end_matches('0').trim_end_matches('.');
     format!("{s}%")
@@ -257,7 +257,7 @@ fn percent(p: f64) -> String {
 
 /// A p-value for a sentence: three significant digits down to 0.001,
 /// scientific below ("p=0.0499", "p=2.35e-7").
-fn fmt_p(p: f64) -> String {
+pub(crate) fn fmt_p(p: f64) -> String {
     if p == 0.0 {
         "p≈0".to_string()
     } else if p >= 0.001 {

@@ -6,12 +6,16 @@
 //! scipy/numpy/statsmodels or R nortest's published formulas by
 //! `tests/stats.rs` (reference values from `tests/ref_stats.py`).
 
+pub mod assess;
+mod assess_text;
 pub mod descriptive;
 pub(crate) mod dist;
 pub mod inference;
 pub mod normality;
+pub mod serial;
 pub mod weights;
 
+pub use assess::{assess, AssessInput, Assessment};
 pub use descriptive::{median, median_in_place, upper_median_in_place, Descriptive};
 pub use inference::{
     band_ranks, brown_forsythe, compare_sigma, f_test_variances, qq_band, qq_band_at, qq_points,

@@ -28,6 +28,11 @@ pub use jarque_bera::jarque_bera;
 pub use lilliefors::lilliefors;
 pub use shapiro_wilk::{shapiro_wilk, SHAPIRO_WILK_MAX_N};
 
+/// Display name of Shapiro-Wilk, for verdicts built outside this module.
+pub(crate) const SHAPIRO_WILK_NAME: &str = shapiro_wilk::NAME;
+/// Display name of D'Agostino-Pearson K².
+pub(crate) const DAGOSTINO_NAME: &str = dagostino::NAME;
+
 use serde::Serialize;
 use std::fmt;
 
