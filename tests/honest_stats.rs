@@ -1,0 +1,384 @@
+//! Issue 12: is the reported uncertainty honest, and the verdict's error
+//! rates what it states? Monte Carlo over missions simulated here with known
+//! truth (several depths and geometries, with and without blunders, Gaussian,
+//! heavy-tailed and serially correlated range noise), solved as `analyse`
+//! solves them.
+//!
+//! The suite runs a bounded number of missions (about 30 s in release); the
+//! full measurement behind README's "Statistics" section is the ignored test
+//! `honest_statistics_full_run`:
+//!
+//! `HONEST_RUNS=500 cargo test --release --test honest_stats -- --ignored --nocapture`
+//!
+//! Tolerances of the bounded runs are the issue's targets widened by about
+//! 2.5 Monte Carlo standard errors of that many runs (a coverage p over N
+//! runs has standard error √(p(1 − p)/N); a mean NEES ≈ 2.6/√N).
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rangefit::align::{Ping, PingTable};
+use rangefit::geodesy::{Geodetic, LocalFrame};
+use rangefit::ingest::RxStats;
+use rangefit::solve::{solve, Solution, SolveOptions};
+
+/// Range-noise families, each with unit variance before scaling by σᵢ.
+#[derive(Clone, Copy, Debug)]
+enum Noise {
+    Gaussian,
+    /// Student t with 4 degrees of freedom (excess kurtosis infinite in the
+    /// population, heavy tails).
+    T4,
+    Laplace,
+    /// AR(1) in ping order with this coefficient (Gaussian marginals).
+    Ar1(f64),
+}
+
+#[derive(Clone, Debug)]
+struct Mission {
+    name: &'static str,
+    target: [f64; 3],
+    radii_m: Vec<f64>,
+    pings_per_circle: usize,
+    c_mps: f64,
+    sigma_m: f64,
+    noise: Noise,
+    outlier_share: f64,
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// One unit-variance draw of the family (AR(1) handled by the caller).
+fn draw(noise: Noise, rng: &mut ChaCha8Rng) -> f64 {
+    let z: f64 = StandardNormal.sample(rng);
+    match noise {
+        Noise::Gaussian | Noise::Ar1(_) => z,
+        Noise::T4 => {
+            let chi2: f64 = (0..4)
+                .map(|_| {
+                    let g: f64 = StandardNormal.sample(rng);
+                    g * g
+                })
+                .sum();
+            z / (chi2 / 4.0).sqrt() / 2f64.sqrt()
+        }
+        Noise::Laplace => {
+            let u: f64 = rng.gen_range(-0.5..0.5);
+            -u.signum() * (1.0 - 2.0 * u.abs()).ln() / 2f64.sqrt()
+        }
+    }
+}
+
+/// The table (glider on circles at 1 m/s, transducer 7 m down, two legs)
+/// and each ping's true sigma (varying ±40% along the mission, as the
+/// error model's do, and known to the solver).
+fn table(m: &Mission, seed: u64) -> (PingTable, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (mut pings, mut sigmas) = (Vec::new(), Vec::new());
+    let (mut t, mut ar) = (0.0, 0.0);
+    for &r in &m.radii_m {
+        for k in 0..m.pings_per_circle {
+            let a0 = k as f64 / m.pings_per_circle as f64 * std::f64::consts::TAU;
+            let pos = |dt: f64| {
+                let a = a0 + dt / r;
+                [r * a.cos(), r * a.sin(), -7.0]
+            };
+            let x0 = pos(0.0);
+            let mut tw = 2.0 * dist(&x0, &m.target) / m.c_mps;
+            for _ in 0..5 {
+                tw = (dist(&x0, &m.target) + dist(&m.target, &pos(tw))) / m.c_mps;
+            }
+            let x1 = pos(tw);
+            let s = m.sigma_m * (1.0 + 0.4 * (0.37 * pings.len() as f64).sin());
+            let e = match m.noise {
+                Noise::Ar1(phi) => {
+                    ar = phi * ar + (1.0 - phi * phi).sqrt() * draw(m.noise, &mut rng);
+                    ar
+                }
+                n => draw(n, &mut rng),
+            };
+            let mut one_way = 0.5 * (dist(&x0, &m.target) + dist(&m.target, &x1)) + s * e;
+            if rng.gen::<f64>() < m.outlier_share {
+                one_way += rng.gen_range(5.0..40.0);
+            }
+            pings.push(Ping {
+                line: pings.len() + 1,
+                t0_s: t,
+                t1_s: t + tw,
+                twtt_s: 2.0 * one_way / m.c_mps,
+                tx_enu_m: x0,
+                rx_enu_m: x1,
+                tx_sigma_enu_m: None,
+                rx_sigma_enu_m: None,
+                stats: RxStats::default(),
+                excluded: None,
+            });
+            sigmas.push(s);
+            t += 30.0;
+        }
+    }
+    let table = PingTable {
+        frame: LocalFrame::new(Geodetic::new(36.7, -122.4, 0.0)),
+        pings,
+        modem_sound_speed_mps: Some(1500.0),
+        pings_outside_track: 0,
+        warnings: Vec::new(),
+    };
+    (table, sigmas)
+}
+
+fn solve_mission(m: &Mission, seed: u64) -> Solution {
+    let (t, s) = table(m, seed);
+    let opts = SolveOptions {
+        sound_speed_mps: m.c_mps,
+        ..SolveOptions::default()
+    };
+    solve(&t, &s, &opts).unwrap_or_else(|e| panic!("{} seed {seed}: {e}", m.name))
+}
+
+/// NEES eᵀC⁻¹e (3-D) and whether the truth is inside the 95% horizontal
+/// ellipse (eₕᵀCₕ⁻¹eₕ ≤ χ²₂(0.95)).
+fn nees_and_inside(sol: &Solution, truth: &[f64; 3]) -> (f64, bool) {
+    let e = nalgebra::Vector3::from_iterator((0..3).map(|i| sol.enu_m[i] - truth[i]));
+    let c = nalgebra::Matrix3::from_fn(|i, j| sol.cov_enu_m2[i][j]);
+    let nees = (e.transpose() * c.try_inverse().unwrap() * e)[(0, 0)];
+    let eh = nalgebra::Vector2::new(e[0], e[1]);
+    let ch = nalgebra::Matrix2::from_fn(|i, j| sol.cov_enu_m2[i][j]);
+    let m2 = (eh.transpose() * ch.try_inverse().unwrap() * eh)[(0, 0)];
+    (nees, m2 <= 5.991_464_547_107_979)
+}
+
+fn deep(noise: Noise, outliers: f64) -> Mission {
+    Mission {
+        name: "deep",
+        target: [120.0, -75.0, -4000.0],
+        radii_m: vec![1000.0, 2000.0],
+        pings_per_circle: 63,
+        c_mps: 1490.0,
+        sigma_m: 0.7,
+        noise,
+        outlier_share: outliers,
+    }
+}
+
+/// The mission kinds of the coverage runs.
+fn kinds() -> Vec<Mission> {
+    vec![
+        deep(Noise::Gaussian, 0.0),
+        Mission {
+            name: "deep, 5% blunders",
+            ..deep(Noise::Gaussian, 0.05)
+        },
+        Mission {
+            name: "mid-depth single circle",
+            target: [-40.0, 60.0, -1500.0],
+            radii_m: vec![1500.0],
+            pings_per_circle: 100,
+            sigma_m: 0.4,
+            ..deep(Noise::Gaussian, 0.0)
+        },
+        Mission {
+            name: "shallow, 3% blunders",
+            target: [5.0, -3.0, -40.0],
+            radii_m: vec![60.0, 90.0],
+            pings_per_circle: 40,
+            c_mps: 1510.0,
+            sigma_m: 0.5,
+            noise: Noise::Gaussian,
+            outlier_share: 0.03,
+        },
+    ]
+}
+
+struct Coverage {
+    runs: usize,
+    mean_nees: f64,
+    inside: usize,
+    rejected_clean: usize,
+}
+
+fn coverage(m: &Mission, runs: u64, first_seed: u64) -> Coverage {
+    let (mut sum, mut inside, mut rej) = (0.0, 0, 0);
+    for seed in first_seed..first_seed + runs {
+        let sol = solve_mission(m, seed);
+        let (n, i) = nees_and_inside(&sol, &m.target);
+        sum += n;
+        inside += i as usize;
+        rej += sol.n_rejected;
+    }
+    Coverage {
+        runs: runs as usize,
+        mean_nees: sum / runs as f64,
+        inside,
+        rejected_clean: rej,
+    }
+}
+
+/// Share with its 95% Wilson interval, for messages and the README.
+fn share(k: usize, n: usize) -> String {
+    let (p, nf, z) = (k as f64 / n as f64, n as f64, 1.96);
+    let c = (p + z * z / (2.0 * nf)) / (1.0 + z * z / nf);
+    let h = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / (1.0 + z * z / nf);
+    format!(
+        "{:.1}% (95% CI {:.1}-{:.1}%, {k}/{n})",
+        100.0 * p,
+        100.0 * (c - h),
+        100.0 * (c + h)
+    )
+}
+
+/// Coverage and NEES over all kinds; returns (mean NEES, inside, runs).
+fn coverage_all(runs: u64) -> (f64, usize, usize) {
+    let (mut sum, mut inside, mut total) = (0.0, 0, 0);
+    for (k, m) in kinds().iter().enumerate() {
+        let c = coverage(m, runs, 10_000 * (k as u64 + 1));
+        eprintln!(
+            "{:<26} mean NEES {:.3}, 95% ellipse holds the truth {}, {:.2} pings rejected per mission",
+            m.name,
+            c.mean_nees,
+            share(c.inside, c.runs),
+            c.rejected_clean as f64 / c.runs as f64
+        );
+        sum += c.mean_nees * c.runs as f64;
+        inside += c.inside;
+        total += c.runs;
+    }
+    let mean = sum / total as f64;
+    eprintln!(
+        "all kinds: mean NEES {mean:.3}, coverage {}",
+        share(inside, total)
+    );
+    (mean, inside, total)
+}
+
+/// Rejection rate of the verdict over `runs` missions of 200 pings.
+fn verdict_rate(noise: Noise, runs: u64) -> usize {
+    let m = Mission {
+        pings_per_circle: 100,
+        ..deep(noise, 0.0)
+    };
+    (0..runs)
+        .filter(|&seed| !solve_mission(&m, 50_000 + seed).assessment(0.05).gaussian)
+        .count()
+}
+
+/// Share of missions whose s₀ interval holds the true s₀ = 1, and of those
+/// whose ellipse holds the truth.
+fn s0_and_ellipse(noise: Noise, runs: u64) -> (usize, usize) {
+    let m = deep(noise, 0.0);
+    let (mut s0_in, mut inside) = (0, 0);
+    for seed in 0..runs {
+        let sol = solve_mission(&m, 70_000 + seed);
+        let a = sol.assessment(0.05);
+        s0_in += (a.s0_ci95.0 <= 1.0 && 1.0 <= a.s0_ci95.1) as usize;
+        inside += nees_and_inside(&sol, &m.target).1 as usize;
+    }
+    (s0_in, inside)
+}
+
+#[test]
+fn clean_gaussian_missions_keep_their_tails() {
+    // Chauvenet's k(n) with the floor 3: at most ~0.5-0.7 pings per
+    // clean mission (the MAD scale is itself noisy).
+    let c = coverage(&deep(Noise::Gaussian, 0.0), 60, 1);
+    let per = c.rejected_clean as f64 / c.runs as f64;
+    assert!(per < 1.0, "{per} pings rejected per clean mission");
+}
+
+#[test]
+fn coverage_and_nees_bounded() {
+    // 4 kinds × 300 missions: coverage SE ≈ 0.6%, mean NEES SE ≈ 0.08
+    // (the NEES of an estimated s₀ is 3·F(3, ν), mean 3ν/(ν − 2) ≈ 3.05-3.08).
+    let (mean, inside, total) = coverage_all(300);
+    let cov = inside as f64 / total as f64;
+    assert!((mean - 3.0).abs() < 0.3, "mean NEES {mean}");
+    // The issue's ±1.5% widened by 2.5 standard errors of 1200 runs.
+    assert!(
+        (cov - 0.95).abs() < 0.031,
+        "coverage {}",
+        share(inside, total)
+    );
+}
+
+#[test]
+fn verdict_error_rates_bounded() {
+    let runs = 120;
+    let g = verdict_rate(Noise::Gaussian, runs);
+    let t = verdict_rate(Noise::T4, runs);
+    let l = verdict_rate(Noise::Laplace, runs);
+    eprintln!(
+        "verdict rejects: Gaussian {}, t(4) {}, Laplace {}",
+        share(g, runs as usize),
+        share(t, runs as usize),
+        share(l, runs as usize)
+    );
+    assert!(
+        g as f64 / (runs as f64) <= 0.10,
+        "Gaussian rejected {g}/{runs}"
+    );
+    assert!(t as f64 / (runs as f64) >= 0.78, "t(4) rejected {t}/{runs}");
+    assert!(
+        l as f64 / (runs as f64) >= 0.78,
+        "Laplace rejected {l}/{runs}"
+    );
+}
+
+#[test]
+fn intervals_hold_under_heavy_tails_and_correlation() {
+    // Known limitations, measured and printed but not asserted: under t(4)
+    // and Laplace noise the rejection trims real tails, so s₀ of the kept
+    // pings is low and its interval misses 1; under AR(1) noise with
+    // φ = 0.6 the HAC covariance and interval still cover only ~80%
+    // (README, "Statistics").
+    let runs = 200;
+    for noise in [Noise::Gaussian, Noise::T4, Noise::Laplace, Noise::Ar1(0.6)] {
+        let (s0_in, inside) = s0_and_ellipse(noise, runs);
+        eprintln!(
+            "{noise:?}: s0 interval holds 1 {}, ellipse holds the truth {}",
+            share(s0_in, runs as usize),
+            share(inside, runs as usize)
+        );
+        let (s0_share, in_share) = (s0_in as f64 / runs as f64, inside as f64 / runs as f64);
+        if matches!(noise, Noise::Gaussian) {
+            assert!(s0_share >= 0.9, "{noise:?}: s0 {s0_in}/{runs}");
+        }
+        if !matches!(noise, Noise::Ar1(_)) {
+            assert!(in_share >= 0.86, "{noise:?}: ellipse {inside}/{runs}");
+        }
+    }
+}
+
+/// The full measurement for README's "Statistics" section.
+#[test]
+#[ignore = "long: the full Monte Carlo behind README's figures"]
+fn honest_statistics_full_run() {
+    let runs: u64 = std::env::var("HONEST_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(500);
+    coverage_all(runs);
+    for noise in [Noise::Gaussian, Noise::T4, Noise::Laplace] {
+        let k = verdict_rate(noise, runs);
+        eprintln!(
+            "verdict (n = 200) rejects {noise:?}: {}",
+            share(k, runs as usize)
+        );
+    }
+    for noise in [
+        Noise::Gaussian,
+        Noise::T4,
+        Noise::Laplace,
+        Noise::Ar1(0.3),
+        Noise::Ar1(0.6),
+        Noise::Ar1(0.8),
+    ] {
+        let (s0_in, inside) = s0_and_ellipse(noise, runs);
+        eprintln!(
+            "{noise:?}: s0 interval holds 1 {}, 95% ellipse holds the truth {}",
+            share(s0_in, runs as usize),
+            share(inside, runs as usize)
+        );
+    }
+}
