@@ -681,6 +681,7 @@ pub fn run_aligned(
         reject_k: cfg.reject_k,
         reject_scale,
         max_reject_share: cfg.max_reject_share,
+        refuse_model_mismatch: true,
     };
 
     // Error-model parameters: a file, or a preset (auto picks by depth).
@@ -772,14 +773,17 @@ pub fn run_aligned(
             use_logged_stats,
             &mut sigma,
         );
-        if matches!(inputs, Inputs::PingTable { .. }) {
-            let gnssa = opts.reject_scale == RejectScale::Rms;
+        // The table's own error model weights the GNSS-A convention; the
+        // default modes keep the preset's sigmas (see the report to issue 12).
+        let gnssa = opts.reject_scale == RejectScale::Rms;
+        if gnssa && matches!(inputs, Inputs::PingTable { .. }) {
             if let Some(tm) =
                 model::table::table_model(&table, &sol.enu_m, opts.sound_speed_mps, gnssa)
             {
                 for (s, t) in sigma.iter_mut().zip(&tm.sigma_m) {
                     *s = if t.is_finite() { *t } else { *s };
                 }
+                opts.refuse_model_mismatch = false;
                 (budget, preset_used, table_note) = (tm.budget, "ping_table".into(), Some(tm.note));
             }
         }

@@ -91,6 +91,11 @@ pub struct SolveOptions {
     /// Largest share of pings that may be rejected before the data are
     /// declared inconsistent.
     pub max_reject_share: f64,
+    /// Refuse a solve whose robust scatter is over 3 predicted sigmas with
+    /// many pings beyond k of them (the error model does not describe the
+    /// data). Off when the predicted sigmas are known to leave terms out
+    /// (an aligned table's model), where that is a finding, not an error.
+    pub refuse_model_mismatch: bool,
 }
 
 impl Default for SolveOptions {
@@ -105,6 +110,7 @@ impl Default for SolveOptions {
             reject_k: 3.0,
             reject_scale: RejectScale::Mad,
             max_reject_share: 0.25,
+            refuse_model_mismatch: true,
         }
     }
 }

@@ -215,7 +215,10 @@ pub(crate) fn check_share(
     // predicted sigmas: a scale estimate cannot be trusted to sort
     // outliers from data when they are this many.
     let beyond = z.iter().filter(|zi| zi.abs() > opts.reject_k).count();
-    if scale_s0 > 3.0 && beyond as f64 > opts.max_reject_share * n as f64 {
+    if opts.refuse_model_mismatch
+        && scale_s0 > 3.0
+        && beyond as f64 > opts.max_reject_share * n as f64
+    {
         return Err(Error::Analysis(format!(
             "{} of {} pings ({:.0}%) lie beyond {} predicted sigmas and the robust scatter is {:.1} times the predicted sigma: either the error model's parameters do not describe this deployment (see `rangefit model`, --preset, --params) or the data are not consistent with one target and one sound speed (raise --max-reject-share to accept them as they are)",
             beyond,
