@@ -14,7 +14,23 @@ pub(crate) struct Histogram {
     window: Window,
     fitted: Option<Normal1>,
     predicted_sigma_m: f64,
+    /// Per-ping predicted sigmas: the predicted curve is the mixture of
+    /// N(0, σᵢ²), what the error model predicts for residuals in metres.
+    mixture_sigmas_m: Vec<f64>,
     notes: Vec<String>,
+}
+
+/// Points of the mixture density (1/n) Σ N(0, σᵢ²) across `[lo, hi]`.
+pub(crate) fn mixture_curve(sigmas_m: &[f64], lo: f64, hi: f64) -> Vec<(f64, f64)> {
+    const N: usize = 240;
+    let n = sigmas_m.len().max(1) as f64;
+    (0..=N)
+        .map(|i| {
+            let x = lo + (hi - lo) * i as f64 / N as f64;
+            let d: f64 = sigmas_m.iter().map(|&s| bins::normal_pdf(x, 0.0, s)).sum();
+            (x, d / n)
+        })
+        .collect()
 }
 
 /// Points of the N(mean, sigma²) density across `[lo, hi]`.
@@ -85,8 +101,23 @@ impl Histogram {
             window,
             fitted: fit_ok.then_some(fitted),
             predicted_sigma_m: if pred_ok { predicted_sigma_m } else { f64::NAN },
+            mixture_sigmas_m: Vec::new(),
             notes,
         }
+    }
+
+    /// The same figure with the predicted curve the mixture of N(0, σᵢ²)
+    /// over the pings' sigmas (their RMS sets the window and the legend).
+    pub(crate) fn with_mixture(mut self, sigmas_m: &[f64]) -> Self {
+        let s: Vec<f64> = sigmas_m
+            .iter()
+            .copied()
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .collect();
+        if !s.is_empty() {
+            self.mixture_sigmas_m = s;
+        }
+        self
     }
 }
 
@@ -115,7 +146,9 @@ fn draw_histogram<DB: DrawingBackend>(
         .fitted
         .map(|f| curve(f.mean_m, f.sigma_m, lo, hi))
         .unwrap_or_default();
-    let pred_curve = if h.predicted_sigma_m.is_finite() {
+    let pred_curve = if !h.mixture_sigmas_m.is_empty() {
+        mixture_curve(&h.mixture_sigmas_m, lo, hi)
+    } else if h.predicted_sigma_m.is_finite() {
         curve(0.0, h.predicted_sigma_m, lo, hi)
     } else {
         Vec::new()
@@ -191,10 +224,22 @@ fn draw_histogram<DB: DrawingBackend>(
                 6,
                 pred_colour.stroke_width(2),
             ))?
-            .label(format!(
-                "Model prediction: mean 0 m, σ = {} m",
-                fmt_num(h.predicted_sigma_m)
-            ))
+            .label(if h.mixture_sigmas_m.is_empty() {
+                format!(
+                    "Model prediction: mean 0 m, σ = {} m",
+                    fmt_num(h.predicted_sigma_m)
+                )
+            } else {
+                let (a, b) = h
+                    .mixture_sigmas_m
+                    .iter()
+                    .fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
+                format!(
+                    "Model prediction: mixture of N(0, σᵢ²), σᵢ {}-{} m",
+                    fmt_num(a),
+                    fmt_num(b)
+                )
+            })
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], pred_colour.stroke_width(2))
             });

@@ -39,8 +39,9 @@ fn distributions_and_budget(a: &Analysis, dir: &Path) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    super::histogram(
-        &dir.join("residual_histogram"),
+    // The predicted curve in metres is the mixture of N(0, σᵢ²) over the
+    // used pings (issue 12): one normal cannot stand for sigmas that differ.
+    let fig = super::histogram::Histogram::new(
         &used,
         Normal1 {
             mean_m: mean,
@@ -48,7 +49,9 @@ fn distributions_and_budget(a: &Analysis, dir: &Path) -> Result<()> {
         },
         a.budget.sigma_m,
         &format!("Range residuals, {label}"),
-    )?;
+    )
+    .with_mixture(&a.solution.used_sigmas_m());
+    super::render::render(&dir.join("residual_histogram"), &fig)?;
 
     let z = a.standardised_residuals();
     let pts = inference::qq_points(&z);

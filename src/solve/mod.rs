@@ -337,37 +337,9 @@ pub fn solve_warm(
     };
     let cov = covariance::covariances(&cov_in, &mut warnings)?;
     let state = layout.unpack(&rej.x, c0);
-    if state.p_enu_m[2]
-        > obs
-            .iter()
-            .map(|o| o.x0[2])
-            .fold(f64::NEG_INFINITY, f64::max)
-    {
-        warnings.push(
-            "the solution lies above the transducer: check the geometry and the sound speed".into(),
-        );
-    }
+    above_transducer_warning(obs, &state, &mut warnings);
     let r = lsq::residuals_m(obs, &layout, c0, &rej.x);
-    let outcome = rows::FitOutcome {
-        state: &state,
-        used: &rej.used,
-        r_m: &r,
-        threshold_m: sig
-            .iter()
-            .map(|s| {
-                if rej.rms {
-                    rej.k * rej.scale_s0
-                } else {
-                    rej.k * rej.scale_s0 * s
-                }
-            })
-            .collect(),
-        rule: if rej.rms {
-            format!("{} x the weighted RMS", rej.k)
-        } else {
-            format!("{:.2} x {:.3} x sigma", rej.k, rej.scale_s0)
-        },
-    };
+    let outcome = rows::FitOutcome::of(&state, &rej, &r, sig);
     let pings = rows::ping_rows(table, sigma_m, &usable, &outcome);
     let p = layout.n_params();
     let param_sigma = (0..p)
@@ -482,4 +454,17 @@ fn start_state(
         bias_m: 0.0,
         c_mps: c0,
     })
+}
+
+/// Warns when the solution lies above the highest transducer position.
+fn above_transducer_warning(obs: &[model::Obs], state: &State, warnings: &mut Vec<String>) {
+    let top = obs
+        .iter()
+        .map(|o| o.x0[2])
+        .fold(f64::NEG_INFINITY, f64::max);
+    if state.p_enu_m[2] > top {
+        warnings.push(
+            "the solution lies above the transducer: check the geometry and the sound speed".into(),
+        );
+    }
 }

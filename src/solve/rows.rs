@@ -54,6 +54,33 @@ pub(crate) struct FitOutcome<'a> {
     pub rule: String,
 }
 
+impl<'a> FitOutcome<'a> {
+    /// The outcome of a rejection at `state`, with residuals `r_m` and the
+    /// usable pings' sigmas `sig`.
+    pub(crate) fn of(
+        state: &'a State,
+        rej: &'a super::reject::Rejection,
+        r_m: &'a [f64],
+        sig: &[f64],
+    ) -> Self {
+        let (k, s0) = (rej.k, rej.scale_s0);
+        FitOutcome {
+            state,
+            used: &rej.used,
+            r_m,
+            threshold_m: sig
+                .iter()
+                .map(|s| if rej.rms { k * s0 } else { k * s0 * s })
+                .collect(),
+            rule: if rej.rms {
+                format!("{k} x the weighted RMS")
+            } else {
+                format!("{k:.2} x {s0:.3} x sigma")
+            },
+        }
+    }
+}
+
 /// One row per ping of the table, in its order, with why a ping is not used.
 pub(crate) fn ping_rows(
     table: &PingTable,
