@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::geodesy::Geodetic;
 use crate::ingest::{self, LogLedger, ModemLog, Track};
 use crate::model::{self, Budget, Params};
-use crate::solve::{self, Solution, SolveOptions};
+use crate::solve::{self, RejectScale, Solution, SolveOptions};
 use crate::stats::{self, Descriptive, Normality};
 use crate::warning::{Warning, WarningCode};
 use serde::{Deserialize, Serialize};
@@ -125,6 +125,9 @@ pub struct Analysis {
     pub normality: Normality,
     /// Normality tests on the standardised residuals.
     pub normality_standardised: Normality,
+    /// The one verdict on the standardised residuals: s₀ with its interval,
+    /// serial correlation, normality by one primary test.
+    pub assessment: stats::Assessment,
     /// The estimated clock offset, when asked for.
     pub clock: Option<crate::align::clock::ClockEstimate>,
     /// How well the per-ping sigmas predicted the residuals.
@@ -352,11 +355,7 @@ fn estimate_clock_offset(
         Ok(t.pings
             .iter()
             .map(|p| {
-                let o = Obs {
-                    x0: p.tx_enu_m,
-                    x1: p.rx_enu_m,
-                    twtt_s: p.twtt_s,
-                };
+                let o = Obs::from(p);
                 o.measured_m(state) - o.predicted_m(state)
             })
             .collect())
@@ -390,12 +389,7 @@ fn estimate_clock_offset(
             if !sol.pings[i].used {
                 continue;
             }
-            let o = Obs {
-                x0: p.tx_enu_m,
-                x1: p.rx_enu_m,
-                twtt_s: p.twtt_s,
-            };
-            let r = o.residual_and_gradient(&state, &layout, &mut g);
+            let r = Obs::from(p).residual_and_gradient(&state, &layout, &mut g);
             let dd = (rp[i] - rm[i]) / (2.0 * STEP_S);
             let row = nalgebra::Vector4::new(g[0], g[1], g[2], dd) / sigma[i];
             if row.iter().all(|v| v.is_finite()) && r.is_finite() {
@@ -448,22 +442,6 @@ fn transducer_mean_height_m(table: &PingTable) -> f64 {
     }
 }
 
-/// One-way line-of-sight sigma of a ping's transducer positions, m:
-/// ½√(Σ(û0ₖσ0ₖ)² + Σ(û1ₖσ1ₖ)²) for independent axis sigmas.
-fn position_sigma_m(p: &align::Ping, target: &[f64; 3]) -> Option<f64> {
-    let (s0, s1) = (p.tx_sigma_enu_m?, p.rx_sigma_enu_m?);
-    let unit = |x: &[f64; 3]| {
-        let d = [target[0] - x[0], target[1] - x[1], target[2] - x[2]];
-        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
-        [d[0] / r, d[1] / r, d[2] / r]
-    };
-    let (u0, u1) = (unit(&p.tx_enu_m), unit(&p.rx_enu_m));
-    let v: f64 = (0..3)
-        .map(|k| (u0[k] * s0[k]).powi(2) + (u1[k] * s1[k]).powi(2))
-        .sum();
-    Some(0.5 * v.sqrt())
-}
-
 /// Per-ping sigmas (m) at each ping's modelled range: the error model with
 /// the modem's logged statistics (or without, `use_logged_stats` false),
 /// the GNSS position sigmas projected on the line of sight replacing the
@@ -482,7 +460,7 @@ fn ping_sigmas(
         let r = if r.is_finite() { r } else { fallback_range_m };
         let stats = if use_logged_stats { &ping.stats } else { &none };
         let b = model::ping_budget(params, r, stats);
-        sigma[i] = match position_sigma_m(ping, &sol.enu_m) {
+        sigma[i] = match model::table::line_of_sight_sigma_m(ping, &sol.enu_m) {
             // Measured GNSS sigmas replace the model's generic GPS term.
             Some(sp) => (b.sigma_m.powi(2) - b.terms_m.gps_m.powi(2) + sp * sp)
                 .max(1e-12)
@@ -589,6 +567,8 @@ struct Refined {
     budget: Budget,
     median_range_m: f64,
     sigma: Vec<f64>,
+    /// What the aligned-table error model could not say (GNSS-A mode).
+    table_note: Option<String>,
 }
 
 /// First a solve with a constant sigma, then two refinements: sound speed
@@ -601,6 +581,7 @@ fn refine(
     surface_height_m: f64,
     sound: &mut SoundSpeed,
     opts: &mut SolveOptions,
+    is_table: bool,
 ) -> Result<Refined> {
     let ctd = cfg
         .ctd
@@ -618,9 +599,17 @@ fn refine(
         lat_deg,
     };
     let mut sigma = vec![1.0; table.pings.len()];
-    let (mut sol, mut warm) = solve::solve_warm(table, &sigma, opts, None)?;
+    // The share cap applies to the final state only: the first passes run
+    // with a provisional sigma and sound speed (the CTD's is evaluated at the
+    // solved depth), which may reject what the final fit keeps.
+    let provisional = |o: &SolveOptions| SolveOptions {
+        max_reject_share: 1.0,
+        ..o.clone()
+    };
+    let (mut sol, mut warm) = solve::solve_warm(table, &sigma, &provisional(opts), None)?;
     let mut last = None;
-    for _pass in 0..2 {
+    let mut table_note = None;
+    for pass in 0..2 {
         let target_h = table.frame.to_geodetic(&sol.enu_m).height_m;
         let depth = (surface_height_m - target_h).max(0.0);
         if cfg.sound_speed_mps.is_none() {
@@ -639,15 +628,36 @@ fn refine(
             sound.value_mps
         };
         let median_range_m = median_used_range_m(&sol, depth);
-        let (params, preset_used) = choice.at(depth, median_range_m);
+        let (params, mut preset_used) = choice.at(depth, median_range_m);
+        let mut budget = model::budget(&params, median_range_m);
         ping_sigmas(table, &sol, &params, median_range_m, true, &mut sigma);
-        (sol, warm) = solve::solve_warm(table, &sigma, opts, Some(&warm))?;
-        last = Some((params, preset_used, median_range_m));
+        // The table's own error model weights the GNSS-A convention; the
+        // default modes keep the preset's sigmas.
+        let gnssa = opts.reject_scale == RejectScale::Rms;
+        if gnssa && is_table {
+            if let Some(tm) =
+                model::table::table_model(table, &sol.enu_m, opts.sound_speed_mps, gnssa)
+            {
+                for (s, t) in sigma.iter_mut().zip(&tm.sigma_m) {
+                    *s = if t.is_finite() { *t } else { *s };
+                }
+                opts.refuse_model_mismatch = false;
+                (budget, preset_used, table_note) = (tm.budget, "ping_table".into(), Some(tm.note));
+            }
+        }
+        let o = if pass == 1 {
+            opts.clone()
+        } else {
+            provisional(opts)
+        };
+        (sol, warm) = solve::solve_warm(table, &sigma, &o, Some(&warm))?;
+        last = Some((params, preset_used, median_range_m, budget));
     }
-    let (params, preset_used, median_range_m) =
+    let (params, preset_used, median_range_m, budget) =
         last.ok_or_else(|| Error::Internal("no refinement pass ran".into()))?;
     Ok(Refined {
-        budget: model::budget(&params, median_range_m),
+        budget,
+        table_note,
         sol,
         params,
         preset_used,
@@ -748,13 +758,20 @@ pub fn run_aligned(
     let surface_height_m = surface_height_m(&inputs, &table);
     let mut sound = initial_sound_speed(cfg, table.modem_sound_speed_mps);
     let mut opts = cfg.solve_options(sound.value_mps, surface_height_m);
-    let mut r = refine(cfg, &table, surface_height_m, &mut sound, &mut opts)?;
+    let is_table = matches!(inputs, Inputs::PingTable { .. });
+    let mut r = refine(cfg, &table, surface_height_m, &mut sound, &mut opts, is_table)?;
     let (weight_check, weights_use_logged_stats) =
         check_logged_stats(&table, &mut r, &opts, &mut warnings)?;
     let clock = apply_clock_estimate(cfg, &inputs, &mut table, &mut r, &opts, &mut warnings)?;
     warnings.extend(sound_speed_warning(&sound));
     let sol = r.sol;
     warnings.extend(Warning::all(WarningCode::Solve, &sol.warnings));
+    warnings.extend(
+        r.table_note
+            .take()
+            .map(|m| Warning::new(WarningCode::TableErrorModelPartial, m)),
+    );
+    let assessment = sol.assessment(cfg.alpha);
 
     let target = table.frame.to_geodetic(&sol.enu_m);
     let used = sol.used_residuals_m();
@@ -779,6 +796,7 @@ pub fn run_aligned(
         standardised_stats: Descriptive::of(&std_res),
         normality: stats::normality::normality(&used),
         normality_standardised: stats::normality::normality(&std_res),
+        assessment,
         solution: sol,
         table,
         clock,

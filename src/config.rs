@@ -507,6 +507,7 @@ impl Config {
             reject_k: self.reject_k,
             reject_scale: self.reject_scale,
             max_reject_share: self.max_reject_share,
+            refuse_model_mismatch: true,
         }
     }
 }

@@ -32,6 +32,9 @@ pub enum WarningCode {
     /// So many input lines were skipped that result.json lists only the
     /// first of each reason (all are in the report's skipped.csv).
     SkippedListCut,
+    /// The aligned-table error model (GNSS-A convention) leaves terms out:
+    /// the message names them.
+    TableErrorModelPartial,
     /// A warning of the align stage (track, timing, lever arm, target
     /// selection), until that stage gives each its own code.
     Alignment,
@@ -50,6 +53,7 @@ impl WarningCode {
             WarningCode::LoggedStatsNotPredictive => "logged_stats_not_predictive",
             WarningCode::ClockOffsetUnobservable => "clock_offset_unobservable",
             WarningCode::SkippedListCut => "skipped_list_cut",
+            WarningCode::TableErrorModelPartial => "table_error_model_partial",
             WarningCode::Alignment => "alignment",
             WarningCode::Solve => "solve",
         }
@@ -106,6 +110,7 @@ mod tests {
             WarningCode::LoggedStatsNotPredictive,
             WarningCode::ClockOffsetUnobservable,
             WarningCode::SkippedListCut,
+            WarningCode::TableErrorModelPartial,
             WarningCode::Alignment,
             WarningCode::Solve,
         ] {

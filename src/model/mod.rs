@@ -87,6 +87,7 @@ pub mod params;
 pub mod plan;
 pub mod raytrace;
 pub mod sound_speed;
+pub mod table;
 pub mod terms;
 
 pub use invert_impl::invert;

@@ -132,11 +132,11 @@ fn summary(m: &mut String, a: &Analysis) {
         num(u.sigma_up_m, 3)
     );
     match &a.residual_stats {
-        Some(d) => {
+        Some(_) => {
             let _ = writeln!(
                 m,
-                "- **Residuals against the error model**: {}.",
-                inference::compare_sigma(d.std, d.n, a.budget.sigma_m, 0.95)
+                "- **Residuals against the error model**: {}",
+                escape::markdown(&a.assessment.text)
             );
         }
         None => {
@@ -203,7 +203,7 @@ fn target_section(m: &mut String, a: &Analysis) {
     );
     let _ = writeln!(
         m,
-        "| geometry bound (Cramér-Rao, predicted σ) | DRMS {} m, σ up {} m |",
+        "| formal covariance under the predicted σ (the model's prediction, not a bound) | DRMS {} m, σ up {} m |",
         num(a.crb.drms_m, 3),
         num(a.crb.sigma_up_m, 3)
     );
@@ -247,7 +247,7 @@ fn target_section(m: &mut String, a: &Analysis) {
         if u.drms_m > 1.5 * a.crb.drms_m {
             "clearly worse than"
         } else if u.drms_m < a.crb.drms_m / 1.5 {
-            "better than the error model predicts and"
+            "better than the error model predicts: the model is pessimistic, not"
         } else {
             "about what"
         }
@@ -271,8 +271,8 @@ fn residuals_section(m: &mut String, a: &Analysis) {
     };
     let _ = writeln!(
         m,
-        "One-way range residuals against the error model's prediction for this deployment: {}.\n",
-        inference::compare_sigma(d.std, d.n, a.budget.sigma_m, 0.95)
+        "Standardised residuals against the error model's per-ping sigmas: {}\n",
+        escape::markdown(&a.assessment.text)
     );
     let _ = writeln!(m, "| statistic | metres | standardised |\n|---|---|---|");
     let rows: [(&str, f64, f64); 9] = [
@@ -320,8 +320,13 @@ fn normality_section(m: &mut String, a: &Analysis) {
     }
     let _ = writeln!(
         m,
-        "\n{}\n",
-        inference::verdict(&a.normality, a.config.alpha).text
+        "\nVerdict: {} {}.\n",
+        if a.assessment.gaussian {
+            "consistent with a Gaussian"
+        } else {
+            "not Gaussian"
+        },
+        a.assessment.family_wise
     );
 }
 

@@ -29,6 +29,7 @@ mod geodesy_proj;
 mod track_crs;
 // solve, stats, model
 mod model;
+mod honest_stats;
 mod monte_carlo;
 mod solve;
 mod solve_warm;

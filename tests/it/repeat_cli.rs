@@ -135,8 +135,12 @@ fn real_survey_halves() {
     assert!(!r["all"]["consistent"].as_bool().unwrap());
     assert_eq!(all["consistent"], false);
     assert!(f(&all["p_value"]) < 1e-6 && f(&r["all"]["p_value"]) < 1e-6);
+    // The reference assumes independent pings; the reports widen their
+    // covariances for the serial correlation of this survey's residuals
+    // (Newey-West, issue 12), so their χ² is smaller but still far beyond
+    // what one position allows.
     let (x2, x2r) = (f(&all["chi2"]), f(&r["all"]["chi2"]));
-    assert!((x2 / x2r - 1.0).abs() < 0.25, "χ² {x2} vs {x2r}");
+    assert!(x2 <= 1.25 * x2r && x2 > 16.27, "χ² {x2} vs {x2r} (independent)");
     let sf = f(&all["scale_factor"]);
     assert!((sf - (x2 / 3.0).sqrt()).abs() < 1e-9);
     assert!(md.contains(&format!("the scatter is {sf:.1}×")), "{md}");

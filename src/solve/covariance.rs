@@ -1,0 +1,261 @@
+//! The covariances of a solution: formal (J^T W J)⁻¹ from the predicted
+//! sigmas, the same scaled by the a-posteriori variance factor
+//! s₀² = Σ(r/σ)²/(n − p), and the sandwich (White 1980) one; which of them is
+//! reported, and the warnings that go with that choice.
+
+use super::lsq::Problem;
+use super::model::{Layout, Obs, State};
+use crate::error::{Error, Result};
+use nalgebra::{DMatrix, DVector};
+
+/// Formal covariance (J^T W J)⁻¹ of the parameters over the used pings.
+pub(crate) fn formal_covariance(
+    obs: &[Obs],
+    sigma_m: &[f64],
+    used: &[bool],
+    layout: &Layout,
+    c_fixed_mps: f64,
+    x: &[f64],
+) -> Option<DMatrix<f64>> {
+    let scale: Vec<f64> = (0..obs.len())
+        .map(|i| if used[i] { 1.0 / sigma_m[i] } else { 0.0 })
+        .collect();
+    let pr = Problem {
+        obs,
+        scale,
+        layout: *layout,
+        c_fixed_mps,
+        x: DVector::from_column_slice(x),
+    };
+    let j = pr.jacobian_rows();
+    let n = j.transpose() * &j;
+    n.try_inverse().filter(|m| m.iter().all(|v| v.is_finite()))
+}
+
+/// The ENU covariance (m²) of the target from a parameter covariance,
+/// carrying a fixed height's dependence on east and north.
+pub(crate) fn enu_covariance(cov: &DMatrix<f64>, layout: &Layout, state: &State) -> [[f64; 3]; 3] {
+    // Jacobian of (e, n, u) by the position parameters.
+    let np = if layout.fixed_height.is_some() { 2 } else { 3 };
+    let mut g = DMatrix::zeros(3, np);
+    g[(0, 0)] = 1.0;
+    g[(1, 1)] = 1.0;
+    if layout.fixed_height.is_some() {
+        g[(2, 0)] = state.dup_de;
+        g[(2, 1)] = state.dup_dn;
+    } else {
+        g[(2, 2)] = 1.0;
+    }
+    let sub = cov.view((0, 0), (np, np)).into_owned();
+    let c = &g * sub * g.transpose();
+    let mut out = [[0.0; 3]; 3];
+    for (i, row) in out.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = c[(i, j)];
+        }
+    }
+    out
+}
+
+/// The covariances of a solution, ENU m² unless said otherwise.
+pub(crate) struct Covariances {
+    /// A-posteriori variance factor s₀² (NaN without degrees of freedom),
+    /// corrected for the truncation of the Gaussian tails by the rejection.
+    pub variance_factor: f64,
+    /// Formal ENU covariance from the predicted sigmas.
+    pub formal_enu: [[f64; 3]; 3],
+    /// The sandwich ENU covariance.
+    pub sandwich_enu: [[f64; 3]; 3],
+    /// The serial-correlation-consistent (HAC) ENU covariance.
+    pub hac_enu: [[f64; 3]; 3],
+    /// The formal covariance scaled by the variance factor.
+    pub scaled_enu: [[f64; 3]; 3],
+    /// The reported ENU covariance.
+    pub reported_enu: [[f64; 3]; 3],
+    /// Which one is reported: `a_posteriori`, `sandwich` or `hac`.
+    pub basis: &'static str,
+    /// The reported covariance of all parameters (for their sigmas).
+    pub reported_params: DMatrix<f64>,
+    /// Lag-1 autocorrelation of the used standardised residuals, in ping order.
+    pub lag1: f64,
+}
+
+/// E[z² | |z| < k] for a standard normal z: the share of the variance a
+/// symmetric truncation at ±k keeps, 1 − 2kφ(k)/(2Φ(k) − 1).
+pub fn truncated_variance(k: f64) -> f64 {
+    if !(k > 0.0) || k > 38.0 {
+        return 1.0;
+    }
+    let phi = (-0.5 * k * k).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let inside = 1.0 - 2.0 * crate::stats::dist::norm_sf(k);
+    1.0 - 2.0 * k * phi / inside
+}
+
+/// Σz²/(n − p) over the used pings, divided by the share of the variance
+/// that a rejection at ±`truncation_z` (standardised units) keeps of a
+/// Gaussian, so that it is unbiased under the Gaussian hypothesis even
+/// though the rejection cut the tails.
+fn variance_factor(z: &[f64], used: &[bool], p: usize, truncation_z: Option<f64>) -> f64 {
+    let n_used = used.iter().filter(|&&u| u).count();
+    let chi2: f64 = (0..z.len())
+        .filter(|&i| used[i])
+        .map(|i| z[i].powi(2))
+        .sum();
+    let dof = n_used.saturating_sub(p);
+    if dof == 0 {
+        return f64::NAN;
+    }
+    let raw = chi2 / dof as f64;
+    match truncation_z {
+        Some(t) if raw > 0.0 => raw / truncated_variance(t / raw.sqrt()),
+        _ => raw,
+    }
+}
+
+/// The inputs every covariance needs.
+pub(crate) struct CovInput<'a> {
+    /// The usable pings.
+    pub obs: &'a [Obs],
+    /// Their sigmas, metres.
+    pub sig: &'a [f64],
+    /// Which are in the final fit.
+    pub used: &'a [bool],
+    /// The parameters.
+    pub layout: &'a Layout,
+    /// Sound speed when not fitted, m/s.
+    pub c0: f64,
+    /// The solution.
+    pub x: &'a [f64],
+    /// Standardised residuals at the solution.
+    pub z: &'a [f64],
+    /// The rejection threshold in standardised units, when it truncated.
+    pub truncation_z: Option<f64>,
+}
+
+/// Computes the covariances over the used pings at the solution, pushing
+/// the warnings the choice of the reported one implies.
+pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Covariances> {
+    let (layout, used) = (c.layout, c.used);
+    let p = layout.n_params();
+    let n_used = used.iter().filter(|&&u| u).count();
+    let state = layout.unpack(c.x, c.c0);
+    let dof = n_used.saturating_sub(p);
+    let variance_factor = variance_factor(c.z, used, p, c.truncation_z);
+    let cov = formal_covariance(c.obs, c.sig, used, layout, c.c0, c.x).ok_or_else(|| {
+        Error::Analysis(
+            "the normal matrix is singular at the solution: the geometry cannot fix the target"
+                .into(),
+        )
+    })?;
+    let formal_enu = enu_covariance(&cov, layout, &state);
+    let vf = if variance_factor.is_finite() {
+        variance_factor
+    } else {
+        1.0
+    };
+    let cov_scaled = cov.clone() * vf;
+    let sandwich = sandwich(c.obs, c.sig, used, layout, &state, &cov, dof);
+    let sandwich_enu = enu_covariance(&sandwich, layout, &state);
+    let hac = super::hac::hac(c.obs, c.sig, used, layout, &state, &cov, dof);
+    let hac_enu = enu_covariance(&hac, layout, &state);
+    let scaled_enu = enu_covariance(&cov_scaled, layout, &state);
+    let z_used: Vec<f64> = (0..c.z.len())
+        .filter(|&i| used[i])
+        .map(|i| c.z[i])
+        .collect();
+    let lag1 = crate::stats::serial::lag1_autocorrelation(&z_used);
+    let pick = Pick {
+        scaled: (scaled_enu, cov_scaled),
+        sandwich: (sandwich_enu, sandwich),
+        hac: (hac_enu, hac),
+        lag1,
+        n_used,
+    };
+    let (reported_enu, basis, reported_params) = pick.choose(warnings);
+    if dof < 10 {
+        warnings.push(format!(
+            "only {dof} degrees of freedom: the a-posteriori variance factor, and so the reported uncertainty, is itself uncertain"
+        ));
+    }
+    Ok(Covariances {
+        variance_factor,
+        formal_enu,
+        sandwich_enu,
+        hac_enu,
+        scaled_enu,
+        reported_enu,
+        basis,
+        reported_params,
+        lag1,
+    })
+}
+
+/// The candidates for the reported covariance.
+struct Pick {
+    scaled: ([[f64; 3]; 3], DMatrix<f64>),
+    sandwich: ([[f64; 3]; 3], DMatrix<f64>),
+    hac: ([[f64; 3]; 3], DMatrix<f64>),
+    lag1: f64,
+    n_used: usize,
+}
+
+impl Pick {
+    /// Serially correlated residuals (lag-1 autocorrelation significantly
+    /// positive) report the HAC covariance when it is the larger; otherwise
+    /// the sandwich when it is clearly (1.5×) larger than the scaled formal
+    /// one; otherwise the scaled formal one.
+    fn choose(self, warnings: &mut Vec<String>) -> ([[f64; 3]; 3], &'static str, DMatrix<f64>) {
+        let trace = |c: &[[f64; 3]; 3]| c[0][0] + c[1][1] + c[2][2];
+        let (ts, tw, th) = (
+            trace(&self.scaled.0),
+            trace(&self.sandwich.0),
+            trace(&self.hac.0),
+        );
+        let correlated = crate::stats::serial::significant_positive(self.lag1, self.n_used);
+        if correlated && th > ts.max(tw) {
+            warnings.push(format!(
+                "consecutive residuals are correlated (lag-1 autocorrelation {:.2}, about {:.0} independent pings of {}): the reported covariance accounts for it (Newey-West with AR(1) prewhitening), which widens the uncertainty {:.2} times over the one that assumes independent pings",
+                self.lag1,
+                crate::stats::serial::effective_n(self.n_used, self.lag1),
+                self.n_used,
+                (th / ts).sqrt()
+            ));
+            return (self.hac.0, "hac", self.hac.1);
+        }
+        if tw > 1.5 * ts {
+            warnings.push(format!(
+                "the residuals do not follow the per-ping sigmas (the sandwich covariance is {:.1} times the scaled formal one): the sandwich covariance is reported",
+                tw / ts
+            ));
+            return (self.sandwich.0, "sandwich", self.sandwich.1);
+        }
+        (self.scaled.0, "a_posteriori", self.scaled.1)
+    }
+}
+
+/// The sandwich (heteroscedasticity-consistent, White 1980) covariance
+/// N⁻¹ (Σ gᵢgᵢᵀ rᵢ²/σᵢ⁴) N⁻¹ · n/(n − p), with `cov` = N⁻¹: it does not
+/// trust the relative weights, so when the per-ping sigmas misorder the
+/// pings' real errors it is larger than the scaled formal one, and the
+/// larger is reported.
+fn sandwich(
+    obs: &[Obs],
+    sig: &[f64],
+    used: &[bool],
+    layout: &Layout,
+    state: &State,
+    cov: &DMatrix<f64>,
+    dof: usize,
+) -> DMatrix<f64> {
+    let p = layout.n_params();
+    let n_used = used.iter().filter(|&&u| u).count();
+    let mut meat = DMatrix::<f64>::zeros(p, p);
+    let mut g = vec![0.0; p];
+    for i in (0..obs.len()).filter(|&i| used[i]) {
+        let ri = obs[i].residual_and_gradient(state, layout, &mut g);
+        let gv = DVector::from_column_slice(&g);
+        meat += &gv * gv.transpose() * (ri * ri / sig[i].powi(4));
+    }
+    let dof_scale = n_used as f64 / dof.max(1) as f64;
+    cov * meat * cov * dof_scale
+}
