@@ -243,6 +243,8 @@ pub struct Analysis {
     pub weights_use_logged_stats: bool,
     /// Warnings for the report.
     pub warnings: Vec<String>,
+    /// What the field-mistake checks used and found (issue 13).
+    pub checks: crate::checks::Summary,
 }
 
 impl Analysis {
@@ -383,14 +385,8 @@ pub fn read_bytes(
     });
     let log = log?;
     if log.ranges.is_empty() {
-        return Err(Error::input(
-            &cfg.log,
-            0,
-            format!(
-                "no range reply in {} lines ({} timeouts, {} malformed): nothing to solve",
-                log.ledger.lines_total, log.ledger.timeouts, log.ledger.malformed
-            ),
-        ));
+        // CHECKS HOOK (issue 13): names swapped LOG and TRACK.
+        return Err(crate::checks::inputs::no_range_reply(&cfg.log, &log, bytes, track_path));
     }
     track_opts?;
     let mut track = match track {
@@ -495,7 +491,15 @@ fn estimate_clock_offset(
             })
             .collect())
     };
-    let mut delta = 0.0;
+    // CHECKS HOOK (issue 13): start in the global minimum's basin.
+    let mut delta = crate::checks::clock::global_start_s(&crate::checks::clock::Scanner {
+        realign: &|l, d| align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, d),
+        lever_arm_m: cfg.lever_arm_m,
+        base_offset_s: cfg.clock_offset_s,
+        sigma_m: sigma,
+        opts,
+    })
+    .unwrap_or(0.0);
     let mut est = ClockEstimate {
         offset_s: 0.0,
         sigma_s: f64::INFINITY,
@@ -737,7 +741,9 @@ pub fn run_aligned(
     // First pass: constant sigma from the preset at the nominal geometry.
     let n = table.pings.len();
     let mut sigma = vec![1.0; n];
-    let (mut sol, mut warm) = solve::solve_warm(&table, &sigma, &opts, None)?;
+    // CHECKS HOOK (issue 13): a refusal that a clock offset explains says so.
+    let (mut sol, mut warm) = solve::solve_warm(&table, &sigma, &opts, None)
+        .map_err(|e| explain_refusal(cfg, &inputs, &sigma, &opts, e))?;
     let mut params = Params::deep();
     let mut preset_used = String::new();
     let mut budget = model::budget(&params, 1000.0);
@@ -840,6 +846,9 @@ pub fn run_aligned(
             .push("no sound speed given and none recoverable from the log: using 1500 m/s".into());
     }
     warnings.extend(sol.warnings.iter().cloned());
+    // CHECKS HOOK (issue 13): the field-mistake checks, as warnings.
+    let checks = run_checks(cfg, &inputs, &table, &sigma, &opts, &sol, clock.as_ref());
+    warnings.extend(checks.findings.iter().map(|f| f.warning_text()));
 
     let target = table.frame.to_geodetic(&sol.enu_m);
     let target_depth_m = surface_height_m - target.height_m;
@@ -873,5 +882,62 @@ pub fn run_aligned(
         weight_check,
         weights_use_logged_stats: use_logged_stats && has_stats,
         warnings,
+        checks,
     })
+}
+
+/// CHECKS HOOK (issue 13): the checks' context from the pipeline's state.
+fn run_checks(
+    cfg: &Config,
+    inputs: &Inputs,
+    table: &PingTable,
+    sigma: &[f64],
+    opts: &SolveOptions,
+    sol: &Solution,
+    clock: Option<&crate::align::clock::ClockEstimate>,
+) -> crate::checks::Summary {
+    let realign = |l: [f64; 3], d: f64| {
+        align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, d)
+    };
+    let (track, tat_ms) = match inputs {
+        Inputs::LogAndTrack { log, track } => {
+            (Some(track), Some(cfg.tat_ms.or(log.tat_ms).unwrap_or(0.0)))
+        }
+        Inputs::PingTable { .. } => (None, None),
+    };
+    let ctx = crate::checks::Context {
+        table,
+        sigma_m: sigma,
+        opts,
+        solution: sol,
+        track,
+        lever_arm_m: track.map(|_| cfg.lever_arm_m),
+        realign: track.map(|_| &realign as crate::checks::Realign),
+    };
+    crate::checks::Summary {
+        lever_arm_m: ctx.lever_arm_m,
+        tat_ms,
+        clock_offset_s: cfg.clock_offset_s + clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s),
+        findings: crate::checks::run_all(&ctx),
+    }
+}
+
+/// CHECKS HOOK (issue 13): a refused solve re-examined by the clock scan.
+fn explain_refusal(cfg: &Config, inputs: &Inputs, sigma: &[f64], opts: &SolveOptions, e: Error) -> Error {
+    if !matches!(inputs, Inputs::LogAndTrack { .. }) {
+        return e;
+    }
+    let realign = |l: [f64; 3], d: f64| {
+        align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, d)
+    };
+    crate::checks::clock::explain_refusal(
+        &crate::checks::clock::Scanner {
+            realign: &realign,
+            lever_arm_m: cfg.lever_arm_m,
+            base_offset_s: cfg.clock_offset_s,
+            sigma_m: sigma,
+            opts,
+        },
+        e,
+    )
 }

@@ -21,6 +21,7 @@
 
 pub mod align;
 pub mod analysis;
+pub mod checks;
 pub mod cmd;
 pub mod error;
 pub mod geodesy;

@@ -157,6 +157,13 @@ impl AnalyseArgs {
             None => Config::default(),
         };
         if let Some(p) = &self.pings {
+            // CHECKS HOOK (issue 13): a table is the whole input.
+            if self.log.is_some() || self.track.is_some() {
+                return Err(Error::Usage(format!(
+                    "[inputs_pings_with_log] --pings {} is an aligned ping table and replaces LOG and TRACK: give either --pings TABLE or LOG TRACK, not both",
+                    p.display()
+                )));
+            }
             c.log = p.clone();
             c.track = None;
         }

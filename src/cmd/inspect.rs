@@ -181,6 +181,13 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         target_address: args.target_address,
         ..Config::default()
     };
-    print!("{}", inspect_text(&cfg, args.problems)?);
+    match inspect_text(&cfg, args.problems) {
+        Ok(text) => print!("{text}"),
+        // CHECKS HOOK (issue 13): show what each file holds, then fail as before.
+        Err(e) => {
+            print!("{}", crate::checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), &e));
+            return Err(e);
+        }
+    }
     Ok(())
 }

@@ -118,8 +118,8 @@ pub struct Skipped {
     pub reason: String,
 }
 
-/// Where every line of a modem log went. The four buckets partition the
-/// lines: `ranges + timeouts + malformed + other == lines_total`.
+/// Where every line of a modem log went. The buckets partition the
+/// lines: `ranges + timeouts + malformed + other + duplicates == lines_total`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct LogLedger {
     /// Lines in the file (a last line without a line end counts).
@@ -132,6 +132,9 @@ pub struct LogLedger {
     pub malformed: usize,
     /// Everything else (TX time, statistics, console traffic, blank lines).
     pub other: usize,
+    /// Exact duplicates of earlier ping-table rows, dropped (a modem log has none).
+    #[serde(default)]
+    pub duplicates: usize,
     /// Of `other`: `TX time` lines.
     pub tx_time_lines: usize,
     /// Of `other`: receive-statistics lines.

@@ -177,6 +177,7 @@ fn truth_of(sc: &Scenario, m: &mission::Mission) -> Truth {
             other: m.lines.len() - np - nt,
             tx_time_lines: tx,
             stats_lines: st,
+            duplicates: 0,
         },
         sound_speed_mps: sc.sound_speed_mps,
         modem_sound_speed_mps: sc.modem_sound_speed_mps,

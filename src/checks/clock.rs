@@ -1,0 +1,272 @@
+//! Clock: does a time offset between the log and the track explain a misfit?
+//!
+//! The log is re-aligned at trial offsets and the target solved again at
+//! each; the fit's cost is the mean capped χ² per usable ping (each ping's
+//! (r/σ)² capped at 16, so outliers cannot decide). The scan goes the way
+//! the mistakes are made: whole hours ±1..±14 h and the half- and
+//! quarter-hour time zones first (a logger on local time; only offsets
+//! that put most pings on the track are tried), then, around the best of
+//! those, seconds −30..30 in 1 s steps (GPS−UTC leap seconds, a late
+//! logger), refined in 0.1 s steps. The best offset is named when it
+//! lowers the total cost by more than [`DELTA_CHI2`] (in units of its own
+//! variance factor): a one-parameter likelihood ratio far in the tail.
+//!
+//! What it cannot tell: on a circle flown at constant speed a time shift
+//! is a rotation about the centre, absorbed by the target's bearing, so a
+//! few seconds are not observable there (the scan then finds no better
+//! offset and says nothing); whole hours still are, through the track's
+//! extent.
+
+use super::{Context, Finding, Realign, Severity};
+use crate::align::PingTable;
+use crate::error::{Error, Result};
+use crate::solve::{Solution, SolveOptions};
+
+/// Cost improvement (Δχ² in units of the variance factor) above which an
+/// offset is named.
+pub const DELTA_CHI2: f64 = 25.0;
+
+/// Cap of one ping's (r/σ)² in the cost.
+const CAP2: f64 = 16.0;
+
+/// Time-zone offsets that are not whole hours, hours (both signs tried).
+const ZONES_H: [f64; 6] = [3.5, 4.5, 5.5, 5.75, 9.5, 10.5];
+
+/// Re-alignment at trial offsets, with what a solve needs.
+pub struct Scanner<'a> {
+    /// Re-aligns with a lever arm and an extra clock offset.
+    pub realign: Realign<'a>,
+    /// The lever arm used.
+    pub lever_arm_m: [f64; 3],
+    /// The clock offset already configured, s (for the advice).
+    pub base_offset_s: f64,
+    /// Per-ping sigmas, m.
+    pub sigma_m: &'a [f64],
+    /// Solver options.
+    pub opts: &'a SolveOptions,
+}
+
+/// The fit at one trial offset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trial {
+    /// Extra offset, s.
+    pub offset_s: f64,
+    /// Mean capped χ² per usable ping.
+    pub mean_cost: f64,
+    /// Usable pings (on the track).
+    pub usable: usize,
+    /// Variance factor of the fit (16 when it was refused).
+    pub variance_factor: f64,
+    /// Each ping's capped (r/σ)², NaN when it is not on the track.
+    pub costs: Vec<f64>,
+}
+
+impl Trial {
+    /// How much better `self` fits than `other`, on the pings both place on
+    /// the track: Σ(other − self) over them, in units of self's variance
+    /// factor; and how many pings that is.
+    pub fn gain_over(&self, other: &Trial) -> (f64, usize) {
+        let (mut d, mut n) = (0.0, 0);
+        for (a, b) in self.costs.iter().zip(&other.costs) {
+            if a.is_finite() && b.is_finite() {
+                d += b - a;
+                n += 1;
+            }
+        }
+        (d / self.variance_factor.max(1e-6), n)
+    }
+}
+
+/// What a scan found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scan {
+    /// The fit at the configured offset (`None`: nothing could be aligned).
+    pub at_zero: Option<Trial>,
+    /// The best trial.
+    pub best: Trial,
+    /// Cost improvement of the best over the configured offset, in units
+    /// of the best fit's variance factor, on the pings both place.
+    pub delta_chi2: f64,
+    /// Another offset, over a minute away, that fits about as well (the
+    /// offset is then not observable, e.g. a circle flown at constant speed).
+    pub rival_s: Option<f64>,
+}
+
+impl Scan {
+    /// Whether the best offset explains the data better than the given
+    /// one, and is the only one that does.
+    pub fn significant(&self) -> bool {
+        self.best.offset_s != 0.0 && self.delta_chi2 > DELTA_CHI2 && self.rival_s.is_none()
+    }
+}
+
+/// Solves with `sigma_m` when the table has as many pings, else their median.
+pub(crate) fn solve_with(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<Solution> {
+    if table.pings.len() == sigma_m.len() {
+        crate::solve::solve(table, sigma_m, opts)
+    } else {
+        let s = crate::stats::descriptive::median(sigma_m);
+        crate::solve::solve(table, &vec![s; table.pings.len()], opts)
+    }
+}
+
+impl Scanner<'_> {
+    /// The fit at `offset_s` (added to the configured offset).
+    pub fn trial(&self, offset_s: f64) -> Option<Trial> {
+        let t = (self.realign)(self.lever_arm_m, offset_s).ok()?;
+        let usable = t.pings.iter().filter(|p| p.excluded.is_none()).count();
+        if usable < 6 {
+            return None;
+        }
+        let sol = solve_with(&t, self.sigma_m, self.opts).ok();
+        let costs: Vec<f64> = (0..t.pings.len())
+            .map(|i| match (&t.pings[i].excluded, &sol) {
+                (Some(_), _) => f64::NAN,
+                (None, Some(s)) => super::capped_cost(s, &[i]),
+                (None, None) => CAP2,
+            })
+            .collect();
+        let sum: f64 = costs.iter().filter(|c| c.is_finite()).sum();
+        Some(Trial {
+            offset_s,
+            mean_cost: sum / usable as f64,
+            usable,
+            variance_factor: sol.as_ref().map_or(CAP2, |s| super::variance_factor(s).min(CAP2)),
+            costs,
+        })
+    }
+
+    /// The whole scan: hours and time zones, then seconds around the best.
+    pub fn scan(&self) -> Option<Scan> {
+        let at_zero = self.trial(0.0);
+        let mut hours: Vec<f64> = (1..=14).map(|h| h as f64).chain(ZONES_H).collect();
+        hours.extend(hours.clone().iter().map(|h| -h));
+        let mut trials: Vec<Trial> = hours.iter().filter_map(|h| self.trial(h * 3600.0)).collect();
+        trials.extend(at_zero.clone());
+        // An offset must put at least half as many pings on the track as
+        // the best-covered one to be a candidate.
+        let most = trials.iter().map(|t| t.usable).max()?;
+        let min_usable = most.div_ceil(2);
+        trials.retain(|t| t.usable >= min_usable);
+        let by_cost = |a: &&Trial, b: &&Trial| a.mean_cost.total_cmp(&b.mean_cost);
+        let base = trials.iter().min_by(by_cost)?.offset_s;
+        let mut seconds: Vec<Trial> = (-30..=30)
+            .filter_map(|k| self.trial(base + k as f64))
+            .filter(|t| t.usable >= min_usable)
+            .collect();
+        let coarse = seconds.iter().min_by(by_cost)?.offset_s;
+        seconds.extend(
+            (-10..=10)
+                .filter_map(|k| self.trial(coarse + 0.1 * k as f64))
+                .filter(|t| t.usable >= min_usable),
+        );
+        trials.extend(seconds);
+        let best = trials.iter().min_by(by_cost)?.clone();
+        let zero = at_zero.clone().unwrap_or_else(|| Trial {
+            costs: best.costs.iter().map(|c| if c.is_finite() { CAP2 } else { f64::NAN }).collect(),
+            ..best.clone()
+        });
+        let (delta_chi2, _) = best.gain_over(&zero);
+        let rival_s = trials
+            .iter()
+            .filter(|t| (t.offset_s - best.offset_s).abs() > 60.0)
+            .filter(|t| {
+                let (g, n) = best.gain_over(t);
+                n >= min_usable.min(best.usable) / 2 && g < DELTA_CHI2
+            })
+            .map(|t| t.offset_s)
+            .next();
+        Some(Scan {
+            at_zero,
+            best,
+            delta_chi2,
+            rival_s,
+        })
+    }
+
+    /// The offset to name, in words, and the option that applies it.
+    fn advice(&self, scan: &Scan) -> (String, String) {
+        let o = scan.best.offset_s;
+        let hours = (o / 3600.0).round();
+        let rest = o - hours * 3600.0;
+        let what = if hours != 0.0 {
+            let rest = if rest.abs() >= 0.05 { format!(" {rest:+.1} s") } else { String::new() };
+            format!("{o:+.1} s ({hours:+} h{rest}: a logger or track on local time?)")
+        } else if (o.abs() - 18.0).abs() < 1.5 {
+            format!("{o:+.1} s (GPS minus UTC leap seconds: see --track-gps-time)")
+        } else {
+            format!("{o:+.1} s")
+        };
+        let total = self.base_offset_s + o;
+        (what, format!("--clock-offset-s {total:.1} (the log's times plus {total:.1} s are the track's)"))
+    }
+}
+
+/// Runs the scan when the fit shows a misfit; a finding when an offset
+/// explains the data.
+pub fn check(ctx: &Context) -> Option<Finding> {
+    let realign = ctx.realign?;
+    let scanner = Scanner {
+        realign,
+        lever_arm_m: ctx.lever_arm_m?,
+        base_offset_s: 0.0,
+        sigma_m: ctx.sigma_m,
+        opts: ctx.opts,
+    };
+    let scan = scanner.scan()?;
+    if !scan.significant() {
+        return None;
+    }
+    let (what, fix) = scanner.advice(&scan);
+    let zero = scan.at_zero.map_or(CAP2, |t| t.mean_cost);
+    Some(Finding {
+        code: "clock_offset",
+        severity: Severity::Warning,
+        message: format!(
+            "shifting the log's times by {what} explains the ranges better: the mean capped chi-square per ping drops from {zero:.2} to {:.2} (improvement {:.0} in units of the variance factor, {DELTA_CHI2} is the threshold).",
+            scan.best.mean_cost, scan.delta_chi2
+        ),
+        likely_cause: "the modem log and the track are on different clocks (time zone, GPS time, a logger set by hand); on straight legs a few seconds also look like a forward lever-arm error (offset × speed), so check the lever arm if a lever-arm finding is listed too.".into(),
+        fix_option: fix,
+        figures: vec![
+            ("offset_s", scan.best.offset_s),
+            ("mean_cost_given", zero),
+            ("mean_cost_best", scan.best.mean_cost),
+            ("delta_chi2", scan.delta_chi2),
+        ],
+    })
+}
+
+/// When a solve was refused (too many outliers, no ping on the track), a
+/// clock scan; if a time offset explains the data the refusal names it,
+/// and the advice to raise `--max-reject-share` is dropped (accepting the
+/// pings as they are would give a wrong target with a clean exit).
+pub fn explain_refusal(scanner: &Scanner, err: Error) -> Error {
+    let Error::Analysis(msg) = &err else {
+        return err;
+    };
+    let Some(scan) = scanner.scan() else {
+        return err;
+    };
+    if !scan.significant() || scan.best.mean_cost > 4.0 {
+        return err;
+    }
+    let (what, fix) = scanner.advice(&scan);
+    let msg = msg
+        .replace(" (raise --max-reject-share to accept them as they are)", "")
+        .replace("raise --max-reject-share", "do not raise --max-reject-share");
+    Error::Analysis(format!(
+        "{msg}. [clock_offset] A clock offset explains the data: shifting the log's times by {what} brings the mean capped chi-square per ping to {:.2}; rerun with {fix}. Raising --max-reject-share would accept a wrong target.",
+        scan.best.mean_cost
+    ))
+}
+
+/// The start for `--estimate-clock-offset`: the global best of the scan
+/// (hours, time zones, seconds), so the local refinement starts in the
+/// right basin; `None` when no offset is clearly better than the given one.
+pub fn global_start_s(scanner: &Scanner) -> Option<f64> {
+    scanner
+        .scan()
+        .filter(|s| s.significant())
+        .map(|s| s.best.offset_s)
+}

@@ -1,0 +1,171 @@
+//! Checks for the common field mistakes (issue 13): after a solve, does
+//! anything in the data say the answer is wrong although the fit looks
+//! clean? Each check is a pure function on the ping table, the track and
+//! the solution, in its own file, and ends in a [`Finding`]: a stable code,
+//! what was seen, the likely cause and the option that fixes it.
+//!
+//! | check | file | what it looks for |
+//! |---|---|---|
+//! | target consistency | [`consistency`] | halves of the mission disagree beyond their covariances |
+//! | lever arm | [`lever_arm`] | a sign-flipped lever arm fits better; residuals follow the heading |
+//! | clock | [`clock`] | a time offset (hours, time zone, seconds) explains the misfit |
+//! | track sanity | [`track_sanity`] | heading against course over ground, speeds, swapped lat/lon |
+//! | duplicates | [`duplicates`] | exact duplicate rows of a ping table |
+//! | inputs | [`inputs`] | swapped LOG and TRACK |
+//!
+//! Thresholds come from the statistics of a clean mission (an F or χ²
+//! quantile with a stated error rate, Bonferroni over the tests made) or
+//! from the physics of a Wave Glider, never from a sample; the measured
+//! false-alarm rates are in `tests/checks_false_alarms.rs`.
+
+pub mod clock;
+pub mod consistency;
+pub mod duplicates;
+pub mod inputs;
+pub mod lever_arm;
+pub mod track_sanity;
+
+use crate::align::PingTable;
+use crate::error::Result;
+use crate::ingest::Track;
+use crate::solve::{Solution, SolveOptions};
+use serde::Serialize;
+
+/// How much a finding matters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Severity {
+    /// Worth knowing; the answer is probably still right.
+    Note,
+    /// The answer is probably wrong or its uncertainty too small.
+    Warning,
+}
+
+/// One thing a check found: plain data for the report and `result.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Finding {
+    /// Stable snake_case code (e.g. `target_moved`), for scripts.
+    pub code: &'static str,
+    /// How much it matters.
+    pub severity: Severity,
+    /// What was seen, with the figures, in words.
+    pub message: String,
+    /// The most likely cause, in words a user can act on.
+    pub likely_cause: String,
+    /// The option (or action) that fixes it.
+    pub fix_option: String,
+    /// The figures behind the finding, named with their units.
+    pub figures: Vec<(&'static str, f64)>,
+}
+
+impl Finding {
+    /// The finding as one warning line (the warnings are still strings).
+    pub fn warning_text(&self) -> String {
+        format!(
+            "[{}] {} Likely cause: {} Fix: {}",
+            self.code, self.message, self.likely_cause, self.fix_option
+        )
+    }
+}
+
+/// What the analysis used, for the top of the report and `result.json`:
+/// the settings behind most field mistakes, shown so they can be seen.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Lever arm used, forward, starboard, down (m); `None` for a ping table.
+    pub lever_arm_m: Option<[f64; 3]>,
+    /// Turn-around time used, ms; `None` for a ping table.
+    pub tat_ms: Option<f64>,
+    /// Clock offset used (given plus estimated), s.
+    pub clock_offset_s: f64,
+    /// Every finding of [`run_all`].
+    pub findings: Vec<Finding>,
+}
+
+/// Re-aligns the inputs with another lever arm and an extra clock offset
+/// (seconds added to the one configured); `None` for a ping table, whose
+/// positions are fixed.
+pub type Realign<'a> = &'a dyn Fn([f64; 3], f64) -> Result<PingTable>;
+
+/// Everything the checks read. Plain references: the checks change nothing.
+pub struct Context<'a> {
+    /// The aligned pings of the solution.
+    pub table: &'a PingTable,
+    /// The per-ping sigmas the solution was weighted with, m.
+    pub sigma_m: &'a [f64],
+    /// The solver options of the final solve.
+    pub opts: &'a SolveOptions,
+    /// The final solution.
+    pub solution: &'a Solution,
+    /// The track, for a log and track run.
+    pub track: Option<&'a Track>,
+    /// The lever arm used, for a log and track run.
+    pub lever_arm_m: Option<[f64; 3]>,
+    /// Re-alignment, for a log and track run.
+    pub realign: Option<Realign<'a>>,
+}
+
+impl Context<'_> {
+    /// Solves `table` with this context's options, reusing its sigmas when
+    /// the table has the same pings (a re-alignment keeps every ping).
+    pub fn solve(&self, table: &PingTable) -> Result<Solution> {
+        clock::solve_with(table, self.sigma_m, self.opts)
+    }
+}
+
+/// Runs every check that applies and returns what they found, most
+/// serious first. Never fails: a check that cannot run says nothing.
+///
+/// The hook in `analysis::run_aligned`, after the final solve:
+/// `for f in checks::run_all(&ctx) { warnings.push(f.warning_text()) }`.
+pub fn run_all(ctx: &Context) -> Vec<Finding> {
+    let mut out = Vec::new();
+    if let Some(track) = ctx.track {
+        out.extend(track_sanity::check(track));
+    }
+    if let Some(lever) = ctx.lever_arm_m {
+        out.extend(lever_arm::check(ctx, lever));
+    }
+    let moved = consistency::check(ctx);
+    out.extend(moved);
+    if ctx.realign.is_some() {
+        out.extend(clock::check(ctx));
+    }
+    out.sort_by_key(|f| f.severity != Severity::Warning);
+    out
+}
+
+/// Chi-square-type statistic Σ min(z², cap²) over `idx`, z = r/σ: the fit's
+/// cost with each ping's share capped, so one outlier the solver rejected
+/// in one fit and not in another cannot decide a comparison.
+pub(crate) fn capped_cost(sol: &Solution, idx: &[usize]) -> f64 {
+    const CAP: f64 = 4.0;
+    idx.iter()
+        .map(|&i| {
+            let p = &sol.pings[i];
+            let z = p.residual_m / p.sigma_m;
+            if z.is_finite() {
+                (z * z).min(CAP * CAP)
+            } else {
+                CAP * CAP
+            }
+        })
+        .sum()
+}
+
+/// Indices of the pings that have positions in both tables and that the
+/// solution `sol` used: the common set two fits are compared on.
+pub(crate) fn common_used(sol: &Solution, a: &PingTable, b: &PingTable) -> Vec<usize> {
+    (0..sol.pings.len().min(a.pings.len()).min(b.pings.len()))
+        .filter(|&i| sol.pings[i].used && a.pings[i].excluded.is_none() && b.pings[i].excluded.is_none())
+        .collect()
+}
+
+/// The variance factor of `sol`, or 1 when it is not finite.
+pub(crate) fn variance_factor(sol: &Solution) -> f64 {
+    if sol.variance_factor.is_finite() && sol.variance_factor > 0.0 {
+        sol.variance_factor
+    } else {
+        1.0
+    }
+}
