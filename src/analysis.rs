@@ -492,7 +492,7 @@ fn estimate_clock_offset(
             .collect())
     };
     // CHECKS HOOK (issue 13): start in the global minimum's basin.
-    let mut delta = crate::checks::clock::global_start_s(&crate::checks::clock::Scanner {
+    let start = crate::checks::clock::global_start_s(&crate::checks::clock::Scanner {
         realign: &|l, d| align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, d),
         lever_arm_m: cfg.lever_arm_m,
         base_offset_s: cfg.clock_offset_s,
@@ -500,6 +500,7 @@ fn estimate_clock_offset(
         opts,
     })
     .unwrap_or(0.0);
+    let mut delta = start;
     let mut est = ClockEstimate {
         offset_s: 0.0,
         sigma_s: f64::INFINITY,
@@ -562,11 +563,16 @@ fn estimate_clock_offset(
             applied: false,
             iterations: it,
         };
-        if !delta.is_finite() || delta.abs() > 2.0 * MAX_OFFSET_S || step[3].abs() < 1e-3 {
+        if !delta.is_finite() || (delta - start).abs() > 2.0 * MAX_OFFSET_S || step[3].abs() < 1e-3 {
             break;
         }
     }
-    est.applied = est.observable();
+    // The bound on the offset applies to the refinement of the scan's start.
+    est.applied = ClockEstimate {
+        offset_s: est.offset_s - start,
+        ..est
+    }
+    .observable();
     Ok(est)
 }
 

@@ -202,6 +202,29 @@ impl Scanner<'_> {
     }
 }
 
+/// Whether the fit gives a reason to scan: many pings rejected or off the
+/// track, a variance factor far above the model's, or a shift of
+/// ±[`PROBE_S`] already fitting better (the cost is not at a minimum at the
+/// given offset). A clean fit pays for three alignments instead of a scan.
+fn misfit(ctx: &Context, scanner: &Scanner) -> bool {
+    let sol = ctx.solution;
+    let n = sol.pings.len().max(1);
+    if 20 * sol.n_rejected > n || 5 * sol.n_excluded > n || sol.variance_factor > 4.0 {
+        return true;
+    }
+    let Some(zero) = scanner.trial(0.0) else {
+        return true;
+    };
+    [-PROBE_S, PROBE_S]
+        .iter()
+        .filter_map(|&o| scanner.trial(o))
+        .any(|t| t.gain_over(&zero).0 > PROBE_GAIN)
+}
+
+/// The probe's shift, s, and the gain (Δχ²) that calls for a full scan.
+pub const PROBE_S: f64 = 2.0;
+const PROBE_GAIN: f64 = 4.0;
+
 /// Runs the scan when the fit shows a misfit; a finding when an offset
 /// explains the data.
 pub fn check(ctx: &Context) -> Option<Finding> {
@@ -213,6 +236,9 @@ pub fn check(ctx: &Context) -> Option<Finding> {
         sigma_m: ctx.sigma_m,
         opts: ctx.opts,
     };
+    if !misfit(ctx, &scanner) {
+        return None;
+    }
     let scan = scanner.scan()?;
     if !scan.significant() {
         return None;

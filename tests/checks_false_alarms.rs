@@ -1,0 +1,64 @@
+//! Issue 13: how often the field-mistake checks cry wolf. 240 clean
+//! simulated missions (no mistake: true lever arm, clock and sound speed),
+//! half on a 2 km square, half the paper's two 1 km circles, all at 4000 m
+//! with 0.5 m range noise, 0.5 m GPS noise and 2° compass noise, run through
+//! the whole pipeline; every finding on them is a false alarm. The checks'
+//! thresholds were set from their statistics (F and χ² quantiles, Bonferroni,
+//! Δχ² = 25) and from Wave Glider physics, not from these missions.
+//!
+//! `cargo test --release --test checks_false_alarms -- --ignored --nocapture`
+//! prints the rate per check with its 95% Wilson interval.
+
+mod checks_support;
+
+use checks_support::*;
+use std::collections::BTreeMap;
+
+/// Clean missions, at most one alarm expected in 24 at a 1% rate (kept
+/// short for the suite; the full measurement is the ignored test below).
+#[test]
+fn a_few_clean_missions_raise_at_most_one_finding() {
+    false_alarms(24, 1);
+}
+
+/// The measurement: 240 missions, at most 1% with a finding.
+/// `cargo test --release --test checks_false_alarms -- --ignored --nocapture`
+#[test]
+#[ignore = "about a minute in release; the figure is in the README"]
+fn clean_missions_rarely_raise_a_finding() {
+    false_alarms(240, 2);
+}
+
+fn false_alarms(missions: u64, max_alarms: usize) {
+    let t0 = std::time::Instant::now();
+    let run_range = |seeds: std::ops::Range<u64>| -> Vec<Vec<&'static str>> {
+        seeds
+            .map(|seed| {
+                let sc = if seed % 2 == 0 { square(10_000 + seed) } else { circle(10_000 + seed) };
+                let f = files(&sc);
+                let a = run(&config(&f), &f).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+                codes(&a)
+            })
+            .collect()
+    };
+    let half = missions / 2;
+    let all: Vec<Vec<&str>> = std::thread::scope(|s| {
+        let h = s.spawn(|| run_range(0..half));
+        let mut v = run_range(half..missions);
+        v.extend(h.join().unwrap());
+        v
+    });
+    let mut per_code: BTreeMap<&str, usize> = BTreeMap::new();
+    for c in all.iter().flatten() {
+        *per_code.entry(c).or_default() += 1;
+    }
+    let any = all.iter().filter(|c| !c.is_empty()).count();
+    let n = all.len();
+    let (lo, hi) = wilson_pct(any, n);
+    println!(
+        "false alarms: {any} of {n} clean missions ({:.2}%, 95% CI {lo:.2}-{hi:.2}%) in {:.1} s; per check: {per_code:?}",
+        100.0 * any as f64 / n as f64,
+        t0.elapsed().as_secs_f64()
+    );
+    assert!(any <= max_alarms, "{any} of {n} clean missions raised a finding: {per_code:?}");
+}
