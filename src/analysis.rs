@@ -902,8 +902,9 @@ fn run_checks(
     sol: &Solution,
     clock: Option<&crate::align::clock::ClockEstimate>,
 ) -> crate::checks::Summary {
+    let applied_s = clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s);
     let realign = |l: [f64; 3], d: f64| {
-        align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, d)
+        align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, applied_s + d)
     };
     let (track, tat_ms) = match inputs {
         Inputs::LogAndTrack { log, track } => {
@@ -919,11 +920,12 @@ fn run_checks(
         track,
         lever_arm_m: track.map(|_| cfg.lever_arm_m),
         realign: track.map(|_| &realign as crate::checks::Realign),
+        clock_offset_s: cfg.clock_offset_s + applied_s,
     };
     crate::checks::Summary {
         lever_arm_m: ctx.lever_arm_m,
         tat_ms,
-        clock_offset_s: cfg.clock_offset_s + clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s),
+        clock_offset_s: ctx.clock_offset_s,
         findings: crate::checks::run_all(&ctx),
     }
 }

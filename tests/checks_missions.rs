@@ -48,7 +48,7 @@ fn target_moved_halfway_is_found() {
     let drms = (sol.cov_enu_m2[0][0] + sol.cov_enu_m2[1][1]).sqrt();
     let err = (sol.enu_m[0] - p[0]).hypot(sol.enu_m[1] - p[1]);
     assert!(err > 3.0 * drms, "error {err} against DRMS {drms}");
-    let ctx = Context { table: &table, sigma_m: &sigma, opts: &opts, solution: &sol, track: None, lever_arm_m: None, realign: None };
+    let ctx = Context { table: &table, sigma_m: &sigma, opts: &opts, solution: &sol, track: None, lever_arm_m: None, realign: None, clock_offset_s: 0.0 };
     let f = checks::run_all(&ctx).into_iter().find(|f| f.code == "target_moved").expect("no target_moved finding");
     let d = figure(&f, "displacement_m");
     assert!((d - 5.0).abs() < 1.5, "displacement {d} m, 5 m true: {}", f.message);
@@ -103,6 +103,12 @@ fn five_seconds_late_is_named() {
     let w = finding(&a, "clock_offset");
     let o = figure(w, "offset_s");
     assert!((o + 5.0).abs() < 1.0, "named {o} s, -5 true: {}", w.message);
+    // Estimated and applied, the offset leaves nothing for the check.
+    let est = run(&Config { estimate_clock_offset: true, ..config(&f) }, &f).unwrap();
+    let c = est.clock.expect("clock estimate");
+    assert!(c.applied && (c.offset_s + 5.0).abs() < 1.0, "{c:?}");
+    assert!(!codes(&est).contains(&"clock_offset"), "{:?}", codes(&est));
+    assert!((est.checks.clock_offset_s - c.offset_s).abs() < 1e-9);
 }
 
 #[test]

@@ -119,6 +119,12 @@ impl Scanner<'_> {
             return None;
         }
         let sol = solve_with(&t, self.sigma_m, self.opts).ok();
+        Some(Self::trial_of(offset_s, &t, sol.as_ref())).filter(|t| t.usable >= 6)
+    }
+
+    /// The trial of a table already aligned and solved (`None`: refused).
+    fn trial_of(offset_s: f64, t: &PingTable, sol: Option<&Solution>) -> Trial {
+        let usable = t.pings.iter().filter(|p| p.excluded.is_none()).count();
         let costs: Vec<f64> = (0..t.pings.len())
             .map(|i| match (&t.pings[i].excluded, &sol) {
                 (Some(_), _) => f64::NAN,
@@ -127,13 +133,13 @@ impl Scanner<'_> {
             })
             .collect();
         let sum: f64 = costs.iter().filter(|c| c.is_finite()).sum();
-        Some(Trial {
+        Trial {
             offset_s,
-            mean_cost: sum / usable as f64,
+            mean_cost: sum / usable.max(1) as f64,
             usable,
-            variance_factor: sol.as_ref().map_or(CAP2, |s| super::variance_factor(s).min(CAP2)),
+            variance_factor: sol.map_or(CAP2, |s| super::variance_factor(s).min(CAP2)),
             costs,
-        })
+        }
     }
 
     /// The whole scan: hours and time zones, then seconds around the best.
@@ -212,9 +218,7 @@ fn misfit(ctx: &Context, scanner: &Scanner) -> bool {
     if 20 * sol.n_rejected > n || 5 * sol.n_excluded > n || sol.variance_factor > 4.0 {
         return true;
     }
-    let Some(zero) = scanner.trial(0.0) else {
-        return true;
-    };
+    let zero = Scanner::trial_of(0.0, ctx.table, Some(sol));
     [-PROBE_S, PROBE_S]
         .iter()
         .filter_map(|&o| scanner.trial(o))
@@ -232,7 +236,7 @@ pub fn check(ctx: &Context) -> Option<Finding> {
     let scanner = Scanner {
         realign,
         lever_arm_m: ctx.lever_arm_m?,
-        base_offset_s: 0.0,
+        base_offset_s: ctx.clock_offset_s,
         sigma_m: ctx.sigma_m,
         opts: ctx.opts,
     };

@@ -138,9 +138,13 @@ pub fn check(ctx: &Context) -> Option<Finding> {
             worst.p_value,
             m
         ),
-        likely_cause: format!(
-            "the target moved during the mission (a drift of {speed_m_per_h:.2} m/h between the parts' mean times, or a jump), or something else changed between the parts in the same way (sound speed, a drifting clock)."
-        ),
+        likely_cause: if worst.dof == 3 && u.abs() > e.hypot(n) {
+            "mostly vertical: the sound speed changed between the parts (a sound-speed error maps into depth), or the range errors are serially correlated so the parts are not independent; a seafloor target rarely moves vertically.".to_string()
+        } else {
+            format!(
+                "the target moved during the mission (a drift of {speed_m_per_h:.2} m/h between the parts' mean times, or a jump), or something else changed between the parts in the same way (sound speed, a drifting clock, serially correlated errors)."
+            )
+        },
         fix_option: "split the mission at the move and solve each part (the ping times of the parts are in residuals.csv); check the clock and the sound speed.".into(),
         figures: vec![
             ("displacement_m", dist),

@@ -101,8 +101,12 @@ pub struct Context<'a> {
     pub track: Option<&'a Track>,
     /// The lever arm used, for a log and track run.
     pub lever_arm_m: Option<[f64; 3]>,
-    /// Re-alignment, for a log and track run.
+    /// Re-alignment, for a log and track run: extra offsets are relative
+    /// to the one `table` was aligned with.
     pub realign: Option<Realign<'a>>,
+    /// The clock offset `table` was aligned with (given plus applied
+    /// estimate), s: the base of the clock check's advice.
+    pub clock_offset_s: f64,
 }
 
 impl Context<'_> {
