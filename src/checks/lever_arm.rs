@@ -38,10 +38,11 @@ pub const FLIP_DELTA_CHI2: f64 = 25.0;
 /// False-alarm rate of the heading regression's F test.
 pub const ALPHA_HEADING: f64 = 0.001;
 
-/// A lever-arm variant tried against the given one.
-fn variants(l: [f64; 3]) -> Vec<(&'static str, [f64; 3])> {
+/// A lever-arm variant tried against the given one. The down flip only
+/// with a held depth: otherwise the target's depth absorbs it exactly.
+fn variants(l: [f64; 3], depth_fixed: bool) -> Vec<(&'static str, [f64; 3])> {
     let mut v = Vec::new();
-    if l[2] != 0.0 {
+    if l[2] != 0.0 && depth_fixed {
         v.push(("down component sign-flipped", [l[0], l[1], -l[2]]));
     }
     if l[0] != 0.0 || l[1] != 0.0 {
@@ -93,7 +94,7 @@ pub fn check(ctx: &Context, lever: [f64; 3]) -> Vec<Finding> {
 fn flip_check(ctx: &Context, lever: [f64; 3]) -> Option<Finding> {
     let realign = ctx.realign?;
     let mut best: Option<(&str, [f64; 3], f64)> = None;
-    for (name, l) in variants(lever) {
+    for (name, l) in variants(lever, ctx.solution.depth_fixed) {
         let Ok(t) = realign(l, 0.0) else { continue };
         let Ok(s) = ctx.solve(&t) else { continue };
         let idx = common_used(ctx.solution, ctx.table, &t);
