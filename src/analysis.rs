@@ -386,7 +386,9 @@ pub fn read_bytes(
     let log = log?;
     if log.ranges.is_empty() {
         // CHECKS HOOK (issue 13): names swapped LOG and TRACK.
-        return Err(crate::checks::inputs::no_range_reply(&cfg.log, &log, bytes, track_path));
+        return Err(crate::checks::inputs::no_range_reply(
+            &cfg.log, &log, bytes, track_path,
+        ));
     }
     track_opts?;
     let mut track = match track {
@@ -493,7 +495,16 @@ fn estimate_clock_offset(
     };
     // CHECKS HOOK (issue 13): start in the global minimum's basin.
     let start = crate::checks::clock::global_start_s(&crate::checks::clock::Scanner {
-        realign: &|l, d| align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, d),
+        realign: &|l, d| {
+            align_inputs_shifted(
+                &Config {
+                    lever_arm_m: l,
+                    ..cfg.clone()
+                },
+                inputs,
+                d,
+            )
+        },
         lever_arm_m: cfg.lever_arm_m,
         base_offset_s: cfg.clock_offset_s,
         sigma_m: sigma,
@@ -563,7 +574,8 @@ fn estimate_clock_offset(
             applied: false,
             iterations: it,
         };
-        if !delta.is_finite() || (delta - start).abs() > 2.0 * MAX_OFFSET_S || step[3].abs() < 1e-3 {
+        if !delta.is_finite() || (delta - start).abs() > 2.0 * MAX_OFFSET_S || step[3].abs() < 1e-3
+        {
             break;
         }
     }
@@ -904,7 +916,14 @@ fn run_checks(
 ) -> crate::checks::Summary {
     let applied_s = clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s);
     let realign = |l: [f64; 3], d: f64| {
-        align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, applied_s + d)
+        align_inputs_shifted(
+            &Config {
+                lever_arm_m: l,
+                ..cfg.clone()
+            },
+            inputs,
+            applied_s + d,
+        )
     };
     let (track, tat_ms) = match inputs {
         Inputs::LogAndTrack { log, track } => {
@@ -931,12 +950,25 @@ fn run_checks(
 }
 
 /// CHECKS HOOK (issue 13): a refused solve re-examined by the clock scan.
-fn explain_refusal(cfg: &Config, inputs: &Inputs, sigma: &[f64], opts: &SolveOptions, e: Error) -> Error {
+fn explain_refusal(
+    cfg: &Config,
+    inputs: &Inputs,
+    sigma: &[f64],
+    opts: &SolveOptions,
+    e: Error,
+) -> Error {
     if !matches!(inputs, Inputs::LogAndTrack { .. }) {
         return e;
     }
     let realign = |l: [f64; 3], d: f64| {
-        align_inputs_shifted(&Config { lever_arm_m: l, ..cfg.clone() }, inputs, d)
+        align_inputs_shifted(
+            &Config {
+                lever_arm_m: l,
+                ..cfg.clone()
+            },
+            inputs,
+            d,
+        )
     };
     crate::checks::clock::explain_refusal(
         &crate::checks::clock::Scanner {

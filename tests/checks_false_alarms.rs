@@ -6,7 +6,7 @@
 //! thresholds were set from their statistics (F and χ² quantiles, Bonferroni,
 //! Δχ² = 25) and from Wave Glider physics, not from these missions.
 //!
-//! `cargo test --release --test checks_false_alarms -- --ignored --nocapture`
+//! `cargo test --release --test checks_false_alarms -- --nocapture`
 //! prints the rate per check with its 95% Wilson interval.
 
 mod checks_support;
@@ -14,17 +14,9 @@ mod checks_support;
 use checks_support::*;
 use std::collections::BTreeMap;
 
-/// Clean missions, at most one alarm expected in 24 at a 1% rate (kept
-/// short for the suite; the full measurement is the ignored test below).
+/// The measurement: 240 missions, at most 1% with a finding (about 25 s
+/// in release on two free cores).
 #[test]
-fn a_few_clean_missions_raise_at_most_one_finding() {
-    false_alarms(24, 1);
-}
-
-/// The measurement: 240 missions, at most 1% with a finding.
-/// `cargo test --release --test checks_false_alarms -- --ignored --nocapture`
-#[test]
-#[ignore = "about a minute in release; the figure is in the README"]
 fn clean_missions_rarely_raise_a_finding() {
     false_alarms(240, 2);
 }
@@ -34,7 +26,11 @@ fn false_alarms(missions: u64, max_alarms: usize) {
     let run_range = |seeds: std::ops::Range<u64>| -> Vec<Vec<&'static str>> {
         seeds
             .map(|seed| {
-                let sc = if seed % 2 == 0 { square(10_000 + seed) } else { circle(10_000 + seed) };
+                let sc = if seed % 2 == 0 {
+                    square(10_000 + seed)
+                } else {
+                    circle(10_000 + seed)
+                };
                 let f = files(&sc);
                 let a = run(&config(&f), &f).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
                 codes(&a)
@@ -60,5 +56,8 @@ fn false_alarms(missions: u64, max_alarms: usize) {
         100.0 * any as f64 / n as f64,
         t0.elapsed().as_secs_f64()
     );
-    assert!(any <= max_alarms, "{any} of {n} clean missions raised a finding: {per_code:?}");
+    assert!(
+        any <= max_alarms,
+        "{any} of {n} clean missions raised a finding: {per_code:?}"
+    );
 }

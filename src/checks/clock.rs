@@ -101,7 +101,11 @@ impl Scan {
 }
 
 /// Solves with `sigma_m` when the table has as many pings, else their median.
-pub(crate) fn solve_with(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<Solution> {
+pub(crate) fn solve_with(
+    table: &PingTable,
+    sigma_m: &[f64],
+    opts: &SolveOptions,
+) -> Result<Solution> {
     if table.pings.len() == sigma_m.len() {
         crate::solve::solve(table, sigma_m, opts)
     } else {
@@ -147,7 +151,10 @@ impl Scanner<'_> {
         let at_zero = self.trial(0.0);
         let mut hours: Vec<f64> = (1..=14).map(|h| h as f64).chain(ZONES_H).collect();
         hours.extend(hours.clone().iter().map(|h| -h));
-        let mut trials: Vec<Trial> = hours.iter().filter_map(|h| self.trial(h * 3600.0)).collect();
+        let mut trials: Vec<Trial> = hours
+            .iter()
+            .filter_map(|h| self.trial(h * 3600.0))
+            .collect();
         trials.extend(at_zero.clone());
         // An offset must put at least half as many pings on the track as
         // the best-covered one to be a candidate.
@@ -169,7 +176,11 @@ impl Scanner<'_> {
         trials.extend(seconds);
         let best = trials.iter().min_by(by_cost)?.clone();
         let zero = at_zero.clone().unwrap_or_else(|| Trial {
-            costs: best.costs.iter().map(|c| if c.is_finite() { CAP2 } else { f64::NAN }).collect(),
+            costs: best
+                .costs
+                .iter()
+                .map(|c| if c.is_finite() { CAP2 } else { f64::NAN })
+                .collect(),
             ..best.clone()
         });
         let (delta_chi2, _) = best.gain_over(&zero);
@@ -196,7 +207,11 @@ impl Scanner<'_> {
         let hours = (o / 3600.0).round();
         let rest = o - hours * 3600.0;
         let what = if hours != 0.0 {
-            let rest = if rest.abs() >= 0.05 { format!(" {rest:+.1} s") } else { String::new() };
+            let rest = if rest.abs() >= 0.05 {
+                format!(" {rest:+.1} s")
+            } else {
+                String::new()
+            };
             format!("{o:+.1} s ({hours:+} h{rest}: a logger or track on local time?)")
         } else if (o.abs() - 18.0).abs() < 1.5 {
             format!("{o:+.1} s (GPS minus UTC leap seconds: see --track-gps-time)")
@@ -204,7 +219,12 @@ impl Scanner<'_> {
             format!("{o:+.1} s")
         };
         let total = self.base_offset_s + o;
-        (what, format!("--clock-offset-s {total:.1} (the log's times plus {total:.1} s are the track's)"))
+        (
+            what,
+            format!(
+                "--clock-offset-s {total:.1} (the log's times plus {total:.1} s are the track's)"
+            ),
+        )
     }
 }
 
@@ -284,7 +304,10 @@ pub fn explain_refusal(scanner: &Scanner, err: Error) -> Error {
     let (what, fix) = scanner.advice(&scan);
     let msg = msg
         .replace(" (raise --max-reject-share to accept them as they are)", "")
-        .replace("raise --max-reject-share", "do not raise --max-reject-share");
+        .replace(
+            "raise --max-reject-share",
+            "do not raise --max-reject-share",
+        );
     Error::Analysis(format!(
         "{msg}. [clock_offset] A clock offset explains the data: shifting the log's times by {what} brings the mean capped chi-square per ping to {:.2}; rerun with {fix}. Raising --max-reject-share would accept a wrong target.",
         scan.best.mean_cost

@@ -84,7 +84,9 @@ fn compare(ctx: &Context, name: &'static str, a: &[usize], b: &[usize]) -> Optio
         return None;
     }
     let f = FisherSnedecor::new(dof as f64, nu).ok()?;
-    let mean_t = |idx: &[usize]| idx.iter().map(|&i| ctx.table.pings[i].t0_s).sum::<f64>() / idx.len() as f64;
+    let mean_t = |idx: &[usize]| {
+        idx.iter().map(|&i| ctx.table.pings[i].t0_s).sum::<f64>() / idx.len() as f64
+    };
     Some(Split {
         name,
         displacement_enu_m: [d[0], d[1], d[2]],

@@ -59,7 +59,12 @@ pub fn as_log(bytes: &[u8], path: &Path) -> Option<ModemLog> {
 ///
 /// The hook in `analysis::read_bytes`, where the log has no range reply:
 /// `return Err(checks::inputs::no_range_reply(&cfg.log, &log, bytes, track_path))`.
-pub fn no_range_reply(log_path: &Path, log: &ModemLog, log_bytes: &[u8], track_path: &Path) -> Error {
+pub fn no_range_reply(
+    log_path: &Path,
+    log: &ModemLog,
+    log_bytes: &[u8],
+    track_path: &Path,
+) -> Error {
     let l = &log.ledger;
     let plain = format!(
         "no range reply in {} lines ({} timeouts, {} malformed): nothing to solve",
@@ -97,23 +102,43 @@ pub fn no_range_reply(log_path: &Path, log: &ModemLog, log_bytes: &[u8], track_p
 fn span_text(ts: impl Iterator<Item = f64>) -> String {
     let (a, b) = ts
         .filter(|t| t.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
+            (a.min(t), b.max(t))
+        });
     if a > b {
         "empty".into()
     } else {
-        format!("{} to {} ({:.0} s)", crate::report::iso_utc(a), crate::report::iso_utc(b), b - a)
+        format!(
+            "{} to {} ({:.0} s)",
+            crate::report::iso_utc(a),
+            crate::report::iso_utc(b),
+            b - a
+        )
     }
 }
 
 fn describe_log(s: &mut String, name: &str, log: &ModemLog) {
     let l = &log.ledger;
-    let _ = writeln!(s, "{name} {} (modem log, {} time-stamps)", log.path.display(), log.prefix_style);
+    let _ = writeln!(
+        s,
+        "{name} {} (modem log, {} time-stamps)",
+        log.path.display(),
+        log.prefix_style
+    );
     let _ = writeln!(
         s,
         "         {} lines = {} ranges + {} timeouts + {} malformed + {} other ({} TX time, {} statistics)",
         l.lines_total, l.ranges, l.timeouts, l.malformed, l.other, l.tx_time_lines, l.stats_lines
     );
-    let _ = writeln!(s, "         spans {}", span_text(log.ranges.iter().filter_map(|r| r.tx_time_s.or(r.reply_time_s))));
+    let _ = writeln!(
+        s,
+        "         spans {}",
+        span_text(
+            log.ranges
+                .iter()
+                .filter_map(|r| r.tx_time_s.or(r.reply_time_s))
+        )
+    );
 }
 
 fn describe_track(s: &mut String, name: &str, t: &Track) {
@@ -124,7 +149,11 @@ fn describe_track(s: &mut String, name: &str, t: &Track) {
         "         {} rows = {} fixes + {} malformed + {} duplicates + {} other",
         l.rows_total, l.fixes, l.malformed, l.duplicates, l.other
     );
-    let _ = writeln!(s, "         spans {}", span_text(t.fixes.iter().map(|f| f.t_s)));
+    let _ = writeln!(
+        s,
+        "         spans {}",
+        span_text(t.fixes.iter().map(|f| f.t_s))
+    );
 }
 
 /// What `inspect` shows when the inputs cannot be read together: each
@@ -136,7 +165,10 @@ fn describe_track(s: &mut String, name: &str, t: &Track) {
 /// `print!("{}", checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), &e))`.
 pub fn describe_unusable(log_path: &Path, track_path: Option<&Path>, err: &Error) -> String {
     let mut s = String::new();
-    let files = [("log     ", Some(log_path), true), ("track   ", track_path, false)];
+    let files = [
+        ("log     ", Some(log_path), true),
+        ("track   ", track_path, false),
+    ];
     for (name, path, is_log) in files {
         let Some(path) = path else { continue };
         let Ok(bytes) = std::fs::read(path) else {
@@ -144,14 +176,19 @@ pub fn describe_unusable(log_path: &Path, track_path: Option<&Path>, err: &Error
             continue;
         };
         let log = ingest::modem::parse_log(&bytes, path, &ingest::LogOptions::default()).ok();
-        let track = || ingest::track::parse_track(&bytes, path, &ingest::TrackOptions::default()).ok();
+        let track =
+            || ingest::track::parse_track(&bytes, path, &ingest::TrackOptions::default()).ok();
         match (is_log, log) {
             (true, Some(l)) if !l.ranges.is_empty() => describe_log(&mut s, name, &l),
             (_, l) => match (track(), l) {
                 (Some(t), _) if !t.fixes.is_empty() => describe_track(&mut s, name, &t),
                 (_, Some(l)) => describe_log(&mut s, name, &l),
                 _ => {
-                    let _ = writeln!(s, "{name} {}: neither a modem log nor a track rangefit reads", path.display());
+                    let _ = writeln!(
+                        s,
+                        "{name} {}: neither a modem log nor a track rangefit reads",
+                        path.display()
+                    );
                 }
             },
         }

@@ -154,7 +154,11 @@ fn heading_signature(ctx: &Context, track: &Track, lever: [f64; 3]) -> Option<Fi
             continue;
         }
         let h = heading_at(track, p.t0_s)?;
-        let d = [target[0] - p.tx_enu_m[0], target[1] - p.tx_enu_m[1], target[2] - p.tx_enu_m[2]];
+        let d = [
+            target[0] - p.tx_enu_m[0],
+            target[1] - p.tx_enu_m[1],
+            target[2] - p.tx_enu_m[2],
+        ];
         let horiz = d[0].hypot(d[1]);
         let slant = (horiz * horiz + d[2] * d[2]).sqrt();
         let rel = (h - d[0].atan2(d[1]).to_degrees()).to_radians();

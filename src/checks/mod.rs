@@ -161,7 +161,9 @@ pub(crate) fn capped_cost(sol: &Solution, idx: &[usize]) -> f64 {
 /// solution `sol` used: the common set two fits are compared on.
 pub(crate) fn common_used(sol: &Solution, a: &PingTable, b: &PingTable) -> Vec<usize> {
     (0..sol.pings.len().min(a.pings.len()).min(b.pings.len()))
-        .filter(|&i| sol.pings[i].used && a.pings[i].excluded.is_none() && b.pings[i].excluded.is_none())
+        .filter(|&i| {
+            sol.pings[i].used && a.pings[i].excluded.is_none() && b.pings[i].excluded.is_none()
+        })
         .collect()
 }
 

@@ -157,7 +157,13 @@ pub fn check(track: &Track) -> Vec<Finding> {
     fn better(r: Option<&Reading>, gr: f64) -> Option<&Reading> {
         r.filter(|x| x.r >= R_MIN && x.r >= gr + R_GAIN)
     }
-    let figs = |r: &Reading| vec![("resultant_given", given.r), ("resultant_alternative", r.r), ("mean_difference_deg", r.mean_deg)];
+    let figs = |r: &Reading| {
+        vec![
+            ("resultant_given", given.r),
+            ("resultant_alternative", r.r),
+            ("mean_difference_deg", r.mean_deg),
+        ]
+    };
     if let Some(r) = better(radians, gr) {
         out.push(Finding {
             code: "heading_in_radians",

@@ -185,7 +185,10 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         Ok(text) => print!("{text}"),
         // CHECKS HOOK (issue 13): show what each file holds, then fail as before.
         Err(e) => {
-            print!("{}", crate::checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), &e));
+            print!(
+                "{}",
+                crate::checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), &e)
+            );
             return Err(e);
         }
     }

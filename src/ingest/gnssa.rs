@@ -163,7 +163,8 @@ pub fn parse_ping_table(bytes: &[u8], path: &Path) -> Result<PingTableFile> {
     }
     // CHECKS HOOK (issue 13): exact duplicate rows into their own bucket.
     let (mut pings, dups) = crate::checks::duplicates::drop_exact_duplicates(pings, &file);
-    let dup_warning = (!dups.is_empty()).then(|| crate::checks::duplicates::warning(dups.len(), data_rows));
+    let dup_warning =
+        (!dups.is_empty()).then(|| crate::checks::duplicates::warning(dups.len(), data_rows));
     (ledger.ranges, ledger.duplicates) = (ledger.ranges - dups.len(), dups.len());
     skipped.extend(dups);
     pings.sort_by(|a: &Ping, b: &Ping| a.t0_s.total_cmp(&b.t0_s));
