@@ -136,6 +136,8 @@ pub struct Analysis {
     pub weights_use_logged_stats: bool,
     /// Warnings for the report, each with its stable code.
     pub warnings: Vec<Warning>,
+    /// What the field-mistake checks used and found (issue 13).
+    pub checks: crate::checks::Summary,
 }
 
 impl Analysis {
@@ -257,13 +259,9 @@ pub fn read_bytes(
     });
     let log = log?;
     if log.ranges.is_empty() {
-        return Err(Error::input(
-            &cfg.log,
-            0,
-            format!(
-                "no range reply in {} lines ({} timeouts, {} malformed): nothing to solve",
-                log.ledger.lines_total, log.ledger.timeouts, log.ledger.malformed
-            ),
+        // CHECKS HOOK (issue 13): names swapped LOG and TRACK.
+        return Err(crate::checks::inputs::no_range_reply(
+            &cfg.log, &log, bytes, track_path,
         ));
     }
     track_opts?;
@@ -360,7 +358,25 @@ fn estimate_clock_offset(
             })
             .collect())
     };
-    let mut delta = 0.0;
+    // CHECKS HOOK (issue 13): start in the global minimum's basin.
+    let start = crate::checks::clock::global_start_s(&crate::checks::clock::Scanner {
+        realign: &|l, d| {
+            align_inputs_shifted(
+                &Config {
+                    lever_arm_m: l,
+                    ..cfg.clone()
+                },
+                inputs,
+                d,
+            )
+        },
+        lever_arm_m: cfg.lever_arm_m,
+        base_offset_s: cfg.clock_offset_s,
+        sigma_m: sigma,
+        opts,
+    })
+    .unwrap_or(0.0);
+    let mut delta = start;
     let mut est = ClockEstimate {
         offset_s: 0.0,
         sigma_s: f64::INFINITY,
@@ -418,11 +434,17 @@ fn estimate_clock_offset(
             applied: false,
             iterations: it,
         };
-        if !delta.is_finite() || delta.abs() > 2.0 * MAX_OFFSET_S || step[3].abs() < 1e-3 {
+        if !delta.is_finite() || (delta - start).abs() > 2.0 * MAX_OFFSET_S || step[3].abs() < 1e-3
+        {
             break;
         }
     }
-    est.applied = est.observable();
+    // The bound on the offset applies to the refinement of the scan's start.
+    est.applied = ClockEstimate {
+        offset_s: est.offset_s - start,
+        ..est
+    }
+    .observable();
     Ok(est)
 }
 
@@ -581,8 +603,9 @@ fn refine(
     surface_height_m: f64,
     sound: &mut SoundSpeed,
     opts: &mut SolveOptions,
-    is_table: bool,
+    inputs: &Inputs,
 ) -> Result<Refined> {
+    let is_table = matches!(inputs, Inputs::PingTable { .. });
     let ctd = cfg
         .ctd
         .as_ref()
@@ -606,7 +629,9 @@ fn refine(
         max_reject_share: 1.0,
         ..o.clone()
     };
-    let (mut sol, mut warm) = solve::solve_warm(table, &sigma, &provisional(opts), None)?;
+    // A refusal that a clock offset explains says so (issue 13).
+    let (mut sol, mut warm) = solve::solve_warm(table, &sigma, &provisional(opts), None)
+        .map_err(|e| explain_refusal(cfg, inputs, &sigma, opts, e))?;
     let mut last = None;
     let mut table_note = None;
     for pass in 0..2 {
@@ -650,7 +675,8 @@ fn refine(
         } else {
             provisional(opts)
         };
-        (sol, warm) = solve::solve_warm(table, &sigma, &o, Some(&warm))?;
+        (sol, warm) = solve::solve_warm(table, &sigma, &o, Some(&warm))
+            .map_err(|e| explain_refusal(cfg, inputs, &sigma, &o, e))?;
         last = Some((params, preset_used, median_range_m, budget));
     }
     let (params, preset_used, median_range_m, budget) =
@@ -758,8 +784,7 @@ pub fn run_aligned(
     let surface_height_m = surface_height_m(&inputs, &table);
     let mut sound = initial_sound_speed(cfg, table.modem_sound_speed_mps);
     let mut opts = cfg.solve_options(sound.value_mps, surface_height_m);
-    let is_table = matches!(inputs, Inputs::PingTable { .. });
-    let mut r = refine(cfg, &table, surface_height_m, &mut sound, &mut opts, is_table)?;
+    let mut r = refine(cfg, &table, surface_height_m, &mut sound, &mut opts, &inputs)?;
     let (weight_check, weights_use_logged_stats) =
         check_logged_stats(&table, &mut r, &opts, &mut warnings)?;
     let clock = apply_clock_estimate(cfg, &inputs, &mut table, &mut r, &opts, &mut warnings)?;
@@ -772,6 +797,9 @@ pub fn run_aligned(
             .map(|m| Warning::new(WarningCode::TableErrorModelPartial, m)),
     );
     let assessment = sol.assessment(cfg.alpha);
+    // The field-mistake checks (issue 13), as warnings with their codes.
+    let checks = run_checks(cfg, &inputs, &table, &r.sigma, &opts, &sol, clock.as_ref());
+    warnings.extend(checks.findings.iter().map(|f| f.warning()));
 
     let target = table.frame.to_geodetic(&sol.enu_m);
     let used = sol.used_residuals_m();
@@ -803,5 +831,84 @@ pub fn run_aligned(
         weight_check,
         weights_use_logged_stats,
         warnings,
+        checks,
     })
+}
+
+/// CHECKS HOOK (issue 13): the checks' context from the pipeline's state.
+fn run_checks(
+    cfg: &Config,
+    inputs: &Inputs,
+    table: &PingTable,
+    sigma: &[f64],
+    opts: &SolveOptions,
+    sol: &Solution,
+    clock: Option<&crate::align::clock::ClockEstimate>,
+) -> crate::checks::Summary {
+    let applied_s = clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s);
+    let realign = |l: [f64; 3], d: f64| {
+        align_inputs_shifted(
+            &Config {
+                lever_arm_m: l,
+                ..cfg.clone()
+            },
+            inputs,
+            applied_s + d,
+        )
+    };
+    let (track, tat_ms) = match inputs {
+        Inputs::LogAndTrack { log, track } => {
+            (Some(track), Some(cfg.tat_ms.or(log.tat_ms).unwrap_or(0.0)))
+        }
+        Inputs::PingTable { .. } => (None, None),
+    };
+    let ctx = crate::checks::Context {
+        table,
+        sigma_m: sigma,
+        opts,
+        solution: sol,
+        track,
+        lever_arm_m: track.map(|_| cfg.lever_arm_m),
+        realign: track.map(|_| &realign as crate::checks::Realign),
+        clock_offset_s: cfg.clock_offset_s + applied_s,
+    };
+    crate::checks::Summary {
+        lever_arm_m: ctx.lever_arm_m,
+        tat_ms,
+        clock_offset_s: ctx.clock_offset_s,
+        findings: crate::checks::run_all(&ctx),
+    }
+}
+
+/// CHECKS HOOK (issue 13): a refused solve re-examined by the clock scan.
+fn explain_refusal(
+    cfg: &Config,
+    inputs: &Inputs,
+    sigma: &[f64],
+    opts: &SolveOptions,
+    e: Error,
+) -> Error {
+    if !matches!(inputs, Inputs::LogAndTrack { .. }) {
+        return e;
+    }
+    let realign = |l: [f64; 3], d: f64| {
+        align_inputs_shifted(
+            &Config {
+                lever_arm_m: l,
+                ..cfg.clone()
+            },
+            inputs,
+            d,
+        )
+    };
+    crate::checks::clock::explain_refusal(
+        &crate::checks::clock::Scanner {
+            realign: &realign,
+            lever_arm_m: cfg.lever_arm_m,
+            base_offset_s: cfg.clock_offset_s,
+            sigma_m: sigma,
+            opts,
+        },
+        e,
+    )
 }

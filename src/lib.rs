@@ -27,6 +27,7 @@
 
 pub mod align;
 pub mod analysis;
+pub mod checks;
 pub mod config;
 pub mod error;
 pub mod geodesy;

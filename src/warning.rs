@@ -35,6 +35,30 @@ pub enum WarningCode {
     /// The aligned-table error model (GNSS-A convention) leaves terms out:
     /// the message names them.
     TableErrorModelPartial,
+    /// Sub-solutions (halves, thirds) disagree beyond their covariances: the target moved, or the uncertainty is too small.
+    TargetMoved,
+    /// A log and track were analysed with a lever arm of 0,0,0: probably left out.
+    LeverArmZero,
+    /// The lever arm's down component is negative (transducer above the antenna): probably a sign slip.
+    LeverArmDownNegative,
+    /// A lever arm with a component's sign flipped fits the ranges significantly better.
+    LeverArmFlipFitsBetter,
+    /// The residuals follow the heading relative to the bearing to the target: the signature of a horizontal lever-arm error.
+    LeverArmHeadingSignature,
+    /// A time shift between log and track explains the misfit; the message names it.
+    ClockOffset,
+    /// The track's headings all lie within ±2π: radians read as degrees.
+    HeadingInRadians,
+    /// The track's latitude and longitude columns look swapped.
+    LatLonSwapped,
+    /// Heading and course over ground differ by a constant offset beyond a glider's crab angle.
+    CompassOffset,
+    /// The headings do not follow the course over ground at all.
+    HeadingUnrelatedToCourse,
+    /// The vehicle's speed over ground is beyond what a glider does.
+    TrackSpeedImplausible,
+    /// Exact duplicate rows of a ping table were dropped into their own ledger bucket.
+    DuplicateRows,
     /// A warning of the align stage (track, timing, lever arm, target
     /// selection), until that stage gives each its own code.
     Alignment,
@@ -54,9 +78,34 @@ impl WarningCode {
             WarningCode::ClockOffsetUnobservable => "clock_offset_unobservable",
             WarningCode::SkippedListCut => "skipped_list_cut",
             WarningCode::TableErrorModelPartial => "table_error_model_partial",
+            WarningCode::TargetMoved => "target_moved",
+            WarningCode::LeverArmZero => "lever_arm_zero",
+            WarningCode::LeverArmDownNegative => "lever_arm_down_negative",
+            WarningCode::LeverArmFlipFitsBetter => "lever_arm_flip_fits_better",
+            WarningCode::LeverArmHeadingSignature => "lever_arm_heading_signature",
+            WarningCode::ClockOffset => "clock_offset",
+            WarningCode::HeadingInRadians => "heading_in_radians",
+            WarningCode::LatLonSwapped => "lat_lon_swapped",
+            WarningCode::CompassOffset => "compass_offset",
+            WarningCode::HeadingUnrelatedToCourse => "heading_unrelated_to_course",
+            WarningCode::TrackSpeedImplausible => "track_speed_implausible",
+            WarningCode::DuplicateRows => "duplicate_rows",
             WarningCode::Alignment => "alignment",
             WarningCode::Solve => "solve",
         }
+    }
+}
+
+impl WarningCode {
+    /// The code of a field-mistake check's finding (`crate::checks`); a
+    /// code this enum does not know yet falls back to the stage's own.
+    pub fn from_check(code: &str) -> WarningCode {
+        WarningCode::parse(code).unwrap_or(WarningCode::Solve)
+    }
+
+    /// The variant whose stable code is `code`.
+    pub fn parse(code: &str) -> Option<WarningCode> {
+        serde_json::from_value(serde_json::Value::String(code.to_string())).ok()
     }
 }
 
@@ -85,8 +134,19 @@ impl Warning {
     }
 
     /// Wraps a stage's plain-text warnings under one code.
+    /// A message that opens with a known code in brackets (`[duplicate_rows] …`)
+    /// keeps that code, without the brackets.
     pub fn all(code: WarningCode, messages: &[String]) -> impl Iterator<Item = Warning> + '_ {
-        messages.iter().map(move |m| Warning::new(code, m.clone()))
+        messages.iter().map(move |m| {
+            let tagged = m
+                .strip_prefix('[')
+                .and_then(|r| r.split_once("] "))
+                .and_then(|(c, rest)| WarningCode::parse(c).map(|c| (c, rest)));
+            match tagged {
+                Some((c, rest)) => Warning::new(c, rest),
+                None => Warning::new(code, m.clone()),
+            }
+        })
     }
 }
 
@@ -111,6 +171,18 @@ mod tests {
             WarningCode::ClockOffsetUnobservable,
             WarningCode::SkippedListCut,
             WarningCode::TableErrorModelPartial,
+            WarningCode::TargetMoved,
+            WarningCode::LeverArmZero,
+            WarningCode::LeverArmDownNegative,
+            WarningCode::LeverArmFlipFitsBetter,
+            WarningCode::LeverArmHeadingSignature,
+            WarningCode::ClockOffset,
+            WarningCode::HeadingInRadians,
+            WarningCode::LatLonSwapped,
+            WarningCode::CompassOffset,
+            WarningCode::HeadingUnrelatedToCourse,
+            WarningCode::TrackSpeedImplausible,
+            WarningCode::DuplicateRows,
             WarningCode::Alignment,
             WarningCode::Solve,
         ] {

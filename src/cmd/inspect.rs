@@ -167,7 +167,19 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
 /// Runs `rangefit inspect`.
 pub fn run(args: &InspectArgs, quiet: bool) -> Result<()> {
     let cfg = Config::default().overlaid(overrides(args)?)?;
-    let text = inspect_text(&cfg, args.problems)?;
+    // Show what each file holds even when nothing can be read as a mission,
+    // then fail as before (issue 13).
+    let text = inspect_text(&cfg, args.problems).map_err(|e| {
+        print!(
+            "{}",
+            rangefit::report::escape::terminal_message(&rangefit::checks::inputs::describe_unusable(
+                &cfg.log,
+                cfg.track.as_deref(),
+                &e
+            ))
+        );
+        e
+    })?;
     if !quiet {
         print!("{}", rangefit::report::escape::terminal_message(&text));
     }

@@ -37,6 +37,10 @@ pub struct ResultJson<'a> {
     pub ledger: LedgerJson,
     /// What the user should know.
     pub warnings: &'a [crate::warning::Warning],
+    /// What the field-mistake checks used (lever arm, turn-around time,
+    /// clock offset) and found, each finding with its code, likely cause and
+    /// the option that fixes it (issue 13).
+    pub checks: &'a crate::checks::Summary,
 }
 
 /// Tool identification.
@@ -394,6 +398,7 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
         },
         ledger,
         warnings: &a.warnings,
+        checks: &a.checks,
     }
 }
 

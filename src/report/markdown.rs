@@ -121,6 +121,16 @@ pub fn report_md(a: &Analysis) -> String {
 fn summary(m: &mut String, a: &Analysis) {
     let u = &a.uncertainty;
     let _ = writeln!(m, "## Summary\n");
+    let c = &a.checks;
+    let lever = c.lever_arm_m.map_or("none (aligned table)".to_string(), |l| {
+        format!("{}, {}, {} m (forward, starboard, down)", l[0], l[1], l[2])
+    });
+    let tat = c.tat_ms.map_or("—".to_string(), |t| format!("{t} ms"));
+    let _ = writeln!(
+        m,
+        "- **Used**: lever arm {lever}; turn-around time {tat}; clock offset {} s.",
+        num(c.clock_offset_s, 3)
+    );
     let _ = writeln!(
         m,
         "- **Target**: {:.7}°, {:.7}°, {} m below the sea surface; 95% ellipse {}; DRMS {} m, σ up {} m.",

@@ -20,6 +20,11 @@ mod formats_tracks;
 mod align;
 mod align_parallel;
 mod clock_offset;
+// field-mistake checks
+mod checks_false_alarms;
+mod checks_inputs;
+mod checks_missions;
+mod checks_support;
 // geodesy
 mod attitude;
 mod geodesy;
