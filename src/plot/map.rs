@@ -204,13 +204,14 @@ fn chart_margins<'a, 'b, DB: DrawingBackend>(
     c
 }
 
-fn draw_map<DB: DrawingBackend>(
-    m: &TrackMap,
+/// The axis ranges `(x0, x1, y0, y1)` that show the data bounds `b` at
+/// equal aspect: metres per pixel the same on both axes, so the map is true
+/// to scale. The plotting area's size is known once a chart is laid out, so
+/// one is laid out first.
+fn equal_aspect_ranges<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     b: [f64; 4],
-) -> std::result::Result<Vec<(String, Key)>, DrawingAreaErrorKind<DB::ErrorType>> {
-    // Equal aspect: metres per pixel the same on both axes. The plotting
-    // area's size is known once a chart is laid out, so lay one out first.
+) -> std::result::Result<(f64, f64, f64, f64), DrawingAreaErrorKind<DB::ErrorType>> {
     let (pw, ph) = {
         let probe = chart_margins(area).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
         probe.plotting_area().dim_in_pixel()
@@ -224,8 +225,15 @@ fn draw_map<DB: DrawingBackend>(
         1.0 / pw.min(ph) * 20.0
     };
     let (hx, hy) = (0.5 * mpp * pw, 0.5 * mpp * ph);
-    let (x0, x1, y0, y1) = (cx - hx, cx + hx, cy - hy, cy + hy);
+    Ok((cx - hx, cx + hx, cy - hy, cy + hy))
+}
 
+fn draw_map<DB: DrawingBackend>(
+    m: &TrackMap,
+    area: &DrawingArea<DB, Shift>,
+    b: [f64; 4],
+) -> std::result::Result<Vec<(String, Key)>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let (x0, x1, y0, y1) = equal_aspect_ranges(area, b)?;
     let mut chart = chart_margins(area).build_cartesian_2d(x0..x1, y0..y1)?;
     draw_axes(
         &mut chart,
