@@ -74,17 +74,25 @@ impl Default for AlignOptions {
 
 /// The transducer's position in `frame` for an antenna at `antenna_enu_m`.
 ///
-/// The lever arm is rotated with the heading in the tangent frame *at the
-/// antenna* (its north and its vertical, along which the umbilical hangs),
-/// then carried through ECEF into `frame`. Using the origin's axes instead
-/// would tilt a 7 m drop by d/R: 1 cm at 10 km from the origin.
+/// The lever arm is rotated with the heading, pitch and roll
+/// (`attitude_deg`, Z-Y-X, [`attitude::lever_arm_enu_m`]) in the tangent
+/// frame *at the antenna* (its north and its vertical, along which the
+/// umbilical hangs), then carried through ECEF into `frame`. Using the
+/// origin's axes instead would tilt a 7 m drop by d/R: 1 cm at 10 km from
+/// the origin. Level (pitch and roll 0) takes the heading-only formula, so
+/// tracks without attitude place the transducer exactly as before.
 pub fn transducer_enu_m(
     frame: &LocalFrame,
     antenna_enu_m: &[f64; 3],
     lever_arm_m: &[f64; 3],
-    heading_deg: f64,
+    attitude_deg: [f64; 3],
 ) -> [f64; 3] {
-    let local = lever_arm_local_enu_m(lever_arm_m, heading_deg);
+    let [heading_deg, pitch_deg, roll_deg] = attitude_deg;
+    let local = if pitch_deg == 0.0 && roll_deg == 0.0 {
+        lever_arm_local_enu_m(lever_arm_m, heading_deg)
+    } else {
+        attitude::lever_arm_enu_m(lever_arm_m, heading_deg, pitch_deg, roll_deg)
+    };
     if local == [0.0; 3] {
         return *antenna_enu_m;
     }
@@ -358,7 +366,8 @@ fn place_reason(which: &str, t_s: f64, place: Place) -> Option<String> {
 ///   logged round trip (`twtt + tat`) and `latency_s`; then `+ clock_offset_s`.
 /// * `t1 = t0 + twtt + tat`.
 /// * The antenna is interpolated at `t0` and at `t1` separately
-///   ([`track::TrackModel`]); the lever arm is rotated by the heading there
+///   ([`track::TrackModel`]); the lever arm is rotated by the heading, pitch
+///   and roll there
 ///   (or by the course over ground when the track has no heading, with a
 ///   warning) and applied in the antenna's own tangent frame.
 ///
@@ -392,7 +401,10 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
     if let Some(n) = height_note {
         warnings.push(n);
     }
-    let needs_heading = opts.lever_arm_m[0] != 0.0 || opts.lever_arm_m[1] != 0.0;
+    // A tilted vertical drop swings along the heading too.
+    let needs_heading = opts.lever_arm_m[0] != 0.0
+        || opts.lever_arm_m[1] != 0.0
+        || (opts.lever_arm_m[2] != 0.0 && model.has_attitude());
     if needs_heading && !model.has_heading() {
         warnings.push(
             "the track has no heading: the lever arm is rotated by the course over ground \
@@ -573,12 +585,14 @@ impl Placer<'_> {
                 let Some(antenna) = model.position_m(place) else {
                     continue;
                 };
+                let [pitch, roll] = model.attitude_deg(place);
                 let pos = if self.needs_heading {
                     let heading = model.heading_deg(place, cursor);
                     match heading {
                         Some((h, is_cog)) => {
                             placed_cog |= is_cog;
-                            Some(transducer_enu_m(self.frame, &antenna, self.lever_arm_m, h))
+                            let att = [h, pitch, roll];
+                            Some(transducer_enu_m(self.frame, &antenna, self.lever_arm_m, att))
                         }
                         None => {
                             reasons.push(format!(
@@ -592,7 +606,7 @@ impl Placer<'_> {
                         self.frame,
                         &antenna,
                         self.lever_arm_m,
-                        0.0,
+                        [0.0, pitch, roll],
                     ))
                 };
                 if let Some(pos) = pos {

@@ -380,6 +380,34 @@ impl<'a> TrackModel<'a> {
         }
     }
 
+    /// Pitch and roll (degrees) at a located time: linear between the two
+    /// fixes where both have the angle, the one side's where only one has
+    /// it, 0 (level, the heading-only placement) where neither has.
+    /// Linear, not along an arc: the angles are a few degrees, never near
+    /// a wrap.
+    pub fn attitude_deg(&self, place: Place) -> [f64; 2] {
+        let fixes = &self.track.fixes;
+        let pick = |f: &crate::ingest::Fix| [f.pitch_deg, f.roll_deg];
+        let (a, b, frac) = match place {
+            Place::Single => (pick(&fixes[0]), [None; 2], 0.0),
+            Place::Segment { i, frac } => (pick(&fixes[i]), pick(&fixes[i + 1]), frac),
+            _ => return [0.0; 2],
+        };
+        [0, 1].map(|k| match (a[k], b[k]) {
+            (Some(x), Some(y)) => x + frac * (y - x),
+            (Some(x), None) | (None, Some(x)) => x,
+            (None, None) => 0.0,
+        })
+    }
+
+    /// Whether any fix carries a pitch or a roll.
+    pub fn has_attitude(&self) -> bool {
+        self.track
+            .fixes
+            .iter()
+            .any(|f| f.pitch_deg.is_some() || f.roll_deg.is_some())
+    }
+
     /// Whether any fix carries a heading.
     pub fn has_heading(&self) -> bool {
         self.has_heading
@@ -426,6 +454,8 @@ mod tests {
                 lon_deg: -122.0 + e * 1.12e-5,
                 height_m: None,
                 heading_deg: None,
+                pitch_deg: None,
+                roll_deg: None,
                 line: k + 2,
             });
         }

@@ -15,13 +15,14 @@
 //! ellipsoidal), the day (`Date(UTC)`) and `ATDoffset`, the
 //! antenna-to-transducer offset in the vessel frame: forward, rightward,
 //! downward (GARPOS `corr_attitude`), the same order as rangefit's lever
-//! arm. The transducer is placed with the heading only; pitch and roll are
-//! not applied yet (issue 16 item 3), which the table's warnings say.
+//! arm. The offset is rotated by `head`, `pitch` and `roll` of each end
+//! (Z-Y-X, [`crate::geodesy::attitude`]); a table without the pitch and
+//! roll columns is placed level, with the heading only.
 
 use super::gnssa::PingTableFile;
 use super::text::{excerpt, lines, strip_bom};
 use super::{LogLedger, Skipped};
-use crate::geodesy::attitude::lever_arm_local_enu_m;
+use crate::geodesy::attitude::lever_arm_enu_m;
 use crate::ingest::pings::{Ping, PingTable};
 use crate::error::{Error, Result};
 use crate::geodesy::{Geodetic, LocalFrame};
@@ -40,6 +41,10 @@ pub struct GarposIni {
     /// `ATDoffset`: forward, rightward, downward, metres.
     pub atd_offset_m: [f64; 3],
 }
+
+/// Optional attitude columns, degrees, read after [`NEEDED`]: absent or
+/// empty counts as level.
+const ATTITUDE: [&str; 4] = ["pitch0", "roll0", "pitch1", "roll1"];
 
 /// The columns a shot table must have.
 const NEEDED: [&str; 15] = [
@@ -227,8 +232,12 @@ pub fn parse_garpos(
     Ok(into_table(rows, ini, ledger, skipped))
 }
 
-/// Column indices of [`NEEDED`], or the header's error.
+/// Column indices of [`NEEDED`] then [`ATTITUDE`] (`usize::MAX` for an
+/// absent attitude column, read as empty), or the header's error.
 fn header(cells: &[&str], path: &Path, line: usize) -> Result<Vec<usize>> {
+    let attitude = ATTITUDE
+        .iter()
+        .map(|n| cells.iter().position(|c| c == n).unwrap_or(usize::MAX));
     NEEDED
         .iter()
         .map(|n| {
@@ -240,6 +249,7 @@ fn header(cells: &[&str], path: &Path, line: usize) -> Result<Vec<usize>> {
                 )
             })
         })
+        .chain(attitude.map(Ok))
         .collect()
 }
 
@@ -272,6 +282,19 @@ fn shot(
             .ok_or_else(|| format!("{} '{}' is not a number", NEEDED[k], excerpt(c, 20)))?;
     }
     let [_, tt, _, st, e0, n0, u0, h0, rt, e1, n1, u1, h1, _, _] = v;
+    let mut att = [0.0f64; 4];
+    for (k, slot) in att.iter_mut().enumerate() {
+        let c = cell(NEEDED.len() + k);
+        if c.is_empty() {
+            continue;
+        }
+        *slot = c
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite() && x.abs() <= 90.0)
+            .ok_or_else(|| format!("{} '{}' is not an angle in ±90°", ATTITUDE[k], excerpt(c, 20)))?;
+    }
+    let [p0, r0, p1, r1] = att;
     if tt <= 0.0 {
         return Err(format!("TT {tt} s is not positive"));
     }
@@ -289,8 +312,11 @@ fn shot(
             ))
         }
     };
-    let place = |ant: [f64; 3], head_deg: f64| {
-        let d = lever_arm_local_enu_m(&ini.atd_offset_m, head_deg);
+    // GARPOS's antenna ENU is in the site frame: the offset is rotated in
+    // that frame's axes (its tilt against the antenna's own is d/R, 0.1 mrad
+    // at 1 km, 0.2 mm on a 2 m offset).
+    let place = |ant: [f64; 3], head_deg: f64, pitch_deg: f64, roll_deg: f64| {
+        let d = lever_arm_enu_m(&ini.atd_offset_m, head_deg, pitch_deg, roll_deg);
         [ant[0] + d[0], ant[1] + d[1], ant[2] + d[2]]
     };
     let ping = Ping {
@@ -298,8 +324,8 @@ fn shot(
         t0_s: ini.day_start_s + st,
         t1_s: ini.day_start_s + rt,
         twtt_s: tt,
-        tx_enu_m: place([e0, n0, u0], h0),
-        rx_enu_m: place([e1, n1, u1], h1),
+        tx_enu_m: place([e0, n0, u0], h0, p0, r0),
+        rx_enu_m: place([e1, n1, u1], h1, p1, r1),
         tx_sigma_enu_m: None,
         rx_sigma_enu_m: None,
         stats: Default::default(),
@@ -357,10 +383,7 @@ fn into_table(
             pings,
             modem_sound_speed_mps: None,
             pings_outside_track: 0,
-            warnings: vec![format!(
-                "GARPOS ATDoffset {:?} m placed with heading only: pitch and roll are not applied",
-                ini.atd_offset_m
-            )],
+            warnings: Vec::new(),
         },
         ledger,
         skipped: skipped.into(),

@@ -183,6 +183,14 @@ pub struct Fix {
     /// Heading, degrees clockwise from true north: the sub's where the track
     /// has it (the transducer hangs from the sub), else the float's.
     pub heading_deg: Option<f64>,
+    /// Pitch, degrees, bow up positive, where the track has it: with the
+    /// roll it tilts the lever arm ([`crate::geodesy::attitude`]); absent
+    /// counts as level.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pitch_deg: Option<f64>,
+    /// Roll, degrees, starboard down positive, where the track has it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub roll_deg: Option<f64>,
     /// 1-based line of the fix in its file.
     pub line: usize,
 }

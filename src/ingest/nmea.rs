@@ -414,6 +414,8 @@ fn outcome(
         lon_deg,
         height_m,
         heading_deg: heading_at(hdts, t),
+        pitch_deg: None,
+        roll_deg: None,
         line: it.line,
     };
     match &it.ev {

@@ -307,6 +307,8 @@ struct Columns {
     lon: usize,
     heading: Vec<usize>,
     height: Option<usize>,
+    /// Pitch and roll columns (degrees), where the export has them.
+    attitude: [Option<usize>; 2],
     /// Earth-centred X, Y, Z columns (metres, WGS 84) instead of `lat` and
     /// `lon`, which then point at X and Y: converted by
     /// [`crate::geodesy::Geodetic::from_ecef`].
@@ -325,6 +327,7 @@ impl Columns {
             .iter()
             .chain(&self.heading)
             .chain(self.height.iter())
+            .chain(self.attitude.iter().flatten())
             .chain(self.ecef.iter().flatten())
             .chain([&self.lat, &self.lon])
             .copied()
@@ -450,6 +453,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             height: None,
             ecef: None,
             projected: false,
+            attitude: [None; 2],
             last: 0,
         })
     };
@@ -472,6 +476,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             height: None,
             ecef: None,
             projected: false,
+            attitude: [None; 2],
             last: 0,
         })
     };
@@ -484,6 +489,7 @@ fn detect_columns(names: &[String], forced: Option<TrackFormat>) -> Option<(Trac
             height: None,
             ecef: None,
             projected: false,
+            attitude: [None; 2],
             last: 0,
         })
     };
@@ -544,6 +550,7 @@ fn mapped_columns(
             Some(h) => Some(find(h)?),
             None => None,
         },
+        attitude: [None; 2],
         ecef: None,
         projected: false,
         last: 0,
@@ -571,7 +578,8 @@ fn generic_name(h: &str) -> String {
 /// and logger exports): time `time`/`timestamp`/`datetime`/`utc`/`gps_time`;
 /// `lat`/`latitude`, `lon`/`long`/`longitude`/`lng`; heading
 /// `heading`/`azimuth`/`yaw`/`hdg`/`true_heading` (in that preference);
-/// ellipsoidal height `height`/`h`/`ellipsoidal_height`/`hae`. Without
+/// ellipsoidal height `height`/`h`/`ellipsoidal_height`/`hae`; attitude
+/// `pitch`/`pitch_deg` and `roll`/`roll_deg` (degrees). Without
 /// latitude and longitude, Earth-centred `x`, `y`, `z` (`ecef_x`, `x_ecef`)
 /// columns give the position. (`altitude` is not read: it is usually above
 /// the geoid, not the ellipsoid.)
@@ -615,12 +623,17 @@ fn generic_columns(names: &[String]) -> Option<Columns> {
             (x, y, Some([x, y, z]))
         }
     };
+    let attitude = [
+        find(&["pitch", "pitch_deg", "pitch_degrees"]),
+        find(&["roll", "roll_deg", "roll_degrees"]),
+    ];
     Some(Columns {
         time: vec![time],
         lat,
         lon,
         heading,
         height,
+        attitude,
         ecef,
         projected: false,
         last: 0,
@@ -1017,6 +1030,23 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
     Ok(track)
 }
 
+/// A pitch or roll cell: `None` when the column is absent or the cell
+/// empty, or (with a note; the fix is kept level there) when it is not a
+/// finite angle within ±90°.
+fn angle_deg(cell: Option<&str>, notes: &mut Vec<String>) -> Option<f64> {
+    let f = cell.filter(|f| !f.is_empty())?;
+    match f.parse::<f64>() {
+        Ok(a) if a.is_finite() && a.abs() <= 90.0 => Some(a),
+        _ => {
+            notes.push(format!(
+                "unreadable pitch or roll '{}' (fix kept level)",
+                excerpt(f, 20)
+            ));
+            None
+        }
+    }
+}
+
 /// One CSV row into a fix, with notes about optional fields that could not
 /// be read; the reason when the row is malformed.
 fn row_fix(
@@ -1077,6 +1107,7 @@ fn row_fix(
             }
         },
     };
+    let [pitch_deg, roll_deg] = cols.attitude.map(|c| angle_deg(c.map(get), &mut notes));
     Ok((
         Fix {
             t_s,
@@ -1084,6 +1115,8 @@ fn row_fix(
             lon_deg,
             height_m,
             heading_deg,
+            pitch_deg,
+            roll_deg,
             line,
         },
         notes,

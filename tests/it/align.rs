@@ -22,6 +22,8 @@ fn track_from_enu(frame: &LocalFrame, pts: &[(f64, [f64; 3], Option<f64>)]) -> T
                 lon_deg: g.lon_deg,
                 height_m: Some(g.height_m),
                 heading_deg: *heading,
+                pitch_deg: None,
+                roll_deg: None,
                 line: k + 2,
             }
         })
@@ -406,6 +408,8 @@ fn default_origin_is_the_mean_position_at_mean_height() {
         lon_deg: lon,
         height_m: Some(h),
         heading_deg: None,
+        pitch_deg: None,
+        roll_deg: None,
         line: k + 1,
     };
     let track = Track {
@@ -488,6 +492,8 @@ fn survey_site_ping_matches_pyproj_reference() {
                 lon_deg: f[2],
                 height_m: Some(f[3]),
                 heading_deg: Some(f[4]),
+                pitch_deg: None,
+                roll_deg: None,
                 line: k + 2,
             })
             .collect(),
