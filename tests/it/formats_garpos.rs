@@ -11,15 +11,21 @@ const INI: &str = "[Obs-parameter]\n Site_name   = TEST\n Date(UTC)   = 2019-03-
 const C_MPS: f64 = 1500.0;
 const TARGET: [f64; 3] = [100.0, -50.0, -3000.0];
 
-/// Transducer for an antenna and heading, worked by hand: forward is
-/// (sin h, cos h, 0), rightward (cos h, −sin h, 0), down (0, 0, −1).
-fn transducer(ant: [f64; 3], h_deg: f64) -> [f64; 3] {
-    let (s, c) = h_deg.to_radians().sin_cos();
-    [
-        ant[0] + 1.0 * s + 0.5 * c,
-        ant[1] + 1.0 * c - 0.5 * s,
-        ant[2] - 2.0,
-    ]
+/// Transducer for an antenna, heading, pitch and roll, worked by hand from
+/// the full Z-Y-X matrix (Fossen 2011, Eq. 2.18, body forward-right-down to
+/// north-east-down) applied to the offset (1.0, 0.5, 2.0), then to ENU.
+fn transducer(ant: [f64; 3], h_deg: f64, p_deg: f64, r_deg: f64) -> [f64; 3] {
+    let (sy, cy) = h_deg.to_radians().sin_cos();
+    let (sp, cp) = p_deg.to_radians().sin_cos();
+    let (sr, cr) = r_deg.to_radians().sin_cos();
+    let rot = [
+        [cy * cp, -sy * cr + cy * sp * sr, sy * sr + cy * cr * sp],
+        [sy * cp, cy * cr + sr * sp * sy, -cy * sr + sp * sy * cr],
+        [-sp, cp * sr, cp * cr],
+    ];
+    let b = [1.0, 0.5, 2.0];
+    let ned = rot.map(|row| row[0] * b[0] + row[1] * b[1] + row[2] * b[2]);
+    [ant[0] + ned[1], ant[1] + ned[0], ant[2] - ned[2]]
 }
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -46,7 +52,7 @@ fn obs_csv() -> (String, Vec<[f64; 3]>) {
         };
         let (a0, a1) = (ant(a), ant(a + 0.2));
         let (h0, h1) = (a + 90.0, a + 90.2);
-        let (x0, x1) = (transducer(a0, h0), transducer(a1, h1));
+        let (x0, x1) = (transducer(a0, h0, 0.5, -0.3), transducer(a1, h1, 0.4, -0.2));
         let tt = (dist(x0, TARGET) + dist(TARGET, x1)) / C_MPS;
         let st = 3600.0 + 20.0 * k as f64;
         let rt = st + tt + 0.2; // the transponder's delay, not in TT
@@ -103,7 +109,8 @@ fn shots_become_pings_with_known_geometry() {
         .map(|p| p.line)
         .collect();
     assert_eq!(flagged, vec![7]);
-    assert!(t.table.warnings[0].contains("pitch and roll"));
+    // pitch and roll are applied now (issue 16 item 3): no warning says otherwise
+    assert!(t.table.warnings.iter().all(|w| !w.contains("pitch and roll")));
 }
 
 #[test]

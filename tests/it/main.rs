@@ -27,6 +27,7 @@ mod checks_missions;
 mod checks_support;
 // geodesy
 mod attitude;
+mod attitude_align;
 mod geodesy;
 #[cfg(feature = "proj")]
 mod geodesy_proj;
