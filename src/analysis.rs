@@ -138,6 +138,9 @@ pub struct Analysis {
     pub warnings: Vec<Warning>,
     /// What the field-mistake checks used and found (issue 13).
     pub checks: crate::checks::Summary,
+    /// With a CTD profile, the ray-bending correction (issue 16): the
+    /// solution is fitted to TWTTs made exact for the straight model.
+    pub ray_tracing: Option<model::ray_correction::RayTracing>,
 }
 
 impl Analysis {
@@ -591,6 +594,11 @@ struct Refined {
     sigma: Vec<f64>,
     /// What the aligned-table error model could not say (GNSS-A mode).
     table_note: Option<String>,
+    /// With a CTD profile: the ray-bending corrected table the solution was
+    /// fitted to, and what the correction did.
+    rays: Option<(PingTable, model::ray_correction::RayTracing)>,
+    /// The CTD cast as a ray-tracing profile, when one is given.
+    profile: Option<model::raytrace::Profile>,
 }
 
 /// First a solve with a constant sigma, then two refinements: sound speed
@@ -634,6 +642,11 @@ fn refine(
         .map_err(|e| explain_refusal(cfg, inputs, &sigma, opts, e))?;
     let mut last = None;
     let mut table_note = None;
+    let profile = ctd
+        .as_ref()
+        .map(|cast| model::ray_correction::profile_from_cast(cast, lat_deg))
+        .transpose()?;
+    let mut rays = None;
     for pass in 0..2 {
         let target_h = table.frame.to_geodetic(&sol.enu_m).height_m;
         let depth = (surface_height_m - target_h).max(0.0);
@@ -675,8 +688,44 @@ fn refine(
         } else {
             provisional(opts)
         };
-        (sol, warm) = solve::solve_warm(table, &sigma, &o, Some(&warm))
+        // Ray bending (issue 16): the straight model made exact at the
+        // current target, re-evaluated each pass.
+        if let Some(profile) = &profile {
+            rays = Some(model::ray_correction::corrected_table(
+                table,
+                profile,
+                surface_height_m,
+                &sol.enu_m,
+                opts.sound_speed_mps,
+            ));
+        }
+        let solve_table = rays.as_ref().map_or(table, |r| &r.0);
+        (sol, warm) = solve::solve_warm(solve_table, &sigma, &o, Some(&warm))
             .map_err(|e| explain_refusal(cfg, inputs, &sigma, &o, e))?;
+        // The correction moves the target (mostly in depth), which moves the
+        // correction by about a fifth as much: the final pass iterates it
+        // until the target moves less than a millimetre.
+        for _ in 0..(if pass == 1 { 10 } else { 0 }) {
+            let Some(profile) = &profile else { break };
+            let before = sol.enu_m;
+            let r = model::ray_correction::corrected_table(
+                table,
+                profile,
+                surface_height_m,
+                &sol.enu_m,
+                opts.sound_speed_mps,
+            );
+            (sol, warm) = solve::solve_warm(&r.0, &sigma, &o, Some(&warm))
+                .map_err(|e| explain_refusal(cfg, inputs, &sigma, &o, e))?;
+            rays = Some(r);
+            let moved_m = (0..3)
+                .map(|i| (sol.enu_m[i] - before[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if moved_m < 1e-3 {
+                break;
+            }
+        }
         last = Some((params, preset_used, median_range_m, budget));
     }
     let (params, preset_used, median_range_m, budget) =
@@ -689,6 +738,8 @@ fn refine(
         preset_used,
         median_range_m,
         sigma,
+        rays,
+        profile,
     })
 }
 
@@ -711,7 +762,14 @@ fn check_logged_stats(
     let mut use_logged_stats = true;
     if has_stats && weight_check.is_some_and(|w| !w.informative()) {
         use_logged_stats = false;
-        ping_sigmas(table, &r.sol, &r.params, r.median_range_m, false, &mut r.sigma);
+        ping_sigmas(
+            table,
+            &r.sol,
+            &r.params,
+            r.median_range_m,
+            false,
+            &mut r.sigma,
+        );
         r.sol = solve::solve(table, &r.sigma, opts)?;
         if let Some(w) = weight_check {
             warnings.push(Warning::new(
@@ -742,7 +800,17 @@ fn apply_clock_estimate(
     let est = estimate_clock_offset(cfg, inputs, &r.sigma, opts)?;
     if est.applied {
         *table = align_inputs_shifted(cfg, inputs, est.offset_s)?;
-        r.sol = solve::solve(table, &r.sigma, opts)?;
+        // The re-aligned pings are corrected for ray bending afresh.
+        r.rays = r.profile.as_ref().map(|profile| {
+            model::ray_correction::corrected_table(
+                table,
+                profile,
+                opts.surface_height_m,
+                &r.sol.enu_m,
+                opts.sound_speed_mps,
+            )
+        });
+        r.sol = solve::solve(r.rays.as_ref().map_or(&*table, |x| &x.0), &r.sigma, opts)?;
     } else {
         warnings.push(Warning::new(
             WarningCode::ClockOffsetUnobservable,
@@ -784,10 +852,24 @@ pub fn run_aligned(
     let surface_height_m = surface_height_m(&inputs, &table);
     let mut sound = initial_sound_speed(cfg, table.modem_sound_speed_mps);
     let mut opts = cfg.solve_options(sound.value_mps, surface_height_m);
-    let mut r = refine(cfg, &table, surface_height_m, &mut sound, &mut opts, &inputs)?;
-    let (weight_check, weights_use_logged_stats) =
-        check_logged_stats(&table, &mut r, &opts, &mut warnings)?;
+    let mut r = refine(
+        cfg,
+        &table,
+        surface_height_m,
+        &mut sound,
+        &mut opts,
+        &inputs,
+    )?;
+    let rays = r.rays.take();
+    let (weight_check, weights_use_logged_stats) = check_logged_stats(
+        rays.as_ref().map_or(&table, |x| &x.0),
+        &mut r,
+        &opts,
+        &mut warnings,
+    )?;
+    r.rays = rays;
     let clock = apply_clock_estimate(cfg, &inputs, &mut table, &mut r, &opts, &mut warnings)?;
+    let ray_tracing = r.rays.as_ref().map(|x| x.1);
     warnings.extend(sound_speed_warning(&sound));
     let sol = r.sol;
     warnings.extend(Warning::all(WarningCode::Solve, &sol.warnings));
@@ -798,7 +880,16 @@ pub fn run_aligned(
     );
     let assessment = sol.assessment(cfg.alpha);
     // The field-mistake checks (issue 13), as warnings with their codes.
-    let checks = run_checks(cfg, &inputs, &table, &r.sigma, &opts, &sol, clock.as_ref());
+    let solve_table = r.rays.as_ref().map_or(&table, |x| &x.0);
+    let checks = run_checks(
+        cfg,
+        &inputs,
+        solve_table,
+        &r.sigma,
+        &opts,
+        &sol,
+        clock.as_ref(),
+    );
     warnings.extend(checks.findings.iter().map(|f| f.warning()));
 
     let target = table.frame.to_geodetic(&sol.enu_m);
@@ -832,6 +923,7 @@ pub fn run_aligned(
         weights_use_logged_stats,
         warnings,
         checks,
+        ray_tracing,
     })
 }
 

@@ -85,6 +85,7 @@ mod invert_impl;
 mod monte_carlo;
 pub mod params;
 pub mod plan;
+pub mod ray_correction;
 pub mod raytrace;
 pub mod sound_speed;
 pub mod table;

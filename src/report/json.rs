@@ -224,6 +224,11 @@ pub struct SolveJson {
     /// of the given one, its sigma, its largest correlation with the
     /// position, and whether it was applied.
     pub clock_estimate: Option<crate::align::clock::ClockEstimate>,
+    /// With a CTD profile, the ray-bending correction: pings corrected,
+    /// the largest two-leg correction (m) and the untraced pings, which
+    /// keep the straight-ray model. Absent without a profile.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ray_tracing: Option<crate::model::ray_correction::RayTracing>,
 }
 
 /// `ledger` of docs/FORMATS.md §4: the log's buckets (flattened: `lines_total`,
@@ -395,6 +400,7 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             clock_offset_s: a.config.clock_offset_s
                 + a.clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s),
             clock_estimate: a.clock,
+            ray_tracing: a.ray_tracing,
         },
         ledger,
         warnings: &a.warnings,
@@ -502,9 +508,15 @@ mod tests {
         let v: serde_json::Value = serde_json::from_str(text).unwrap();
         assert_eq!(r.tool.name, "rangefit");
         assert_eq!(r.target.depth_m, v["target"]["depth_m"].as_f64().unwrap());
-        assert_eq!(r.residuals.n_pings as u64, v["residuals"]["n_pings"].as_u64().unwrap());
+        assert_eq!(
+            r.residuals.n_pings as u64,
+            v["residuals"]["n_pings"].as_u64().unwrap()
+        );
         assert_eq!(r.model.sigma_m, v["model"]["sigma_m"].as_f64().unwrap());
-        assert_eq!(r.uncertainty.drms_m, v["uncertainty"]["drms_m"].as_f64().unwrap());
+        assert_eq!(
+            r.uncertainty.drms_m,
+            v["uncertainty"]["drms_m"].as_f64().unwrap()
+        );
         assert_eq!(
             r.normality.p_values()[0],
             v["normality"]["shapiro_wilk"]["p_value"].as_f64()

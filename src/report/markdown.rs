@@ -122,9 +122,11 @@ fn summary(m: &mut String, a: &Analysis) {
     let u = &a.uncertainty;
     let _ = writeln!(m, "## Summary\n");
     let c = &a.checks;
-    let lever = c.lever_arm_m.map_or("none (aligned table)".to_string(), |l| {
-        format!("{}, {}, {} m (forward, starboard, down)", l[0], l[1], l[2])
-    });
+    let lever = c
+        .lever_arm_m
+        .map_or("none (aligned table)".to_string(), |l| {
+            format!("{}, {}, {} m (forward, starboard, down)", l[0], l[1], l[2])
+        });
     let tat = c.tat_ms.map_or("—".to_string(), |t| format!("{t} ms"));
     let _ = writeln!(
         m,
@@ -219,10 +221,16 @@ fn target_section(m: &mut String, a: &Analysis) {
     );
     let _ = writeln!(
         m,
-        "| sound speed | {} m/s ({}{}) |",
+        "| sound speed | {} m/s ({}{}){} |",
         num(s.sound_speed_mps, 2),
         a.sound_speed.source.name(),
-        if s.sound_speed_fitted { ", fitted" } else { "" }
+        if s.sound_speed_fitted { ", fitted" } else { "" },
+        a.ray_tracing.map_or(String::new(), |r| format!(
+            "; rays traced through the CTD profile: {} pings corrected (largest {} m), {} untraced (straight ray kept)",
+            r.applied,
+            num(r.max_correction_m, 3),
+            r.untraced
+        ))
     );
     if let Some(c) = &a.clock {
         let _ = writeln!(
