@@ -2,6 +2,8 @@
 //! mistake (through the real binary), and a ping table with every row
 //! twice (through the library, against the same table once).
 
+
+
 use crate::common::Workdir;
 use rangefit::analysis::{self, Config};
 
