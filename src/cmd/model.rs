@@ -19,7 +19,8 @@ pub const EXAMPLES: &str = "Examples:
 /// key, units in the name).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ModelArgs {
-    /// Starting values: `deep` (Table I, 4000 m) or `shallow` (the 40 m case, t_s = 5 ms).
+    /// Starting values: `deep` (Table I, 4000 m) or `shallow` (the 40 m case, t_s = 5 ms,
+    /// at the shallow geometry's median slant range of 95.86 m).
     #[arg(long, default_value = "deep", value_parser = ["deep", "shallow"], help_heading = "Inputs")]
     pub preset: String,
     /// TOML file setting any subset of the parameters (keys as the flags, with underscores).
@@ -37,7 +38,8 @@ pub struct ModelArgs {
     /// Replace an existing DIR/error_budget.png or .svg.
     #[arg(long, help_heading = "Output")]
     pub force: bool,
-    /// Find the value of this parameter (e.g. spread_ms) that explains --observed-sigma.
+    /// Find the value of this parameter (e.g. spread_ms) that explains --observed-sigma,
+    /// at the preset's slant range (deep 4000 m, shallow 95.86 m) unless --range-m is given.
     #[arg(long, value_name = "PARAM", requires = "observed_sigma", help_heading = "Error model")]
     pub invert: Option<String>,
     /// Observed one-way range residual sigma, metres, for --invert.
@@ -83,7 +85,8 @@ pub struct ModelArgs {
     /// Latitude, degrees (Table I 36.7).
     #[arg(long, help_heading = PARAMS)]
     pub latitude_deg: Option<f64>,
-    /// Slant range at which to evaluate the budget, m (Table I 4000).
+    /// Slant range at which to evaluate the budget, m (deep preset: Table I 4000;
+    /// shallow preset: 95.86, the shallow geometry's median).
     #[arg(long, help_heading = PARAMS)]
     pub range_m: Option<f64>,
     /// Carrier frequency, Hz (Table I 20000).

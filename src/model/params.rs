@@ -100,6 +100,15 @@ impl Default for Params {
     }
 }
 
+/// Median slant range of the shallow geometry, m: the paper's shallow trial
+/// (target at 40 m) as sampled by `Scenario::paper_shallow`
+/// (src/simulate/scenario.rs) and the sample mission data/shallow: circles of
+/// 60 m and 90 m radius centred on the target, transducer 7 m below the
+/// surface, 70 pings evenly spaced in time, so 42 of them on the longer 90 m
+/// circle and the median ping there: sqrt(90² + (40 − 7)²) = 95.86 m
+/// (`analyse` of data/shallow finds 95.0 m from the fitted geometry).
+pub const SHALLOW_MEDIAN_SLANT_RANGE_M: f64 = 95.86;
+
 impl Params {
     /// Table I of the paper: the 4000 m deep-sea case.
     pub fn deep() -> Params {
@@ -136,12 +145,15 @@ impl Params {
     /// The paper's 40 m shallow-water case: Section V-B says its simulation
     /// used "the same values ... but with the difference of the spread time",
     /// `t_s` = 5 ms; the site depth is set to 40 m (it only moves the
-    /// absorption slightly). The range stays Table I's 4 km, as in the paper's
-    /// simulation; pass a realistic slant range to [`crate::model::budget`].
+    /// absorption slightly). The nominal range is the shallow geometry's
+    /// median slant range, [`SHALLOW_MEDIAN_SLANT_RANGE_M`], so that
+    /// `model --preset shallow` predicts what `analyse` predicts for a shallow
+    /// survey (Table I's 4 km would be a range no 40 m survey sees).
     pub fn shallow() -> Params {
         Params {
             spread_ms: 5.0,
             depth_m: 40.0,
+            range_m: SHALLOW_MEDIAN_SLANT_RANGE_M,
             ..Params::deep()
         }
     }

@@ -470,6 +470,8 @@ mod cli {
             "spread_ms",
             "--observed-sigma",
             "4",
+            "--range-m",
+            "4000",
         ])
         .unwrap();
         eprintln!("{s}");
