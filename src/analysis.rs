@@ -711,7 +711,14 @@ fn check_logged_stats(
     let mut use_logged_stats = true;
     if has_stats && weight_check.is_some_and(|w| !w.informative()) {
         use_logged_stats = false;
-        ping_sigmas(table, &r.sol, &r.params, r.median_range_m, false, &mut r.sigma);
+        ping_sigmas(
+            table,
+            &r.sol,
+            &r.params,
+            r.median_range_m,
+            false,
+            &mut r.sigma,
+        );
         r.sol = solve::solve(table, &r.sigma, opts)?;
         if let Some(w) = weight_check {
             warnings.push(Warning::new(
@@ -784,7 +791,14 @@ pub fn run_aligned(
     let surface_height_m = surface_height_m(&inputs, &table);
     let mut sound = initial_sound_speed(cfg, table.modem_sound_speed_mps);
     let mut opts = cfg.solve_options(sound.value_mps, surface_height_m);
-    let mut r = refine(cfg, &table, surface_height_m, &mut sound, &mut opts, &inputs)?;
+    let mut r = refine(
+        cfg,
+        &table,
+        surface_height_m,
+        &mut sound,
+        &mut opts,
+        &inputs,
+    )?;
     let (weight_check, weights_use_logged_stats) =
         check_logged_stats(&table, &mut r, &opts, &mut warnings)?;
     let clock = apply_clock_estimate(cfg, &inputs, &mut table, &mut r, &opts, &mut warnings)?;

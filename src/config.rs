@@ -343,7 +343,11 @@ impl Config {
         ];
         for (key, v, pos) in scalars {
             let Some(v) = v else { continue };
-            let e = if pos { positive(key, v) } else { finite(key, v) };
+            let e = if pos {
+                positive(key, v)
+            } else {
+                finite(key, v)
+            };
             if e.is_some() {
                 return e;
             }
@@ -358,12 +362,19 @@ impl Config {
         }
         if self.temperature_c.is_some() != self.salinity_psu.is_some() {
             return bad(
-                if self.temperature_c.is_some() { "salinity_psu" } else { "temperature_c" },
+                if self.temperature_c.is_some() {
+                    "salinity_psu"
+                } else {
+                    "temperature_c"
+                },
                 "temperature and salinity go together (TEOS-10 needs both)".into(),
             );
         }
         if let Some(k) = self.lever_arm_m.iter().find(|v| !v.is_finite()) {
-            return bad("lever_arm_m", format!("{k} is not a finite number (expected F,S,D metres)"));
+            return bad(
+                "lever_arm_m",
+                format!("{k} is not a finite number (expected F,S,D metres)"),
+            );
         }
         let e = finite("clock_offset_s", self.clock_offset_s)
             .or_else(|| finite("latency_s", self.latency_s))
@@ -549,7 +560,10 @@ mod tests {
         assert_eq!(e, "unknown preset 'deap' (expected auto, deep or shallow)");
         let err = toml::from_str::<Config>("log = \"a\"\npreset = \"deap\"\n").unwrap_err();
         let msg = err.message();
-        assert!(msg.contains("deap") && msg.contains("`auto`, `deep`, `shallow`"), "{err}");
+        assert!(
+            msg.contains("deap") && msg.contains("`auto`, `deep`, `shallow`"),
+            "{err}"
+        );
         assert_eq!(err.span().map(|s| s.start), Some(19));
     }
 
@@ -558,16 +572,76 @@ mod tests {
         let ok = Config::default();
         assert!(ok.validate().is_ok());
         let cases: Vec<(Config, &str)> = vec![
-            (Config { origin: Some([100.0, 5.0, 0.0]), ..ok.clone() }, "origin"),
-            (Config { origin: Some([10.0, 500.0, 0.0]), ..ok.clone() }, "origin"),
-            (Config { depth_m: Some(-1000.0), ..ok.clone() }, "depth_m"),
-            (Config { lever_arm_m: [0.0, f64::NAN, 7.0], ..ok.clone() }, "lever_arm_m"),
-            (Config { sound_speed_mps: Some(f64::INFINITY), ..ok.clone() }, "sound_speed_mps"),
-            (Config { reject_k: 0.0, ..ok.clone() }, "reject_k"),
-            (Config { max_reject_share: 1.0, ..ok.clone() }, "max_reject_share"),
-            (Config { max_reject_share: 0.0, ..ok.clone() }, "max_reject_share"),
-            (Config { alpha: 0.0, ..ok.clone() }, "alpha"),
-            (Config { temperature_c: Some(10.0), ..ok.clone() }, "salinity_psu"),
+            (
+                Config {
+                    origin: Some([100.0, 5.0, 0.0]),
+                    ..ok.clone()
+                },
+                "origin",
+            ),
+            (
+                Config {
+                    origin: Some([10.0, 500.0, 0.0]),
+                    ..ok.clone()
+                },
+                "origin",
+            ),
+            (
+                Config {
+                    depth_m: Some(-1000.0),
+                    ..ok.clone()
+                },
+                "depth_m",
+            ),
+            (
+                Config {
+                    lever_arm_m: [0.0, f64::NAN, 7.0],
+                    ..ok.clone()
+                },
+                "lever_arm_m",
+            ),
+            (
+                Config {
+                    sound_speed_mps: Some(f64::INFINITY),
+                    ..ok.clone()
+                },
+                "sound_speed_mps",
+            ),
+            (
+                Config {
+                    reject_k: 0.0,
+                    ..ok.clone()
+                },
+                "reject_k",
+            ),
+            (
+                Config {
+                    max_reject_share: 1.0,
+                    ..ok.clone()
+                },
+                "max_reject_share",
+            ),
+            (
+                Config {
+                    max_reject_share: 0.0,
+                    ..ok.clone()
+                },
+                "max_reject_share",
+            ),
+            (
+                Config {
+                    alpha: 0.0,
+                    ..ok.clone()
+                },
+                "alpha",
+            ),
+            (
+                Config {
+                    temperature_c: Some(10.0),
+                    ..ok.clone()
+                },
+                "salinity_psu",
+            ),
         ];
         for (c, key) in cases {
             assert_eq!(c.invalid().map(|i| i.key), Some(key), "{c:?}");
@@ -578,17 +652,28 @@ mod tests {
     fn dates_read_and_write_as_iso_days() {
         let c: Config = toml::from_str("date = \"2016-03-14\"").unwrap();
         assert_eq!(c.date, NaiveDate::from_ymd_opt(2016, 3, 14));
-        assert!(toml::to_string(&c).unwrap().contains("date = \"2016-03-14\""));
+        assert!(toml::to_string(&c)
+            .unwrap()
+            .contains("date = \"2016-03-14\""));
         assert!(toml::from_str::<Config>("date = \"14/03/2016\"").is_err());
     }
 
     #[test]
     fn overlay_replaces_only_the_given_keys() {
-        let base = Config { max_gap_s: 20.0, reject_k: 4.0, ..Config::default() };
+        let base = Config {
+            max_gap_s: 20.0,
+            reject_k: 4.0,
+            ..Config::default()
+        };
         let c = base
             .overlaid(serde_json::json!({"reject_k": 2.5, "preset": "deep"}))
             .unwrap();
-        assert_eq!((c.max_gap_s, c.reject_k, c.preset), (20.0, 2.5, Preset::Deep));
-        assert!(base.overlaid(serde_json::json!({"reject_k": -1.0})).is_err());
+        assert_eq!(
+            (c.max_gap_s, c.reject_k, c.preset),
+            (20.0, 2.5, Preset::Deep)
+        );
+        assert!(base
+            .overlaid(serde_json::json!({"reject_k": -1.0}))
+            .is_err());
     }
 }

@@ -75,9 +75,7 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input { .. } | Error::Usage(_) => EXIT_USAGE,
-            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
-                EXIT_USAGE
-            }
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => EXIT_USAGE,
             Error::Analysis(_) => EXIT_UNTRUSTWORTHY,
             Error::Io { .. } | Error::Internal(_) => EXIT_IO_INTERNAL,
         }

@@ -19,10 +19,10 @@ use track::{Place, TrackModel};
 // The ping table is what align hands on; it is defined with the other
 // records in ingest (a GNSS-A ping table file is read straight into it), so
 // that ingest does not import align.
-pub use crate::ingest::pings::{Ping, PingTable};
 /// The lever-arm rotations live with the geometry ([`crate::geodesy::attitude`]),
 /// below ingest and align, so that every reader of positions can use them.
 pub use crate::geodesy::attitude::{self, lever_arm_enu_sin_cos_m, lever_arm_local_enu_m};
+pub use crate::ingest::pings::{Ping, PingTable};
 
 /// How to turn modem and logger times into transmit and receive instants,
 /// and where the transducer sits relative to the GPS antenna.
@@ -70,7 +70,6 @@ impl Default for AlignOptions {
         }
     }
 }
-
 
 /// The transducer's position in `frame` for an antenna at `antenna_enu_m`.
 ///

@@ -101,15 +101,24 @@ fn no(b: &bool) -> bool {
 pub struct ReadArgs {
     /// Date of a log without time-stamps, YYYY-MM-DD [default: none].
     #[arg(long, value_name = "YYYY-MM-DD", value_parser = date, help_heading = "Inputs")]
-    #[serde(with = "rangefit::config::iso_date", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        with = "rangefit::config::iso_date",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub date: Option<chrono::NaiveDate>,
     /// Log time-stamp style, overriding detection [default: detected].
     #[arg(long, value_name = "STYLE", value_parser = names::<PrefixStyle>(), help_heading = "Inputs")]
-    #[serde(with = "rangefit::config::via_str", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        with = "rangefit::config::via_str",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub log_format: Option<PrefixStyle>,
     /// Track export, overriding detection [default: detected].
     #[arg(long, value_name = "FORMAT", value_parser = names::<TrackFormat>(), help_heading = "Inputs")]
-    #[serde(with = "rangefit::config::via_str", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        with = "rangefit::config::via_str",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub track_format: Option<TrackFormat>,
     /// Column map for an unknown track CSV: time=..,lat=..,lon=..[,heading=..][,height=..]
     /// [default: from the header].

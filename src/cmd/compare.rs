@@ -1,12 +1,12 @@
 //! `rangefit compare`: deployments side by side, as the paper sets its deep
 //! (Fig. 3) against its shallow (Fig. 4) results.
 
+use clap::Args;
 use rangefit::error::{Error, Result};
 use rangefit::report::atomic::ReportDir;
 use rangefit::report::json::ResultSummary;
 use rangefit::report::markdown::dominant_source;
 use rangefit::stats::{self, inference};
-use clap::Args;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -36,7 +36,12 @@ pub struct CompareArgs {
     #[arg(required = true, num_args = 2..)]
     pub reports: Vec<PathBuf>,
     /// Output folder.
-    #[arg(long, value_name = "DIR", default_value = "reports/compare", help_heading = "Output")]
+    #[arg(
+        long,
+        value_name = "DIR",
+        default_value = "reports/compare",
+        help_heading = "Output"
+    )]
     pub out: PathBuf,
     /// Labels for the reports, comma-separated [default: the folders' names].
     #[arg(long, value_name = "A,B,..", help_heading = "Output")]
@@ -278,8 +283,13 @@ fn write_outputs(
     let dir = ReportDir::create(&args.out, args.force, &inputs)?;
     // repeat hook (issue 18): repeated surveys of one target.
     let labels: Vec<&str> = deps.iter().map(|d| d.label.as_str()).collect();
-    let repeat =
-        rangefit::report::repeat::compare_hook(&args.reports, &labels, args.origin, &dir.file(""), &mut md)?;
+    let repeat = rangefit::report::repeat::compare_hook(
+        &args.reports,
+        &labels,
+        args.origin,
+        &dir.file(""),
+        &mut md,
+    )?;
     let pg: Vec<(&str, &[f64], f64)> = deps
         .iter()
         .map(|d| {

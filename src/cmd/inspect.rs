@@ -141,7 +141,10 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
             if let Some(c) = table.modem_sound_speed_mps {
                 let _ = writeln!(s, "modem    assumed sound speed {c:.1} m/s");
             }
-            warnings.extend(rangefit::Warning::all(rangefit::WarningCode::Alignment, &table.warnings));
+            warnings.extend(rangefit::Warning::all(
+                rangefit::WarningCode::Alignment,
+                &table.warnings,
+            ));
         }
         Err(e) => {
             let _ = writeln!(s, "pings    none can be aligned: {e}");
@@ -172,11 +175,9 @@ pub fn run(args: &InspectArgs, quiet: bool) -> Result<()> {
     let text = inspect_text(&cfg, args.problems).map_err(|e| {
         print!(
             "{}",
-            rangefit::report::escape::terminal_message(&rangefit::checks::inputs::describe_unusable(
-                &cfg.log,
-                cfg.track.as_deref(),
-                &e
-            ))
+            rangefit::report::escape::terminal_message(
+                &rangefit::checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), &e)
+            )
         );
         e
     })?;

@@ -40,16 +40,31 @@ pub struct ModelArgs {
     pub force: bool,
     /// Find the value of this parameter (e.g. spread_ms) that explains --observed-sigma,
     /// at the preset's slant range (deep 4000 m, shallow 95.86 m) unless --range-m is given.
-    #[arg(long, value_name = "PARAM", requires = "observed_sigma", help_heading = "Error model")]
+    #[arg(
+        long,
+        value_name = "PARAM",
+        requires = "observed_sigma",
+        help_heading = "Error model"
+    )]
     pub invert: Option<String>,
     /// Observed one-way range residual sigma, metres, for --invert.
     #[arg(long, value_name = "M", help_heading = "Error model")]
     pub observed_sigma: Option<f64>,
     /// Planned circle radius, metres: report the predicted sigma and position bound.
-    #[arg(long, value_name = "R", requires = "plan_pings", help_heading = "Geometry")]
+    #[arg(
+        long,
+        value_name = "R",
+        requires = "plan_pings",
+        help_heading = "Geometry"
+    )]
     pub plan_radius_m: Option<f64>,
     /// Number of evenly spaced pings on the planned circle.
-    #[arg(long, value_name = "N", requires = "plan_radius_m", help_heading = "Geometry")]
+    #[arg(
+        long,
+        value_name = "N",
+        requires = "plan_radius_m",
+        help_heading = "Geometry"
+    )]
     pub plan_pings: Option<usize>,
     /// Monte Carlo trials for the GUM Supplement 1 check (0 to skip).
     #[arg(long, default_value_t = 200_000, help_heading = "Error model")]

@@ -28,7 +28,12 @@ pub struct SimulateArgs {
     pub seed: Option<u64>,
     /// Log time-stamp style: iso, iso-space, slashed, unix, unix-comma, sv2, none
     /// [default: the scenario's].
-    #[arg(long = "log-format", visible_alias = "prefix-style", value_name = "STYLE", help_heading = "Output")]
+    #[arg(
+        long = "log-format",
+        visible_alias = "prefix-style",
+        value_name = "STYLE",
+        help_heading = "Output"
+    )]
     pub prefix_style: Option<String>,
     /// Track export: wgms (alias wgms-display), wgms-api, mbari, generic, nmea
     /// [default: the scenario's].

@@ -83,13 +83,25 @@ mod tests {
     fn hand_worked_values() {
         let (s10, c10) = 10f64.to_radians().sin_cos();
         // Level, heading east: forward is east, starboard is south.
-        close(lever_arm_enu_m(&[1.0, 2.0, 3.0], 90.0, 0.0, 0.0), [1.0, -2.0, -3.0]);
+        close(
+            lever_arm_enu_m(&[1.0, 2.0, 3.0], 90.0, 0.0, 0.0),
+            [1.0, -2.0, -3.0],
+        );
         // Roll 10° starboard down: the keel swings to port (west at heading 0).
-        close(lever_arm_enu_m(&[0.0, 0.0, 7.0], 0.0, 0.0, 10.0), [-7.0 * s10, 0.0, -7.0 * c10]);
+        close(
+            lever_arm_enu_m(&[0.0, 0.0, 7.0], 0.0, 0.0, 10.0),
+            [-7.0 * s10, 0.0, -7.0 * c10],
+        );
         // Pitch 10° bow up: a forward offset rises.
-        close(lever_arm_enu_m(&[2.0, 0.0, 0.0], 0.0, 10.0, 0.0), [0.0, 2.0 * c10, 2.0 * s10]);
+        close(
+            lever_arm_enu_m(&[2.0, 0.0, 0.0], 0.0, 10.0, 0.0),
+            [0.0, 2.0 * c10, 2.0 * s10],
+        );
         // Heading 90°, pitch 10°: the forward offset points east and up.
-        close(lever_arm_enu_m(&[2.0, 0.0, 0.0], 90.0, 10.0, 0.0), [2.0 * c10, 0.0, 2.0 * s10]);
+        close(
+            lever_arm_enu_m(&[2.0, 0.0, 0.0], 90.0, 10.0, 0.0),
+            [2.0 * c10, 0.0, 2.0 * s10],
+        );
     }
 
     #[test]
@@ -97,10 +109,16 @@ mod tests {
         // [0,1,0] starboard, roll 90° (starboard straight down), then pitch
         // 90° (bow up): roll first puts it on the down axis, pitch then
         // swings down to forward; heading 0 leaves it north.
-        close(lever_arm_enu_m(&[0.0, 1.0, 0.0], 0.0, 90.0, 90.0), [0.0, 1.0, 0.0]);
+        close(
+            lever_arm_enu_m(&[0.0, 1.0, 0.0], 0.0, 90.0, 90.0),
+            [0.0, 1.0, 0.0],
+        );
         // Pitch first would have kept it on the starboard axis and roll
         // would then drop it down; roll alone does that:
-        close(lever_arm_enu_m(&[0.0, 1.0, 0.0], 0.0, 0.0, 90.0), [0.0, 0.0, -1.0]);
+        close(
+            lever_arm_enu_m(&[0.0, 1.0, 0.0], 0.0, 0.0, 90.0),
+            [0.0, 0.0, -1.0],
+        );
     }
 
     #[test]

@@ -11,14 +11,14 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 pub mod cnv;
+pub mod duplicates;
 pub mod garpos;
 pub mod gnssa;
 pub mod modem;
 pub mod nmea;
 pub mod pings;
-pub mod duplicates;
-pub mod profile;
 pub mod plausible;
+pub mod profile;
 pub mod skipped;
 mod text;
 pub mod timestamp;

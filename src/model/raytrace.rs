@@ -57,9 +57,7 @@ impl Profile {
                 speed_mps.len()
             )));
         }
-        if depth_m.iter().any(|z| !z.is_finite())
-            || depth_m.windows(2).any(|w| !(w[1] > w[0]))
-        {
+        if depth_m.iter().any(|z| !z.is_finite()) || depth_m.windows(2).any(|w| !(w[1] > w[0])) {
             return Err(Error::Usage(
                 "profile depths must be finite and strictly increasing".into(),
             ));
@@ -69,10 +67,7 @@ impl Profile {
                 "profile speeds must be finite and positive".into(),
             ));
         }
-        Ok(Profile {
-            depth_m,
-            speed_mps,
-        })
+        Ok(Profile { depth_m, speed_mps })
     }
 
     /// Depth span covered, metres.
@@ -176,7 +171,9 @@ pub fn trace(profile: &Profile, z_a_m: f64, z_b_m: f64, horizontal_m: f64) -> Re
     let (top, bottom) = (z_a_m.min(z_b_m), z_a_m.max(z_b_m));
     let (first, last) = profile.span_m();
     if !(top.is_finite() && bottom.is_finite() && horizontal_m.is_finite()) {
-        return Err(Error::Usage("ray tracing needs finite depths and distance".into()));
+        return Err(Error::Usage(
+            "ray tracing needs finite depths and distance".into(),
+        ));
     }
     if top < first || bottom > last {
         return Err(Error::Usage(format!(
@@ -264,10 +261,17 @@ mod tests {
     #[test]
     fn uniform_water_is_straight() {
         let p = Profile::new(vec![0.0, 100.0, 5000.0], vec![1500.0; 3]).unwrap();
-        for &(za, zb, x) in &[(0.0, 4000.0, 0.0), (7.0, 4000.0, 6928.0), (4000.0, 7.0, 100.0)] {
+        for &(za, zb, x) in &[
+            (0.0, 4000.0, 0.0),
+            (7.0, 4000.0, 6928.0),
+            (4000.0, 7.0, 100.0),
+        ] {
             let r = trace(&p, za, zb, x).unwrap();
             let d = ((zb - za) * (zb - za) + x * x).sqrt();
-            assert!((r.travel_time_s - d / 1500.0).abs() < 1e-12, "{za} {zb} {x}");
+            assert!(
+                (r.travel_time_s - d / 1500.0).abs() < 1e-12,
+                "{za} {zb} {x}"
+            );
             assert!((r.ray_parameter_s_per_m - x / d / 1500.0).abs() < 1e-12);
         }
     }
@@ -291,8 +295,16 @@ mod tests {
         let dz = (trace(&p, 7.0, 4000.0 + h, 5000.0).unwrap().travel_time_s
             - trace(&p, 7.0, 4000.0 - h, 5000.0).unwrap().travel_time_s)
             / (2.0 * h);
-        assert!((dx - r.ray_parameter_s_per_m).abs() < 1e-9, "{dx} {}", r.ray_parameter_s_per_m);
-        assert!((dz - r.dt_dz_deep_s_per_m).abs() < 1e-9, "{dz} {}", r.dt_dz_deep_s_per_m);
+        assert!(
+            (dx - r.ray_parameter_s_per_m).abs() < 1e-9,
+            "{dx} {}",
+            r.ray_parameter_s_per_m
+        );
+        assert!(
+            (dz - r.dt_dz_deep_s_per_m).abs() < 1e-9,
+            "{dz} {}",
+            r.dt_dz_deep_s_per_m
+        );
     }
 
     #[test]

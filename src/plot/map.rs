@@ -9,6 +9,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 pub(crate) struct TrackMap {
+    /// What the line is (legend wording).
+    pub(crate) kind: super::TrackKind,
     title: String,
     track: Vec<(f64, f64)>,
     pings: Vec<MapPing>,
@@ -136,6 +138,7 @@ impl TrackMap {
         let vmax = bins::quantile(&bins::sorted(pick), 0.95).unwrap_or(0.0);
         let vmax_m = if vmax > 0.0 { vmax } else { 1.0 };
         TrackMap {
+            kind: super::TrackKind::GliderFixes,
             title: title.to_string(),
             track,
             pings: ping_ok,
@@ -250,7 +253,12 @@ fn draw_map<DB: DrawingBackend>(
             grey.stroke_width(1),
         ))?;
         keys.push((
-            format!("Glider track ({} fixes)", m.track.len()),
+            match m.kind {
+                super::TrackKind::GliderFixes => format!("Glider track ({} fixes)", m.track.len()),
+                super::TrackKind::TransducerPositions => {
+                    format!("Transducer positions ({} pings)", m.track.len())
+                }
+            },
             Key::Line(grey, 2, false),
         ));
     }

@@ -125,7 +125,21 @@ pub fn residual_series(
     sigma_m: f64,
     title: &str,
 ) -> Result<()> {
-    let fig = series::Series::new(points, sigma_m, title);
+    let fig = series::Series::new(points, &[], sigma_m, title);
+    render::render(stem, &fig)
+}
+
+/// [`residual_series`] with each ping's own sigma (the weights of the fit,
+/// one per point): the ±σᵢ band follows them, since a single model sigma
+/// misstates pings whose predicted error differs (SNR, spread, range).
+pub fn residual_series_per_ping(
+    stem: &Path,
+    points: &[ResidualPoint],
+    sigmas_m: &[f64],
+    sigma_m: f64,
+    title: &str,
+) -> Result<()> {
+    let fig = series::Series::new(points, sigmas_m, sigma_m, title);
     render::render(stem, &fig)
 }
 
@@ -143,6 +157,30 @@ pub fn track_map(
     title: &str,
 ) -> Result<()> {
     let fig = map::TrackMap::new(track_en_m, pings, target_en_m, ellipse95, title);
+    render::render(stem, &fig)
+}
+
+/// What the line of a [`track_map`] is, for its legend.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackKind {
+    /// GPS fixes of the glider (a log and a track file).
+    GliderFixes,
+    /// Transducer positions at the pings of a ping table (no GPS track).
+    TransducerPositions,
+}
+
+/// [`track_map`] with the kind of its line named in the legend.
+pub fn track_map_of(
+    stem: &Path,
+    kind: TrackKind,
+    track_en_m: &[(f64, f64)],
+    pings: &[MapPing],
+    target_en_m: (f64, f64),
+    ellipse95: Ellipse,
+    title: &str,
+) -> Result<()> {
+    let mut fig = map::TrackMap::new(track_en_m, pings, target_en_m, ellipse95, title);
+    fig.kind = kind;
     render::render(stem, &fig)
 }
 

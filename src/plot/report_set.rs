@@ -100,9 +100,17 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
             used: f.used,
         })
         .collect();
-    super::residual_series(
+    let sigmas: Vec<f64> = a
+        .solution
+        .pings
+        .iter()
+        .filter(|f| f.residual_m.is_finite())
+        .map(|f| f.sigma_m)
+        .collect();
+    super::residual_series_per_ping(
         &dir.join("residual_series"),
         &series,
+        &sigmas,
         a.budget.sigma_m,
         &format!("Residuals against time and range, {label}"),
     )?;
@@ -146,8 +154,13 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
         })
         .collect();
     let e = a.uncertainty.ellipse95;
-    super::track_map(
+    let kind = match &a.inputs {
+        Inputs::LogAndTrack { .. } => super::TrackKind::GliderFixes,
+        Inputs::PingTable { .. } => super::TrackKind::TransducerPositions,
+    };
+    super::track_map_of(
         &dir.join("track"),
+        kind,
         &track,
         &pings,
         (p_enu[0], p_enu[1]),

@@ -3,6 +3,7 @@
 use super::bins::plottable;
 use super::render::*;
 use super::ResidualPoint;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -10,6 +11,8 @@ pub(crate) struct Series {
     title: String,
     points: Vec<ResidualPoint>,
     sigma_m: Option<f64>,
+    /// Per-ping sigma, metres, one per point (empty: one sigma for all).
+    sigmas_m: Vec<f64>,
     /// Half-height of the y axis, metres.
     y_half_m: f64,
     /// Time unit for the x axis: (divisor from seconds, name).
@@ -18,14 +21,24 @@ pub(crate) struct Series {
 }
 
 impl Series {
-    pub(crate) fn new(points: &[ResidualPoint], sigma_m: f64, title: &str) -> Self {
-        let finite: Vec<ResidualPoint> = points
+    /// `sigmas_m`: one sigma per point (the weights of the fit), or empty
+    /// when only the model's one sigma is known.
+    pub(crate) fn new(
+        points: &[ResidualPoint],
+        sigmas_m: &[f64],
+        sigma_m: f64,
+        title: &str,
+    ) -> Self {
+        let per_ping = sigmas_m.len() == points.len() && !points.is_empty();
+        let (finite, sigmas_m): (Vec<ResidualPoint>, Vec<f64>) = points
             .iter()
-            .copied()
-            .filter(|p| {
+            .enumerate()
+            .filter(|(_, p)| {
                 plottable(p.t_s) && plottable(p.horizontal_range_m) && plottable(p.residual_m)
             })
-            .collect();
+            .map(|(i, p)| (*p, if per_ping { sigmas_m[i] } else { f64::NAN }))
+            .unzip();
+        let sigmas_m = if per_ping { sigmas_m } else { Vec::new() };
         let mut notes: Vec<String> = skipped_note(points.len() - finite.len(), "pings")
             .into_iter()
             .collect();
@@ -36,8 +49,9 @@ impl Series {
                 fmt_num(sigma_m)
             ));
         }
-        // The y axis covers the used residuals and ±3σ; rejected pings far
-        // beyond are drawn on the edge (they are outliers, not the story).
+        // The y axis covers the residuals, not the model: a ±3σ band far
+        // wider than the data would flatten them into a line (it is clipped,
+        // with a note). Rejected pings far beyond are drawn on the edge.
         let used_max = finite
             .iter()
             .filter(|p| p.used)
@@ -47,11 +61,15 @@ impl Series {
             .iter()
             .map(|p| p.residual_m.abs())
             .fold(0.0, f64::max);
-        let mut half = used_max.max(3.0 * sigma.unwrap_or(0.0));
+        let mut half = used_max;
         if all_max <= 3.0 * half || half == 0.0 {
             half = half.max(all_max);
         }
+        if half == 0.0 {
+            half = 3.0 * sigma.unwrap_or(0.0);
+        }
         let half = if half > 0.0 { half * 1.12 } else { 1.0 };
+        notes.extend(band_note(&sigmas_m, sigma, half));
         let off = finite.iter().filter(|p| p.residual_m.abs() > half).count();
         if off > 0 {
             notes.push(format!(
@@ -78,11 +96,39 @@ impl Series {
             title: title.to_string(),
             points: finite,
             sigma_m: sigma,
+            sigmas_m,
             y_half_m: half,
             time_unit,
             notes,
         }
     }
+}
+
+/// A note when the predicted band reaches beyond the data-scaled axis: the
+/// reader must know the model is far wider than what was observed.
+fn band_note(sigmas_m: &[f64], sigma: Option<f64>, half_m: f64) -> Option<String> {
+    let mut s: Vec<f64> = sigmas_m.iter().copied().filter(|v| plottable(*v)).collect();
+    s.sort_by(f64::total_cmp);
+    let (what, sig) = match (s.get(s.len() / 2), sigma) {
+        (Some(&m), _) => ("median per-ping σ", m),
+        (None, Some(m)) => ("model σ", m),
+        (None, None) => return None,
+    };
+    let smallest = s.first().copied().or(sigma).unwrap_or(sig);
+    let fate = if smallest > half_m {
+        "beyond the data-scaled axis, not drawn"
+    } else {
+        "clipped at the data-scaled axis"
+    };
+    (3.0 * sig > half_m).then(|| {
+        format!(
+            "{what} = {} m (±3σ = ±{} m) is {}× the axis half-height {} m: the band is {fate}",
+            fmt_num(sig),
+            fmt_num(3.0 * sig),
+            fmt_num(3.0 * sig / half_m),
+            fmt_num(half_m)
+        )
+    })
 }
 
 impl Figure for Series {
@@ -161,7 +207,9 @@ fn panel<DB: DrawingBackend>(
 
     chart.draw_series(LineSeries::new(vec![(x0, 0.0), (x1, 0.0)], BLACK.mix(0.6)))?;
     let mut keys: Vec<(String, Key)> = Vec::new();
-    if let Some(sig) = s.sigma_m {
+    if !s.sigmas_m.is_empty() {
+        per_ping_band(s, &mut chart, &x_of, with_legend, &mut keys)?;
+    } else if let Some(sig) = s.sigma_m {
         let one = PALETTE[2];
         let three = PALETTE[4];
         for (k, colour, label) in [
@@ -216,6 +264,58 @@ fn panel<DB: DrawingBackend>(
         // Beside the plot, off the data.
         let (pw, _) = chart.plotting_area().dim_in_pixel();
         legend_box(area, (MARGIN_L + Y_LABELS + pw as i32 + 14, 8), &keys)?;
+    }
+    Ok(())
+}
+
+/// ±σᵢ and ±3σᵢ of each ping (the fit's weights), clipped to the axis: a
+/// line in time order on the time panel, short ticks on the range panel
+/// (ranges are not in order, a line through them would zig-zag).
+fn per_ping_band<DB: DrawingBackend>(
+    s: &Series,
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    x_of: &impl Fn(&ResidualPoint) -> f64,
+    joined: bool,
+    keys: &mut Vec<(String, Key)>,
+) -> FigResult<DB> {
+    let yh = s.y_half_m;
+    let mut xs: Vec<(f64, f64)> = s
+        .points
+        .iter()
+        .zip(&s.sigmas_m)
+        .filter(|(_, v)| plottable(**v) && **v > 0.0)
+        .map(|(p, v)| (x_of(p), *v))
+        .collect();
+    if xs.is_empty() {
+        return Ok(());
+    }
+    xs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut med: Vec<f64> = xs.iter().map(|v| v.1).collect();
+    med.sort_by(f64::total_cmp);
+    let med = med[med.len() / 2];
+    for (k, colour, label) in [
+        (1.0, PALETTE[2], format!("±σᵢ (med. {} m)", fmt_num(med))),
+        (
+            3.0,
+            PALETTE[4],
+            format!("±3σᵢ (med. {} m)", fmt_num(3.0 * med)),
+        ),
+    ] {
+        if xs.iter().all(|v| k * v.1 > yh) {
+            continue;
+        }
+        let style = colour.stroke_width(2);
+        for sign in [1.0, -1.0] {
+            let pts = xs.iter().map(|&(x, v)| (x, (sign * k * v).clamp(-yh, yh)));
+            if joined {
+                chart.draw_series(LineSeries::new(pts, style))?;
+            } else {
+                chart.draw_series(pts.map(|c| {
+                    EmptyElement::at(c) + PathElement::new(vec![(-4, 0), (4, 0)], style)
+                }))?;
+            }
+        }
+        keys.push((label, Key::Line(colour, 2, !joined)));
     }
     Ok(())
 }

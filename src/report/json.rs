@@ -502,9 +502,15 @@ mod tests {
         let v: serde_json::Value = serde_json::from_str(text).unwrap();
         assert_eq!(r.tool.name, "rangefit");
         assert_eq!(r.target.depth_m, v["target"]["depth_m"].as_f64().unwrap());
-        assert_eq!(r.residuals.n_pings as u64, v["residuals"]["n_pings"].as_u64().unwrap());
+        assert_eq!(
+            r.residuals.n_pings as u64,
+            v["residuals"]["n_pings"].as_u64().unwrap()
+        );
         assert_eq!(r.model.sigma_m, v["model"]["sigma_m"].as_f64().unwrap());
-        assert_eq!(r.uncertainty.drms_m, v["uncertainty"]["drms_m"].as_f64().unwrap());
+        assert_eq!(
+            r.uncertainty.drms_m,
+            v["uncertainty"]["drms_m"].as_f64().unwrap()
+        );
         assert_eq!(
             r.normality.p_values()[0],
             v["normality"]["shapiro_wilk"]["p_value"].as_f64()

@@ -122,9 +122,11 @@ fn summary(m: &mut String, a: &Analysis) {
     let u = &a.uncertainty;
     let _ = writeln!(m, "## Summary\n");
     let c = &a.checks;
-    let lever = c.lever_arm_m.map_or("none (aligned table)".to_string(), |l| {
-        format!("{}, {}, {} m (forward, starboard, down)", l[0], l[1], l[2])
-    });
+    let lever = c
+        .lever_arm_m
+        .map_or("none (aligned table)".to_string(), |l| {
+            format!("{}, {}, {} m (forward, starboard, down)", l[0], l[1], l[2])
+        });
     let tat = c.tat_ms.map_or("—".to_string(), |t| format!("{t} ms"));
     let _ = writeln!(
         m,

@@ -5,7 +5,9 @@
 
 use crate::error::Result;
 use crate::geodesy::Geodetic;
-use crate::repeat::{analyse, different_targets, headline, markdown, read_survey, Options, Section, Survey};
+use crate::repeat::{
+    analyse, different_targets, headline, markdown, read_survey, Options, Section, Survey,
+};
 
 /// The hook of `rangefit compare`: the repeat analysis of `surveys`, its
 /// figures written as `<out>/repeat_positions.{png,svg}` and (with a
@@ -61,4 +63,3 @@ pub fn compare_hook(
     md.insert_str(top, &headline(&s));
     Ok(s)
 }
-

@@ -195,7 +195,10 @@ fn corpus_cases() {
             check_counts(&name, "residuals", c.get("residuals"), &json["residuals"]);
             if let Some(w) = c.get("warning").and_then(|v| v.as_str()) {
                 let ws = json["warnings"].as_array().unwrap();
-                if !ws.iter().any(|x| x["message"].as_str().unwrap().contains(w)) {
+                if !ws
+                    .iter()
+                    .any(|x| x["message"].as_str().unwrap().contains(w))
+                {
                     problems.push(format!("no warning with {w:?}: {ws:?}"));
                 }
             }

@@ -9,8 +9,6 @@
 //! `cargo test --release --test checks_false_alarms -- --nocapture`
 //! prints the rate per check with its 95% Wilson interval.
 
-
-
 use crate::checks_support::*;
 use std::collections::BTreeMap;
 

@@ -2,8 +2,6 @@
 //! mistake (through the real binary), and a ping table with every row
 //! twice (through the library, against the same table once).
 
-
-
 use crate::common::Workdir;
 use rangefit::analysis::{self, Config};
 

@@ -4,8 +4,6 @@
 //! real formats and run through `analysis::run_bytes` (the pipeline the
 //! CLI runs); the mistakes are made on the written files or options.
 
-
-
 use crate::checks_support::*;
 use rangefit::analysis::Config;
 use rangefit::checks::{self, Context};

@@ -4,14 +4,15 @@
 //! name for one thing, `--json` without `--out`, `-q` everywhere and
 //! `model --out` without `--force` (issue 17 items 3 and 4).
 
-
-
 use crate::common::{at, num, Workdir};
 use serde_json::Value;
 
 /// A small shallow mission, quick to analyse.
 fn mission(w: &Workdir) -> Value {
-    w.simulate("sim", &["--preset", "shallow", "--n-pings", "60", "--seed", "5"])
+    w.simulate(
+        "sim",
+        &["--preset", "shallow", "--n-pings", "60", "--seed", "5"],
+    )
 }
 
 /// `analyse sim/mission.log sim/track.csv` with the truth's sound speed
@@ -44,13 +45,22 @@ fn the_mission_toml_is_checked_as_the_flags_are() {
         ("reject_k = 0.0", "reject_k"),
         ("max_reject_share = 1.5", "max_reject_share"),
         ("date = \"14/03/2016\"", "date"),
-        ("log_format = \"isoo\"", "expected one of iso, iso-space, slashed, unix, unix-comma, sv2, none"),
+        (
+            "log_format = \"isoo\"",
+            "expected one of iso, iso-space, slashed, unix, unix-comma, sv2, none",
+        ),
     ];
     for (line, says) in cases {
-        w.write("m.toml", &format!("log = \"mission.log\"\ntrack = \"track.csv\"\n{line}\n"));
+        w.write(
+            "m.toml",
+            &format!("log = \"mission.log\"\ntrack = \"track.csv\"\n{line}\n"),
+        );
         let o = w.run(&["analyse", "--config", "m.toml", "--json"]);
         assert_eq!(o.code, Some(2), "{line}: {o}");
-        assert!(o.stderr.contains("m.toml:3:"), "{line}: no file:line in {o}");
+        assert!(
+            o.stderr.contains("m.toml:3:"),
+            "{line}: no file:line in {o}"
+        );
         assert!(o.stderr.contains(says), "{line}: {o}");
         assert!(!o.stderr.contains("panicked"), "{o}");
     }
@@ -89,7 +99,10 @@ fn exit_codes_tell_usage_data_and_io_apart() {
     assert_eq!(o.code, Some(3), "{o}");
     assert!(o.stderr.contains("a_folder"), "{o}");
     let help = w.run(&["--help"]);
-    assert!(help.stdout.contains("3 an I/O or internal failure"), "{help}");
+    assert!(
+        help.stdout.contains("3 an I/O or internal failure"),
+        "{help}"
+    );
 }
 
 #[test]
@@ -127,7 +140,16 @@ fn json_without_out_writes_nothing_and_repeats() {
 #[test]
 fn quiet_silences_every_subcommand() {
     let w = Workdir::new("quiet");
-    let o = w.ok(&["-q", "simulate", "--preset", "shallow", "--n-pings", "40", "--out", "sim"]);
+    let o = w.ok(&[
+        "-q",
+        "simulate",
+        "--preset",
+        "shallow",
+        "--n-pings",
+        "40",
+        "--out",
+        "sim",
+    ]);
     assert_eq!(o.stdout, "", "{o}");
     let o = w.ok(&["-q", "model", "--mc-trials", "0"]);
     assert_eq!(o.stdout, "", "{o}");
@@ -157,7 +179,9 @@ fn model_out_does_not_replace_a_file_without_force() {
     assert!(o.stderr.contains("--force"), "{o}");
     assert_eq!(w.read("fig/error_budget.png"), "my own figure");
     w.ok(&["model", "--mc-trials", "0", "--out", "fig", "--force"]);
-    assert!(std::fs::read(w.path("fig/error_budget.png")).unwrap().starts_with(b"\x89PNG"));
+    assert!(std::fs::read(w.path("fig/error_budget.png"))
+        .unwrap()
+        .starts_with(b"\x89PNG"));
 }
 
 #[test]
@@ -212,10 +236,27 @@ fn help_shows_defaults_headings_examples_and_one_name_per_thing() {
     // simulate takes analyse's names: --track-format wgms, --log-format.
     let truth = w.simulate(
         "sim",
-        &["--preset", "shallow", "--n-pings", "40", "--track-format", "wgms", "--log-format", "unix"],
+        &[
+            "--preset",
+            "shallow",
+            "--n-pings",
+            "40",
+            "--track-format",
+            "wgms",
+            "--log-format",
+            "unix",
+        ],
     );
     assert_eq!(at(&truth, "scenario.track_format"), "wgms-display");
-    let o = w.ok(&["inspect", "sim/mission.log", "sim/track.csv", "--track-format", "wgms", "--log-format", "unix"]);
+    let o = w.ok(&[
+        "inspect",
+        "sim/mission.log",
+        "sim/track.csv",
+        "--track-format",
+        "wgms",
+        "--log-format",
+        "unix",
+    ]);
     assert!(o.stdout.contains("(unix time-stamps)"), "{o}");
     assert!(o.stdout.contains("(wgms"), "{o}");
 }

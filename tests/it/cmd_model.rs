@@ -124,7 +124,14 @@ fn deep_text_table_and_monte_carlo() {
 #[test]
 fn shallow_preset() {
     let w = Workdir::new("model_shallow");
-    let v = json_of(&w.ok(&["model", "--preset", "shallow", "--range-m", "4000", "--json"]));
+    let v = json_of(&w.ok(&[
+        "model",
+        "--preset",
+        "shallow",
+        "--range-m",
+        "4000",
+        "--json",
+    ]));
     check_shape(&v);
     let r = reference();
     let c = case(&r, "shallow_table1");

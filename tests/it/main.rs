@@ -11,11 +11,11 @@ mod common;
 
 // ingest
 mod bad_inputs;
-mod ingest_formats;
-mod ingest_robust;
 mod formats_garpos;
 mod formats_profiles;
 mod formats_tracks;
+mod ingest_formats;
+mod ingest_robust;
 // align
 mod align;
 mod align_parallel;
@@ -33,16 +33,16 @@ mod geodesy_proj;
 #[cfg(feature = "proj")]
 mod track_crs;
 // solve, stats, model
-mod model;
 mod honest_stats;
+mod model;
 mod monte_carlo;
 mod solve;
 mod solve_warm;
 mod stats;
 // plot
-mod raytrace;
 mod plot;
 mod plot_bins;
+mod raytrace;
 // report
 mod geojson;
 // simulate
@@ -50,14 +50,14 @@ mod simulate;
 mod simulate_plan;
 // the whole pipeline and the command line
 mod cmd_analyse;
-mod cmd_config;
 mod cmd_compare;
+mod cmd_config;
 mod cmd_inspect;
 mod cmd_model;
 mod cmd_simulate;
 mod properties;
-mod safety;
 mod repeat;
 mod repeat_cli;
+mod safety;
 // the source itself
 mod module_graph;

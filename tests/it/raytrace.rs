@@ -6,13 +6,23 @@ use rangefit::model::raytrace::{trace, Profile};
 use serde_json::Value;
 
 fn reference() -> Value {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/raytrace_ref.json")).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/raytrace_ref.json"
+    ))
+    .unwrap();
     serde_json::from_str(&text).unwrap()
 }
 
 fn profile(v: &Value, name: &str) -> Profile {
     let p = &v["profiles"][name];
-    let col = |k: &str| p[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
+    let col = |k: &str| {
+        p[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect::<Vec<_>>()
+    };
     Profile::new(col("depth_m"), col("speed_mps")).unwrap()
 }
 
@@ -30,7 +40,10 @@ fn eigenrays_agree_with_numerical_integration_below_a_millimetre() {
         let err_m = (ray.travel_time_s - f("travel_time_s")).abs() * 1500.0;
         worst_m = worst_m.max(err_m);
         assert!(err_m < 1e-3, "{c}: {} s, {err_m} m", ray.travel_time_s);
-        assert!((ray.angle_deep_deg - f("angle_deep_deg")).abs() < 1e-4, "{c}");
+        assert!(
+            (ray.angle_deep_deg - f("angle_deep_deg")).abs() < 1e-4,
+            "{c}"
+        );
         // Reciprocity: the same ray traced from the other end.
         let back = trace(&prof, f("z_b_m"), f("z_a_m"), f("horizontal_m")).unwrap();
         assert_eq!(back.travel_time_s, ray.travel_time_s);
@@ -53,5 +66,8 @@ fn the_straight_ray_at_the_harmonic_mean_is_off_at_wide_angles() {
     let ray = trace(&prof, zs, zt, x).unwrap();
     let straight_m = ((zt - zs).powi(2) + x * x).sqrt();
     let traced_m = ray.travel_time_s * hm;
-    assert!((traced_m - straight_m).abs() > 0.1, "{traced_m} {straight_m}");
+    assert!(
+        (traced_m - straight_m).abs() > 0.1,
+        "{traced_m} {straight_m}"
+    );
 }

@@ -140,7 +140,10 @@ fn real_survey_halves() {
     // (Newey-West, issue 12), so their χ² is smaller but still far beyond
     // what one position allows.
     let (x2, x2r) = (f(&all["chi2"]), f(&r["all"]["chi2"]));
-    assert!(x2 <= 1.25 * x2r && x2 > 16.27, "χ² {x2} vs {x2r} (independent)");
+    assert!(
+        x2 <= 1.25 * x2r && x2 > 16.27,
+        "χ² {x2} vs {x2r} (independent)"
+    );
     let sf = f(&all["scale_factor"]);
     assert!((sf - (x2 / 3.0).sqrt()).abs() < 1e-9);
     assert!(md.contains(&format!("the scatter is {sf:.1}×")), "{md}");
