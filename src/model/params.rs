@@ -398,7 +398,11 @@ mod tests {
         assert_eq!(p.get("spread_ms").unwrap(), 0.5);
         assert_eq!(
             p.with("spread_ms", 5.0).unwrap(),
-            Params::shallow().with("depth_m", 4000.0).unwrap()
+            Params::shallow()
+                .with("depth_m", 4000.0)
+                .unwrap()
+                .with("range_m", 4000.0)
+                .unwrap()
         );
         assert!(p.get("absorption").is_err());
         assert!(p.get("nope").is_err());
