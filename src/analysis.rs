@@ -601,6 +601,53 @@ struct Refined {
     profile: Option<model::raytrace::Profile>,
 }
 
+/// The sound speed at the solved depth when it was not given: the CTD's
+/// harmonic mean between transducer and target, else TEOS-10 from the given
+/// temperature and salinity (the range model's one speed, Eq. 1).
+fn sound_speed_at_depth(
+    cfg: &Config,
+    ctd: Option<&model::sound_speed::CtdCast>,
+    depth_m: f64,
+    lat_deg: f64,
+    sound: &mut SoundSpeed,
+) -> Result<()> {
+    if cfg.sound_speed_mps.is_some() {
+        return Ok(());
+    }
+    if let Some(cast) = ctd {
+        let z_top = cfg.lever_arm_m[2].max(0.0);
+        sound.value_mps = cast.harmonic_mean_sound_speed_mps(z_top, depth_m, lat_deg)?;
+        sound.source = SoundSource::Ctd;
+    } else if let (Some(t), Some(s)) = (cfg.temperature_c, cfg.salinity_psu) {
+        sound.value_mps = model::sound_speed::teos10_sound_speed_mps(t, s, depth_m, lat_deg);
+        sound.source = SoundSource::Teos10;
+    }
+    Ok(())
+}
+
+/// In the GNSS-A convention (`--reject-scale rms`) on an aligned table, the
+/// table's own error model (its position sigmas on both legs) replaces the
+/// preset's per-ping sigmas; the mismatch refusal is then off, since the
+/// model knowingly leaves terms out (the returned note names them).
+fn gnssa_table_model(
+    table: &PingTable,
+    sol: &Solution,
+    opts: &mut SolveOptions,
+    is_table: bool,
+    sigma: &mut [f64],
+) -> Option<model::table::TableModel> {
+    let gnssa = opts.reject_scale == RejectScale::Rms;
+    if !(gnssa && is_table) {
+        return None;
+    }
+    let tm = model::table::table_model(table, &sol.enu_m, opts.sound_speed_mps, gnssa)?;
+    for (s, t) in sigma.iter_mut().zip(&tm.sigma_m) {
+        *s = if t.is_finite() { *t } else { *s };
+    }
+    opts.refuse_model_mismatch = false;
+    Some(tm)
+}
+
 /// First a solve with a constant sigma, then two refinements: sound speed
 /// at the solved depth, per-ping sigmas from the error model at each ping's
 /// range (each starting where the last solve ended, see
@@ -650,16 +697,7 @@ fn refine(
     for pass in 0..2 {
         let target_h = table.frame.to_geodetic(&sol.enu_m).height_m;
         let depth = (surface_height_m - target_h).max(0.0);
-        if cfg.sound_speed_mps.is_none() {
-            if let Some(cast) = &ctd {
-                let z_top = cfg.lever_arm_m[2].max(0.0);
-                sound.value_mps = cast.harmonic_mean_sound_speed_mps(z_top, depth, lat_deg)?;
-                sound.source = SoundSource::Ctd;
-            } else if let (Some(t), Some(s)) = (cfg.temperature_c, cfg.salinity_psu) {
-                sound.value_mps = model::sound_speed::teos10_sound_speed_mps(t, s, depth, lat_deg);
-                sound.source = SoundSource::Teos10;
-            }
-        }
+        sound_speed_at_depth(cfg, ctd.as_ref(), depth, lat_deg, sound)?;
         opts.sound_speed_mps = if sol.sound_speed_fitted {
             sol.sound_speed_mps
         } else {
@@ -671,17 +709,8 @@ fn refine(
         ping_sigmas(table, &sol, &params, median_range_m, true, &mut sigma);
         // The table's own error model weights the GNSS-A convention; the
         // default modes keep the preset's sigmas.
-        let gnssa = opts.reject_scale == RejectScale::Rms;
-        if gnssa && is_table {
-            if let Some(tm) =
-                model::table::table_model(table, &sol.enu_m, opts.sound_speed_mps, gnssa)
-            {
-                for (s, t) in sigma.iter_mut().zip(&tm.sigma_m) {
-                    *s = if t.is_finite() { *t } else { *s };
-                }
-                opts.refuse_model_mismatch = false;
-                (budget, preset_used, table_note) = (tm.budget, "ping_table".into(), Some(tm.note));
-            }
+        if let Some(tm) = gnssa_table_model(table, &sol, opts, is_table, &mut sigma) {
+            (budget, preset_used, table_note) = (tm.budget, "ping_table".into(), Some(tm.note));
         }
         let o = if pass == 1 {
             opts.clone()

@@ -22,10 +22,8 @@
 use super::gnssa::PingTableFile;
 use super::text::{excerpt, lines, strip_bom};
 use super::{LogLedger, Skipped};
-use crate::geodesy::attitude::lever_arm_enu_m;
-use crate::ingest::pings::{Ping, PingTable};
 use crate::error::{Error, Result};
-use crate::geodesy::attitude::lever_arm_local_enu_m;
+use crate::geodesy::attitude::lever_arm_enu_m;
 use crate::geodesy::{Geodetic, LocalFrame};
 use crate::ingest::pings::{Ping, PingTable};
 use chrono::NaiveDate;
