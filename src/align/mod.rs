@@ -591,7 +591,12 @@ impl Placer<'_> {
                         Some((h, is_cog)) => {
                             placed_cog |= is_cog;
                             let att = [h, pitch, roll];
-                            Some(transducer_enu_m(self.frame, &antenna, self.lever_arm_m, att))
+                            Some(transducer_enu_m(
+                                self.frame,
+                                &antenna,
+                                self.lever_arm_m,
+                                att,
+                            ))
                         }
                         None => {
                             reasons.push(format!(

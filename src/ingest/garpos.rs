@@ -292,7 +292,13 @@ fn shot(
             .parse::<f64>()
             .ok()
             .filter(|x| x.is_finite() && x.abs() <= 90.0)
-            .ok_or_else(|| format!("{} '{}' is not an angle in ±90°", ATTITUDE[k], excerpt(c, 20)))?;
+            .ok_or_else(|| {
+                format!(
+                    "{} '{}' is not an angle in ±90°",
+                    ATTITUDE[k],
+                    excerpt(c, 20)
+                )
+            })?;
     }
     let [p0, r0, p1, r1] = att;
     if tt <= 0.0 {

@@ -39,8 +39,12 @@ fn log_at(tx_s: &[f64]) -> ModemLog {
 
 /// Transducer positions (t0) of one ping per track below, all at the origin.
 fn transducers(csv: &str, tx_s: &[f64]) -> Vec<[f64; 3]> {
-    let track = parse_track(csv.as_bytes(), Path::new("track.csv"), &TrackOptions::default())
-        .unwrap();
+    let track = parse_track(
+        csv.as_bytes(),
+        Path::new("track.csv"),
+        &TrackOptions::default(),
+    )
+    .unwrap();
     let opts = AlignOptions {
         lever_arm_m: [0.0, 0.0, 7.0],
         origin: Some(Geodetic::new(0.0, 0.0, 0.0)),
@@ -53,7 +57,10 @@ fn transducers(csv: &str, tx_s: &[f64]) -> Vec<[f64; 3]> {
 
 fn assert_close(got: [f64; 3], want: [f64; 3], what: &str) {
     for i in 0..3 {
-        assert!((got[i] - want[i]).abs() < 1e-9, "{what}: {got:?} vs {want:?}");
+        assert!(
+            (got[i] - want[i]).abs() < 1e-9,
+            "{what}: {got:?} vs {want:?}"
+        );
     }
 }
 
@@ -88,7 +95,11 @@ fn pitch_is_interpolated_linearly_and_missing_is_level() {
                1700000000,0,0,0,0,0,0\n1700000010,0,0,0,0,20,0\n\
                1700000020,0,0,0,0,,\n1700000030,0,0,0,0,,\n";
     let got = transducers(csv, &[5.0, 25.0]);
-    assert_close(got[0], [0.0, 7.0 * s10, -7.0 * c10], "pitch 0→20 at half way");
+    assert_close(
+        got[0],
+        [0.0, 7.0 * s10, -7.0 * c10],
+        "pitch 0→20 at half way",
+    );
     assert_eq!(got[1], [0.0, 0.0, -7.0], "no attitude: level");
 }
 
@@ -105,7 +116,19 @@ fn garpos_shots_use_pitch_and_roll() {
                S01,L01,M11,4.0,0,0,0,False,3600,100,200,1,0,10,0,3604.2,100,200,1,0,0,10\n";
     let t = parse_garpos(obs.as_bytes(), Path::new("t-obs.csv"), Some(&ini), None).unwrap();
     let p = &t.table.pings[0];
-    assert_close(p.tx_enu_m, [100.0, 200.0 + 7.0 * s10, 1.0 - 7.0 * c10], "GARPOS pitch0");
-    assert_close(p.rx_enu_m, [100.0 - 7.0 * s10, 200.0, 1.0 - 7.0 * c10], "GARPOS roll1");
-    assert!(t.table.warnings.iter().all(|w| !w.contains("pitch")), "{:?}", t.table.warnings);
+    assert_close(
+        p.tx_enu_m,
+        [100.0, 200.0 + 7.0 * s10, 1.0 - 7.0 * c10],
+        "GARPOS pitch0",
+    );
+    assert_close(
+        p.rx_enu_m,
+        [100.0 - 7.0 * s10, 200.0, 1.0 - 7.0 * c10],
+        "GARPOS roll1",
+    );
+    assert!(
+        t.table.warnings.iter().all(|w| !w.contains("pitch")),
+        "{:?}",
+        t.table.warnings
+    );
 }

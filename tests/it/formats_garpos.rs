@@ -110,7 +110,11 @@ fn shots_become_pings_with_known_geometry() {
         .collect();
     assert_eq!(flagged, vec![7]);
     // pitch and roll are applied now (issue 16 item 3): no warning says otherwise
-    assert!(t.table.warnings.iter().all(|w| !w.contains("pitch and roll")));
+    assert!(t
+        .table
+        .warnings
+        .iter()
+        .all(|w| !w.contains("pitch and roll")));
 }
 
 #[test]
