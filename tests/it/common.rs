@@ -348,3 +348,29 @@ pub fn target_error_enu(result: &Value, truth: &Value) -> [f64; 3] {
         num(result, "target.up_m") - te[2],
     ]
 }
+
+/// A ping with known geometry for in-process simulated tables: transmit at
+/// `t_s`, receive `tw_s` later, a one-way range `one_way_m` turned into a
+/// round trip at `c_mps`; no position sigmas, no logged statistics.
+pub fn simulated_ping(
+    line: usize,
+    t_s: f64,
+    tw_s: f64,
+    one_way_m: f64,
+    c_mps: f64,
+    tx_enu_m: [f64; 3],
+    rx_enu_m: [f64; 3],
+) -> rangefit::align::Ping {
+    rangefit::align::Ping {
+        line,
+        t0_s: t_s,
+        t1_s: t_s + tw_s,
+        twtt_s: 2.0 * one_way_m / c_mps,
+        tx_enu_m,
+        rx_enu_m,
+        tx_sigma_enu_m: None,
+        rx_sigma_enu_m: None,
+        stats: rangefit::ingest::RxStats::default(),
+        excluded: None,
+    }
+}

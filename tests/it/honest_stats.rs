@@ -17,9 +17,8 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use rangefit::align::{Ping, PingTable};
+use rangefit::align::PingTable;
 use rangefit::geodesy::{Geodetic, LocalFrame};
-use rangefit::ingest::RxStats;
 use rangefit::solve::{solve, Solution, SolveOptions};
 
 /// Range-noise families, each with unit variance before scaling by σᵢ.
@@ -103,18 +102,15 @@ fn table(m: &Mission, seed: u64) -> (PingTable, Vec<f64>) {
             if rng.gen::<f64>() < m.outlier_share {
                 one_way += rng.gen_range(5.0..40.0);
             }
-            pings.push(Ping {
-                line: pings.len() + 1,
-                t0_s: t,
-                t1_s: t + tw,
-                twtt_s: 2.0 * one_way / m.c_mps,
-                tx_enu_m: x0,
-                rx_enu_m: x1,
-                tx_sigma_enu_m: None,
-                rx_sigma_enu_m: None,
-                stats: RxStats::default(),
-                excluded: None,
-            });
+            pings.push(crate::common::simulated_ping(
+                pings.len() + 1,
+                t,
+                tw,
+                one_way,
+                m.c_mps,
+                x0,
+                x1,
+            ));
             sigmas.push(s);
             t += 30.0;
         }

@@ -5,9 +5,8 @@ use crate::common::{dist, mahalanobis2};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use rangefit::align::{Ping, PingTable};
+use rangefit::align::PingTable;
 use rangefit::geodesy::{Geodetic, LocalFrame};
-use rangefit::ingest::RxStats;
 use rangefit::solve::{solve, SolveOptions};
 
 struct Mission {
@@ -56,18 +55,15 @@ fn table_with_outliers(m: &Mission, seed: u64) -> (PingTable, Vec<bool>) {
                 one_way += rng.gen_range(5.0..40.0);
             }
             outlier.push(is_outlier);
-            pings.push(Ping {
-                line: pings.len() + 1,
-                t0_s: t,
-                t1_s: t + tw,
-                twtt_s: 2.0 * one_way / m.c_mps,
-                tx_enu_m: x0,
-                rx_enu_m: x1,
-                tx_sigma_enu_m: None,
-                rx_sigma_enu_m: None,
-                stats: RxStats::default(),
-                excluded: None,
-            });
+            pings.push(crate::common::simulated_ping(
+                pings.len() + 1,
+                t,
+                tw,
+                one_way,
+                m.c_mps,
+                x0,
+                x1,
+            ));
             t += 30.0;
         }
     }
