@@ -130,7 +130,7 @@ pub fn parse_garpos_ini(text: &str, path: &Path) -> Result<GarposIni> {
 /// Read `obs.csv` at `obs_path` with its `.ini`: `NAME-obs.csv` pairs with
 /// `NAME-initcfg.ini` beside it, else the only `.ini` in its folder.
 pub fn read_garpos(obs_path: &Path, transponder: Option<&str>) -> Result<PingTableFile> {
-    let obs = std::fs::read(obs_path).map_err(|e| Error::io(obs_path, e))?;
+    let obs = super::read_bounded(obs_path)?;
     let ini = ini_for(obs_path)?;
     parse_garpos(&obs, obs_path, Some(&ini), transponder)
 }

@@ -239,7 +239,6 @@ pub const MAX_UNBROKEN_BYTES: usize = 128 << 20;
 /// file and the line where it happened.
 pub fn read_bounded(path: &std::path::Path) -> crate::error::Result<Vec<u8>> {
     use crate::error::Error;
-    use std::io::Read;
     let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut buf: Vec<u8> = Vec::new();
     if let Ok(m) = f.metadata() {
@@ -247,12 +246,32 @@ pub fn read_bounded(path: &std::path::Path) -> crate::error::Result<Vec<u8>> {
             buf.reserve(m.len() as usize);
         }
     }
-    let mut run = 0usize; // bytes since the last line end
-    let mut line = 1usize;
+    read_rest_bounded(&mut f, &mut buf, path)?;
+    Ok(buf)
+}
+
+/// Appends the rest of `f` to `buf`, which may already hold the file's
+/// first bytes (a format sniff), under the same [`MAX_UNBROKEN_BYTES`]
+/// limit as [`read_bounded`], counted from the start of the file.
+pub(crate) fn read_rest_bounded(
+    f: &mut impl std::io::Read,
+    buf: &mut Vec<u8>,
+    path: &std::path::Path,
+) -> crate::error::Result<()> {
+    use crate::error::Error;
+    // Bytes since the last line end, and the current line's number.
+    let mut run = match memchr::memrchr(b'\n', buf) {
+        Some(last) => buf.len() - 1 - last,
+        None => buf.len(),
+    };
+    let mut line = 1 + memchr::memchr_iter(b'\n', buf).count();
+    if run > MAX_UNBROKEN_BYTES {
+        return Err(unbroken(path, line));
+    }
     let mut chunk = vec![0u8; 1 << 20];
     loop {
         let n = match f.read(&mut chunk) {
-            Ok(0) => return Ok(buf),
+            Ok(0) => return Ok(()),
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             Err(e) => return Err(Error::io(path, e)),
@@ -276,7 +295,7 @@ pub fn read_bounded(path: &std::path::Path) -> crate::error::Result<Vec<u8>> {
     }
 }
 
-fn unbroken(path: &std::path::Path, line: usize) -> crate::error::Error {
+pub(crate) fn unbroken(path: &std::path::Path, line: usize) -> crate::error::Error {
     crate::error::Error::input(
         path,
         line,

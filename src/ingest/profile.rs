@@ -114,7 +114,7 @@ pub(crate) fn classify(header: &str) -> Option<Col> {
 
 /// Read a cast from a file (see [`parse_profile`]).
 pub fn read_profile(path: &Path, lat_deg: Option<f64>) -> Result<CtdCast> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = super::read_bounded(path)?;
     parse_profile(&bytes, path, lat_deg)
 }
 

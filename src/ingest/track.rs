@@ -179,7 +179,6 @@ pub struct TrackOptions {
 /// each block is parsed on all cores; the result is the same as
 /// [`parse_track`] on the whole file. NMEA logs are read whole.
 pub fn read_track(path: &Path, opts: &TrackOptions) -> Result<Track> {
-    use std::io::Read;
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     // Enough to recognise NMEA (it looks at the first 16 KiB after the BOM).
     let mut buf: Vec<u8> = Vec::with_capacity(BLOCK_BYTES + (1 << 16));
@@ -190,7 +189,7 @@ pub fn read_track(path: &Path, opts: &TrackOptions) -> Result<Track> {
         (false, None) => nmea::looks_like_nmea(strip_bom(&buf)),
     };
     if nmea {
-        file.read_to_end(&mut buf).map_err(|e| Error::io(path, e))?;
+        super::read_rest_bounded(&mut file, &mut buf, path)?;
         return parse_track(&buf, path, opts);
     }
     let file_name = path.display().to_string();
@@ -218,7 +217,12 @@ pub fn read_track(path: &Path, opts: &TrackOptions) -> Result<Track> {
         } else {
             match memchr::memrchr(b'\n', &buf) {
                 Some(i) => i + 1,
-                None => continue, // a line longer than the buffer: read on
+                // A line longer than the buffer: read on, up to the cap
+                // that stops a binary file or a device.
+                None if buf.len() > super::MAX_UNBROKEN_BYTES => {
+                    return Err(super::unbroken(path, line_no + 1));
+                }
+                None => continue,
             }
         };
         let mut block = buf.get(..end).unwrap_or(&[]);
