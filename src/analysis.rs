@@ -712,11 +712,7 @@ fn refine(
         if let Some(tm) = gnssa_table_model(table, &sol, opts, is_table, &mut sigma) {
             (budget, preset_used, table_note) = (tm.budget, "ping_table".into(), Some(tm.note));
         }
-        let o = if pass == 1 {
-            opts.clone()
-        } else {
-            provisional(opts)
-        };
+        let o = provisional(opts);
         // Ray bending (issue 16): the straight model made exact at the
         // current target, re-evaluated each pass.
         if let Some(profile) = &profile {
@@ -757,6 +753,11 @@ fn refine(
         }
         last = Some((params, preset_used, median_range_m, budget));
     }
+    // The final state, judged with the share cap: the converged rays, the
+    // final sigmas and sound speed.
+    let final_table = rays.as_ref().map_or(table, |r| &r.0);
+    (sol, _) = solve::solve_warm(final_table, &sigma, opts, Some(&warm))
+        .map_err(|e| explain_refusal(cfg, inputs, &sigma, opts, e))?;
     let (params, preset_used, median_range_m, budget) =
         last.ok_or_else(|| Error::Internal("no refinement pass ran".into()))?;
     Ok(Refined {
@@ -936,7 +937,7 @@ pub fn run_aligned(
             ..sound
         },
         crb: solve::uncertainty::Uncertainty::from_cov(&sol.cov_formal_enu_m2),
-        uncertainty: solve::uncertainty::Uncertainty::from_cov(&sol.cov_enu_m2),
+        uncertainty: sol.uncertainty(),
         target,
         target_depth_m: surface_height_m - target.height_m,
         surface_height_m,

@@ -24,7 +24,10 @@ fuzz_target!(|data: &[u8]| {
     };
     if let Ok(a) = run_bytes(&cfg, log, Some(track)) {
         let l = a.log_ledger();
-        assert_eq!(l.ranges + l.timeouts + l.malformed + l.other, l.lines_total);
+        assert_eq!(
+            l.ranges + l.timeouts + l.malformed + l.other + l.duplicates,
+            l.lines_total
+        );
         assert!(a.solution.enu_m.iter().all(|x| x.is_finite()));
         assert!(a.uncertainty.drms_m.is_finite());
         assert!(a.solution.n_used > 0);

@@ -10,7 +10,7 @@ fuzz_target!(|data: &[u8]| {
     let _ = detect_log_kind(data);
     if let Ok(t) = parse_ping_table(data, Path::new("fuzz.txt")) {
         let l = &t.ledger;
-        assert_eq!(l.ranges + l.malformed + l.other, l.lines_total);
+        assert_eq!(l.ranges + l.malformed + l.other + l.duplicates, l.lines_total);
         assert_eq!(l.ranges, t.table.pings.len());
     }
 });

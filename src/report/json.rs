@@ -102,6 +102,11 @@ pub struct UncertaintyJson {
     pub cep50_m: f64,
     /// Sigma of up (and depth), m.
     pub sigma_up_m: f64,
+    /// k² of the 95% ellipse: 2·F₂,ν(0.95), the region for a covariance
+    /// scaled by an estimated variance factor.
+    pub ellipse95_k2: f64,
+    /// ν of that F quantile (null: χ²₂, a known covariance).
+    pub ellipse95_dof: Option<f64>,
     /// Which covariance is reported: `a_posteriori` (formal × variance
     /// factor) or `sandwich` (when the residuals do not follow the weights).
     pub covariance_basis: &'static str,
@@ -347,6 +352,8 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             drms_m: a.uncertainty.drms_m,
             cep50_m: a.uncertainty.cep50_m,
             sigma_up_m: a.uncertainty.sigma_up_m,
+            ellipse95_k2: a.uncertainty.ellipse95_k2,
+            ellipse95_dof: a.uncertainty.ellipse95_dof,
             covariance_basis: s.covariance_basis,
             cov_enu_sandwich_m2: s.cov_sandwich_enu_m2,
             variance_factor: s.variance_factor,

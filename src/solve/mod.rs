@@ -5,7 +5,7 @@
 //!    weighted by 1/σ_i² from its predicted sigma.
 //! 3. Robust by default: Huber reweighting (k = 1.345 on the MAD scale of the
 //!    standardised residuals), then iterated rejection of pings beyond
-//!    k scaled sigmas, k = max(`reject_k`, Chauvenet's k(n)) so that blunders
+//!    k scaled sigmas, k = max(`reject_k`, [`reject::outlier_k`]) so that blunders
 //!    go and the Gaussian tails stay, re-admitting pings that come back
 //!    inside, until the used set stops changing; capped at
 //!    `max_reject_share`. `RejectScale::Rms` is the GNSS-A convention instead.
@@ -29,7 +29,7 @@ pub(crate) mod hac;
 pub mod init;
 pub(crate) mod lsq;
 pub mod model;
-pub(crate) mod reject;
+pub mod reject;
 pub(crate) mod robust;
 pub(crate) mod rows;
 pub mod uncertainty;
@@ -220,6 +220,27 @@ impl Solution {
             .filter(|p| p.used || p.flagged)
             .map(|p| (p.residual_m / p.sigma_m, p.used))
             .unzip()
+    }
+
+    /// Degrees of freedom of the variance factor behind the reported
+    /// covariance: n − p, or for the HAC covariance the effective number of
+    /// independent pings less p (its long-run variance rests on about that
+    /// many independent values). None when the reported covariance is not
+    /// scaled by the residuals.
+    pub fn covariance_dof(&self) -> Option<f64> {
+        let p = self.param_names.len() as f64;
+        let n = match self.covariance_basis {
+            "hac" => crate::stats::serial::effective_n(self.n_used, self.lag1_autocorrelation),
+            _ => self.n_used as f64,
+        };
+        self.variance_factor.is_finite().then(|| (n - p).max(1.0))
+    }
+
+    /// The reported position uncertainty: the ellipse from the reported
+    /// covariance with k² = 2·F₂,ν(0.95) for ν = [`Self::covariance_dof`],
+    /// since the covariance was scaled by an estimated variance factor.
+    pub fn uncertainty(&self) -> uncertainty::Uncertainty {
+        uncertainty::Uncertainty::from_estimated_cov(&self.cov_enu_m2, self.covariance_dof())
     }
 
     /// The one verdict on the standardised residuals at level `alpha` (see

@@ -4,10 +4,17 @@
 //! small enough for the data to be one target and one sound speed.
 //!
 //! The threshold rejects blunders, not the Gaussian tails: k grows with the
-//! number of pings n as Chauvenet's criterion, k(n) = Φ⁻¹(1 − 1/(4n)), the
-//! level a Gaussian exceeds (two-sided) with probability 1/(2n), so that a
-//! clean mission of any size loses half a ping on average; the user's
-//! `reject_k` is its floor (3 by default, which rules below n ≈ 185).
+//! number of pings n as a Bonferroni outlier test at a family-wise level
+//! α = 5% (Pope's τ test in geodesy; Chauvenet's criterion with α = 0.5),
+//! k(n) = Φ⁻¹(1 − α/(2n)), the level a Gaussian exceeds (two-sided) with
+//! probability α/n, so that a clean mission of any size keeps every ping 95%
+//! of the time and loses 0.05 pings on average. Chauvenet's own α = 0.5
+//! (half a ping per clean mission) was measured to bias the uncertainty:
+//! the pings it drops are those with the largest residuals, which are large
+//! partly because the other pings pulled the fit their way, so dropping
+//! them selects the fits that are further off (mean NEES 3.15 instead of
+//! 3.03 on a single 100-ping circle, tests/it/honest_stats.rs). The user's
+//! `reject_k` is its floor (3 by default, which rules below n = 19).
 //!
 //! `RejectScale::Rms` is instead the convention of GNSS-A processing (Xie et
 //! al., the survey in `data/sfg_gnssa_sw`): no robust stage; drop the single
@@ -16,7 +23,7 @@
 
 use super::lsq::{fit, standardised};
 use super::model::{Layout, Obs};
-use super::robust::mad_scale;
+use super::robust::zero_mad_scale;
 use super::{RejectScale, SolveOptions};
 use crate::error::{Error, Result};
 
@@ -33,21 +40,32 @@ pub(crate) struct Rejection {
     /// Whether the threshold is k × the weighted RMS in metres (`rms`)
     /// rather than k · s · σᵢ.
     pub rms: bool,
-    /// The k actually used: max(`reject_k`, Chauvenet's k(n)), or `reject_k`
-    /// for `rms`.
+    /// The k actually used: max(`reject_k`, [`outlier_k`]`(n)`), or
+    /// `reject_k` for `rms`.
     pub k: f64,
 }
 
-/// Chauvenet's threshold for `n` values, in sigmas: Φ⁻¹(1 − 1/(4n)).
-pub fn chauvenet_k(n: usize) -> f64 {
-    crate::stats::dist::norm_ppf(1.0 - 0.25 / n.max(1) as f64)
+/// Family-wise level of the outlier test: the chance that a clean
+/// Gaussian mission loses any ping.
+pub const OUTLIER_ALPHA: f64 = 0.05;
+
+/// The outlier threshold for `n` values, in sigmas: Φ⁻¹(1 − α/(2n)) with
+/// α = [`OUTLIER_ALPHA`] (Bonferroni; Pope 1976's τ test uses the same
+/// per-observation level α/n).
+///
+/// ```
+/// let k = rangefit::solve::reject::outlier_k(126);
+/// assert!((k - 3.542_186).abs() < 1e-5); // scipy: norm.ppf(1 - 0.025 / 126)
+/// ```
+pub fn outlier_k(n: usize) -> f64 {
+    crate::stats::dist::norm_ppf(1.0 - 0.5 * OUTLIER_ALPHA / n.max(1) as f64)
 }
 
 /// The threshold k of a solve with `n` usable pings.
 pub(crate) fn threshold_k(opts: &SolveOptions, n: usize) -> f64 {
     match opts.reject_scale {
         RejectScale::Rms => opts.reject_k,
-        _ => opts.reject_k.max(chauvenet_k(n)),
+        _ => opts.reject_k.max(outlier_k(n)),
     }
 }
 
@@ -85,7 +103,7 @@ pub(crate) fn reject(
     }
     let z0 = standardised(obs, sig, &layout, c0, &x);
     scale_s0 = match opts.reject_scale {
-        RejectScale::Mad | RejectScale::Rms => mad_scale(&z0).max(1e-12),
+        RejectScale::Mad | RejectScale::Rms => zero_mad_scale(&z0).max(1e-12),
         RejectScale::Predicted => 1.0,
     };
     let mut seen: Vec<Vec<bool>> = Vec::new();
@@ -116,7 +134,7 @@ pub(crate) fn reject(
             .collect();
         x = fit(obs, scale, layout, c0, &x)?.as_slice().to_vec();
         if opts.reject_scale == RejectScale::Mad {
-            scale_s0 = mad_scale(&standardised(obs, sig, &layout, c0, &x)).max(1e-12);
+            scale_s0 = zero_mad_scale(&standardised(obs, sig, &layout, c0, &x)).max(1e-12);
         }
         if iterations >= 50 {
             warnings.push("outlier rejection stopped after 50 passes".into());

@@ -21,6 +21,18 @@ pub(crate) fn mad_scale(xs: &[f64]) -> f64 {
     1.482_602_218_505_602 * median_in_place(&mut d)
 }
 
+/// Normalised median absolute value 1.4826 · median |x|: the MAD about
+/// zero rather than about the median. Residuals of a correct model scatter
+/// about zero, so the two agree; when a term is missing (a fixed depth with
+/// straight rays, an unmodelled range bias) every residual carries a common
+/// offset, and a scale about the median would call that offset many
+/// sigmas and reject every ping, while this one grows with it and lets the
+/// misfit show in the report instead.
+pub(crate) fn zero_mad_scale(xs: &[f64]) -> f64 {
+    let mut a: Vec<f64> = xs.iter().map(|x| x.abs()).collect();
+    1.482_602_218_505_602 * median_in_place(&mut a)
+}
+
 /// Fits from `x` with the Huber weights `weights` (updated in place), up to
 /// 20 reweighting passes until the parameters move less than 1e-6; with
 /// `robust` false, one plain weighted fit with the given weights.

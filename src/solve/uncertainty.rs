@@ -1,9 +1,15 @@
 //! Position uncertainty from a covariance: the 95% horizontal error ellipse,
 //! DRMS, CEP50 and the vertical sigma.
 //!
-//! The ellipse axes are √(χ²₂(0.95)·λ) for the eigenvalues λ of the 2×2
-//! horizontal covariance (χ²₂(0.95) = −2 ln 0.05 = 5.9915), the standard
-//! confidence region of a bivariate normal. DRMS is √(σ_E² + σ_N²). CEP50 is
+//! The ellipse axes are √(k²·λ) for the eigenvalues λ of the 2×2
+//! horizontal covariance. For a covariance known up to nothing (the formal
+//! one under the predicted sigmas) k² = χ²₂(0.95) = −2 ln 0.05 = 5.9915, the
+//! confidence region of a bivariate normal. For one scaled by a variance
+//! factor estimated from the residuals with ν degrees of freedom, the
+//! region is Hotelling's: k² = 2·F₂,ν(0.95) = ν(0.05^(−2/ν) − 1)
+//! ([`ellipse95_k2`]; Koch 1999, *Parameter Estimation and Hypothesis
+//! Testing in Linear Models*, §3.7.4), which is 6.14 at ν = 123 and 7.18 at
+//! ν = 17: a few pings cannot pin the scale, and the ellipse says so. DRMS is √(σ_E² + σ_N²). CEP50 is
 //! computed exactly for the elliptical normal (not the 0.59(σ₁+σ₂) rule of
 //! thumb) by solving P(|x| ≤ R) = 0.5 with
 //! P(R) = 1/(2π a b) ∫ (1 − exp(−R² q(θ)/2)) / q(θ) dθ, q = cos²θ/a² + sin²θ/b².
@@ -21,6 +27,24 @@ use serde::Serialize;
 
 /// χ² quantile with 2 degrees of freedom at 0.95: −2 ln(0.05).
 pub const CHI2_2DOF_95: f64 = 5.991_464_547_107_979;
+
+/// k² of the 95% horizontal ellipse: χ²₂(0.95) when the covariance is
+/// known (`dof` None or infinite), 2·F₂,ν(0.95) when it was scaled by a
+/// variance factor with ν = `dof` degrees of freedom. F₂,ν has the closed
+/// form P(F ≤ x) = 1 − (1 + 2x/ν)^(−ν/2), so the quantile needs no solver.
+///
+/// ```
+/// use rangefit::solve::uncertainty::{ellipse95_k2, CHI2_2DOF_95};
+/// assert_eq!(ellipse95_k2(None), CHI2_2DOF_95);
+/// // scipy: 2 * f.ppf(0.95, 2, 123)
+/// assert!((ellipse95_k2(Some(123.0)) - 6.139_788_475_700_652).abs() < 1e-9);
+/// ```
+pub fn ellipse95_k2(dof: Option<f64>) -> f64 {
+    match dof {
+        Some(nu) if nu.is_finite() && nu >= 1.0 => nu * (0.05f64.powf(-2.0 / nu) - 1.0),
+        _ => CHI2_2DOF_95,
+    }
+}
 
 /// A horizontal error ellipse.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -46,18 +70,32 @@ pub struct Uncertainty {
     pub cep50_m: f64,
     /// One-sigma of the up (and so depth) coordinate, metres.
     pub sigma_up_m: f64,
+    /// k² of the 95% ellipse ([`ellipse95_k2`]): 5.9915, or 2·F₂,ν(0.95).
+    pub ellipse95_k2: f64,
+    /// Degrees of freedom ν of the variance factor that scaled the
+    /// covariance (None: a known covariance).
+    pub ellipse95_dof: Option<f64>,
 }
 
 impl Uncertainty {
-    /// Summaries of an ENU covariance (m²).
+    /// Summaries of a known ENU covariance (m²).
     pub fn from_cov(cov: &[[f64; 3]; 3]) -> Self {
+        Self::from_estimated_cov(cov, None)
+    }
+
+    /// Summaries of an ENU covariance (m²) scaled by a variance factor with
+    /// `dof` degrees of freedom (None: a known covariance).
+    pub fn from_estimated_cov(cov: &[[f64; 3]; 3], dof: Option<f64>) -> Self {
         let (l1, l2, az) = horizontal_eigen(cov[0][0], cov[1][1], cov[0][1]);
         let (a, b) = (l1.max(0.0).sqrt(), l2.max(0.0).sqrt());
+        let k2 = ellipse95_k2(dof);
         Uncertainty {
             cov_enu_m2: *cov,
+            ellipse95_k2: k2,
+            ellipse95_dof: dof.filter(|_| k2 != CHI2_2DOF_95),
             ellipse95: Ellipse {
-                semi_major_m: (CHI2_2DOF_95 * l1.max(0.0)).sqrt(),
-                semi_minor_m: (CHI2_2DOF_95 * l2.max(0.0)).sqrt(),
+                semi_major_m: (k2 * l1.max(0.0)).sqrt(),
+                semi_minor_m: (k2 * l2.max(0.0)).sqrt(),
                 azimuth_deg: az,
             },
             drms_m: (cov[0][0] + cov[1][1]).max(0.0).sqrt(),

@@ -143,7 +143,14 @@ fn result_json_has_the_whole_contract() {
     let tr = ee + nn;
     let disc = ((ee - nn).powi(2) / 4.0 + en * en).sqrt();
     let (l1, l2) = (tr / 2.0 + disc, tr / 2.0 - disc);
-    let k95 = -2.0 * 0.05f64.ln(); // χ²₂(0.95)
+    // 2·F₂,ν(0.95) for the variance factor's ν = n_used − p (FORMATS.md §4).
+    let nu = num(&r, "uncertainty.ellipse95_dof");
+    let n_params = r["solve"]["param_sigma"].as_array().unwrap().len() as f64;
+    if r["uncertainty"]["covariance_basis"] != "hac" {
+        assert_eq!(nu, num(&r, "residuals.n_used") - n_params);
+    }
+    let k95 = nu * (0.05f64.powf(-2.0 / nu) - 1.0);
+    assert!((num(&r, "uncertainty.ellipse95_k2") - k95).abs() < 1e-12);
     let rel = |x: f64, y: f64| (x - y).abs() <= 1e-6 * y.abs();
     assert!(rel(
         num(&r, "uncertainty.ellipse95.semi_major_m"),
@@ -533,8 +540,14 @@ fn survey_acceptance(scale: &str) {
     assert!((s / 0.024 - 1.0).abs() <= 0.2, "{scale}: sigma {s}");
     assert_eq!(num(&r, "residuals.n_pings") as usize, rows);
     let used = num(&r, "residuals.n_used") as i64;
-    // A 3-sigma rejection keeps about what the authors kept.
-    assert!((used - 529).abs() <= 10, "{scale}: {used} pings used");
+    // The authors' 3 × RMS rejection keeps about what they kept; the
+    // default's Bonferroni threshold (k(555) = 3.92 robust sigmas) keeps at
+    // least as many, and still rejects the clear blunders.
+    if scale == "rms" {
+        assert!((used - 529).abs() <= 10, "{scale}: {used} pings used");
+    } else {
+        assert!((519..=550).contains(&used), "{scale}: {used} pings used");
+    }
     assert_eq!(at(&r, "solve.reject_scale"), scale);
     assert_eq!(num(&r, "solve.sound_speed_mps"), 1499.3);
     // The ledger of a ping table: rows are ranges, comments are other.

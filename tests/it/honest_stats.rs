@@ -134,8 +134,8 @@ fn solve_mission(m: &Mission, seed: u64) -> Solution {
     solve(&t, &s, &opts).unwrap_or_else(|e| panic!("{} seed {seed}: {e}", m.name))
 }
 
-/// NEES eᵀC⁻¹e (3-D) and whether the truth is inside the 95% horizontal
-/// ellipse (eₕᵀCₕ⁻¹eₕ ≤ χ²₂(0.95)).
+/// NEES eᵀC⁻¹e (3-D) and whether the truth is inside the reported 95%
+/// horizontal ellipse (eₕᵀCₕ⁻¹eₕ ≤ k², k² = 2·F₂,ν(0.95) as reported).
 fn nees_and_inside(sol: &Solution, truth: &[f64; 3]) -> (f64, bool) {
     let e = nalgebra::Vector3::from_iterator((0..3).map(|i| sol.enu_m[i] - truth[i]));
     let c = nalgebra::Matrix3::from_fn(|i, j| sol.cov_enu_m2[i][j]);
@@ -143,7 +143,7 @@ fn nees_and_inside(sol: &Solution, truth: &[f64; 3]) -> (f64, bool) {
     let eh = nalgebra::Vector2::new(e[0], e[1]);
     let ch = nalgebra::Matrix2::from_fn(|i, j| sol.cov_enu_m2[i][j]);
     let m2 = (eh.transpose() * ch.try_inverse().unwrap() * eh)[(0, 0)];
-    (nees, m2 <= 5.991_464_547_107_979)
+    (nees, m2 <= sol.uncertainty().ellipse95_k2)
 }
 
 fn deep(noise: Noise, outliers: f64) -> Mission {
@@ -375,6 +375,71 @@ fn honest_statistics_full_run() {
             "{noise:?}: s0 interval holds 1 {}, 95% ellipse holds the truth {}",
             share(s0_in, runs as usize),
             share(inside, runs as usize)
+        );
+    }
+}
+
+/// Where the NEES comes from, kind by kind: the same solutions judged by
+/// each of their covariances (formal under the known sigmas, scaled by s₀²,
+/// sandwich, HAC, reported) and by the horizontal part alone. With
+/// `HONEST_NO_ROBUST=1` the solves run without rejection, which isolates
+/// what the rejection does (README, "Statistics"):
+///
+/// `HONEST_RUNS=2000 cargo test --release --test it honest_stats::covariance_breakdown -- --ignored --nocapture`
+#[test]
+#[ignore = "diagnostic: the breakdown behind README's NEES figures"]
+fn covariance_breakdown() {
+    let runs: u64 = std::env::var("HONEST_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(500);
+    let robust = std::env::var("HONEST_NO_ROBUST").is_err();
+    let quad = |c: &[[f64; 3]; 3], e: &[f64], d: usize| {
+        let m = nalgebra::DMatrix::from_fn(d, d, |i, j| c[i][j]);
+        let v = nalgebra::DVector::from_column_slice(&e[..d]);
+        (v.transpose() * m.try_inverse().unwrap() * &v)[(0, 0)]
+    };
+    for (k, m) in kinds().iter().enumerate() {
+        let mut sum = [0.0; 5];
+        let (mut h_rep, mut h_formal, mut in_rep, mut in_formal) = (0.0, 0.0, 0, 0);
+        for seed in 10_000 * (k as u64 + 1)..10_000 * (k as u64 + 1) + runs {
+            let (t, s) = table(m, seed);
+            let opts = SolveOptions {
+                sound_speed_mps: m.c_mps,
+                robust,
+                ..SolveOptions::default()
+            };
+            let sol = solve(&t, &s, &opts).unwrap();
+            let e: Vec<f64> = (0..3).map(|i| sol.enu_m[i] - m.target[i]).collect();
+            let covs = [
+                &sol.cov_enu_m2,
+                &sol.cov_formal_enu_m2,
+                &sol.cov_scaled_enu_m2,
+                &sol.cov_sandwich_enu_m2,
+                &sol.cov_hac_enu_m2,
+            ];
+            for (acc, c) in sum.iter_mut().zip(covs) {
+                *acc += quad(c, &e, 3) / runs as f64;
+            }
+            let (hr, hf) = (
+                quad(&sol.cov_enu_m2, &e, 2),
+                quad(&sol.cov_formal_enu_m2, &e, 2),
+            );
+            h_rep += hr / runs as f64;
+            h_formal += hf / runs as f64;
+            in_rep += (hr <= sol.uncertainty().ellipse95_k2) as usize;
+            in_formal += (hf <= rangefit::solve::uncertainty::CHI2_2DOF_95) as usize;
+        }
+        eprintln!(
+            "{:<26} mean NEES reported {:.3}, formal {:.3}, scaled {:.3}, sandwich {:.3}, HAC {:.3}; horizontal: reported {h_rep:.3} (ellipse holds the truth {}), formal {h_formal:.3} ({})",
+            m.name,
+            sum[0],
+            sum[1],
+            sum[2],
+            sum[3],
+            sum[4],
+            share(in_rep, runs as usize),
+            share(in_formal, runs as usize)
         );
     }
 }

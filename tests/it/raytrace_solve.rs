@@ -4,6 +4,9 @@
 //! ray bending and recovers the truth; the straight ray at the harmonic mean
 //! is measurably off.
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use rangefit::align::{Ping, PingTable};
 use rangefit::analysis::{run_aligned, Inputs};
 use rangefit::config::Config;
@@ -29,18 +32,26 @@ fn munk() -> (Vec<f64>, Vec<f64>) {
 /// Pings on a circle of radius 4000·tan 60° about a target 4000 m below
 /// the transducers' mean height, TWTT = traced time down plus traced time
 /// up (the glider moves between transmit and receive), with a small
-/// deterministic scatter (±1 cm) so that the statistics have something to
-/// work on.
+/// Gaussian scatter (1 cm) so that the statistics have something to work
+/// on.
 fn table(profile: &Profile) -> (PingTable, [f64; 3]) {
+    table_on(profile, &[(4000.0 * 60f64.to_radians().tan(), 180)], 0.01)
+}
+
+/// As [`table`], on circles of the given (radius m, ping count), flown one
+/// after the other, with Gaussian range scatter of `scatter_m` (seeded).
+fn table_on(profile: &Profile, circles: &[(f64, usize)], scatter_m: f64) -> (PingTable, [f64; 3]) {
     let frame = LocalFrame::new(Geodetic::new(-8.0, -110.0, 0.0));
-    let radius_m = 4000.0 * 60f64.to_radians().tan();
     let speed_mps = 1.0; // glider speed along the circle
-    let n = 180;
-    let pos = |t_s: f64| {
-        let a = t_s * speed_mps / radius_m;
-        [radius_m * a.cos(), radius_m * a.sin(), -0.5]
+                         // The transducer rides at one height above the ellipsoid wherever it is
+                         // (the depth reference of a table), which the local ENU plane leaves
+                         // below it by the Earth's curvature (3.7 m at 6.9 km).
+    let surface_h = -0.5;
+    let on_sea = |x: f64, y: f64| {
+        let g = frame.to_geodetic(&[x, y, 0.0]);
+        frame.to_enu(&Geodetic::new(g.lat_deg, g.lon_deg, surface_h))
     };
-    let surface_h = frame.to_geodetic(&pos(0.0)).height_m;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
     let target = [12.0, -7.0, surface_h - 4000.0];
     let z_target = surface_h - frame.to_geodetic(&target).height_m;
     let one_way_s = |x: &[f64; 3]| {
@@ -49,26 +60,35 @@ fn table(profile: &Profile) -> (PingTable, [f64; 3]) {
         trace(profile, z, z_target, h).unwrap().travel_time_s
     };
     let mut pings = Vec::new();
-    for k in 0..n {
-        let t0 = k as f64 * (radius_m * std::f64::consts::TAU / speed_mps / n as f64);
-        let x0 = pos(t0);
-        let mut tw = 2.0 * one_way_s(&x0);
-        for _ in 0..5 {
-            tw = one_way_s(&x0) + one_way_s(&pos(t0 + tw));
+    let mut t_start = 0.0;
+    for &(radius_m, n) in circles {
+        let pos = |t_s: f64| {
+            let a = (t_s - t_start) * speed_mps / radius_m;
+            on_sea(radius_m * a.cos(), radius_m * a.sin())
+        };
+        let step_s = radius_m * std::f64::consts::TAU / speed_mps / n as f64;
+        for k in 0..n {
+            let t0 = t_start + k as f64 * step_s;
+            let x0 = pos(t0);
+            let mut tw = 2.0 * one_way_s(&x0);
+            for _ in 0..5 {
+                tw = one_way_s(&x0) + one_way_s(&pos(t0 + tw));
+            }
+            let scatter_s = scatter_m * rng.sample::<f64, _>(StandardNormal) / 1500.0;
+            pings.push(Ping {
+                line: pings.len() + 1,
+                t0_s: t0,
+                t1_s: t0 + tw,
+                twtt_s: tw + scatter_s,
+                tx_enu_m: x0,
+                rx_enu_m: pos(t0 + tw),
+                tx_sigma_enu_m: None,
+                rx_sigma_enu_m: None,
+                stats: RxStats::default(),
+                excluded: None,
+            });
         }
-        let scatter_s = 0.01 * (0.7 * k as f64).sin() / 1500.0;
-        pings.push(Ping {
-            line: k + 1,
-            t0_s: t0,
-            t1_s: t0 + tw,
-            twtt_s: tw + scatter_s,
-            tx_enu_m: x0,
-            rx_enu_m: pos(t0 + tw),
-            tx_sigma_enu_m: None,
-            rx_sigma_enu_m: None,
-            stats: RxStats::default(),
-            excluded: None,
-        });
+        t_start += n as f64 * step_s;
     }
     let table = PingTable {
         frame,
@@ -136,4 +156,77 @@ fn ctd_ray_tracing_recovers_a_deep_target_at_60_degrees() {
         err_straight > 0.1 && err_straight > 4.0 * err_ray,
         "straight {err_straight} m vs {err_ray} m"
     );
+}
+
+/// The Munk profile written as a CTD file in a fresh folder; the folder is
+/// returned for removal.
+fn munk_ctd(tag: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let (z, c) = munk();
+    let dir = std::env::temp_dir().join(format!("rangefit-raysolve-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ctd = dir.join("munk.csv");
+    let mut text = String::from("depth_m,sound_speed_mps\n");
+    for (z, c) in z.iter().zip(&c) {
+        text.push_str(&format!("{z},{c}\n"));
+    }
+    std::fs::write(&ctd, text).unwrap();
+    (dir, ctd)
+}
+
+/// Issue 12 item 9: `--ctd` with `--depth` on a deep set used to fail; with
+/// the depth known the ray-traced solution is as good as with it fitted.
+#[test]
+fn ctd_with_a_known_depth_solves_a_deep_set() {
+    let (z, c) = munk();
+    let profile = Profile::new(z, c).unwrap();
+    let (table, truth) = table(&profile);
+    let (dir, ctd) = munk_ctd("depth");
+    let mut cfg = Config::default();
+    cfg.lever_arm_m = [0.0, 0.0, 0.0];
+    cfg.ctd = Some(ctd);
+    cfg.depth_m = Some(4000.0);
+    let (err, a) = error_m(&cfg, &table, &truth);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(a.solution.depth_fixed);
+    assert!(err < 0.05, "error {err} m with the depth known");
+}
+
+/// Issue 12 item 9: the rejected-share cap judges the final state (the
+/// profile's sound speed at the solved depth, rays traced), not the first
+/// pass, whose straight rays at a provisional sound speed leave a
+/// systematic misfit many times the 5 cm scatter. Twelve pings from almost
+/// overhead beside 180 at 60°: their straight-ray error differs from the
+/// wide circle's by metres, which the first pass cannot absorb, so it
+/// rejects them (6%); the final fit keeps them, and a 3% cap must not
+/// refuse the run.
+#[test]
+fn ctd_share_cap_applies_to_the_final_fit() {
+    let (z, c) = munk();
+    let profile = Profile::new(z, c).unwrap();
+    let wide_m = 4000.0 * 60f64.to_radians().tan();
+    let (table, truth) = table_on(&profile, &[(wide_m, 180), (40.0, 12)], 0.05);
+    let (dir, ctd) = munk_ctd("share");
+    let mut cfg = Config::default();
+    cfg.lever_arm_m = [0.0, 0.0, 0.0];
+    cfg.ctd = Some(ctd);
+    cfg.max_reject_share = 0.03;
+    let inputs = Inputs::PingTable {
+        path: "synthetic.csv".into(),
+        ledger: Default::default(),
+        skipped: Default::default(),
+    };
+    let r = run_aligned(&cfg, (inputs, table.clone()), Vec::new());
+    let _ = std::fs::remove_dir_all(&dir);
+    let a = r.expect("the final fit keeps every ping: no refusal");
+    assert!(
+        a.solution.n_rejected <= 2,
+        "{} rejected",
+        a.solution.n_rejected
+    );
+    let e = a.solution.enu_m;
+    let err = (0..3)
+        .map(|i| (e[i] - truth[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(err < 0.1, "error {err} m");
 }

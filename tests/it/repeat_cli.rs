@@ -102,6 +102,9 @@ fn real_survey_halves() {
             &format!("{name}/pings.txt"),
             "--sound-speed",
             "1499.3",
+            // The reference's convention: iterated 3 × RMS rejection.
+            "--reject-scale",
+            "rms",
             "--out",
             &format!("{name}/report"),
             "-q",

@@ -290,3 +290,51 @@ fn straight_line_is_refused() {
     let e = solve(&t, &sigmas, &SolveOptions::default()).unwrap_err();
     assert!(e.to_string().contains("straight line"), "{e}");
 }
+
+/// Issue 12 item 9: `--no-robust` on a 64-ping single circle with one
+/// blunder used to run from the closed-form start into a local minimum
+/// 31 m off. A plain least-squares fit must end in the minimum the
+/// blunder shifts it to: the one a start at the truth reaches.
+#[test]
+fn no_robust_with_one_blunder_ends_in_the_least_squares_minimum() {
+    let m = Mission {
+        target: [35.0, -20.0, -3000.0],
+        radii_m: vec![1500.0],
+        pings_per_circle: 64,
+        sigma_m: 0.05,
+        ..deep()
+    };
+    let opts = SolveOptions {
+        sound_speed_mps: m.c_mps,
+        robust: false,
+        ..SolveOptions::default()
+    };
+    for (seed, blunder_m) in [(1, 30.0), (2, 300.0), (3, 3000.0)] {
+        let mut t = table(&m, seed);
+        t.pings[17].twtt_s += 2.0 * blunder_m / m.c_mps;
+        let sigma = vec![m.sigma_m; t.pings.len()];
+        let sol = solve(&t, &sigma, &opts).unwrap();
+        let from_truth = rangefit::solve::WarmStart {
+            enu_m: m.target,
+            weights: vec![1.0; t.pings.len()],
+        };
+        let (reference, _) =
+            rangefit::solve::solve_warm(&t, &sigma, &opts, Some(&from_truth)).unwrap();
+        let gap = dist(sol.enu_m, reference.enu_m);
+        assert!(
+            gap < 1e-3,
+            "blunder {blunder_m} m: {:?} vs the minimum near the truth {:?}",
+            sol.enu_m,
+            reference.enu_m
+        );
+        // One blunder among 64 moves the plain fit by a few times blunder/64
+        // (a single circle leaves depth weakly fixed).
+        let err = dist(sol.enu_m, m.target);
+        eprintln!("blunder {blunder_m} m: {err:.3} m off, at the minimum near the truth");
+        assert!(
+            err < 0.1 + blunder_m / 10.0,
+            "blunder {blunder_m} m: {err} m off"
+        );
+        assert_eq!(sol.n_rejected, 0, "--no-robust rejects nothing");
+    }
+}
