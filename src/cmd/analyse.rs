@@ -120,7 +120,7 @@ pub struct ReadArgs {
         skip_serializing_if = "Option::is_none"
     )]
     pub track_format: Option<TrackFormat>,
-    /// Column map for an unknown track CSV: time=..,lat=..,lon=..[,heading=..][,height=..]
+    /// Column map for an unknown track CSV: time=..,lat=..,lon=..[,heading=..][,height=..][,pitch=..][,roll=..]
     /// [default: from the header].
     #[arg(long, value_name = "time=..,lat=..,lon=..", help_heading = "Inputs")]
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -5,7 +5,7 @@
 //! overrides the one before, so a file need only name what differs.
 
 use rangefit::error::{Error, Result};
-use rangefit::simulate::{self, PathSpec, PrefixStyle, Scenario, TrackFormat};
+use rangefit::simulate::{self, ExtraTarget, PathSpec, PrefixStyle, Scenario, TrackFormat};
 use std::path::PathBuf;
 
 /// Arguments of `rangefit simulate`.
@@ -58,6 +58,13 @@ pub struct SimulateArgs {
     /// or scenario when --scenario is given.
     #[arg(long, value_name = "SOURCE", help_heading = "Error model")]
     pub noise: Option<String>,
+    /// A further target interrogated in turn with the first (address 2):
+    /// ADDR,EAST_M,NORTH_M,DEPTH_M from the first target; repeat for more.
+    /// truth.json then lists each target with its own ledger [default: none].
+    #[arg(long, value_name = "ADDR,E,N,DEPTH", allow_hyphen_values = true,
+          value_parser = |s: &str| ExtraTarget::parse(s).map_err(|e| e.to_string()),
+          help_heading = "Geometry")]
+    pub extra_target: Vec<ExtraTarget>,
 }
 
 /// Mean horizontal distance of a path from its centre, metres.
@@ -142,6 +149,7 @@ impl SimulateArgs {
         if let Some(d) = self.depth_m {
             sc.target_depth_m = d;
         }
+        sc.extra_targets.extend(self.extra_target.iter().copied());
         let noise = self.noise.clone().unwrap_or_else(|| {
             if self.scenario.is_some() {
                 "scenario".into()
@@ -170,7 +178,8 @@ impl SimulateArgs {
 /// Examples shown at the end of `rangefit simulate --help`.
 pub const EXAMPLES: &str = "Examples:
   rangefit simulate --preset shallow --out missions/shallow --seed 7
-  rangefit simulate --n-pings 200 --track-format nmea --log-format unix --out missions/nmea";
+  rangefit simulate --n-pings 200 --track-format nmea --log-format unix --out missions/nmea
+  rangefit simulate --preset shallow --extra-target 3,60,-40,35 --out missions/two-targets";
 
 /// Runs `rangefit simulate`: writes the mission and prints a summary
 /// (nothing with `quiet`).

@@ -146,6 +146,20 @@ pub struct LogLedger {
     pub tx_time_lines: usize,
     /// Of `other`: receive-statistics lines.
     pub stats_lines: usize,
+    /// Of `other`: ATM-88x `Source:`/`Destination:` lines (listed only
+    /// when the log has some, so a log without them keeps its keys).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub address_lines: usize,
+    /// Of `other`: in the report of one target of a several-target run
+    /// (`--all-targets`), the lines of the other targets (their replies and
+    /// timeouts); listed only in such a report.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub other_targets: usize,
+}
+
+/// Whether a count is zero (serde's `skip_serializing_if`).
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// A parsed modem log.

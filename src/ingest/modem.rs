@@ -21,6 +21,19 @@
 //! timeout arrives belong to the lost ping and are dropped with it (they are
 //! still counted in `ledger.stats_lines`).
 //!
+//! ## ATM-88x addresses
+//!
+//! The older ATM-88x firmware prints no addresses in its `Range=` reply but
+//! on lines of their own, `Source: 1` and `Destination: 2` (also `Src`,
+//! `Dst`, `Dest`, with `Address`/`Addr`, `:` or `=`), before or after the
+//! reply. They are paired like statistics: the lines of an exchange before
+//! its reply are the reply's; lines right after a reply that had none are
+//! its own; a field given twice starts the next reply's. An interrogation,
+//! a `TX time` line or a timeout ends the exchange (a `Destination` pending
+//! at a timeout names the lost ping's target). ATM-900 replies carry their
+//! addresses and ignore these lines; every such line counts as `other` (of
+//! it `address_lines`).
+//!
 //! ## Transmit times
 //!
 //! A `TX time hh:mm:ss[.fff]` line carries the modem clock at transmission of
@@ -109,6 +122,8 @@ enum LineKind {
     Tat(Option<f64>),
     LocalAddr(Option<u32>),
     Interrogation(Option<u32>),
+    /// `Source: 1` (`true`) or `Destination: 2` (`false`), ATM-88x.
+    Address(bool, Option<u32>),
     Other,
 }
 
@@ -157,6 +172,8 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
         pending_stats: None,
         open_reply: None,
         last_dst: None,
+        pending_addr: [None; 2],
+        open_addr_reply: None,
         prev_sod: None,
         day_offset: 0,
     };
@@ -215,6 +232,10 @@ struct Reader<'a> {
     /// Index of the last reply that may still take statistics after it.
     open_reply: Option<usize>,
     last_dst: Option<u32>,
+    /// ATM-88x `Source`/`Destination` seen in this exchange before its reply.
+    pending_addr: [Option<u32>; 2],
+    /// Index of the last ATM-88x reply that may still take addresses after it.
+    open_addr_reply: Option<usize>,
     /// No-prefix logs: the modem clock's day count since `opts.date`.
     prev_sod: Option<f64>,
     day_offset: i64,
@@ -249,10 +270,12 @@ impl Reader<'_> {
             }
             LineKind::Timeout => {
                 self.ledger.timeouts += 1;
+                let dst_addr = self.pending_addr[1].or(self.last_dst.take());
+                self.end_exchange_addresses();
                 self.log.timeouts.push(Timeout {
                     line: line_no,
                     time_s: stamp,
-                    dst_addr: self.last_dst.take(),
+                    dst_addr,
                 });
                 self.pending_tx = None;
                 self.pending_stats = None;
@@ -285,6 +308,18 @@ impl Reader<'_> {
                 self.pending_stats = None;
                 self.open_reply = None;
                 self.last_dst = dst;
+                self.end_exchange_addresses();
+            }
+            LineKind::Address(is_source, v) => {
+                self.ledger.other += 1;
+                self.ledger.address_lines += 1;
+                match v {
+                    Some(a) => self.address(is_source, a),
+                    None => self.skip(
+                        line_no,
+                        format!("unreadable modem address: '{}'", excerpt(rest, 80)),
+                    ),
+                }
             }
             LineKind::Blank | LineKind::Other => self.ledger.other += 1,
         }
@@ -302,11 +337,18 @@ impl Reader<'_> {
                 None => tx.t_s,
             });
         let had_stats = self.pending_stats.is_some();
+        let [src, dst] = std::mem::take(&mut self.pending_addr);
+        let (src_addr, dst_addr) = match p.kind {
+            ReplyKind::Atm88x => (src, dst),
+            ReplyKind::Atm900 => (p.src_addr, p.dst_addr),
+        };
+        self.open_addr_reply = (p.kind == ReplyKind::Atm88x && src.is_none() && dst.is_none())
+            .then_some(self.log.ranges.len());
         self.log.ranges.push(RangeRecord {
             line: line_no,
             kind: p.kind,
-            src_addr: p.src_addr,
-            dst_addr: p.dst_addr,
+            src_addr,
+            dst_addr,
             twtt_s: p.twtt_s,
             modem_range_m: p.modem_range_m,
             tx_time_s,
@@ -315,6 +357,35 @@ impl Reader<'_> {
         });
         self.open_reply = (!had_stats).then(|| self.log.ranges.len() - 1);
         self.last_dst = None;
+    }
+
+    /// The end of an exchange: addresses are not carried into the next.
+    fn end_exchange_addresses(&mut self) {
+        self.pending_addr = [None; 2];
+        self.open_addr_reply = None;
+    }
+
+    /// An ATM-88x `Source`/`Destination` line: to the open reply if it has
+    /// no such field yet, else held for the next reply.
+    fn address(&mut self, is_source: bool, a: u32) {
+        let k = usize::from(!is_source);
+        if let Some(r) = self.open_addr_reply.and_then(|i| self.log.ranges.get_mut(i)) {
+            let field = if is_source {
+                &mut r.src_addr
+            } else {
+                &mut r.dst_addr
+            };
+            if field.is_none() {
+                *field = Some(a);
+                return;
+            }
+            self.open_addr_reply = None;
+        }
+        if self.pending_addr[k].is_some() {
+            // A field seen twice: a new exchange's.
+            self.pending_addr = [None; 2];
+        }
+        self.pending_addr[k] = Some(a);
     }
 
     /// A `TX time` line: the transmit time of the next reply, dated from
@@ -329,6 +400,7 @@ impl Reader<'_> {
     ) -> Result<()> {
         self.ledger.other += 1;
         self.ledger.tx_time_lines += 1;
+        self.end_exchange_addresses();
         self.pending_stats = None;
         self.open_reply = None;
         self.pending_tx = None;
@@ -448,6 +520,9 @@ fn classify(text: &str, c_mps: f64) -> LineKind {
         let (s, problems) = parse_stats(text);
         return LineKind::Stats(s, problems);
     }
+    if let Some(kind) = address_line(text) {
+        return kind;
+    }
     let mut c = Scan::new(text);
     if c.keyword_ci("@tat") {
         return LineKind::Tat(setting_value(c).filter(|v| *v >= 0.0).map(|v| v / 10.0));
@@ -486,6 +561,37 @@ fn classify(text: &str, c_mps: f64) -> LineKind {
         ));
     }
     LineKind::Other
+}
+
+/// An ATM-88x address line: `Source: 1`, `Destination Address = 2`, `Dst:2`
+/// (docs/FORMATS.md §1); `None` when the line is not one.
+fn address_line(text: &str) -> Option<LineKind> {
+    const WORDS: [(&str, bool); 5] = [
+        ("source", true),
+        ("src", true),
+        ("destination", false),
+        ("dest", false),
+        ("dst", false),
+    ];
+    let mut c = Scan::new(text);
+    let is_source = WORDS.iter().find_map(|(w, s)| {
+        let mut d = c;
+        (d.keyword_ci(w) && !d.peek().is_some_and(|b| b.is_ascii_alphanumeric())).then(|| {
+            c = d;
+            *s
+        })
+    })?;
+    c.skip_ws();
+    let mut d = c;
+    if (d.keyword_ci("address") || d.keyword_ci("addr")) && !d.peek().is_some_and(|b| b.is_ascii_alphabetic()) {
+        c = d;
+        c.skip_ws();
+    }
+    c.eat_any(b":=")?;
+    c.skip_ws();
+    let v = c.uint();
+    c.skip_ws();
+    Some(LineKind::Address(is_source, v.filter(|_| c.at_end())))
 }
 
 /// The number after `=` (or `:`) in a setting line such as `@TAT=50`.
@@ -725,6 +831,38 @@ mod tests {
         assert!((log.ranges[1].modem_range_m - 1234.5).abs() < 1e-9);
         assert!((log.ranges[2].modem_range_m - 1500.0).abs() < 1e-9);
         assert_eq!(log.ranges[0].kind, ReplyKind::Atm88x);
+    }
+
+    #[test]
+    fn atm88x_addresses_before_and_after() {
+        // Before the reply; after it; a repeated field starts the next
+        // reply's; an interrogation ends an exchange; a timeout takes the
+        // pending destination; an ATM-900 reply keeps its own.
+        let text = "Source: 1\nDestination: 2\nRange=1234.5 M\n\
+                    Range=1200.0 M\nsrc=1\nDST = 3\nDestination Address: 4\nRange=1.1 K\n\
+                    ATR2\nDest: 5\nATR3\nRange=1.0 K\n\
+                    Destination: 6\nATR4\nDestination: 7\nResponse Not Received.\n\
+                    Destination: 8\nRange 1 to 2 : 1499.6 m (Round-trip 1999.5 ms)\n\
+                    Source: x\nSources: 1\n";
+        let log = parse(text);
+        let addr: Vec<_> = log.ranges.iter().map(|r| (r.src_addr, r.dst_addr)).collect();
+        assert_eq!(
+            addr,
+            vec![
+                (Some(1), Some(2)),
+                (Some(1), Some(3)),
+                (None, Some(4)),
+                (None, Some(6)),
+                (Some(1), Some(2)),
+            ]
+        );
+        assert_eq!(log.timeouts[0].dst_addr, Some(7));
+        let l = &log.ledger;
+        assert_eq!((l.lines_total, l.ranges, l.timeouts, l.malformed), (20, 5, 1, 0));
+        assert_eq!((l.other, l.address_lines), (14, 10));
+        assert_eq!(log.skipped.len(), 1);
+        assert!(log.skipped[0].reason.contains("unreadable modem address"));
+        assert_eq!(log.skipped[0].line, 19);
     }
 
     #[test]

@@ -95,7 +95,7 @@ impl FromStr for TrackFormat {
 }
 
 /// Column names for a CSV track whose header rangefit does not know
-/// (`--track-columns time=...,lat=...,lon=...[,heading=...][,height=...]`).
+/// (`--track-columns time=...,lat=...,lon=...[,heading=...][,height=...][,pitch=...][,roll=...]`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ColumnMap {
     /// Time column (ISO 8601, `%m/%d/%Y %H:%M:%S` or Unix seconds).
@@ -108,14 +108,20 @@ pub struct ColumnMap {
     pub heading: Option<String>,
     /// Ellipsoidal antenna height column, metres, if any.
     pub height: Option<String>,
+    /// Pitch column, degrees bow up, if any: with `roll` it tilts the lever
+    /// arm ([`crate::geodesy::attitude`]), as the generic header's `pitch`.
+    pub pitch: Option<String>,
+    /// Roll column, degrees starboard down, if any.
+    pub roll: Option<String>,
 }
 
 impl ColumnMap {
-    /// Parse `time=NAME,lat=NAME,lon=NAME[,heading=NAME][,height=NAME]`;
+    /// Parse `time=NAME,lat=NAME,lon=NAME[,heading=NAME][,height=NAME][,pitch=NAME][,roll=NAME]`;
     /// `northing=`/`y=` and `easting=`/`x=` name the position columns of a
     /// projected track (`--track-crs`) and stand for `lat=` and `lon=`.
     pub fn parse(spec: &str) -> Result<ColumnMap> {
         let (mut time, mut lat, mut lon, mut heading, mut height) = (None, None, None, None, None);
+        let (mut pitch, mut roll) = (None, None);
         for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let Some((k, v)) = part.split_once('=') else {
                 return Err(Error::Usage(format!(
@@ -134,9 +140,11 @@ impl ColumnMap {
                 "lon" | "easting" | "x" => &mut lon,
                 "heading" => &mut heading,
                 "height" => &mut height,
+                "pitch" => &mut pitch,
+                "roll" => &mut roll,
                 other => {
                     return Err(Error::Usage(format!(
-                        "--track-columns: unknown key '{other}' (expected time, lat, lon, heading, height)"
+                        "--track-columns: unknown key '{other}' (expected time, lat, lon, heading, height, pitch, roll)"
                     )))
                 }
             };
@@ -149,6 +157,8 @@ impl ColumnMap {
                 lon,
                 heading,
                 height,
+                pitch,
+                roll,
             }),
             _ => Err(Error::Usage(
                 "--track-columns needs at least time=, lat= and lon=".into(),
@@ -550,11 +560,11 @@ fn mapped_columns(
             Some(h) => vec![find(h)?],
             None => Vec::new(),
         },
-        height: match &map.height {
-            Some(h) => Some(find(h)?),
-            None => None,
-        },
-        attitude: [None; 2],
+        height: map.height.as_deref().map(find).transpose()?,
+        attitude: [
+            map.pitch.as_deref().map(find).transpose()?,
+            map.roll.as_deref().map(find).transpose()?,
+        ],
         ecef: None,
         projected: false,
         last: 0,

@@ -66,8 +66,8 @@ pub struct SimFix {
 pub enum LineKind {
     /// Console traffic, written as is.
     Console(String),
-    /// `user:1>ATR2`.
-    Command,
+    /// `user:1>ATR<address>`: the interrogation of the target at that address.
+    Command(u32),
     /// `TX time HH:MM:SS.fff`, with the modem-clock time of transmission.
     TxTime {
         /// Modem-clock time, Unix seconds.
@@ -83,6 +83,8 @@ pub enum LineKind {
         modem_range_m: f64,
         /// Relative speed, m/s (range rate, + opening).
         speed_mps: f64,
+        /// The answering target's address (2 for the first).
+        dst_addr: u32,
     },
     /// `Response Not Received.`
     Timeout,
@@ -128,6 +130,10 @@ pub struct PingTruth {
     pub snr_db: f64,
     /// Doppler speed printed, knots.
     pub spd_kn: f64,
+    /// The answering target's modem address, in a mission with several
+    /// targets (absent with one, so its `truth.json` is unchanged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_address: Option<u32>,
 }
 
 /// A whole mission in memory.
@@ -137,6 +143,8 @@ pub struct Mission {
     pub frame: LocalFrame,
     /// The target.
     pub target: Geodetic,
+    /// Every target with its address, the first (address 2) first.
+    pub targets: Vec<(u32, Geodetic)>,
     /// The fixes that are written (gaps removed), in time order.
     pub fixes: Vec<SimFix>,
     /// Fixes removed by the gaps.
@@ -150,7 +158,8 @@ pub struct Mission {
     /// The receive statistics of each reply (whether printed or not).
     pub ping_stats: Vec<RxStats>,
     /// 1-based log lines of the timeouts, with their transmit times.
-    pub timeouts: Vec<(usize, f64)>,
+    /// Line, transmit time and target address of each timeout.
+    pub timeouts: Vec<(usize, f64, u32)>,
     /// Interrogations sent (replies + timeouts).
     pub interrogations: usize,
 }
@@ -300,6 +309,8 @@ pub(crate) fn normal(r: &mut ChaCha8Rng) -> f64 {
 /// One interrogation before line layout.
 struct Exchange {
     t0_s: f64,
+    /// Index into [`Physics::targets`] of the interrogated target.
+    target: usize,
     reply: Option<Reply>,
     /// Time the exchange ends (reply or timeout printed), UTC.
     end_s: f64,
@@ -327,6 +338,8 @@ struct Reply {
 pub(crate) struct Physics<'a> {
     kin: Kinematics<'a>,
     pub(crate) target: Geodetic,
+    /// Every target with its address, the first (address 2) first.
+    pub(crate) targets: Vec<(u32, Geodetic)>,
     exchanges: Vec<Exchange>,
     first_s: f64,
     /// End of the track (the last exchange's end plus the lead), UTC.
@@ -479,7 +492,8 @@ pub(crate) fn physics(sc: &Scenario, seed: u64, fast: bool) -> Result<Physics<'_
         start_s,
     };
     let target = Geodetic::new(sc.target_lat_deg, sc.target_lon_deg, -sc.target_depth_m);
-    let p_ecef = target.to_ecef();
+    let targets = all_targets(sc, &kin.frame, target);
+    let p_ecefs: Vec<[f64; 3]> = targets.iter().map(|(_, g)| g.to_ecef()).collect();
     let c = sc.sound_speed_mps;
     let tat_s = sc.tat_ms / 1000.0;
     let x_at = |t_s: f64| {
@@ -507,6 +521,8 @@ pub(crate) fn physics(sc: &Scenario, seed: u64, fast: bool) -> Result<Physics<'_
             break;
         }
         let t0_s = round_ms(first_s + since_s);
+        let target_k = k % p_ecefs.len();
+        let p_ecef = p_ecefs[target_k];
         let legs = legs(t0_s, &p_ecef, c, tat_s, &x_at);
         let d0 = legs.d0_m;
         // The modem waits about one expected round trip and a second more.
@@ -535,6 +551,7 @@ pub(crate) fn physics(sc: &Scenario, seed: u64, fast: bool) -> Result<Physics<'_
         }
         exchanges.push(Exchange {
             t0_s,
+            target: target_k,
             reply,
             end_s,
             timeout_s,
@@ -544,10 +561,23 @@ pub(crate) fn physics(sc: &Scenario, seed: u64, fast: bool) -> Result<Physics<'_
     Ok(Physics {
         kin,
         target,
+        targets,
         exchanges,
         first_s,
         end_track_s: last_s + sc.track_lead_s,
     })
+}
+
+/// The targets of a scenario with their addresses: the first (address 2),
+/// then [`Scenario::extra_targets`] placed east and north of it in the
+/// tangent frame at the first target (`frame`).
+fn all_targets(sc: &Scenario, frame: &LocalFrame, first: Geodetic) -> Vec<(u32, Geodetic)> {
+    let mut t = vec![(2, first)];
+    for x in &sc.extra_targets {
+        let g = frame.to_geodetic(&[x.east_m, x.north_m, 0.0]);
+        t.push((x.address, Geodetic::new(g.lat_deg, g.lon_deg, -x.depth_m)));
+    }
+    t
 }
 
 /// Step 2 of a mission: the log as typed lines (line numbers fall out of
@@ -555,7 +585,8 @@ pub(crate) fn physics(sc: &Scenario, seed: u64, fast: bool) -> Result<Physics<'_
 pub(crate) struct Layout {
     pub(crate) lines: Vec<LogLine>,
     pub(crate) pings: Vec<PingTruth>,
-    pub(crate) timeouts: Vec<(usize, f64)>,
+    /// Line, transmit time and target address of each timeout.
+    pub(crate) timeouts: Vec<(usize, f64, u32)>,
     /// Transducer at `t0` and `t1` of each reply, ECEF metres.
     pub(crate) tx_rx_ecef: Vec<([f64; 3], [f64; 3])>,
     pub(crate) ping_stats: Vec<RxStats>,
@@ -584,10 +615,12 @@ pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
     let mut timeouts = Vec::new();
     let mut tx_rx_ecef = Vec::new();
     let mut ping_stats = Vec::new();
+    let several = ph.targets.len() > 1;
     for ex in exchanges {
+        let addr = ph.targets[ex.target].0;
         lines.push(LogLine {
             logger_s: ex.t0_s - 0.05 + off,
-            kind: LineKind::Command,
+            kind: LineKind::Command(addr),
         });
         if sc.tx_time_lines {
             lines.push(LogLine {
@@ -603,10 +636,19 @@ pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
                     logger_s: ex.timeout_s + off,
                     kind: LineKind::Timeout,
                 });
-                timeouts.push((lines.len(), ex.t0_s));
+                timeouts.push((lines.len(), ex.t0_s, addr));
             }
             Some(r) => {
                 let t = r.t1_meas_s + off;
+                if several && sc.reply_kind == ReplyFormat::Atm88x {
+                    // The ATM-88x prints the addresses on lines of their own.
+                    for text in ["Source: 1".to_string(), format!("Destination: {addr}")] {
+                        lines.push(LogLine {
+                            logger_s: t + 0.005,
+                            kind: LineKind::Console(text),
+                        });
+                    }
+                }
                 let stats = LogLine {
                     logger_s: t + 0.01,
                     kind: LineKind::Stats(r.stats),
@@ -617,6 +659,7 @@ pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
                         round_trip_ms: r.round_trip_ms,
                         modem_range_m: r.modem_range_m,
                         speed_mps: r.speed_mps,
+                        dst_addr: addr,
                     },
                 };
                 let range_line;
@@ -655,6 +698,7 @@ pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
                     mpd_ms: r.stats.mpd_ms.unwrap_or(0.0),
                     snr_db: r.stats.snr_db.unwrap_or(0.0),
                     spd_kn: r.stats.spd_kn.unwrap_or(0.0),
+                    target_address: several.then_some(addr),
                 });
             }
         }
@@ -840,6 +884,7 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
     Ok(Mission {
         frame,
         target: ph.target,
+        targets: ph.targets.clone(),
         fixes,
         fixes_removed,
         gaps_utc_s: grid.gaps_utc_s,

@@ -29,7 +29,9 @@ pub mod writers;
 
 pub use mission::PingTruth;
 pub use plan::{plan_pings, PlanTruth};
-pub use scenario::{PathSpec, PrefixStyle, ReplyFormat, Scenario, StatsModel, TrackFormat};
+pub use scenario::{
+    ExtraTarget, PathSpec, PrefixStyle, ReplyFormat, Scenario, StatsModel, TrackFormat,
+};
 
 use crate::align::lever_arm_local_enu_m;
 use crate::error::{Error, Result};
@@ -95,6 +97,27 @@ pub struct TimeoutTruth {
     pub log_line: usize,
     /// Transmit time, UTC Unix seconds.
     pub t0_utc_s: f64,
+    /// The interrogated target's address, in a mission with several.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_address: Option<u32>,
+}
+
+/// One target of a mission with several (issue 16 item 4): where it is,
+/// and what the report of it alone must count.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AddressedTarget {
+    /// Its modem address.
+    pub address: u32,
+    /// Where it is, in the frame of [`Truth::origin`].
+    pub target: TargetTruth,
+    /// Its replies.
+    pub pings: usize,
+    /// Its timeouts.
+    pub timeouts: usize,
+    /// The ledger of `mission.log` for this target alone: its replies and
+    /// timeouts in `ranges` and `timeouts`, the other targets' under
+    /// `other` (and `other_targets`), docs/FORMATS.md §4.
+    pub ledger: crate::ingest::LogLedger,
 }
 
 /// Everything known about a synthetic mission: what `truth.json` holds.
@@ -131,21 +154,82 @@ pub struct Truth {
     pub pings: Vec<PingTruth>,
     /// The timeouts, in log order.
     pub timeouts: Vec<TimeoutTruth>,
+    /// With several targets, each of them, the first (`target`) first;
+    /// empty (and absent from `truth.json`) with one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub targets: Vec<AddressedTarget>,
+}
+
+/// A target's truth in the mission's frame.
+fn target_truth(m: &mission::Mission, g: &Geodetic) -> TargetTruth {
+    let enu = m.frame.to_enu(g);
+    TargetTruth {
+        lat_deg: g.lat_deg,
+        lon_deg: g.lon_deg,
+        depth_m: -g.height_m,
+        height_m: g.height_m,
+        east_m: enu[0],
+        north_m: enu[1],
+        up_m: enu[2],
+    }
+}
+
+/// Each target of a mission with several, with its own ledger (none with one).
+fn addressed_targets(m: &mission::Mission, all: &crate::ingest::LogLedger) -> Vec<AddressedTarget> {
+    if m.targets.len() < 2 {
+        return Vec::new();
+    }
+    m.targets
+        .iter()
+        .map(|(addr, g)| {
+            let np = m.pings.iter().filter(|p| p.target_address == Some(*addr)).count();
+            let nt = m.timeouts.iter().filter(|t| t.2 == *addr).count();
+            let others = all.ranges + all.timeouts - np - nt;
+            AddressedTarget {
+                address: *addr,
+                target: target_truth(m, g),
+                pings: np,
+                timeouts: nt,
+                ledger: crate::ingest::LogLedger {
+                    ranges: np,
+                    timeouts: nt,
+                    other: all.other + others,
+                    other_targets: others,
+                    ..all.clone()
+                },
+            }
+        })
+        .collect()
 }
 
 /// Builds the truth of a generated mission.
 fn truth_of(sc: &Scenario, m: &mission::Mission) -> Truth {
     let enu = m.frame.to_enu(&m.target);
-    let (mut tx, mut st) = (0, 0);
+    let (mut tx, mut st, mut ad) = (0, 0, 0);
     for l in &m.lines {
-        match l.kind {
+        match &l.kind {
             mission::LineKind::TxTime { .. } => tx += 1,
             mission::LineKind::Stats(_) => st += 1,
+            mission::LineKind::Console(c) if c.starts_with("Source:") || c.starts_with("Destination:") => ad += 1,
             _ => {}
         }
     }
     let (np, nt) = (m.pings.len(), m.timeouts.len());
+    let ledger = crate::ingest::LogLedger {
+        lines_total: m.lines.len(),
+        ranges: np,
+        timeouts: nt,
+        malformed: 0,
+        other: m.lines.len() - np - nt,
+        tx_time_lines: tx,
+        stats_lines: st,
+        duplicates: 0,
+        address_lines: ad,
+        other_targets: 0,
+    };
+    let several = m.targets.len() > 1;
     Truth {
+        targets: addressed_targets(m, &ledger),
         target: TargetTruth {
             lat_deg: m.target.lat_deg,
             lon_deg: m.target.lon_deg,
@@ -169,16 +253,7 @@ fn truth_of(sc: &Scenario, m: &mission::Mission) -> Truth {
             fixes_written: m.fixes.len(),
             fixes_removed: m.fixes_removed,
         },
-        ledger: crate::ingest::LogLedger {
-            lines_total: m.lines.len(),
-            ranges: np,
-            timeouts: nt,
-            malformed: 0,
-            other: m.lines.len() - np - nt,
-            tx_time_lines: tx,
-            stats_lines: st,
-            duplicates: 0,
-        },
+        ledger,
         sound_speed_mps: sc.sound_speed_mps,
         modem_sound_speed_mps: sc.modem_sound_speed_mps,
         tat_ms: sc.tat_ms,
@@ -201,7 +276,11 @@ fn truth_of(sc: &Scenario, m: &mission::Mission) -> Truth {
         timeouts: m
             .timeouts
             .iter()
-            .map(|&(log_line, t0_utc_s)| TimeoutTruth { log_line, t0_utc_s })
+            .map(|&(log_line, t0_utc_s, addr)| TimeoutTruth {
+                log_line,
+                t0_utc_s,
+                target_address: several.then_some(addr),
+            })
             .collect(),
     }
 }

@@ -221,6 +221,51 @@ pub struct Scenario {
     /// Receive statistics.
     #[serde(default)]
     pub stats: StatsModel,
+    /// Further targets, interrogated in turn with the first (which answers
+    /// as address 2): exchange `k` goes to target `k mod (1 + n)`, so a
+    /// log with several target addresses has a known truth for each
+    /// (issue 16 item 4). Empty (the default) writes the one-target
+    /// mission, byte for byte as before.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra_targets: Vec<ExtraTarget>,
+}
+
+/// A further target of a mission: its modem address and where it lies
+/// from the first target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExtraTarget {
+    /// Its modem address (`Range 1 to ADDR`): not 1 (the glider's modem)
+    /// nor 2 (the first target's), and not repeated.
+    pub address: u32,
+    /// East of the first target, metres.
+    pub east_m: f64,
+    /// North of the first target, metres.
+    pub north_m: f64,
+    /// Depth below the sea surface, metres, positive down.
+    pub depth_m: f64,
+}
+
+impl ExtraTarget {
+    /// `ADDR,EAST,NORTH,DEPTH` (`rangefit simulate --extra-target`).
+    pub fn parse(s: &str) -> Result<ExtraTarget> {
+        let v: Vec<&str> = s.split(',').map(str::trim).collect();
+        let bad = || {
+            Error::Usage(format!(
+                "--extra-target {s}: expected ADDR,EAST_M,NORTH_M,DEPTH_M (e.g. 3,400,-250,480)"
+            ))
+        };
+        let [a, e, n, d] = v[..] else {
+            return Err(bad());
+        };
+        let num = |x: &str| x.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(bad);
+        Ok(ExtraTarget {
+            address: a.parse().map_err(|_| bad())?,
+            east_m: num(e)?,
+            north_m: num(n)?,
+            depth_m: num(d)?,
+        })
+    }
 }
 
 impl Default for Scenario {
@@ -281,6 +326,7 @@ impl Scenario {
             latlon_decimals: 8,
             platform_name: "wgTiny".into(),
             stats: StatsModel::default(),
+            extra_targets: Vec::new(),
         }
     }
 
@@ -425,6 +471,20 @@ impl Scenario {
         }
         if self.lever_arm_m.iter().any(|v| !v.is_finite()) {
             return bad("lever_arm_m must be finite".into());
+        }
+        let mut seen = vec![1u32, 2];
+        for t in &self.extra_targets {
+            if seen.contains(&t.address) {
+                return bad(format!(
+                    "extra target address {} is taken (1 is the glider's modem, 2 the first target; no repeats)",
+                    t.address
+                ));
+            }
+            seen.push(t.address);
+            if !(t.east_m.is_finite() && t.north_m.is_finite()) {
+                return bad("extra target offsets must be finite".into());
+            }
+            pos("extra target depth_m", t.depth_m)?;
         }
         if self.center_offset_m.iter().any(|v| !v.is_finite()) {
             return bad("center_offset_m must be finite".into());

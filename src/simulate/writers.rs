@@ -54,7 +54,7 @@ pub fn prefix(style: PrefixStyle, t_s: f64) -> String {
 pub fn line_text(sc: &Scenario, kind: &LineKind) -> String {
     match kind {
         LineKind::Console(s) => s.clone(),
-        LineKind::Command => "user:1>ATR2".into(),
+        LineKind::Command(addr) => format!("user:1>ATR{addr}"),
         LineKind::TxTime { modem_s } => utc(*modem_s).format("TX time %H:%M:%S%.3f").to_string(),
         LineKind::Stats(st) => format!(
             "CRC:Pass MPD:{:04.1} SNR:{:04.1} AGC:{:02} SPD:{:+05.1} CCERR:{:03}",
@@ -68,9 +68,10 @@ pub fn line_text(sc: &Scenario, kind: &LineKind) -> String {
             round_trip_ms,
             modem_range_m,
             speed_mps,
+            dst_addr,
         } => match sc.reply_kind {
             ReplyFormat::Atm900 => format!(
-                "Range 1 to 2 : {modem_range_m:.1} m  (Round-trip {round_trip_ms:>7.prec$} ms) speed {speed_mps:>4.1} m/s",
+                "Range 1 to {dst_addr} : {modem_range_m:.1} m  (Round-trip {round_trip_ms:>7.prec$} ms) speed {speed_mps:>4.1} m/s",
                 prec = sc.round_trip_decimals as usize
             ),
             ReplyFormat::Atm88x => format!("Range={modem_range_m:.1} M"),
@@ -300,6 +301,7 @@ mod tests {
                 round_trip_ms: 1999.5,
                 modem_range_m: 1499.6,
                 speed_mps: 0.0,
+                dst_addr: 2,
             },
         );
         assert_eq!(
