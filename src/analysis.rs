@@ -217,7 +217,7 @@ pub fn read_bytes(
         // its own header.
         let file = if garpos {
             let ini = ingest::garpos::ini_for(&cfg.log)?;
-            ingest::garpos::parse_garpos(bytes, &cfg.log, Some(&ini), None)?
+            ingest::garpos::parse_garpos(bytes, &cfg.log, Some(&ini), cfg.transponder.as_deref())?
         } else {
             ingest::gnssa::parse_ping_table(bytes, &cfg.log)?
         };

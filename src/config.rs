@@ -209,6 +209,14 @@ pub struct Config {
     pub origin: Option<[f64; 3]>,
     /// Modem address of the target, when the log has several.
     pub target_address: Option<u32>,
+    /// Transponder (`MT`) of a GARPOS shot table, when it has several.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transponder: Option<String>,
+    /// Solve every target of the input (each modem address of a log, each
+    /// transponder of a GARPOS table), each in its own report folder under
+    /// the output with an index (docs/FORMATS.md §7).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub all_targets: bool,
     /// Date of a log without time-stamps (`"YYYY-MM-DD"` in TOML).
     #[serde(with = "iso_date", skip_serializing_if = "Option::is_none")]
     pub date: Option<NaiveDate>,
@@ -273,6 +281,8 @@ impl Default for Config {
             max_gap_s: align.max_gap_s,
             origin: None,
             target_address: align.target_address,
+            transponder: None,
+            all_targets: false,
             date: log.date,
             track_gps_time: false,
             log_format: log.format,
@@ -406,6 +416,12 @@ impl Config {
             if let Err(e) = ColumnMap::parse(m) {
                 return bad("track_columns", e.to_string());
             }
+        }
+        if self.all_targets && (self.target_address.is_some() || self.transponder.is_some()) {
+            return bad(
+                "all_targets",
+                "solves every target: give it without --target-address and --transponder".into(),
+            );
         }
         None
     }

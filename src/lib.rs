@@ -39,6 +39,7 @@ pub mod report;
 pub mod simulate;
 pub mod solve;
 pub mod stats;
+pub mod targets;
 pub mod time;
 pub mod warning;
 

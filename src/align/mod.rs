@@ -302,7 +302,7 @@ fn select_target<'a>(
         }
         None if counts.len() > 1 => {
             return Err(Error::Usage(format!(
-                "{}: replies from several modems: {}; choose one with --target-address",
+                "{}: replies from several modems: {}; choose one with --target-address ADDR, or solve each with --all-targets",
                 log.path.display(),
                 listing()
             )));

@@ -135,6 +135,10 @@ pub struct ReadArgs {
     #[arg(long, value_name = "ADDR", help_heading = "Inputs")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub target_address: Option<u32>,
+    /// Transponder (MT) of a GARPOS shot table when it has several [default: the only one].
+    #[arg(long, value_name = "NAME", help_heading = "Inputs")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transponder: Option<String>,
     /// Track times are GPS time, not UTC.
     #[arg(long, help_heading = "Time")]
     #[serde(skip_serializing_if = "no")]
@@ -278,6 +282,13 @@ pub struct AnalyseArgs {
     #[arg(long, value_name = "DIR", help_heading = "Output")]
     #[serde(skip)]
     pub out: Option<PathBuf>,
+    /// Solve every target of the input (each modem address of the log, each transponder of a
+    /// GARPOS table): OUT/<target>/ holds each one's full report, OUT/index.md, .html and .json
+    /// list them, OUT/compare/ compares them. Without it, an input with several targets is
+    /// refused, naming them.
+    #[arg(long, help_heading = "Inputs")]
+    #[serde(skip_serializing_if = "no")]
+    pub all_targets: bool,
     /// Replace an existing report folder (only one rangefit wrote).
     #[arg(long, help_heading = "Output")]
     #[serde(skip)]
@@ -368,6 +379,15 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     let config_input: Vec<&std::path::Path> = args.config.as_deref().into_iter().collect();
     if let Some(out) = &out {
         report::check_destination(&cfg, out, args.force, &config_input)?;
+    }
+    if cfg.all_targets {
+        let Some(out) = &out else {
+            return Err(Error::Usage(
+                "--all-targets writes a folder per target: give --out DIR (the index is DIR/index.json)"
+                    .into(),
+            ));
+        };
+        return super::targets::run(&cfg, out, args.force, &config_input, quiet);
     }
     // Stage messages on a terminal, so a month-long mission does not look
     // hung; nothing when piped, with --quiet or --json. No colour is used,

@@ -278,18 +278,23 @@ fn write_outputs(
     deps: &[Deployment],
     tests: &VarianceTests,
     mut md: String,
+    one_target: bool,
 ) -> Result<(PathBuf, String)> {
     let inputs: Vec<&std::path::Path> = args.reports.iter().map(|p| p.as_path()).collect();
     let dir = ReportDir::create(&args.out, args.force, &inputs)?;
-    // repeat hook (issue 18): repeated surveys of one target.
+    // repeat hook (issue 18): repeated surveys of one target; never for
+    // the different targets of one `analyse --all-targets` run.
     let labels: Vec<&str> = deps.iter().map(|d| d.label.as_str()).collect();
-    let repeat = rangefit::report::repeat::compare_hook(
-        &args.reports,
-        &labels,
-        args.origin,
-        &dir.file(""),
-        &mut md,
-    )?;
+    let repeat = match one_target {
+        true => Some(rangefit::report::repeat::compare_hook(
+            &args.reports,
+            &labels,
+            args.origin,
+            &dir.file(""),
+            &mut md,
+        )?),
+        false => None,
+    };
     let pg: Vec<(&str, &[f64], f64)> = deps
         .iter()
         .map(|d| {
@@ -324,10 +329,41 @@ fn write_outputs(
 
 /// Runs `rangefit compare`.
 pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
+    let (out, md) = compare(args, labels(args)?, true)?;
+    if !quiet {
+        let shown = rangefit::report::escape::terminal_message;
+        print!("{}", shown(&md));
+        println!("written to {}", shown(&out.display().to_string()));
+    }
+    Ok(())
+}
+
+/// The comparison of the targets of one `analyse --all-targets` run
+/// (docs/FORMATS.md §7): `labels` and report folders, written into `out`;
+/// as `rangefit compare` without the repeated-survey analysis (the reports
+/// are of different targets). Skipped (no folder) when a target has fewer
+/// than 3 used residuals.
+pub fn compare_targets(reports: &[(String, PathBuf)], out: &Path) -> Result<()> {
+    let args = CompareArgs {
+        reports: reports.iter().map(|(_, p)| p.clone()).collect(),
+        out: out.to_path_buf(),
+        labels: None,
+        force: false,
+        origin: None,
+    };
+    let labels = reports.iter().map(|(l, _)| l.clone()).collect();
+    match compare(&args, labels, false) {
+        Err(Error::Usage(_)) => Ok(()),
+        r => r.map(|_| ()),
+    }
+}
+
+/// Reads the reports, tests their variances and writes the comparison.
+fn compare(args: &CompareArgs, labels: Vec<String>, one_target: bool) -> Result<(PathBuf, String)> {
     let deps: Vec<Deployment> = args
         .reports
         .iter()
-        .zip(labels(args)?)
+        .zip(labels)
         .map(|(d, l)| read_report(d, l))
         .collect::<Result<_>>()?;
     for d in &deps {
@@ -345,11 +381,5 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
         brown_forsythe: inference::brown_forsythe(&groups),
     };
     let md = compare_md(&deps, &tests);
-    let (out, md) = write_outputs(args, &deps, &tests, md)?;
-    if !quiet {
-        let shown = rangefit::report::escape::terminal_message;
-        print!("{}", shown(&md));
-        println!("written to {}", shown(&out.display().to_string()));
-    }
-    Ok(())
+    write_outputs(args, &deps, &tests, md, one_target)
 }

@@ -5,3 +5,4 @@ pub mod compare;
 pub mod inspect;
 pub mod model;
 pub mod simulate;
+pub mod targets;

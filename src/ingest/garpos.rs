@@ -193,6 +193,33 @@ pub fn parse_garpos(
             "a GARPOS shot table needs its initcfg .ini (site origin, date, ATDoffset)",
         )
     })?;
+    let (mut ledger, skipped, rows) = read_shots(obs, path, ini)?;
+    let n_read = rows.len();
+    let rows = pick_transponder(rows, transponder, path)?;
+    ledger.ranges = rows.len();
+    // Shots of the other transponders: read, not this run's target.
+    ledger.other += n_read - rows.len();
+    ledger.other_targets += n_read - rows.len();
+    Ok(into_table(rows, ini, ledger, skipped))
+}
+
+/// The transponders (`MT`) of a shot table's usable shots, sorted: the
+/// targets of `--all-targets`.
+pub fn transponders(obs: &[u8], path: &Path, ini: &GarposIni) -> Result<Vec<String>> {
+    let (_, _, rows) = read_shots(obs, path, ini)?;
+    let mut names: Vec<String> = rows.into_iter().map(|(m, _)| m).collect();
+    names.sort_unstable();
+    names.dedup();
+    Ok(names)
+}
+
+/// Every row of a shot table: the ledger (without `ranges`), the rows
+/// skipped, and the shots of every transponder.
+fn read_shots(
+    obs: &[u8],
+    path: &Path,
+    ini: &GarposIni,
+) -> Result<(LogLedger, Vec<Skipped>, Vec<Shot>)> {
     let file = path.display().to_string();
     let mut ledger = LogLedger::default();
     let (mut skipped, mut rows) = (Vec::new(), Vec::new());
@@ -224,12 +251,7 @@ pub fn parse_garpos(
             }
         }
     }
-    let n_read = rows.len();
-    let rows = pick_transponder(rows, transponder, path)?;
-    ledger.ranges = rows.len();
-    // Shots of the other transponders: read, not this run's target.
-    ledger.other += n_read - rows.len();
-    Ok(into_table(rows, ini, ledger, skipped))
+    Ok((ledger, skipped, rows))
 }
 
 /// Column indices of [`NEEDED`] then [`ATTITUDE`] (`usize::MAX` for an
@@ -360,7 +382,7 @@ fn pick_transponder(rows: Vec<Shot>, want: Option<&str>, path: &Path) -> Result<
                 path,
                 0,
                 format!(
-                    "GARPOS shot table has transponders {}; choose one{}",
+                    "GARPOS shot table has transponders {}; choose one with --transponder NAME{}, or solve each with --all-targets",
                     names.join(", "),
                     w.map(|w| format!(" ('{w}' is not among them)"))
                         .unwrap_or_default()

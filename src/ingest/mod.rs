@@ -20,6 +20,7 @@ pub mod pings;
 pub mod plausible;
 pub mod profile;
 pub mod skipped;
+pub mod targets;
 mod text;
 pub mod timestamp;
 pub mod track;

@@ -369,7 +369,10 @@ impl Reader<'_> {
     /// no such field yet, else held for the next reply.
     fn address(&mut self, is_source: bool, a: u32) {
         let k = usize::from(!is_source);
-        if let Some(r) = self.open_addr_reply.and_then(|i| self.log.ranges.get_mut(i)) {
+        if let Some(r) = self
+            .open_addr_reply
+            .and_then(|i| self.log.ranges.get_mut(i))
+        {
             let field = if is_source {
                 &mut r.src_addr
             } else {
@@ -583,7 +586,9 @@ fn address_line(text: &str) -> Option<LineKind> {
     })?;
     c.skip_ws();
     let mut d = c;
-    if (d.keyword_ci("address") || d.keyword_ci("addr")) && !d.peek().is_some_and(|b| b.is_ascii_alphabetic()) {
+    if (d.keyword_ci("address") || d.keyword_ci("addr"))
+        && !d.peek().is_some_and(|b| b.is_ascii_alphabetic())
+    {
         c = d;
         c.skip_ws();
     }
@@ -845,7 +850,11 @@ mod tests {
                     Destination: 8\nRange 1 to 2 : 1499.6 m (Round-trip 1999.5 ms)\n\
                     Source: x\nSources: 1\n";
         let log = parse(text);
-        let addr: Vec<_> = log.ranges.iter().map(|r| (r.src_addr, r.dst_addr)).collect();
+        let addr: Vec<_> = log
+            .ranges
+            .iter()
+            .map(|r| (r.src_addr, r.dst_addr))
+            .collect();
         assert_eq!(
             addr,
             vec![
@@ -858,7 +867,10 @@ mod tests {
         );
         assert_eq!(log.timeouts[0].dst_addr, Some(7));
         let l = &log.ledger;
-        assert_eq!((l.lines_total, l.ranges, l.timeouts, l.malformed), (20, 5, 1, 0));
+        assert_eq!(
+            (l.lines_total, l.ranges, l.timeouts, l.malformed),
+            (20, 5, 1, 0)
+        );
         assert_eq!((l.other, l.address_lines), (14, 10));
         assert_eq!(log.skipped.len(), 1);
         assert!(log.skipped[0].reason.contains("unreadable modem address"));

@@ -182,7 +182,11 @@ fn addressed_targets(m: &mission::Mission, all: &crate::ingest::LogLedger) -> Ve
     m.targets
         .iter()
         .map(|(addr, g)| {
-            let np = m.pings.iter().filter(|p| p.target_address == Some(*addr)).count();
+            let np = m
+                .pings
+                .iter()
+                .filter(|p| p.target_address == Some(*addr))
+                .count();
             let nt = m.timeouts.iter().filter(|t| t.2 == *addr).count();
             let others = all.ranges + all.timeouts - np - nt;
             AddressedTarget {
@@ -210,7 +214,11 @@ fn truth_of(sc: &Scenario, m: &mission::Mission) -> Truth {
         match &l.kind {
             mission::LineKind::TxTime { .. } => tx += 1,
             mission::LineKind::Stats(_) => st += 1,
-            mission::LineKind::Console(c) if c.starts_with("Source:") || c.starts_with("Destination:") => ad += 1,
+            mission::LineKind::Console(c)
+                if c.starts_with("Source:") || c.starts_with("Destination:") =>
+            {
+                ad += 1
+            }
             _ => {}
         }
     }

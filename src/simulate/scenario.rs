@@ -258,7 +258,12 @@ impl ExtraTarget {
         let [a, e, n, d] = v[..] else {
             return Err(bad());
         };
-        let num = |x: &str| x.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(bad);
+        let num = |x: &str| {
+            x.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(bad)
+        };
         Ok(ExtraTarget {
             address: a.parse().map_err(|_| bad())?,
             east_m: num(e)?,
