@@ -11,6 +11,7 @@ mod common;
 
 // ingest
 mod bad_inputs;
+mod formats_atm88x;
 mod formats_garpos;
 mod formats_profiles;
 mod formats_tracks;
@@ -57,6 +58,7 @@ mod cmd_config;
 mod cmd_inspect;
 mod cmd_model;
 mod cmd_simulate;
+mod multi_target;
 mod properties;
 mod repeat;
 mod repeat_cli;
