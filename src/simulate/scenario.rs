@@ -420,6 +420,28 @@ impl Scenario {
         Ok(t.timestamp_millis() as f64 / 1000.0)
     }
 
+    /// The further targets: free addresses, finite offsets, positive depths.
+    fn validate_extra_targets(&self) -> Result<()> {
+        let mut seen = vec![1u32, 2];
+        for t in &self.extra_targets {
+            if seen.contains(&t.address) {
+                return Err(Error::Usage(format!(
+                    "extra target address {} is taken (1 is the glider's modem, 2 the first target; no repeats)",
+                    t.address
+                )));
+            }
+            seen.push(t.address);
+            let finite = t.east_m.is_finite() && t.north_m.is_finite() && t.depth_m.is_finite();
+            if !(finite && t.depth_m > 0.0) {
+                return Err(Error::Usage(format!(
+                    "extra target {}: offsets must be finite and depth_m > 0",
+                    t.address
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every value for physical sense, so that generation cannot
     /// produce nonsense or loop for ever.
     pub fn validate(&self) -> Result<()> {
@@ -477,20 +499,7 @@ impl Scenario {
         if self.lever_arm_m.iter().any(|v| !v.is_finite()) {
             return bad("lever_arm_m must be finite".into());
         }
-        let mut seen = vec![1u32, 2];
-        for t in &self.extra_targets {
-            if seen.contains(&t.address) {
-                return bad(format!(
-                    "extra target address {} is taken (1 is the glider's modem, 2 the first target; no repeats)",
-                    t.address
-                ));
-            }
-            seen.push(t.address);
-            if !(t.east_m.is_finite() && t.north_m.is_finite()) {
-                return bad("extra target offsets must be finite".into());
-            }
-            pos("extra target depth_m", t.depth_m)?;
-        }
+        self.validate_extra_targets()?;
         if self.center_offset_m.iter().any(|v| !v.is_finite()) {
             return bad("center_offset_m must be finite".into());
         }
