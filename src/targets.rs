@@ -23,9 +23,10 @@
 use crate::analysis::{self, Analysis, Config, Inputs};
 use crate::error::{Error, Result};
 use crate::geodesy::LocalFrame;
-use crate::ingest::targets::{log_for_target, modem_targets, TargetId};
+use crate::ingest::targets::{log_for_target, modem_targets, reply_addresses, TargetId};
 use crate::ingest::{self, garpos};
 use crate::report::{self, atomic::ReportDir, escape};
+use crate::warning::{Warning, WarningCode};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -75,55 +76,83 @@ fn folders(ids: &[TargetId]) -> Vec<String> {
     out
 }
 
-/// Solves every target of the input of `cfg` (see the module notes). The
-/// input is read once; an input that cannot be read at all is an error,
-/// a target that cannot be solved is a [`TargetRun`] with its error.
-pub fn run_all(cfg: &Config) -> Result<Vec<TargetRun>> {
+/// Solves every target of the input of `cfg` (see the module notes) and
+/// hands each to `each` as soon as it is solved, so that one analysis is
+/// in memory at a time (a month of track is copied once per target, not
+/// held N times). The input is read once; an input that cannot be read at
+/// all is an error, a target that cannot be solved a [`TargetRun`] with
+/// its error.
+pub fn solve_each(cfg: &Config, each: &mut dyn FnMut(TargetRun) -> Result<()>) -> Result<()> {
     cfg.validate()?;
     let bytes = ingest::read_bounded(&cfg.log)?;
-    let runs: Vec<(TargetId, Result<Analysis>)> = if garpos::looks_like_garpos(&bytes) {
-        let ini = garpos::ini_for(&cfg.log)?;
-        garpos::transponders(&bytes, &cfg.log, &ini)?
-            .into_iter()
-            .map(|t| {
-                let id = TargetId::Transponder(t);
-                let r = analysis::run_bytes(&config_for(cfg, &id), &bytes, None);
-                (id, r)
-            })
-            .collect()
-    } else if ingest::detect_log_kind(&bytes) == ingest::LogKind::PingTable {
-        vec![(TargetId::Only, analysis::run_bytes(cfg, &bytes, None))]
-    } else {
-        let mut warnings = Vec::new();
-        let (inputs, _) = analysis::read_bytes(cfg, &bytes, None, &mut warnings)?;
-        drop(bytes);
-        let Inputs::LogAndTrack { log, track } = inputs else {
-            return Err(Error::Internal("a modem log read as a table".into()));
-        };
-        modem_targets(&log)
-            .into_iter()
-            .map(|id| {
-                let c = config_for(cfg, &id);
-                let log_t = match &id {
-                    TargetId::Address(a) => log_for_target(&log, *a),
-                    _ => log.clone(),
-                };
-                let inputs = Inputs::LogAndTrack {
-                    log: log_t,
-                    track: track.clone(),
-                };
-                let r = analysis::align_inputs(&c, &inputs)
-                    .and_then(|t| analysis::run_aligned(&c, (inputs, t), warnings.clone()));
-                (id, r)
-            })
-            .collect()
+    let mut emit = |ids: &[TargetId], k: usize, result: Result<Analysis>| {
+        let folder = folders(ids).swap_remove(k);
+        each(TargetRun {
+            id: ids[k].clone(),
+            folder,
+            result,
+        })
     };
-    let ids: Vec<TargetId> = runs.iter().map(|(id, _)| id.clone()).collect();
-    Ok(runs
-        .into_iter()
-        .zip(folders(&ids))
-        .map(|((id, result), folder)| TargetRun { id, folder, result })
-        .collect())
+    if garpos::looks_like_garpos(&bytes) {
+        let ini = garpos::ini_for(&cfg.log)?;
+        let ids: Vec<TargetId> = garpos::transponders(&bytes, &cfg.log, &ini)?
+            .into_iter()
+            .map(TargetId::Transponder)
+            .collect();
+        for (k, id) in ids.iter().enumerate() {
+            emit(
+                &ids,
+                k,
+                analysis::run_bytes(&config_for(cfg, id), &bytes, None),
+            )?;
+        }
+        return Ok(());
+    }
+    if ingest::detect_log_kind(&bytes) == ingest::LogKind::PingTable {
+        return emit(&[TargetId::Only], 0, analysis::run_bytes(cfg, &bytes, None));
+    }
+    let mut warnings = Vec::new();
+    let (inputs, _) = analysis::read_bytes(cfg, &bytes, None, &mut warnings)?;
+    drop(bytes);
+    let Inputs::LogAndTrack { log, track } = inputs else {
+        return Err(Error::Internal("a modem log read as a table".into()));
+    };
+    let ids = modem_targets(&log);
+    let unaddressed = reply_addresses(&log).get(&None).copied().unwrap_or(0);
+    if unaddressed > 0 && ids != [TargetId::Only] {
+        warnings.push(Warning::new(
+            WarningCode::Alignment,
+            format!(
+                "{unaddressed} replies of the log print no address: they belong to no target's \
+                 report (counted under ledger.other_targets)"
+            ),
+        ));
+    }
+    for (k, id) in ids.iter().enumerate() {
+        let c = config_for(cfg, id);
+        let log_t = match id {
+            TargetId::Address(a) => log_for_target(&log, *a),
+            _ => log.clone(),
+        };
+        let inputs = Inputs::LogAndTrack {
+            log: log_t,
+            track: track.clone(),
+        };
+        let r = analysis::align_inputs(&c, &inputs)
+            .and_then(|t| analysis::run_aligned(&c, (inputs, t), warnings.clone()));
+        emit(&ids, k, r)?;
+    }
+    Ok(())
+}
+
+/// [`solve_each`] collected: every target's run, in order.
+pub fn run_all(cfg: &Config) -> Result<Vec<TargetRun>> {
+    let mut runs = Vec::new();
+    solve_each(cfg, &mut |r| {
+        runs.push(r);
+        Ok(())
+    })?;
+    Ok(runs)
 }
 
 /// One target in `index.json`.
@@ -312,10 +341,20 @@ pub fn index(runs: &[TargetRun], input: &Path, compare: Option<String>) -> Index
         .iter()
         .find_map(|r| r.result.as_ref().ok())
         .map(|a| a.table.frame.clone());
-    let targets: Vec<IndexTarget> = runs
+    let targets = runs
         .iter()
         .map(|r| index_target(r, frame.as_ref()))
         .collect();
+    index_of(targets, frame, input, compare)
+}
+
+/// The index of entries already made ([`index`]), their numbers in `frame`.
+fn index_of(
+    targets: Vec<IndexTarget>,
+    frame: Option<LocalFrame>,
+    input: &Path,
+    compare: Option<String>,
+) -> Index {
     let solved: Vec<(&String, &IndexSolution)> = targets
         .iter()
         .filter_map(|t| t.solution.as_ref().map(|s| (&t.label, s)))
@@ -410,37 +449,41 @@ pub fn index_md(ix: &Index) -> String {
     s
 }
 
-/// Writes the run's folder `out` atomically (one [`ReportDir`]: a crash
-/// leaves no half of it): each solved target's report, `compare` (given the
-/// solved targets' labels and folders, and the folder to write) when two or
-/// more were solved, then the index. `inputs` are the files the folder must
-/// not be or hold.
+/// Solves every target of `cfg` ([`solve_each`]) and writes the run's
+/// folder `out` atomically (one [`ReportDir`]: a crash leaves no half of
+/// it): each solved target's report as soon as it is solved, `compare`
+/// (given the solved targets' labels and folders, and the folder to write)
+/// when two or more were solved, then the index, which is returned.
+/// `inputs` are the files the folder must not be or hold.
 pub fn write(
-    runs: &[TargetRun],
     cfg: &Config,
     out: &Path,
     force: bool,
     inputs: &[&Path],
     compare: &dyn Fn(&[(String, PathBuf)], &Path) -> Result<()>,
-) -> Result<PathBuf> {
+) -> Result<(PathBuf, Index)> {
     let dir = ReportDir::create(out, force, inputs)?;
-    let mut solved = Vec::new();
-    for r in runs {
+    let (mut solved, mut entries, mut frame) = (Vec::new(), Vec::new(), None);
+    solve_each(cfg, &mut |r| {
         if let Ok(a) = &r.result {
+            frame.get_or_insert_with(|| a.table.frame.clone());
             let sub = dir.file(&r.folder);
             report::write_guarded(a, &sub, false, inputs)?;
             solved.push((r.id.label(), sub));
             // The nested report's lock file: nobody else can wait on it here.
             let _ = std::fs::remove_file(dir.file(&format!(".{}.lock", r.folder)));
         }
-    }
+        entries.push(index_target(&r, frame.as_ref()));
+        Ok(())
+    })?;
     let compared = solved.len() >= 2;
     if compared {
         compare(&solved, &dir.file("compare"))?;
         let _ = std::fs::remove_file(dir.file(".compare.lock"));
     }
-    let ix = index(
-        runs,
+    let ix = index_of(
+        entries,
+        frame,
         &cfg.log,
         compared.then(|| "compare/compare.json".into()),
     );
@@ -451,7 +494,7 @@ pub fn write(
     dir.write("index.md", md.as_bytes())?;
     let html = report::markdown::markdown_to_html(&md, dir.path());
     dir.write("index.html", html.as_bytes())?;
-    dir.commit()
+    Ok((dir.commit()?, ix))
 }
 
 #[cfg(test)]

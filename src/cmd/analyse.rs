@@ -387,7 +387,7 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
                     .into(),
             ));
         };
-        return super::targets::run(&cfg, out, args.force, &config_input, quiet);
+        return super::targets::run(&cfg, out, args.force, &config_input, quiet, args.json);
     }
     // Stage messages on a terminal, so a month-long mission does not look
     // hung; nothing when piped, with --quiet or --json. No colour is used,

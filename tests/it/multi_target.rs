@@ -353,3 +353,52 @@ fn garpos_transponders_each_solved() {
     let cfg = w.read("all/M12/config.toml");
     assert!(cfg.contains("transponder = \"M12\""), "{cfg}");
 }
+
+#[test]
+fn a_target_that_cannot_be_solved_is_listed_and_the_others_written() {
+    let w = Workdir::new("multi_failed");
+    let truth = simulate(&w, TWO_TARGETS, &[]);
+    // Two stray replies from a third modem: too few to solve.
+    let mut log = w.read("sim/mission.log");
+    for t in ["18:05:00.000", "18:06:00.000"] {
+        log.push_str(&format!(
+            "2016-03-14T{t}Z Range 1 to 9 : 600.0 m  (Round-trip   800.0 ms) speed  0.0 m/s\r\n"
+        ));
+    }
+    w.write("sim/mission.log", &log);
+    let args = [
+        &["analyse", "sim/mission.log", "sim/track.csv"][..],
+        &ANALYSE,
+        &["--all-targets", "--out", "out", "--json"],
+    ]
+    .concat();
+    let o = w.run(&args);
+    assert_eq!(o.code, Some(1), "{o}");
+    assert!(
+        o.stderr.contains("1 of 3 targets could not be solved"),
+        "{o}"
+    );
+    // --json prints index.json, the same as the file.
+    let printed: Value = serde_json::from_str(&o.stdout).unwrap();
+    let ix = w.json("out/index.json");
+    assert_eq!(printed, ix);
+    let solved: Vec<bool> = at(&ix, "targets")
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| at(t, "solved").as_bool().unwrap())
+        .collect();
+    assert_eq!(solved, vec![true, true, false]);
+    assert!(at(&ix, "targets.2.error").as_str().unwrap().len() > 10);
+    assert_eq!(at(&ix, "baselines").as_array().unwrap().len(), 1);
+    assert!(w.path("out/2/result.json").is_file() && w.path("out/3/result.json").is_file());
+    assert!(!w.path("out/9").exists());
+    // The stray lines are the other targets' in each solved report.
+    let r = w.json("out/2/result.json");
+    let want = num(&truth, "targets.0.ledger.other_targets") + 2.0;
+    assert_eq!(num(&r, "ledger.other_targets"), want);
+    assert_eq!(
+        num(&r, "ledger.lines_total"),
+        num(&truth, "ledger.lines_total") + 2.0
+    );
+}
