@@ -166,9 +166,19 @@ impl Analysis {
 /// Reads the inputs and aligns them into a ping table; the configuration
 /// is validated first ([`Config::validate`]).
 pub fn read_and_align(cfg: &Config, warnings: &mut Vec<Warning>) -> Result<(Inputs, PingTable)> {
+    read_and_align_with(cfg, warnings, &crate::progress::Silent)
+}
+
+/// [`read_and_align`], reporting each file begun and the bytes read of it
+/// to `progress` (the binary's byte bar on a terminal).
+pub fn read_and_align_with(
+    cfg: &Config,
+    warnings: &mut Vec<Warning>,
+    progress: &dyn crate::progress::Progress,
+) -> Result<(Inputs, PingTable)> {
     cfg.validate()?;
-    let bytes = ingest::read_bounded(&cfg.log)?;
-    align_bytes(cfg, &bytes, None, warnings)
+    let bytes = ingest::read_bounded_with(&cfg.log, progress)?;
+    align_with(cfg, &bytes, None, warnings, progress)
 }
 
 /// As [`read_and_align`], on a log already in memory, and a track too when
@@ -182,8 +192,18 @@ pub fn align_bytes(
     track_bytes: Option<&[u8]>,
     warnings: &mut Vec<Warning>,
 ) -> Result<(Inputs, PingTable)> {
+    align_with(cfg, bytes, track_bytes, warnings, &crate::progress::Silent)
+}
+
+fn align_with(
+    cfg: &Config,
+    bytes: &[u8],
+    track_bytes: Option<&[u8]>,
+    warnings: &mut Vec<Warning>,
+    progress: &dyn crate::progress::Progress,
+) -> Result<(Inputs, PingTable)> {
     cfg.validate()?;
-    let (inputs, table) = read_bytes(cfg, bytes, track_bytes, warnings)?;
+    let (inputs, table) = read_bytes_with(cfg, bytes, track_bytes, warnings, progress)?;
     let table = match table {
         Some(t) => t,
         None => align_inputs(cfg, &inputs)?,
@@ -200,6 +220,17 @@ pub fn read_bytes(
     bytes: &[u8],
     track_bytes: Option<&[u8]>,
     warnings: &mut Vec<Warning>,
+) -> Result<(Inputs, Option<PingTable>)> {
+    read_bytes_with(cfg, bytes, track_bytes, warnings, &crate::progress::Silent)
+}
+
+/// [`read_bytes`], reporting the track's bytes to `progress` as it is read.
+pub fn read_bytes_with(
+    cfg: &Config,
+    bytes: &[u8],
+    track_bytes: Option<&[u8]>,
+    warnings: &mut Vec<Warning>,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<(Inputs, Option<PingTable>)> {
     let garpos = ingest::garpos::looks_like_garpos(bytes);
     if garpos || ingest::detect_log_kind(bytes) == ingest::LogKind::PingTable {
@@ -249,7 +280,7 @@ pub fn read_bytes(
         let track = track_opts.as_ref().ok().map(|opts| {
             s.spawn(move || match track_bytes {
                 Some(b) => ingest::track::parse_track(b, track_path, opts),
-                None => ingest::track::read_track(track_path, opts),
+                None => ingest::track::read_track_with(track_path, opts, progress),
             })
         });
         let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts);

@@ -34,6 +34,7 @@ pub mod geodesy;
 pub mod ingest;
 pub mod model;
 pub mod plot;
+pub mod progress;
 pub mod repeat;
 pub mod report;
 pub mod simulate;

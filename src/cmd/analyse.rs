@@ -369,36 +369,21 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     if let Some(out) = &out {
         report::check_destination(&cfg, out, args.force, &config_input)?;
     }
-    // Stage messages on a terminal, so a month-long mission does not look
-    // hung; nothing when piped, with --quiet or --json. No colour is used,
-    // so NO_COLOR holds trivially.
-    use std::io::IsTerminal;
-    let show = !quiet && !args.json && std::io::stderr().is_terminal();
-    let stage = |msg: &str| {
-        if show {
-            eprint!("\r{msg:<70}");
-        }
-    };
-    let size_mb = |p: &std::path::Path| std::fs::metadata(p).map_or(0.0, |m| m.len() as f64 / 1e6);
-    stage(&format!(
-        "reading {:.1} MB of log and track ...",
-        size_mb(&cfg.log) + cfg.track.as_deref().map_or(0.0, size_mb)
-    ));
+    // A byte bar, then stage messages, on a terminal, so a month-long
+    // mission does not look hung; nothing when piped, with --quiet or --json.
+    let bar = super::progress::Bar::new(!quiet && !args.json);
     let mut warnings = Vec::new();
-    let aligned = analysis::read_and_align(&cfg, &mut warnings)?;
-    stage(&format!("solving {} pings ...", aligned.1.pings.len()));
+    let aligned = analysis::read_and_align_with(&cfg, &mut warnings, &bar)?;
+    bar.stage(&format!("solving {} pings ...", aligned.1.pings.len()));
     let a = analysis::run_aligned(&cfg, aligned, warnings)?;
     let dir = match &out {
         Some(out) => {
-            stage("writing the report ...");
+            bar.stage("writing the report ...");
             Some(report::write_guarded(&a, out, args.force, &config_input)?)
         }
         None => None,
     };
-    stage("");
-    if show {
-        eprint!("\r");
-    }
+    bar.clear();
     if args.json {
         println!("{}", report::json::to_string(&a));
     } else if let (false, Some(dir)) = (quiet, &dir) {
@@ -423,16 +408,11 @@ pub fn summary(a: &analysis::Analysis, dir: &std::path::Path) -> String {
         sol.enu_m[1],
         sol.enu_m[2]
     );
+    let _ = writeln!(s, "ellipse  95%: {}", report::markdown::ellipse_text(u));
     let _ = writeln!(
         s,
-        "95% ellipse {:.3} x {:.3} m at {:.1}°   DRMS {:.3} m  CEP50 {:.3} m  sigma up {:.3} m  (predicted DRMS {:.3} m)",
-        u.ellipse95.semi_major_m,
-        u.ellipse95.semi_minor_m,
-        u.ellipse95.azimuth_deg,
-        u.drms_m,
-        u.cep50_m,
-        u.sigma_up_m,
-        a.crb.drms_m
+        "spread   DRMS {:.3} m  CEP50 {:.3} m  sigma up {:.3} m  (predicted DRMS {:.3} m)",
+        u.drms_m, u.cep50_m, u.sigma_up_m, a.crb.drms_m
     );
     if let Some(d) = &a.residual_stats {
         let _ = writeln!(

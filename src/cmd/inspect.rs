@@ -46,10 +46,14 @@ fn span(ts: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 }
 
 /// The inspection text.
-pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
+pub fn inspect_text(
+    cfg: &Config,
+    problems: usize,
+    progress: &dyn rangefit::progress::Progress,
+) -> Result<String> {
     let mut warnings = Vec::new();
-    let bytes = rangefit::ingest::read_bounded(&cfg.log)?;
-    let (inputs, table) = analysis::read_bytes(cfg, &bytes, None, &mut warnings)?;
+    let bytes = rangefit::ingest::read_bounded_with(&cfg.log, progress)?;
+    let (inputs, table) = analysis::read_bytes_with(cfg, &bytes, None, &mut warnings, progress)?;
     // Alignment can fail (no ping on the track); show what was read anyway.
     let table = match table {
         Some(t) => Ok(t),
@@ -172,7 +176,11 @@ pub fn run(args: &InspectArgs, quiet: bool) -> Result<()> {
     let cfg = Config::default().overlaid(overrides(args)?)?;
     // Show what each file holds even when nothing can be read as a mission,
     // then fail as before (issue 13).
-    let text = inspect_text(&cfg, args.problems).map_err(|e| {
+    // The byte bar of a long read, on a terminal only.
+    let bar = super::progress::Bar::new(!quiet);
+    let text = inspect_text(&cfg, args.problems, &bar);
+    bar.clear();
+    let text = text.map_err(|e| {
         print!(
             "{}",
             rangefit::report::escape::terminal_message(

@@ -4,4 +4,5 @@ pub mod analyse;
 pub mod compare;
 pub mod inspect;
 pub mod model;
+pub mod progress;
 pub mod simulate;

@@ -238,15 +238,21 @@ pub const MAX_UNBROKEN_BYTES: usize = 128 << 20;
 /// [`MAX_UNBROKEN_BYTES`] without a line end, with an error naming the
 /// file and the line where it happened.
 pub fn read_bounded(path: &std::path::Path) -> crate::error::Result<Vec<u8>> {
+    read_bounded_with(path, &crate::progress::Silent)
+}
+
+/// [`read_bounded`], reporting the file's size and each block read to
+/// `progress` (the byte bar of a long read).
+pub fn read_bounded_with(
+    path: &std::path::Path,
+    progress: &dyn crate::progress::Progress,
+) -> crate::error::Result<Vec<u8>> {
     use crate::error::Error;
     let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut buf: Vec<u8> = Vec::new();
-    if let Ok(m) = f.metadata() {
-        if m.is_file() {
-            buf.reserve(m.len() as usize);
-        }
-    }
-    read_rest_bounded(&mut f, &mut buf, path)?;
+    let len = crate::progress::file_len(&f);
+    progress.begin(path, len);
+    let mut buf: Vec<u8> = Vec::with_capacity(len as usize);
+    read_rest_bounded(&mut f, &mut buf, path, progress)?;
     Ok(buf)
 }
 
@@ -257,6 +263,7 @@ pub(crate) fn read_rest_bounded(
     f: &mut impl std::io::Read,
     buf: &mut Vec<u8>,
     path: &std::path::Path,
+    progress: &dyn crate::progress::Progress,
 ) -> crate::error::Result<()> {
     use crate::error::Error;
     // Bytes since the last line end, and the current line's number.
@@ -276,6 +283,7 @@ pub(crate) fn read_rest_bounded(
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             Err(e) => return Err(Error::io(path, e)),
         };
+        progress.advance(n as u64);
         let part = &chunk[..n];
         match memchr::memrchr(b'\n', part) {
             Some(last) => {

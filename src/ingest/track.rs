@@ -179,7 +179,24 @@ pub struct TrackOptions {
 /// each block is parsed on all cores; the result is the same as
 /// [`parse_track`] on the whole file. NMEA logs are read whole.
 pub fn read_track(path: &Path, opts: &TrackOptions) -> Result<Track> {
+    read_track_with(path, opts, &crate::progress::Silent)
+}
+
+/// [`read_track`], reporting the file's size and each block read to
+/// `progress` (the byte bar of a long read).
+pub fn read_track_with(
+    path: &Path,
+    opts: &TrackOptions,
+    progress: &dyn crate::progress::Progress,
+) -> Result<Track> {
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    progress.begin(path, crate::progress::file_len(&file));
+    let fill = |file: &mut std::fs::File, buf: &mut Vec<u8>, want: usize, path: &Path| {
+        let before = buf.len();
+        let eof = fill(file, buf, want, path);
+        progress.advance((buf.len() - before) as u64);
+        eof
+    };
     // Enough to recognise NMEA (it looks at the first 16 KiB after the BOM).
     let mut buf: Vec<u8> = Vec::with_capacity(BLOCK_BYTES + (1 << 16));
     let mut eof = fill(&mut file, &mut buf, 16_384 + BOM_LEN, path)?;
@@ -189,7 +206,7 @@ pub fn read_track(path: &Path, opts: &TrackOptions) -> Result<Track> {
         (false, None) => nmea::looks_like_nmea(strip_bom(&buf)),
     };
     if nmea {
-        super::read_rest_bounded(&mut file, &mut buf, path)?;
+        super::read_rest_bounded(&mut file, &mut buf, path, progress)?;
         return parse_track(&buf, path, opts);
     }
     let file_name = path.display().to_string();

@@ -131,7 +131,7 @@ fn velocity_text(md: &mut String, r: &Repeat) {
             let s = &v.sigma_enu_m_per_yr;
             let _ = writeln!(
                 md,
-                "Velocity (weighted straight-line fit): E {} ± {}, N {} ± {}, U {} ± {} mm/yr (1σ from the covariances); horizontal {} mm/yr towards {:.0}°. Misfit about the line χ² = {:.2} on {} dof (p = {}){}.\n",
+                "Velocity (weighted straight-line fit): E {} ± {}, N {} ± {}, U {} ± {} mm/yr (1σ from the covariances); horizontal {} mm/yr towards {:.0}° clockwise from north. Misfit about the line χ² = {:.2} on {} dof (p = {}){}.\n",
                 mm(v.enu_m_per_yr[0]), mm(s[0]), mm(v.enu_m_per_yr[1]), mm(s[1]),
                 mm(v.enu_m_per_yr[2]), mm(s[2]), mm(v.horizontal_m_per_yr), v.azimuth_deg,
                 v.misfit.chi2, v.misfit.dof, pval(v.misfit.p_value),

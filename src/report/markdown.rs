@@ -87,8 +87,11 @@ fn log_name(a: &Analysis) -> String {
     escape::markdown(&name)
 }
 
-/// The 95% ellipse in words: semi-axes and the major axis' bearing.
-fn ellipse_text(u: &crate::solve::uncertainty::Uncertainty) -> String {
+/// The 95% ellipse in words: semi-axes and the major axis' bearing, with
+/// its convention, so that "1.4 × 1.3 m at 138°" cannot be read as full
+/// axes or as an angle from east. One wording for report.md and the
+/// terminal summary of `rangefit analyse`.
+pub fn ellipse_text(u: &crate::solve::uncertainty::Uncertainty) -> String {
     format!(
         "semi-axes {} m × {} m, major axis at {}° clockwise from north",
         num(u.ellipse95.semi_major_m, 3),

@@ -56,6 +56,7 @@ mod cmd_compare;
 mod cmd_config;
 mod cmd_inspect;
 mod cmd_model;
+mod cmd_progress;
 mod cmd_simulate;
 mod properties;
 mod repeat;
