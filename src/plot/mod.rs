@@ -25,6 +25,7 @@ mod render;
 mod repeat;
 mod report_set;
 mod series;
+mod supersample;
 mod thin;
 pub use report_set::report_figures;
 

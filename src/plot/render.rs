@@ -8,6 +8,7 @@
 //! In SVG the text stays text, with `font-family="DejaVu Sans, sans-serif"`,
 //! so a viewer without DejaVu still falls back to its own sans-serif.
 
+use super::supersample;
 use crate::error::{Error, Result};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -114,11 +115,7 @@ pub(crate) fn render(stem: &Path, fig: &impl Figure) -> Result<()> {
     }
 
     let tmp_png = temp_sibling(&png, "png");
-    let drawn = {
-        let root = BitMapBackend::new(&tmp_png, size).into_drawing_area();
-        fig.draw(&root).and_then(|_| root.present())
-    };
-    if let Err(e) = drawn {
+    if let Err(e) = render_png(&tmp_png, fig) {
         let _ = fs::remove_file(&tmp_png);
         return Err(draw_error(&png, e));
     }
@@ -137,6 +134,25 @@ pub(crate) fn render(stem: &Path, fig: &impl Figure) -> Result<()> {
         Error::io(&svg, e)
     })?;
     publish(&tmp_svg, &svg)
+}
+
+/// Draws `fig` anti-aliased ([`supersample`]: at [`supersample::FACTOR`]
+/// times the size, averaged down) and encodes it as the PNG `path`.
+fn render_png(path: &Path, fig: &impl Figure) -> std::result::Result<(), String> {
+    let size = fig.size();
+    let mut big = vec![0u8; supersample::buffer_len(size)];
+    {
+        let root = supersample::Supersampled::new(&mut big, size).into_drawing_area();
+        fig.draw(&root)
+            .and_then(|_| root.present())
+            .map_err(|e| e.to_string())?;
+    }
+    let small = supersample::downsample(&big, size);
+    drop(big);
+    let mut png = BitMapBackend::new(path, size);
+    png.blit_bitmap((0, 0), size, &small)
+        .and_then(|_| png.present())
+        .map_err(|e| e.to_string())
 }
 
 // ---- house style -------------------------------------------------------

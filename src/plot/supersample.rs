@@ -1,0 +1,363 @@
+//! Anti-aliased PNGs by supersampling: a figure is drawn on a bitmap
+//! [`FACTOR`] times larger in each direction and averaged down, `FACTOR` ×
+//! `FACTOR` pixels into one (a box filter), before it is encoded.
+//!
+//! plotters' bitmap backend anti-aliases only one-pixel lines (Wu's
+//! algorithm) and glyphs; wider lines, circles and filled polygons come out
+//! with stair-stepped edges, which is most of a figure (residual dots, the
+//! ellipse, the model curves, the σ bands). Rendering those at `FACTOR`×
+//! and averaging gives every edge `FACTOR`² + 1 levels of coverage.
+//! One-pixel lines keep plotters' own anti-aliasing at the figure's
+//! resolution (a dense track drawn at `FACTOR`× comes out thicker, its
+//! segments shorter than its width).
+//!
+//! The figure code does not change: [`Supersampled`] is a
+//! [`DrawingBackend`] of the figure's own size in pixels that scales every
+//! coordinate, stroke width, radius and font size by `FACTOR` on its way to
+//! the large bitmap, so layout (text measured at the figure's size, tick
+//! spacing, margins) is the same as before and the SVG, drawn by the same
+//! function on its own backend, is unchanged.
+
+use plotters::backend::BitMapBackend;
+use plotters::style::{FontDesc, TextStyle};
+use plotters_backend::{
+    BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend, DrawingErrorKind,
+};
+
+/// Pixels per figure pixel in each direction. 2 gives an edge 5 levels of
+/// coverage for 4 times the pixels; 3 gives 10 and looks smoother still,
+/// but adds about three times the CPU time to a report (measured on the
+/// deep sample: +55 ms with 2, +165 ms with 3, over 70 ms without), most
+/// of it filling, faulting in and averaging the large bitmaps.
+pub(crate) const FACTOR: u32 = 2;
+
+type Error = DrawingErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>;
+
+/// A [`DrawingBackend`] of the figure's size drawing on a bitmap
+/// [`FACTOR`] times larger (see the module docs).
+pub(crate) struct Supersampled<'a> {
+    inner: BitMapBackend<'a>,
+    size: (u32, u32),
+}
+
+/// A colour and a stroke width: a style scaled to the large bitmap.
+struct Stroke {
+    color: BackendColor,
+    width: u32,
+}
+
+impl BackendStyle for Stroke {
+    fn color(&self) -> BackendColor {
+        self.color
+    }
+    fn stroke_width(&self) -> u32 {
+        self.width
+    }
+}
+
+const K: i32 = FACTOR as i32;
+
+/// The large bitmap's pixel at the centre of figure pixel `p`.
+fn centre(p: BackendCoord) -> BackendCoord {
+    (p.0 * K + K / 2, p.1 * K + K / 2)
+}
+
+fn scaled<S: BackendStyle>(style: &S) -> Stroke {
+    Stroke {
+        color: style.color(),
+        width: style.stroke_width() * FACTOR,
+    }
+}
+
+impl<'a> Supersampled<'a> {
+    /// A backend of `size` figure pixels drawing into `buf`, an RGB buffer
+    /// of `size` × [`FACTOR`] (see [`buffer_len`]).
+    pub(crate) fn new(buf: &'a mut [u8], size: (u32, u32)) -> Supersampled<'a> {
+        let big = (size.0 * FACTOR, size.1 * FACTOR);
+        Supersampled {
+            inner: BitMapBackend::with_buffer(buf, big),
+            size,
+        }
+    }
+
+    /// Fills the large pixels `[x0, x1) × [y0, y1)`.
+    fn fill(
+        &mut self,
+        (x0, y0): BackendCoord,
+        (x1, y1): BackendCoord,
+        c: BackendColor,
+    ) -> Result<(), Error> {
+        self.inner.draw_rect((x0, y0), (x1, y1), &c, true)
+    }
+}
+
+/// Bytes of the large RGB buffer behind a figure of `size` pixels.
+pub(crate) fn buffer_len(size: (u32, u32)) -> usize {
+    (size.0 * FACTOR) as usize * (size.1 * FACTOR) as usize * 3
+}
+
+/// Averages `big` (RGB, `size` × [`FACTOR`]) down to `size`: each output
+/// pixel the rounded mean of its [`FACTOR`] × [`FACTOR`] block.
+pub(crate) fn downsample(big: &[u8], size: (u32, u32)) -> Vec<u8> {
+    let (w, h) = (size.0 as usize, size.1 as usize);
+    let k = FACTOR as usize;
+    let n = (k * k) as u16;
+    let big_row = w * k * 3;
+    let mut out = vec![0u8; w * h * 3];
+    // Per output row: the k rows of the large bitmap summed element-wise (a
+    // plain vector add, which the compiler vectorises: this touches every
+    // byte of the large bitmap), then each run of k pixels summed.
+    let mut sum = vec![0u16; big_row];
+    for (out_row, rows) in out
+        .chunks_exact_mut(w * 3)
+        .zip(big.chunks_exact(big_row * k))
+    {
+        sum.fill(0);
+        for row in rows.chunks_exact(big_row) {
+            for (s, &b) in sum.iter_mut().zip(row) {
+                *s += u16::from(b);
+            }
+        }
+        for (o, block) in out_row.chunks_exact_mut(3).zip(sum.chunks_exact(k * 3)) {
+            let (mut r, mut g, mut b) = (0u16, 0u16, 0u16);
+            for px in block.chunks_exact(3) {
+                r += px[0];
+                g += px[1];
+                b += px[2];
+            }
+            o[0] = ((r + n / 2) / n) as u8;
+            o[1] = ((g + n / 2) / n) as u8;
+            o[2] = ((b + n / 2) / n) as u8;
+        }
+    }
+    out
+}
+
+impl DrawingBackend for Supersampled<'_> {
+    type ErrorType = <BitMapBackend<'static> as DrawingBackend>::ErrorType;
+
+    fn get_size(&self) -> (u32, u32) {
+        self.size
+    }
+
+    fn ensure_prepared(&mut self) -> Result<(), Error> {
+        self.inner.ensure_prepared()
+    }
+
+    fn present(&mut self) -> Result<(), Error> {
+        self.inner.present()
+    }
+
+    fn draw_pixel(&mut self, p: BackendCoord, c: BackendColor) -> Result<(), Error> {
+        self.fill((p.0 * K, p.1 * K), (p.0 * K + K, p.1 * K + K), c)
+    }
+
+    fn draw_line<S: BackendStyle>(
+        &mut self,
+        from: BackendCoord,
+        to: BackendCoord,
+        style: &S,
+    ) -> Result<(), Error> {
+        let c = style.color();
+        if c.alpha == 0.0 || style.stroke_width() == 0 {
+            return Ok(());
+        }
+        let w = style.stroke_width() as i32;
+        if from.0 == to.0 || from.1 == to.1 {
+            // Axis-aligned: a one-pixel line covers its end pixels
+            // (plotters' convention), a wider one runs from centre to centre.
+            let (lo, hi) = (
+                (from.0.min(to.0), from.1.min(to.1)),
+                (from.0.max(to.0), from.1.max(to.1)),
+            );
+            let (a, b) = if w == 1 {
+                ((lo.0 * K, lo.1 * K), (hi.0 * K + K, hi.1 * K + K))
+            } else {
+                let (clo, chi) = (centre(lo), centre(hi));
+                let (t0, t1) = (-(K * w) / 2, -(K * w) / 2 + K * w);
+                if from.1 == to.1 {
+                    ((clo.0, clo.1 + t0), (chi.0, clo.1 + t1))
+                } else {
+                    ((clo.0 + t0, clo.1), (clo.0 + t1, chi.1))
+                }
+            };
+            return self.fill(a, b, c);
+        }
+        if w == 1 {
+            // Already anti-aliased by plotters (Wu's algorithm) at the
+            // figure's resolution: drawn so, each pixel a block, as before.
+            return plotters_backend::rasterizer::draw_line(self, from, to, style);
+        }
+        self.inner
+            .draw_line(centre(from), centre(to), &scaled(style))
+    }
+
+    fn draw_rect<S: BackendStyle>(
+        &mut self,
+        ul: BackendCoord,
+        br: BackendCoord,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), Error> {
+        if !fill {
+            return plotters_backend::rasterizer::draw_rect(self, ul, br, style, fill);
+        }
+        // The bitmap's filled rectangle excludes its bottom-right corner.
+        let (lo, hi) = (
+            (ul.0.min(br.0), ul.1.min(br.1)),
+            (ul.0.max(br.0), ul.1.max(br.1)),
+        );
+        self.fill((lo.0 * K, lo.1 * K), (hi.0 * K, hi.1 * K), style.color())
+    }
+
+    fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        path: I,
+        style: &S,
+    ) -> Result<(), Error> {
+        if style.color().alpha == 0.0 || style.stroke_width() == 0 {
+            return Ok(());
+        }
+        if style.stroke_width() == 1 {
+            // Segment by segment, as plotters draws one-pixel paths.
+            let mut last: Option<BackendCoord> = None;
+            for p in path {
+                if let Some(q) = last {
+                    self.draw_line(q, p, style)?;
+                }
+                last = Some(p);
+            }
+            return Ok(());
+        }
+        let mut points: Vec<BackendCoord> = path.into_iter().map(centre).collect();
+        // A repeated point is a zero-length segment, whose direction
+        // plotters' polygonizer would divide by zero to find.
+        points.dedup();
+        self.inner.draw_path(points, &scaled(style))
+    }
+
+    fn draw_circle<S: BackendStyle>(
+        &mut self,
+        c: BackendCoord,
+        r: u32,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), Error> {
+        self.inner
+            .draw_circle(centre(c), r * FACTOR + FACTOR / 2, &scaled(style), fill)
+    }
+
+    fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        vert: I,
+        style: &S,
+    ) -> Result<(), Error> {
+        let points: Vec<BackendCoord> = vert.into_iter().map(centre).collect();
+        self.inner.fill_polygon(points, &style.color())
+    }
+
+    fn draw_text<T: BackendTextStyle>(
+        &mut self,
+        text: &str,
+        style: &T,
+        pos: BackendCoord,
+    ) -> Result<(), Error> {
+        // The same face, FACTOR times the size, anchored at the same point.
+        let font = FontDesc::new(
+            style.family(),
+            style.size() * f64::from(FACTOR),
+            style.style(),
+        )
+        .transform(style.transform());
+        let big = TextStyle {
+            font,
+            color: style.color(),
+            pos: style.anchor(),
+        };
+        self.inner.draw_text(text, &big, centre(pos))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_block_averages_to_its_mean() {
+        // A 2 × 1 figure: the left pixel's block is half black, half white
+        // by rows (rounded), the right one all grey 100.
+        let size = (2, 1);
+        let k = FACTOR as usize;
+        let mut big = vec![0u8; buffer_len(size)];
+        for y in 0..k {
+            for x in 0..2 * k {
+                let v = if x < k {
+                    if y < k / 2 {
+                        0
+                    } else {
+                        255
+                    }
+                } else {
+                    100
+                };
+                let i = (y * 2 * k + x) * 3;
+                big[i..i + 3].copy_from_slice(&[v, v, v]);
+            }
+        }
+        let small = downsample(&big, size);
+        let white_rows = (k - k / 2) as u32;
+        let want = ((255 * white_rows * k as u32 + (k * k) as u32 / 2) / (k * k) as u32) as u8;
+        assert_eq!(small, [want, want, want, 100, 100, 100]);
+    }
+
+    #[test]
+    fn a_pixel_fills_its_block_and_nothing_else() {
+        let size = (3, 3);
+        let mut big = vec![255u8; buffer_len(size)];
+        {
+            let mut b = Supersampled::new(&mut big, size);
+            b.draw_pixel(
+                (1, 1),
+                BackendColor {
+                    alpha: 1.0,
+                    rgb: (0, 0, 0),
+                },
+            )
+            .unwrap();
+            b.present().unwrap();
+        }
+        let small = downsample(&big, size);
+        for (i, px) in small.chunks_exact(3).enumerate() {
+            let want = if i == 4 { 0 } else { 255 };
+            assert_eq!(px, [want, want, want], "pixel {i}");
+        }
+    }
+
+    #[test]
+    fn a_slanted_wide_line_gets_intermediate_shades() {
+        // Without supersampling a 3-pixel line's edge is all or nothing;
+        // with it the edge pixels take shades between the two colours.
+        let size = (40, 40);
+        let mut big = vec![255u8; buffer_len(size)];
+        {
+            let mut b = Supersampled::new(&mut big, size);
+            let s = Stroke {
+                color: BackendColor {
+                    alpha: 1.0,
+                    rgb: (0, 0, 0),
+                },
+                width: 3,
+            };
+            b.draw_line((2, 5), (37, 30), &s).unwrap();
+            b.present().unwrap();
+        }
+        let small = downsample(&big, size);
+        let shades = small
+            .chunks_exact(3)
+            .filter(|p| p[0] > 20 && p[0] < 235)
+            .count();
+        let dark = small.chunks_exact(3).filter(|p| p[0] <= 20).count();
+        assert!(shades > 30, "{shades} intermediate pixels");
+        assert!(dark > 40, "{dark} dark pixels");
+    }
+}
