@@ -126,6 +126,31 @@ pub fn inspect_text(
             skipped.iter().cloned().collect()
         }
     };
+    aligned_lines(&mut s, &table, &mut warnings);
+    for w in &warnings {
+        let _ = writeln!(s, "warning  {w}");
+    }
+    if !skipped.is_empty() {
+        let _ = writeln!(
+            s,
+            "problems {} in all; first {}:",
+            skipped.len(),
+            problems.min(skipped.len())
+        );
+        for sk in skipped.iter().take(problems) {
+            let _ = writeln!(s, "         {}:{}: {}", sk.file, sk.line, sk.reason);
+        }
+    }
+    Ok(s)
+}
+
+/// The lines about the aligned pings (or why there are none); the
+/// aligner's warnings join `warnings`.
+fn aligned_lines(
+    s: &mut String,
+    table: &Result<rangefit::align::PingTable>,
+    warnings: &mut Vec<rangefit::Warning>,
+) {
     match &table {
         Ok(table) => {
             let used = table.pings.iter().filter(|p| p.excluded.is_none()).count();
@@ -154,21 +179,6 @@ pub fn inspect_text(
             let _ = writeln!(s, "pings    none can be aligned: {e}");
         }
     }
-    for w in &warnings {
-        let _ = writeln!(s, "warning  {w}");
-    }
-    if !skipped.is_empty() {
-        let _ = writeln!(
-            s,
-            "problems {} in all; first {}:",
-            skipped.len(),
-            problems.min(skipped.len())
-        );
-        for sk in skipped.iter().take(problems) {
-            let _ = writeln!(s, "         {}:{}: {}", sk.file, sk.line, sk.reason);
-        }
-    }
-    Ok(s)
 }
 
 /// Runs `rangefit inspect`.

@@ -59,6 +59,7 @@ mod cmd_model;
 mod cmd_progress;
 mod cmd_simulate;
 mod properties;
+mod readme;
 mod repeat;
 mod repeat_cli;
 mod safety;
