@@ -68,99 +68,17 @@ pub fn file_len(file: &std::fs::File) -> u64 {
 
 #[cfg(test)]
 mod tests {
+    // The readers' reports (a whole analysis, a streamed track) are
+    // checked in tests/it/cmd_progress.rs: this module sits below ingest
+    // and analysis in the module graph, so its own tests use neither.
     use super::*;
-    use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
-    use std::sync::Mutex;
-
-    /// Counts bytes and remembers the files begun.
-    #[derive(Default)]
-    struct Count {
-        total: AtomicU64,
-        read: AtomicU64,
-        calls: AtomicUsize,
-        files: Mutex<Vec<std::path::PathBuf>>,
-    }
-
-    impl Progress for Count {
-        fn begin(&self, path: &Path, total_bytes: u64) {
-            self.total.fetch_add(total_bytes, Ordering::Relaxed);
-            self.files.lock().unwrap().push(path.to_path_buf());
-        }
-        fn advance(&self, bytes: u64) {
-            self.read.fetch_add(bytes, Ordering::Relaxed);
-            self.calls.fetch_add(1, Ordering::Relaxed);
-        }
-    }
-
-    fn sample(name: &str) -> std::path::PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("data")
-            .join(name)
-    }
-
-    fn size(p: &Path) -> u64 {
-        std::fs::metadata(p).unwrap().len()
-    }
-
-    #[test]
-    fn a_whole_analysis_reports_every_byte_of_log_and_track() {
-        let (log, track) = (sample("deep/mission.log"), sample("deep/track.csv"));
-        let cfg = crate::analysis::Config {
-            log: log.clone(),
-            track: Some(track.clone()),
-            lever_arm_m: [0.0, 0.0, 7.0],
-            sound_speed_mps: Some(1490.0),
-            ..Default::default()
-        };
-        let c = Count::default();
-        let mut warnings = Vec::new();
-        crate::analysis::read_and_align_with(&cfg, &mut warnings, &c).unwrap();
-        let want = size(&log) + size(&track);
-        assert!(want > 1_000_000, "the sample is {want} bytes");
-        assert_eq!(c.total.load(Ordering::Relaxed), want);
-        assert_eq!(c.read.load(Ordering::Relaxed), want);
-        let mut files = c.files.lock().unwrap().clone();
-        files.sort();
-        assert_eq!(files, [log, track]);
-    }
-
-    #[test]
-    fn a_track_streamed_in_blocks_counts_to_its_size() {
-        // A generic CSV past the first 16 MiB block: the streamed path
-        // reports several times, and the sum is the file's size.
-        let dir = std::env::temp_dir().join(format!("rangefit-progress-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("track.csv");
-        let mut text = String::from("time,lat,lon\n");
-        let mut i = 0u64;
-        while text.len() < 17 << 20 {
-            text.push_str(&format!(
-                "2024-05-{:02}T{:02}:{:02}:{:02}Z,36.{:07},-122.{:07}\n",
-                1 + i / 86_400,
-                (i / 3600) % 24,
-                (i / 60) % 60,
-                i % 60,
-                i % 10_000_000,
-                (i * 7) % 10_000_000
-            ));
-            i += 1;
-        }
-        std::fs::write(&path, &text).unwrap();
-        let c = Count::default();
-        let opts = crate::ingest::track::TrackOptions::default();
-        let track = crate::ingest::track::read_track_with(&path, &opts, &c);
-        let _ = std::fs::remove_dir_all(&dir);
-        assert_eq!(track.unwrap().fixes.len() as u64, i);
-        assert_eq!(c.total.load(Ordering::Relaxed), text.len() as u64);
-        assert_eq!(c.read.load(Ordering::Relaxed), text.len() as u64);
-        assert!(c.calls.load(Ordering::Relaxed) >= 3, "{:?}", c.calls);
-    }
 
     #[test]
     fn a_device_has_no_length() {
         let f = std::fs::File::open("/dev/null").unwrap();
         assert_eq!(file_len(&f), 0);
-        let f = std::fs::File::open(sample("deep/mission.log")).unwrap();
-        assert_eq!(file_len(&f), size(&sample("deep/mission.log")));
+        let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/deep/mission.log");
+        let f = std::fs::File::open(&log).unwrap();
+        assert_eq!(file_len(&f), std::fs::metadata(&log).unwrap().len());
     }
 }
