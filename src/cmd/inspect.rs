@@ -184,20 +184,19 @@ fn aligned_lines(
 /// Runs `rangefit inspect`.
 pub fn run(args: &InspectArgs, quiet: bool) -> Result<()> {
     let cfg = Config::default().overlaid(overrides(args)?)?;
-    // Show what each file holds even when nothing can be read as a mission,
-    // then fail as before (issue 13).
     // The byte bar of a long read, on a terminal only.
     let bar = super::progress::Bar::new(!quiet);
     let text = inspect_text(&cfg, args.problems, &bar);
     bar.clear();
-    let text = text.map_err(|e| {
+    // Show what each file holds even when nothing can be read as a mission,
+    // then fail as before (issue 13).
+    let text = text.inspect_err(|e| {
         print!(
             "{}",
             rangefit::report::escape::terminal_message(
-                &rangefit::checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), &e)
+                &rangefit::checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), e)
             )
         );
-        e
     })?;
     if !quiet {
         print!("{}", rangefit::report::escape::terminal_message(&text));

@@ -110,7 +110,8 @@ fn a_terminal_shows_the_byte_bar_then_clears_it() {
     json.push("--json".into());
     let (shown, _) = on_terminal(&w, &json);
     assert!(shown.starts_with('{'), "{shown:?}");
-    assert_eq!(bar_bytes(&shown).contains(&"reading "), false, "{shown:?}");
+    // (`script` turns every line end into \r\n, so only the bar's text is looked for.)
+    assert!(!shown.contains("reading "), "{shown:?}");
 }
 
 /// Counts bytes and remembers the files begun.
