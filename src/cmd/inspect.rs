@@ -46,10 +46,14 @@ fn span(ts: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 }
 
 /// The inspection text.
-pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
+pub fn inspect_text(
+    cfg: &Config,
+    problems: usize,
+    progress: &dyn rangefit::progress::Progress,
+) -> Result<String> {
     let mut warnings = Vec::new();
-    let bytes = rangefit::ingest::read_bounded(&cfg.log)?;
-    let (inputs, table) = analysis::read_bytes(cfg, &bytes, None, &mut warnings)?;
+    let bytes = rangefit::ingest::read_bounded_with(&cfg.log, progress)?;
+    let (inputs, table) = analysis::read_bytes_with(cfg, &bytes, None, &mut warnings, progress)?;
     // Alignment can fail (no ping on the track); show what was read anyway.
     let table = match table {
         Some(t) => Ok(t),
@@ -122,6 +126,31 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
             skipped.iter().cloned().collect()
         }
     };
+    aligned_lines(&mut s, &table, &mut warnings);
+    for w in &warnings {
+        let _ = writeln!(s, "warning  {w}");
+    }
+    if !skipped.is_empty() {
+        let _ = writeln!(
+            s,
+            "problems {} in all; first {}:",
+            skipped.len(),
+            problems.min(skipped.len())
+        );
+        for sk in skipped.iter().take(problems) {
+            let _ = writeln!(s, "         {}:{}: {}", sk.file, sk.line, sk.reason);
+        }
+    }
+    Ok(s)
+}
+
+/// The lines about the aligned pings (or why there are none); the
+/// aligner's warnings join `warnings`.
+fn aligned_lines(
+    s: &mut String,
+    table: &Result<rangefit::align::PingTable>,
+    warnings: &mut Vec<rangefit::Warning>,
+) {
     match &table {
         Ok(table) => {
             let used = table.pings.iter().filter(|p| p.excluded.is_none()).count();
@@ -150,36 +179,24 @@ pub fn inspect_text(cfg: &Config, problems: usize) -> Result<String> {
             let _ = writeln!(s, "pings    none can be aligned: {e}");
         }
     }
-    for w in &warnings {
-        let _ = writeln!(s, "warning  {w}");
-    }
-    if !skipped.is_empty() {
-        let _ = writeln!(
-            s,
-            "problems {} in all; first {}:",
-            skipped.len(),
-            problems.min(skipped.len())
-        );
-        for sk in skipped.iter().take(problems) {
-            let _ = writeln!(s, "         {}:{}: {}", sk.file, sk.line, sk.reason);
-        }
-    }
-    Ok(s)
 }
 
 /// Runs `rangefit inspect`.
 pub fn run(args: &InspectArgs, quiet: bool) -> Result<()> {
     let cfg = Config::default().overlaid(overrides(args)?)?;
+    // The byte bar of a long read, on a terminal only.
+    let bar = super::progress::Bar::new(!quiet);
+    let text = inspect_text(&cfg, args.problems, &bar);
+    bar.clear();
     // Show what each file holds even when nothing can be read as a mission,
     // then fail as before (issue 13).
-    let text = inspect_text(&cfg, args.problems).map_err(|e| {
+    let text = text.inspect_err(|e| {
         print!(
             "{}",
             rangefit::report::escape::terminal_message(
-                &rangefit::checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), &e)
+                &rangefit::checks::inputs::describe_unusable(&cfg.log, cfg.track.as_deref(), e)
             )
         );
-        e
     })?;
     if !quiet {
         print!("{}", rangefit::report::escape::terminal_message(&text));

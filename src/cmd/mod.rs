@@ -4,5 +4,6 @@ pub mod analyse;
 pub mod compare;
 pub mod inspect;
 pub mod model;
+pub mod progress;
 pub mod simulate;
 pub mod targets;
