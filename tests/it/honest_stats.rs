@@ -8,7 +8,7 @@
 //! full measurement behind README's "Statistics" section is the ignored test
 //! `honest_statistics_full_run`:
 //!
-//! `HONEST_RUNS=500 cargo test --release --test honest_stats -- --ignored --nocapture`
+//! `HONEST_RUNS=2000 cargo test --release --test it honest_stats::honest_statistics_full_run -- --ignored --nocapture`
 //!
 //! Tolerances of the bounded runs are the targets widened by about
 //! 2.5 Monte Carlo standard errors of that many runs (a coverage p over N
@@ -276,11 +276,12 @@ fn s0_and_ellipse(noise: Noise, runs: u64) -> (usize, usize) {
 
 #[test]
 fn clean_gaussian_missions_keep_their_tails() {
-    // Chauvenet's k(n) with the floor 3: at most ~0.5-0.7 pings per
-    // clean mission (the MAD scale is itself noisy).
+    // The Bonferroni k(n) at 5% family-wise: ~0.05 pings per clean
+    // mission, 0.10 measured over 2000 (the robust scale is itself noisy);
+    // Chauvenet's criterion lost 0.5.
     let c = coverage(&deep(Noise::Gaussian, 0.0), 60, 1);
     let per = c.rejected_clean as f64 / c.runs as f64;
-    assert!(per < 1.0, "{per} pings rejected per clean mission");
+    assert!(per < 0.3, "{per} pings rejected per clean mission");
 }
 
 #[test]
