@@ -9,7 +9,15 @@
 //! those, seconds −30..30 in 1 s steps (GPS−UTC leap seconds, a late
 //! logger), refined in 0.1 s steps. The best offset is named when it
 //! lowers the total cost by more than [`DELTA_CHI2`] (in units of its own
-//! variance factor): a one-parameter likelihood ratio far in the tail.
+//! variance factor): a one-parameter likelihood ratio far in the tail, and
+//! when no trial [`RIVAL_MIN_S`] or more away fits about as well (within
+//! [`DELTA_CHI2`]). The second condition is what the scan's multiplicity
+//! needs: a shift re-reads the track at other times, so with white GPS
+//! noise every offset is a fresh draw of the position noise, and the best
+//! of a hundred draws lowers the total cost by tens of units of χ² with no
+//! clock error at all (48 at +20.8 s on a 300 m circle at 500 m with 0.5 m
+//! fixes); but then offsets far from it fit nearly as well (−20 s there),
+//! while a real offset is the bottom of one basin that rises on both sides.
 //!
 //! What it cannot tell: on a circle flown at constant speed a time shift
 //! is a rotation about the centre, absorbed by the target's bearing, so a
@@ -25,6 +33,11 @@ use crate::solve::{Solution, SolveOptions};
 /// Cost improvement (Δχ² in units of the variance factor) above which an
 /// offset is named.
 pub const DELTA_CHI2: f64 = 25.0;
+
+/// Least distance, s, of a trial from the best for it to count as a rival
+/// (an offset that fits about as well elsewhere): beyond it a glider at
+/// 0.5-1.5 m/s is 4-12 m from where the best offset puts it.
+pub const RIVAL_MIN_S: f64 = 8.0;
 
 /// Cap of one ping's (r/σ)² in the cost.
 const CAP2: f64 = 16.0;
@@ -87,8 +100,9 @@ pub struct Scan {
     /// Cost improvement of the best over the configured offset, in units
     /// of the best fit's variance factor, on the pings both place.
     pub delta_chi2: f64,
-    /// Another offset, over a minute away, that fits about as well (the
-    /// offset is then not observable, e.g. a circle flown at constant speed).
+    /// Another offset, [`RIVAL_MIN_S`] or more away, that fits about as well
+    /// (the offset is then not observable: a circle flown at constant
+    /// speed, or position noise that any shift re-draws).
     pub rival_s: Option<f64>,
 }
 
@@ -186,7 +200,7 @@ impl Scanner<'_> {
         let (delta_chi2, _) = best.gain_over(&zero);
         let rival_s = trials
             .iter()
-            .filter(|t| (t.offset_s - best.offset_s).abs() > 60.0)
+            .filter(|t| (t.offset_s - best.offset_s).abs() >= RIVAL_MIN_S)
             .filter(|t| {
                 let (g, n) = best.gain_over(t);
                 n >= min_usable.min(best.usable) / 2 && g < DELTA_CHI2

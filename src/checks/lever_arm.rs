@@ -145,6 +145,34 @@ fn lsq(x: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, f64)> {
 
 /// The horizontal lever-arm signature: residuals that follow the heading
 /// relative to the bearing to the target.
+/// Least weighted RMS, about its mean, of the regressor k·cos or k·sin of
+/// the relative heading: below it a 1 m horizontal lever-arm error moves
+/// the ranges by less than 0.1 m beyond what the target position absorbs.
+const MIN_HEADING_SPREAD: f64 = 0.1;
+
+/// Whether the heading terms vary enough about their mean to be told from
+/// the target position. On a circle centred on the target the heading
+/// relative to the bearing is ±90° throughout: a starboard error is a range
+/// bias (absorbed by the depth), a forward one no range change at all, and
+/// the regression on nearly constant columns fits the noise (an amplitude
+/// of 260 m on a 300 m circle at 500 m with wrong per-ping weights).
+fn heading_term_observable(rows: &[Vec<f64>]) -> bool {
+    let (mut w2, mut s1, mut s2, mut q1, mut q2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for r in rows {
+        let w = r[0];
+        w2 += w * w;
+        s1 += w * r[1];
+        s2 += w * r[2];
+        q1 += r[1] * r[1];
+        q2 += r[2] * r[2];
+    }
+    if !(w2 > 0.0) {
+        return false;
+    }
+    let spread = |s: f64, q: f64| ((q - s * s / w2) / w2).max(0.0).sqrt();
+    spread(s1, q1).max(spread(s2, q2)) >= MIN_HEADING_SPREAD
+}
+
 fn heading_signature(ctx: &Context, track: &Track, lever: [f64; 3]) -> Option<Finding> {
     let target = ctx.solution.enu_m;
     let (mut x0, mut x1, mut y) = (Vec::new(), Vec::new(), Vec::new());
@@ -169,7 +197,7 @@ fn heading_signature(ctx: &Context, track: &Track, lever: [f64; 3]) -> Option<Fi
         y.push(fit.residual_m * w);
     }
     let n = y.len();
-    if n < 20 {
+    if n < 20 || !heading_term_observable(&x1) {
         return None;
     }
     let (_, rss0) = lsq(&x0, &y)?;

@@ -19,6 +19,25 @@ fn clean_missions_rarely_raise_a_finding() {
     false_alarms(240, 2);
 }
 
+/// A circle centred on a 500 m target, where the lever-arm heading term and
+/// a clock shift are not observable: before the observability gate and the
+/// rival window these raised `lever_arm_heading_signature` ("amplitude
+/// 260 m") and `clock_offset` ("+20.8 s") on a clean mission.
+#[test]
+fn a_centred_circle_raises_no_lever_arm_or_clock_finding() {
+    let mut alarms = Vec::new();
+    for seed in 0..24 {
+        let f = files(&centred_circle(20_000 + seed));
+        let a = run(&config(&f), &f).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        alarms.extend(
+            codes(&a)
+                .into_iter()
+                .filter(|c| c.starts_with("lever_arm") || *c == "clock_offset"),
+        );
+    }
+    assert!(alarms.len() <= 1, "{alarms:?}");
+}
+
 fn false_alarms(missions: u64, max_alarms: usize) {
     let t0 = std::time::Instant::now();
     let run_range = |seeds: std::ops::Range<u64>| -> Vec<Vec<&'static str>> {

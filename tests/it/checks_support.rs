@@ -37,6 +37,25 @@ pub fn circle(seed: u64) -> Scenario {
     }
 }
 
+/// A 300 m circle centred on a target 500 m down, 240 pings every 15 s at
+/// 0.75 m/s: the geometry where the heading relative to the bearing never
+/// changes and a clock shift is a rotation, so neither a horizontal lever
+/// arm nor a few seconds of offset can be seen.
+pub fn centred_circle(seed: u64) -> Scenario {
+    Scenario {
+        name: "checks_centred".into(),
+        seed,
+        path: PathSpec::Circle { radius_m: 300.0 },
+        target_depth_m: 500.0,
+        glider_speed_mps: 0.75,
+        ping_interval_s: 15.0,
+        n_pings: Some(240),
+        lever_arm_m: LEVER_M,
+        track_format: TrackFormat::Generic,
+        ..Scenario::paper_deep()
+    }
+}
+
 /// A shallow mission (the paper's 40 m, heavy multipath) on a square.
 pub fn shallow(seed: u64) -> Scenario {
     Scenario {
