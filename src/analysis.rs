@@ -1025,11 +1025,13 @@ fn run_checks(
         realign: track.map(|_| &realign as crate::checks::Realign),
         clock_offset_s: cfg.clock_offset_s + applied_s,
     };
+    let (findings, drift) = crate::checks::run_all_with_drift(&ctx);
     crate::checks::Summary {
         lever_arm_m: ctx.lever_arm_m,
         tat_ms,
         clock_offset_s: ctx.clock_offset_s,
-        findings: crate::checks::run_all(&ctx),
+        findings,
+        drift,
     }
 }
 

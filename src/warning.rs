@@ -37,6 +37,8 @@ pub enum WarningCode {
     TableErrorModelPartial,
     /// Sub-solutions (halves, thirds) disagree beyond their covariances: the target moved, or the uncertainty is too small.
     TargetMoved,
+    /// A target drifting at a constant horizontal velocity fits significantly better than a still one (F test): the message gives the velocity.
+    TargetDrifting,
     /// A log and track were analysed with a lever arm of 0,0,0: probably left out.
     LeverArmZero,
     /// The lever arm's down component is negative (transducer above the antenna): probably a sign slip.
@@ -79,6 +81,7 @@ impl WarningCode {
             WarningCode::SkippedListCut => "skipped_list_cut",
             WarningCode::TableErrorModelPartial => "table_error_model_partial",
             WarningCode::TargetMoved => "target_moved",
+            WarningCode::TargetDrifting => "target_drifting",
             WarningCode::LeverArmZero => "lever_arm_zero",
             WarningCode::LeverArmDownNegative => "lever_arm_down_negative",
             WarningCode::LeverArmFlipFitsBetter => "lever_arm_flip_fits_better",
@@ -172,6 +175,7 @@ mod tests {
             WarningCode::SkippedListCut,
             WarningCode::TableErrorModelPartial,
             WarningCode::TargetMoved,
+            WarningCode::TargetDrifting,
             WarningCode::LeverArmZero,
             WarningCode::LeverArmDownNegative,
             WarningCode::LeverArmFlipFitsBetter,

@@ -7,6 +7,7 @@
 //! | check | file | what it looks for |
 //! |---|---|---|
 //! | target consistency | [`consistency`] | halves of the mission disagree beyond their covariances |
+//! | target drift | [`drift`] | a target moving at a constant velocity fits significantly better |
 //! | lever arm | [`lever_arm`] | a sign-flipped lever arm fits better; residuals follow the heading |
 //! | clock | [`clock`] | a time offset (hours, time zone, seconds) explains the misfit |
 //! | track sanity | [`track_sanity`] | heading against course over ground, speeds, swapped lat/lon |
@@ -20,6 +21,7 @@
 
 pub mod clock;
 pub mod consistency;
+pub mod drift;
 /// Exact duplicate rows of a ping table: dropped while the table is read,
 /// so the check lives with the reader ([`crate::ingest::duplicates`]).
 pub use crate::ingest::duplicates;
@@ -95,6 +97,9 @@ pub struct Summary {
     pub clock_offset_s: f64,
     /// Every finding of [`run_all`].
     pub findings: Vec<Finding>,
+    /// The drifting-target model fitted against the still target, whether
+    /// or not it fits significantly better (`None` when it cannot be fitted).
+    pub drift: Option<drift::Drift>,
 }
 
 /// Re-aligns the inputs with another lever arm and an extra clock offset
@@ -138,6 +143,12 @@ impl Context<'_> {
 /// The hook in `analysis::run_aligned`, after the final solve:
 /// `for f in checks::run_all(&ctx) { warnings.push(f.warning_text()) }`.
 pub fn run_all(ctx: &Context) -> Vec<Finding> {
+    run_all_with_drift(ctx).0
+}
+
+/// As [`run_all`], with the drifting-target fit behind its finding (for
+/// the `checks` summary of `result.json`).
+pub fn run_all_with_drift(ctx: &Context) -> (Vec<Finding>, Option<drift::Drift>) {
     let mut out = Vec::new();
     if let Some(track) = ctx.track {
         out.extend(track_sanity::check(track));
@@ -147,11 +158,13 @@ pub fn run_all(ctx: &Context) -> Vec<Finding> {
     }
     let moved = consistency::check(ctx);
     out.extend(moved);
+    let drift = drift::fit(ctx);
+    out.extend(drift.as_ref().and_then(drift::finding));
     if ctx.realign.is_some() {
         out.extend(clock::check(ctx));
     }
     out.sort_by_key(|f| f.severity != Severity::Warning);
-    out
+    (out, drift)
 }
 
 /// Chi-square-type statistic Σ min(z², cap²) over `idx`, z = r/σ: the fit's

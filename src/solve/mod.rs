@@ -424,7 +424,7 @@ fn check_inputs(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Resu
 
 /// The position-only layout and the full one (with the bias and sound speed
 /// asked for). A known depth holds the target's ellipsoidal height.
-fn layouts(table: &PingTable, opts: &SolveOptions) -> (Layout, Layout) {
+pub(crate) fn layouts(table: &PingTable, opts: &SolveOptions) -> (Layout, Layout) {
     let origin = table.frame.origin;
     let fixed_height = opts.depth_m.map(|d| {
         let h_target = opts.surface_height_m - d;

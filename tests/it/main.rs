@@ -26,6 +26,7 @@ mod checks_false_alarms;
 mod checks_inputs;
 mod checks_missions;
 mod checks_support;
+mod drift;
 // geodesy
 mod attitude;
 mod attitude_align;
