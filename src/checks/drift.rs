@@ -237,6 +237,9 @@ pub fn fit(ctx: &Context) -> Option<Drift> {
         return None;
     }
     let pings: Vec<&crate::align::Ping> = used.iter().map(|&i| &ctx.table.pings[i]).collect();
+    if !pings.iter().all(|p| p.t0_s.is_finite()) {
+        return None;
+    }
     let t_mean_s = pings.iter().map(|p| p.t0_s).sum::<f64>() / n as f64;
     let obs: Vec<Obs> = pings.iter().map(|p| Obs::from(*p)).collect();
     let dt_s: Vec<[f64; 2]> = pings
@@ -378,4 +381,65 @@ pub fn finding(d: &Drift) -> Option<Finding> {
             ("p_value", d.p_value),
         ],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The drifting model's Jacobian (the velocity columns built from each
+    /// leg's gradient) against central differences of its residuals.
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let obs = [
+            Obs {
+                x0: [1000.0, 20.0, -7.0],
+                x1: [1001.5, 21.0, -7.1],
+                twtt_s: 5.6,
+            },
+            Obs {
+                x0: [-300.0, 900.0, -7.0],
+                x1: [-301.0, 901.2, -7.0],
+                twtt_s: 5.5,
+            },
+        ];
+        let dt_s = [[-3000.0, -2994.4], [4000.0, 4005.5]];
+        let scale = [2.0, 1.5];
+        let layout = Layout {
+            fixed_height: None,
+            fit_bias: true,
+            fit_sound_speed: false,
+        };
+        let x = DVector::from_vec(vec![30.0, -40.0, -4000.0, 0.3, 2e-4, -1e-4]);
+        let mut p = DriftProblem {
+            obs: &obs,
+            dt_s: &dt_s,
+            scale: &scale,
+            layout,
+            c_mps: 1500.0,
+            drifting: true,
+            x: x.clone(),
+        };
+        let j = p.rows(true).1.unwrap();
+        for k in 0..x.len() {
+            let h = if k >= 4 { 1e-7 } else { 1e-4 };
+            let mut xp = x.clone();
+            xp[k] += h;
+            p.set_params(&xp);
+            let rp = p.rows(false).0;
+            let mut xm = x.clone();
+            xm[k] -= h;
+            p.set_params(&xm);
+            let rm = p.rows(false).0;
+            for i in 0..obs.len() {
+                let fd = (rp[i] - rm[i]) / (2.0 * h);
+                let tol = 1e-6 * fd.abs().max(1.0);
+                assert!(
+                    (fd - j[(i, k)]).abs() < tol,
+                    "row {i} param {k}: {fd} vs {}",
+                    j[(i, k)]
+                );
+            }
+        }
+    }
 }
