@@ -73,8 +73,15 @@ fn ping_times(g: Geometry) -> Vec<f64> {
 /// The table of a mission whose target moves by `v_en_mps` (east, north),
 /// at `TARGET` at the mean transmit time; 0.5 m Gaussian range noise.
 fn mission(g: Geometry, v_en_mps: [f64; 2], seed: u64) -> PingTable {
+    mission_ar1(g, v_en_mps, seed, 0.0)
+}
+
+/// As [`mission`], the noise AR(1) in ping order with coefficient `phi`
+/// (0.5 m marginal sigma).
+fn mission_ar1(g: Geometry, v_en_mps: [f64; 2], seed: u64, phi: f64) -> PingTable {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let noise = Normal::new(0.0, SIGMA_M).unwrap();
+    let unit = Normal::new(0.0, 1.0).unwrap();
+    let mut ar = unit.sample(&mut rng);
     let times = ping_times(g);
     let t_mean = times.iter().sum::<f64>() / times.len() as f64;
     let target = |t: f64| {
@@ -94,7 +101,8 @@ fn mission(g: Geometry, v_en_mps: [f64; 2], seed: u64) -> PingTable {
             for _ in 0..6 {
                 tw = (leg0 + dist(target(t0 + tw), glider(g, t0 + tw))) / C_MPS;
             }
-            let one_way = 0.5 * C_MPS * tw + noise.sample(&mut rng);
+            ar = phi * ar + (1.0 - phi * phi).sqrt() * unit.sample(&mut rng);
+            let one_way = 0.5 * C_MPS * tw + SIGMA_M * ar;
             crate::common::simulated_ping(i + 1, t0, tw, one_way, C_MPS, x0, glider(g, t0 + tw))
         })
         .collect();
@@ -184,10 +192,10 @@ fn drift_velocity_is_recovered_with_an_honest_sigma() {
 
 #[test]
 fn a_still_target_rarely_raises_the_drift_finding() {
-    // 320 still missions, half of each geometry: the rate at the check's
+    // 1000 still missions, half of each geometry: the rate at the check's
     // α, and the p-values' calibration at 5% (which α alone cannot show
     // with so few missions).
-    let runs = 320u64;
+    let runs = 1000u64;
     let (mut alarms, mut at5, mut nees_sum) = (0, 0, 0.0);
     for seed in 0..runs {
         let g = if seed % 2 == 0 {
@@ -217,10 +225,41 @@ fn a_still_target_rarely_raises_the_drift_finding() {
         100.0 * at5 as f64 / n as f64,
         nees_sum / runs as f64
     );
-    // At α = 0.1% three or more alarms in 320 have probability 0.4%.
-    assert!(alarms <= 2, "{alarms} of {n} still missions flagged");
-    // 5% of 320 is 16 (binomial sd 3.9): the F distribution holds.
-    assert!((6..=28).contains(&at5), "p < 0.05 in {at5} of {n}");
+    // At α = 0.1% five or more alarms in 1000 have probability 0.4%.
+    assert!(alarms <= 4, "{alarms} of {n} still missions flagged");
+    // 5% of 1000 is 50 (binomial sd 6.9): the F distribution holds.
+    assert!((30..=70).contains(&at5), "p < 0.05 in {at5} of {n}");
+}
+
+#[test]
+fn serially_correlated_noise_does_not_fake_a_drift() {
+    // AR(1) range noise, φ = 0.5 in ping order, still target: without the
+    // allowance for serial correlation F is inflated about threefold.
+    let runs = 400u64;
+    let (mut alarms, mut at5) = (0, 0);
+    for seed in 0..runs {
+        let g = if seed % 2 == 0 {
+            Geometry::TwoCircles
+        } else {
+            Geometry::Square
+        };
+        let t = mission_ar1(g, [0.0, 0.0], 90_000 + seed, 0.5);
+        let d = fit(&t, &vec![SIGMA_M; t.pings.len()]).1.unwrap();
+        alarms += d.significant as usize;
+        at5 += (d.p_value < 0.05) as usize;
+    }
+    let n = runs as usize;
+    let (lo, hi) = wilson_pct(alarms, n);
+    let (lo5, hi5) = wilson_pct(at5, n);
+    println!(
+        "AR(1) 0.5, still target: {alarms} of {n} flagged ({:.2}%, CI {lo:.2}-{hi:.2}%); p < 0.05 in {at5} ({:.1}%, CI {lo5:.1}-{hi5:.1}%)",
+        100.0 * alarms as f64 / n as f64,
+        100.0 * at5 as f64 / n as f64
+    );
+    assert!(
+        alarms <= 4,
+        "{alarms} of {n} correlated still missions flagged"
+    );
 }
 
 #[test]
