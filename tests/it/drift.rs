@@ -144,10 +144,9 @@ fn nees(d: &drift::Drift, v: [f64; 2]) -> f64 {
     (e[0] * e[0] * c[1][1] - 2.0 * e[0] * e[1] * c[0][1] + e[1] * e[1] * c[0][0]) / det
 }
 
-/// Over `runs` seeds of a drifting mission: mean NEES, how many fell
-/// outside the 3σ region (χ²₂ 0.9973 = 11.829), how many were flagged,
-/// the mean position error against the mean position and its NEES-like
-/// horizontal check, and the mean 1σ of v_E.
+/// Over `runs` seeds of a drifting mission: mean NEES of the velocity,
+/// how many fell outside the 3σ region (χ²₂ 0.9973 = 11.829), how many
+/// were flagged, and the mean 1σ of v_E; p₀ must be the mean position.
 fn recovery(g: Geometry, v: [f64; 2], runs: u64) -> (f64, usize, usize, f64) {
     let (mut sum, mut out, mut flagged, mut sig) = (0.0, 0, 0, 0.0);
     for seed in 0..runs {
