@@ -192,11 +192,7 @@ fn p(v: Option<f64>) -> String {
 /// A p-value to four decimals, or in scientific notation below 1e-4 (a
 /// printed 0.0000 reads as "impossible", which no p-value is).
 fn pval(x: f64) -> String {
-    if x > 0.0 && x < 1e-4 {
-        format!("{x:.2e}")
-    } else {
-        format!("{x:.4}")
-    }
+    rangefit::stats::inference::format_p(x)
 }
 
 /// The labels: `--labels`, else the folders' names.

@@ -7,11 +7,7 @@ use std::fmt::Write;
 /// A p-value to four decimals, or in scientific notation below 1e-4 (a
 /// printed 0.0000 reads as "impossible", which no p-value is).
 pub(crate) fn pval(x: f64) -> String {
-    if x > 0.0 && x < 1e-4 {
-        format!("{x:.2e}")
-    } else {
-        format!("{x:.4}")
-    }
+    crate::stats::inference::format_p(x)
 }
 
 /// Millimetres with one decimal: repeat surveys differ by centimetres.

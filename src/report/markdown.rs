@@ -38,7 +38,9 @@ fn sig3(v: f64) -> String {
 }
 
 /// A p-value as the report prints it: four decimals, scientific notation
-/// below 1e-4 (where four decimals would print a misleading 0.0000).
+/// below 1e-4 (where four decimals would print a misleading 0.0000), and
+/// "< 1e-300" for one that underflowed to zero (no test statistic makes a
+/// p-value exactly 0).
 ///
 /// ```
 /// use rangefit::report::markdown::p_value;
@@ -46,13 +48,7 @@ fn sig3(v: f64) -> String {
 /// assert_eq!(p_value(2.77e-12), "2.77e-12");
 /// ```
 pub fn p_value(p: f64) -> String {
-    if !p.is_finite() {
-        "n/a".into()
-    } else if p > 0.0 && p < 1e-4 {
-        format!("{p:.2e}")
-    } else {
-        format!("{p:.4}")
-    }
+    crate::stats::inference::format_p(p)
 }
 
 fn test_cells(t: &Option<TestResult>) -> String {
@@ -594,7 +590,7 @@ mod tests {
 
     #[test]
     fn p_values_print_scientific_below_1e4() {
-        assert_eq!(p_value(0.0), "0.0000");
+        assert_eq!(p_value(0.0), "< 1e-300");
         assert_eq!(p_value(9.99e-5), "9.99e-5");
         assert_eq!(p_value(f64::NAN), "n/a");
     }

@@ -249,6 +249,29 @@ pub struct Verdict {
 const NUMBER_WORDS: [&str; 6] = ["no", "one", "two", "three", "four", "five"];
 
 /// "5%", "1%", "0.1%" for a probability.
+/// A p-value as every report prints it: four decimals, scientific
+/// notation below 1e-4 (where four decimals would print a misleading
+/// 0.0000, which reads as "impossible"), "< 1e-300" for one that
+/// underflowed to zero, "n/a" when undefined.
+///
+/// ```
+/// use rangefit::stats::inference::format_p;
+/// assert_eq!(format_p(0.0312), "0.0312");
+/// assert_eq!(format_p(2.77e-12), "2.77e-12");
+/// assert_eq!(format_p(0.0), "< 1e-300");
+/// ```
+pub fn format_p(p: f64) -> String {
+    if !p.is_finite() {
+        "n/a".into()
+    } else if p == 0.0 {
+        "< 1e-300".into()
+    } else if p > 0.0 && p < 1e-4 {
+        format!("{p:.2e}")
+    } else {
+        format!("{p:.4}")
+    }
+}
+
 pub(crate) fn percent(p: f64) -> String {
     let s = format!("{:.4}", 100.0 * p);
     let s = s.trim_end_matches('0').trim_end_matches('.');

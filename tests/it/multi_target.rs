@@ -234,7 +234,13 @@ fn a_single_target_run_keeps_its_result_keys() {
             .filter(|l| !l.starts_with('#') && !l.is_empty())
             .map(String::from)
             .collect();
-    let lost: Vec<_> = before.difference(&now).collect();
+    // A finding's keys exist only when a check fires, which depends on the
+    // data, not the contract (the reference was written while two false
+    // alarms fired on this clean mission; they no longer do).
+    let lost: Vec<_> = before
+        .difference(&now)
+        .filter(|k| !k.starts_with("checks.findings[]"))
+        .collect();
     assert!(lost.is_empty(), "keys renamed or removed: {lost:?}");
     for k in ["ledger.other_targets", "ledger.address_lines"] {
         assert!(!now.contains(k), "{k} in a single-target result.json");
