@@ -313,7 +313,7 @@ fn draw_map<DB: DrawingBackend>(
             ))?;
             keys.push((
                 format!(
-                    "95% ellipse: semi-axes {} × {} m, major axis {}° clockwise from N",
+                    "95% semi-axes {} × {} m, {}° cw from N",
                     fmt_num(e.semi_major_m),
                     fmt_num(e.semi_minor_m),
                     fmt_num(e.azimuth_deg)

@@ -236,7 +236,7 @@ fn track_map_figure() {
             "Glider track (721 fixes)",
             "Rejected ping (n = 5)",
             "Target: E 12.5 m, N -8.25 m",
-            "95% ellipse: semi-axes 1.20 × 0.700 m, major axis 30.0° clockwise from N",
+            "95% semi-axes 1.20 × 0.700 m, 30.0° cw from N",
             "exaggerated ×200",
             "95% ellipse, true scale",
         ],
