@@ -743,7 +743,14 @@ fn refine(
         if let Some(tm) = gnssa_table_model(table, &sol, opts, is_table, &mut sigma) {
             (budget, preset_used, table_note) = (tm.budget, "ping_table".into(), Some(tm.note));
         }
-        let o = provisional(opts);
+        // Without a profile the last pass is the final state and carries the
+        // share cap itself; with one, the rays are iterated first and the
+        // final state is solved once more below.
+        let o = if pass == 1 && profile.is_none() {
+            opts.clone()
+        } else {
+            provisional(opts)
+        };
         // Ray bending (issue 16): the straight model made exact at the
         // current target, re-evaluated each pass.
         if let Some(profile) = &profile {
@@ -784,11 +791,12 @@ fn refine(
         }
         last = Some((params, preset_used, median_range_m, budget));
     }
-    // The final state, judged with the share cap: the converged rays, the
-    // final sigmas and sound speed.
-    let final_table = rays.as_ref().map_or(table, |r| &r.0);
-    (sol, _) = solve::solve_warm(final_table, &sigma, opts, Some(&warm))
-        .map_err(|e| explain_refusal(cfg, inputs, &sigma, opts, e))?;
+    // With a profile, the final state judged with the share cap: the
+    // converged rays, the final sigmas and sound speed.
+    if let Some(r) = &rays {
+        (sol, _) = solve::solve_warm(&r.0, &sigma, opts, Some(&warm))
+            .map_err(|e| explain_refusal(cfg, inputs, &sigma, opts, e))?;
+    }
     let (params, preset_used, median_range_m, budget) =
         last.ok_or_else(|| Error::Internal("no refinement pass ran".into()))?;
     Ok(Refined {

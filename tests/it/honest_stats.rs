@@ -137,13 +137,19 @@ fn solve_mission(m: &Mission, seed: u64) -> Solution {
 /// NEES eᵀC⁻¹e (3-D) and whether the truth is inside the reported 95%
 /// horizontal ellipse (eₕᵀCₕ⁻¹eₕ ≤ k², k² = 2·F₂,ν(0.95) as reported).
 fn nees_and_inside(sol: &Solution, truth: &[f64; 3]) -> (f64, bool) {
-    let e = nalgebra::Vector3::from_iterator((0..3).map(|i| sol.enu_m[i] - truth[i]));
-    let c = nalgebra::Matrix3::from_fn(|i, j| sol.cov_enu_m2[i][j]);
-    let nees = (e.transpose() * c.try_inverse().unwrap() * e)[(0, 0)];
-    let eh = nalgebra::Vector2::new(e[0], e[1]);
-    let ch = nalgebra::Matrix2::from_fn(|i, j| sol.cov_enu_m2[i][j]);
-    let m2 = (eh.transpose() * ch.try_inverse().unwrap() * eh)[(0, 0)];
-    (nees, m2 <= sol.uncertainty().ellipse95_k2)
+    let e: Vec<f64> = (0..3).map(|i| sol.enu_m[i] - truth[i]).collect();
+    let nees = quad(&sol.cov_enu_m2, &e, 3);
+    (
+        nees,
+        quad(&sol.cov_enu_m2, &e, 2) <= sol.uncertainty().ellipse95_k2,
+    )
+}
+
+/// eᵀC⁻¹e over the first `d` coordinates (3: the NEES; 2: horizontal).
+fn quad(c: &[[f64; 3]; 3], e: &[f64], d: usize) -> f64 {
+    let m = nalgebra::DMatrix::from_fn(d, d, |i, j| c[i][j]);
+    let v = nalgebra::DVector::from_column_slice(&e[..d]);
+    (v.transpose() * m.try_inverse().unwrap() * &v)[(0, 0)]
 }
 
 fn deep(noise: Noise, outliers: f64) -> Mission {
@@ -395,11 +401,6 @@ fn covariance_breakdown() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(500);
     let robust = std::env::var("HONEST_NO_ROBUST").is_err();
-    let quad = |c: &[[f64; 3]; 3], e: &[f64], d: usize| {
-        let m = nalgebra::DMatrix::from_fn(d, d, |i, j| c[i][j]);
-        let v = nalgebra::DVector::from_column_slice(&e[..d]);
-        (v.transpose() * m.try_inverse().unwrap() * &v)[(0, 0)]
-    };
     for (k, m) in kinds().iter().enumerate() {
         let mut sum = [0.0; 5];
         let (mut h_rep, mut h_formal, mut in_rep, mut in_formal) = (0.0, 0.0, 0, 0);
