@@ -752,35 +752,29 @@ fn refine(
             provisional(opts)
         };
         // Ray bending (issue 16): the straight model made exact at the
-        // current target, re-evaluated each pass.
-        if let Some(profile) = &profile {
-            rays = Some(model::ray_correction::corrected_table(
-                table,
-                profile,
-                surface_height_m,
-                &sol.enu_m,
-                opts.sound_speed_mps,
-            ));
-        }
-        let solve_table = rays.as_ref().map_or(table, |r| &r.0);
-        (sol, warm) = solve::solve_warm(solve_table, &sigma, &o, Some(&warm))
-            .map_err(|e| explain_refusal(cfg, inputs, &sigma, &o, e))?;
-        // The correction moves the target (mostly in depth), which moves the
-        // correction by about a fifth as much: the final pass iterates it
-        // until the target moves less than a millimetre.
-        for _ in 0..(if pass == 1 { 10 } else { 0 }) {
-            let Some(profile) = &profile else { break };
+        // current target. The correction moves the target (mostly in
+        // depth), which moves the correction by about a fifth as much: the
+        // final pass iterates it until the target moves less than a
+        // millimetre.
+        let rounds = if pass == 1 && profile.is_some() {
+            11
+        } else {
+            1
+        };
+        for _ in 0..rounds {
             let before = sol.enu_m;
-            let r = model::ray_correction::corrected_table(
-                table,
-                profile,
-                surface_height_m,
-                &sol.enu_m,
-                opts.sound_speed_mps,
-            );
-            (sol, warm) = solve::solve_warm(&r.0, &sigma, &o, Some(&warm))
+            if let Some(profile) = &profile {
+                rays = Some(model::ray_correction::corrected_table(
+                    table,
+                    profile,
+                    surface_height_m,
+                    &sol.enu_m,
+                    opts.sound_speed_mps,
+                ));
+            }
+            let solve_table = rays.as_ref().map_or(table, |r| &r.0);
+            (sol, warm) = solve::solve_warm(solve_table, &sigma, &o, Some(&warm))
                 .map_err(|e| explain_refusal(cfg, inputs, &sigma, &o, e))?;
-            rays = Some(r);
             let moved_m = (0..3)
                 .map(|i| (sol.enu_m[i] - before[i]).powi(2))
                 .sum::<f64>()
