@@ -744,18 +744,15 @@ fn refine(
             (budget, preset_used, table_note) = (tm.budget, "ping_table".into(), Some(tm.note));
         }
         // Without a profile the last pass is the final state and carries the
-        // share cap itself; with one, the rays are iterated first and the
-        // final state is solved once more below.
+        // share cap; with one, the converged state is solved again below.
         let o = if pass == 1 && profile.is_none() {
             opts.clone()
         } else {
             provisional(opts)
         };
-        // Ray bending (issue 16): the straight model made exact at the
-        // current target. The correction moves the target (mostly in
-        // depth), which moves the correction by about a fifth as much: the
-        // final pass iterates it until the target moves less than a
-        // millimetre.
+        // Ray bending (issue 16), made exact at the current target; the final
+        // pass iterates it (the target moves the correction by a fifth as
+        // much) until the target moves less than a millimetre.
         let rounds = if pass == 1 && profile.is_some() {
             11
         } else {
