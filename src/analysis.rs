@@ -381,6 +381,7 @@ fn estimate_clock_offset(
         fixed_height: None,
         fit_bias: false,
         fit_sound_speed: false,
+        c_prior_sigma_mps: None,
     };
     let residuals_at = |delta: f64, state: &State| -> Result<Vec<f64>> {
         let t = align_inputs_shifted(cfg, inputs, delta)?;
@@ -656,6 +657,46 @@ fn sound_speed_at_depth(
     Ok(())
 }
 
+/// Prior standard uncertainty of the modem's own sound-speed setting, m/s:
+/// an operator's nominal or regional value, rarely from a cast of the day.
+pub const MODEM_PRIOR_SIGMA_MPS: f64 = 10.0;
+
+/// Prior standard uncertainty of the 1500 m/s fallback, m/s: harmonic-mean
+/// sound speeds of the open ocean span about 1460–1540 m/s.
+pub const FALLBACK_PRIOR_SIGMA_MPS: f64 = 20.0;
+
+/// The standard uncertainty of the sound speed's prior (issue 12, item 5),
+/// or `None` when c is held (`--fix-sound-speed`, and by default in the
+/// GNSS-A convention `--reject-scale rms`, whose authors hold it) or fitted
+/// freely (`--fit-sound-speed`). `--sound-speed-sigma-mps` sets it; else a
+/// given, TEOS-10 or CTD value has the error model's own u(c) (Eq. 7, the
+/// uncertainty the paper assigns to c from the errors of T, S and depth),
+/// the modem's setting [`MODEM_PRIOR_SIGMA_MPS`], the fallback
+/// [`FALLBACK_PRIOR_SIGMA_MPS`].
+pub fn sound_speed_prior_sigma_mps(
+    cfg: &Config,
+    source: SoundSource,
+    params: &Params,
+) -> Option<f64> {
+    if cfg.fix_sound_speed || cfg.fit_sound_speed {
+        return None;
+    }
+    if let Some(s) = cfg.sound_speed_sigma_mps {
+        return Some(s);
+    }
+    if cfg.reject_scale == RejectScale::Rms {
+        return None;
+    }
+    let s = match source {
+        SoundSource::Given | SoundSource::Ctd | SoundSource::Teos10 => {
+            model::terms::sound_speed_sigma_mps(params)
+        }
+        SoundSource::Modem => MODEM_PRIOR_SIGMA_MPS,
+        SoundSource::Default => FALLBACK_PRIOR_SIGMA_MPS,
+    };
+    (s.is_finite() && s > 0.0).then_some(s)
+}
+
 /// In the GNSS-A convention (`--reject-scale rms`) on an aligned table, the
 /// table's own error model (its position sigmas on both legs) replaces the
 /// preset's per-ping sigmas; the mismatch refusal is then off, since the
@@ -729,13 +770,17 @@ fn refine(
         let target_h = table.frame.to_geodetic(&sol.enu_m).height_m;
         let depth = (surface_height_m - target_h).max(0.0);
         sound_speed_at_depth(cfg, ctd.as_ref(), depth, lat_deg, sound)?;
-        opts.sound_speed_mps = if sol.sound_speed_fitted {
-            sol.sound_speed_mps
-        } else {
-            sound.value_mps
-        };
         let median_range_m = median_used_range_m(&sol, depth);
         let (params, mut preset_used) = choice.at(depth, median_range_m);
+        // A prior stays centred on the source's value; a free fit starts
+        // from where the last one ended.
+        opts.sound_speed_prior_sigma_mps = sound_speed_prior_sigma_mps(cfg, sound.source, &params);
+        opts.sound_speed_mps =
+            if sol.sound_speed_fitted && opts.sound_speed_prior_sigma_mps.is_none() {
+                sol.sound_speed_mps
+            } else {
+                sound.value_mps
+            };
         let mut budget = model::budget(&params, median_range_m);
         ping_sigmas(table, &sol, &params, median_range_m, true, &mut sigma);
         // The table's own error model weights the GNSS-A convention; the

@@ -185,8 +185,15 @@ pub struct Config {
     pub depth_m: Option<f64>,
     /// Fit a constant range bias (the paper's systematic error b(r)).
     pub fit_bias: bool,
-    /// Fit the sound speed.
+    /// Fit the sound speed from the ranges alone (no prior).
     pub fit_sound_speed: bool,
+    /// Hold the sound speed exactly at its value.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub fix_sound_speed: bool,
+    /// Standard uncertainty of the sound speed's prior, m/s (default: by
+    /// its source, see `analysis::sound_speed_prior_sigma_mps`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sound_speed_sigma_mps: Option<f64>,
     /// GPS antenna to transducer, vehicle frame: forward, starboard, down (m).
     pub lever_arm_m: [f64; 3],
     /// Turn-around time of the target, ms: the reply leaves TAT after the
@@ -272,6 +279,8 @@ impl Default for Config {
             depth_m: None,
             fit_bias: solve.fit_bias,
             fit_sound_speed: solve.fit_sound_speed,
+            fix_sound_speed: false,
+            sound_speed_sigma_mps: None,
             lever_arm_m: align.lever_arm_m,
             tat_ms: None,
             tat_in_twtt: align.tat_in_twtt,
@@ -346,6 +355,7 @@ impl Config {
         };
         let scalars = [
             ("sound_speed_mps", self.sound_speed_mps, true),
+            ("sound_speed_sigma_mps", self.sound_speed_sigma_mps, true),
             ("temperature_c", self.temperature_c, false),
             ("salinity_psu", self.salinity_psu, false),
             ("tat_ms", self.tat_ms, false),
@@ -393,6 +403,21 @@ impl Config {
             .or_else(|| positive("reject_k", self.reject_k));
         if e.is_some() {
             return e;
+        }
+        let sound_modes = [
+            self.fit_sound_speed,
+            self.fix_sound_speed,
+            self.sound_speed_sigma_mps.is_some(),
+        ];
+        if sound_modes.iter().filter(|&&m| m).count() > 1 {
+            return bad(
+                if self.fix_sound_speed {
+                    "fix_sound_speed"
+                } else {
+                    "fit_sound_speed"
+                },
+                "fit_sound_speed (no prior), fix_sound_speed (held exactly) and sound_speed_sigma_mps (a prior) are alternatives: give one".into(),
+            );
         }
         if let Some([lat, lon, h]) = self.origin {
             let within = |v: f64, limit_deg: f64| v.is_finite() && v.abs() <= limit_deg;
@@ -530,6 +555,9 @@ impl Config {
             surface_height_m,
             fit_bias: self.fit_bias,
             fit_sound_speed: self.fit_sound_speed,
+            // Set by the analysis once the source and the error model are
+            // known (`analysis::sound_speed_prior_sigma_mps`).
+            sound_speed_prior_sigma_mps: None,
             robust: !self.no_robust,
             reject_k: self.reject_k,
             reject_scale: self.reject_scale,

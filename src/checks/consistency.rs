@@ -71,8 +71,8 @@ fn compare(ctx: &Context, name: &'static str, a: &[usize], b: &[usize]) -> Optio
     if a.len() < MIN_PART || b.len() < MIN_PART {
         return None;
     }
-    let sa = ctx.solve(&part(ctx.table, a)).ok()?;
-    let sb = ctx.solve(&part(ctx.table, b)).ok()?;
+    let sa = ctx.solve_held_c(&part(ctx.table, a)).ok()?;
+    let sb = ctx.solve_held_c(&part(ctx.table, b)).ok()?;
     let dof = if ctx.solution.depth_fixed { 2 } else { 3 };
     let d: Vec<f64> = (0..3).map(|k| sb.enu_m[k] - sa.enu_m[k]).collect();
     let c = nalgebra::DMatrix::from_fn(dof, dof, |i, j| sa.cov_enu_m2[i][j] + sb.cov_enu_m2[i][j]);

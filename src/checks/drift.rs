@@ -148,6 +148,7 @@ impl DriftProblem<'_> {
             fixed_height: None,
             fit_bias: false,
             fit_sound_speed: false,
+            c_prior_sigma_mps: None,
         };
         let s_raw = State {
             dup_de: 0.0,
@@ -224,9 +225,15 @@ fn minimise(mut problem: DriftProblem<'_>, x0: Vec<f64>) -> Option<(f64, DriftPr
 /// pings; `None` when there are too few or a fit fails.
 pub fn fit(ctx: &Context) -> Option<Drift> {
     let sol = ctx.solution;
-    let (_, layout) = crate::solve::layouts(ctx.table, ctx.opts);
+    let (_, mut layout) = crate::solve::layouts(ctx.table, ctx.opts);
     if layout.n_params() != sol.param_names.len() {
         return None;
+    }
+    // A sound speed fitted with a prior is held at its solution: both
+    // models then share it, and the test is on the velocity alone.
+    if layout.c_prior().is_some() {
+        layout.fit_sound_speed = false;
+        layout.c_prior_sigma_mps = None;
     }
     let used: Vec<usize> = (0..sol.pings.len().min(ctx.table.pings.len()))
         .filter(|&i| sol.pings[i].used)
@@ -409,6 +416,7 @@ mod tests {
             fixed_height: None,
             fit_bias: true,
             fit_sound_speed: false,
+            c_prior_sigma_mps: None,
         };
         let x = DVector::from_vec(vec![30.0, -40.0, -4000.0, 0.3, 2e-4, -1e-4]);
         let mut p = DriftProblem {

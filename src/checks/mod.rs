@@ -135,6 +135,24 @@ impl Context<'_> {
     pub fn solve(&self, table: &PingTable) -> Result<Solution> {
         clock::solve_with(table, self.sigma_m, self.opts)
     }
+
+    /// As [`Context::solve`] with a sound speed estimated under a prior held
+    /// at the solution's value: parts of one mission compared with each
+    /// other share the prior, so its uncertainty cancels in their
+    /// difference, and a sound speed that changed between them shows as the
+    /// depth change it causes (what `target_moved` names) rather than being
+    /// absorbed part by part.
+    pub fn solve_held_c(&self, table: &PingTable) -> Result<Solution> {
+        if self.opts.sound_speed_prior_sigma_mps.is_none() {
+            return self.solve(table);
+        }
+        let opts = SolveOptions {
+            sound_speed_mps: self.solution.sound_speed_mps,
+            sound_speed_prior_sigma_mps: None,
+            ..self.opts.clone()
+        };
+        clock::solve_with(table, self.sigma_m, &opts)
+    }
 }
 
 /// Runs every check that applies and returns what they found, most

@@ -236,10 +236,26 @@ pub struct AnalyseArgs {
     #[arg(long, value_name = "FILE", help_heading = "Sound speed")]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ctd: Option<PathBuf>,
-    /// Fit the sound speed.
-    #[arg(long, help_heading = "Sound speed")]
+    /// Fit the sound speed from the ranges alone, with no prior (refused where the
+    /// geometry cannot separate it from depth, as on a single circle).
+    #[arg(long, help_heading = "Sound speed", conflicts_with_all = ["fix_sound_speed", "sound_speed_sigma_mps"])]
     #[serde(skip_serializing_if = "no")]
     pub fit_sound_speed: bool,
+    /// Hold the sound speed exactly at its value (the behaviour before rangefit 0.3; the
+    /// default in the GNSS-A convention, --reject-scale rms).
+    #[arg(
+        long,
+        help_heading = "Sound speed",
+        conflicts_with = "sound_speed_sigma_mps"
+    )]
+    #[serde(skip_serializing_if = "no")]
+    pub fix_sound_speed: bool,
+    /// Standard uncertainty of the sound speed, m/s: the prior with which it is estimated
+    /// [default: Eq. 7's u(c) of the error model for a given, TEOS-10 or CTD value, 10 for
+    /// the modem's own setting, 20 for the 1500 m/s fallback].
+    #[arg(long, value_name = "M/S", value_parser = finite, help_heading = "Sound speed")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sound_speed_sigma_mps: Option<f64>,
     /// Error-model preset: auto picks deep at 1000 m or more, else shallow.
     #[arg(long, value_name = "NAME", value_parser = names::<Preset>(), help_heading = "Error model",
           help = with_default("Error-model preset: auto picks deep at 1000 m or more, else shallow", Config::default().preset))]

@@ -200,6 +200,18 @@ pub struct ModelJson<'a> {
     pub weight_check: Option<crate::stats::weights::SigmaSlope>,
 }
 
+/// `solve.sound_speed_prior` of result.json.
+#[derive(Debug, Serialize)]
+pub struct SoundSpeedPriorJson {
+    /// The prior and what the data made of it.
+    #[serde(flatten)]
+    pub prior: crate::solve::SoundSpeedPrior,
+    /// The estimate over the prior's centre (the scale on a CTD profile).
+    pub profile_scale: f64,
+    /// Its standard uncertainty.
+    pub profile_scale_sigma: f64,
+}
+
 /// Solver by-products.
 #[derive(Debug, Serialize)]
 pub struct SolveJson {
@@ -211,6 +223,16 @@ pub struct SolveJson {
     pub modem_sound_speed_mps: Option<f64>,
     /// Whether c was fitted.
     pub sound_speed_fitted: bool,
+    /// When c was estimated with a prior (the default, issue 12 item 5):
+    /// `prior_mps`, `prior_sigma_mps`, `estimate_mps`, `sigma_mps`,
+    /// `up_correlation`, `data_share` and `profile_scale` (the estimate over
+    /// the prior; with a CTD profile, the scale on its speeds). Absent when
+    /// c is held or fitted freely.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sound_speed_prior: Option<SoundSpeedPriorJson>,
+    /// Parameters the pings determine: the unknowns less the share of c its
+    /// prior fixes; the variance factor's ν is `n_used − effective_params`.
+    pub effective_params: f64,
     /// Fitted range bias, m.
     pub bias_m: Option<f64>,
     /// Whether the depth was held.
@@ -393,6 +415,12 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             sound_speed_source: a.sound_speed.source,
             modem_sound_speed_mps: a.sound_speed.modem_mps,
             sound_speed_fitted: s.sound_speed_fitted,
+            sound_speed_prior: s.sound_speed_prior.map(|p| SoundSpeedPriorJson {
+                profile_scale: p.scale(),
+                profile_scale_sigma: p.sigma_mps / p.prior_mps,
+                prior: p,
+            }),
+            effective_params: s.effective_params,
             bias_m: s.bias_m,
             depth_fixed: s.depth_fixed,
             param_sigma: s

@@ -220,10 +220,18 @@ fn target_section(m: &mut String, a: &Analysis) {
     );
     let _ = writeln!(
         m,
-        "| sound speed | {} m/s ({}{}){} |",
+        "| sound speed | {} m/s ({}{}){}{} |",
         num(s.sound_speed_mps, 2),
         a.sound_speed.source.name(),
-        if s.sound_speed_fitted { ", fitted" } else { "" },
+        if s.sound_speed_fitted && s.sound_speed_prior.is_none() {
+            ", fitted"
+        } else if s.sound_speed_fitted {
+            ""
+        } else {
+            ", held"
+        },
+        s.sound_speed_prior
+            .map_or(String::new(), |p| prior_text(&p, a.ray_tracing.is_some())),
         a.ray_tracing.map_or(String::new(), |r| format!(
             "; rays traced through the CTD profile: {} pings corrected (largest {} m), {} untraced (straight ray kept)",
             r.applied,
@@ -594,4 +602,31 @@ mod tests {
         assert_eq!(p_value(9.99e-5), "9.99e-5");
         assert_eq!(p_value(f64::NAN), "n/a");
     }
+}
+
+/// The sound speed's estimate against its prior (issue 12, item 5): its σ,
+/// where it came from, its correlation with depth; with a profile, as the
+/// scale on the profile it is.
+fn prior_text(p: &crate::solve::SoundSpeedPrior, profile: bool) -> String {
+    let scale = if profile {
+        format!(
+            "; as a scale on the CTD profile {} ± {}",
+            num(p.scale(), 6),
+            num(p.sigma_mps / p.prior_mps, 6)
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        " ± {} m/s, estimated with the prior {} ± {} m/s: the pings carry {}% of its information{}{}",
+        num(p.sigma_mps, 3),
+        num(p.prior_mps, 2),
+        num(p.prior_sigma_mps, 3),
+        num(100.0 * p.data_share, 0),
+        p.up_correlation.map_or(String::new(), |r| format!(
+            ", correlation with the target's up {}",
+            num(r, 3)
+        )),
+        scale
+    )
 }

@@ -8,7 +8,18 @@ use super::model::{Layout, Obs, State};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
-/// Formal covariance (J^T W J)⁻¹ of the parameters over the used pings.
+/// The information Λ a sound-speed prior adds to the normal matrix
+/// (1/σ_c² at c's place, zero elsewhere), or `None` without a prior.
+pub(crate) fn prior_information(layout: &Layout) -> Option<DMatrix<f64>> {
+    let (k, info) = layout.c_prior()?;
+    let p = layout.n_params();
+    let mut l = DMatrix::zeros(p, p);
+    l[(k, k)] = info;
+    Some(l)
+}
+
+/// Formal covariance (J^T W J + Λ)⁻¹ of the parameters over the used pings,
+/// Λ the prior's information ([`prior_information`], zero without one).
 pub(crate) fn formal_covariance(
     obs: &[Obs],
     sigma_m: &[f64],
@@ -28,8 +39,30 @@ pub(crate) fn formal_covariance(
         x: DVector::from_column_slice(x),
     };
     let j = pr.jacobian_rows();
-    let n = j.transpose() * &j;
+    let mut n = j.transpose() * &j;
+    if let Some(l) = prior_information(layout) {
+        n += l;
+    }
     n.try_inverse().filter(|m| m.iter().all(|v| v.is_finite()))
+}
+
+/// With a prior: the scaled covariance (N/s₀² + Λ)⁻¹ — the variance factor
+/// scales what the pings say, not the prior, whose σ_c is stated — and the
+/// effective number of parameters the pings determine, p − Λ_cc·C_cc (the
+/// trace of the hat matrix: c counts as a parameter only as far as the data
+/// rather than the prior fix it). Without one: s₀²·C and p.
+fn scaled_with_prior(cov: &DMatrix<f64>, vf: f64, layout: &Layout) -> (DMatrix<f64>, f64) {
+    let p = layout.n_params() as f64;
+    let Some(l) = prior_information(layout) else {
+        return (cov.clone() * vf, p);
+    };
+    let (k, info) = layout.c_prior().unwrap_or((0, 0.0));
+    let p_eff = p - info * cov[(k, k)];
+    let n_data = cov.clone().try_inverse().map(|n| n - &l);
+    let scaled = n_data
+        .and_then(|n| (n / vf + l).try_inverse())
+        .unwrap_or_else(|| cov.clone() * vf);
+    (scaled, p_eff)
 }
 
 /// The ENU covariance (m²) of the target from a parameter covariance,
@@ -78,6 +111,12 @@ pub(crate) struct Covariances {
     pub reported_params: DMatrix<f64>,
     /// Lag-1 autocorrelation of the used standardised residuals, in ping order.
     pub lag1: f64,
+    /// Parameters the pings determine: p, less the share of c its prior
+    /// fixes (see `scaled_with_prior`).
+    pub effective_params: f64,
+    /// With a prior on c: its formal variance (m²/s²), against which the
+    /// prior's own variance tells how much the pings added.
+    pub formal_c_variance: f64,
 }
 
 /// E[z² | |z| < k] for a standard normal z: the share of the variance a
@@ -140,23 +179,35 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
     let n_used = used.iter().filter(|&&u| u).count();
     let state = layout.unpack(c.x, c.c0);
     let dof = n_used.saturating_sub(p);
-    let variance_factor = variance_factor(c.z, used, p, c.truncation_z);
     let cov = formal_covariance(c.obs, c.sig, used, layout, c.c0, c.x).ok_or_else(|| {
         Error::Analysis(
             "the normal matrix is singular at the solution: the geometry cannot fix the target"
                 .into(),
         )
     })?;
+    // A prior fixes part of c: the residuals keep n − p_eff degrees of
+    // freedom, p_eff ≤ p (see `scaled_with_prior`).
+    let (_, p_eff) = scaled_with_prior(&cov, 1.0, layout);
+    let variance_factor = variance_factor(c.z, used, p, c.truncation_z)
+        * (dof as f64 / (n_used as f64 - p_eff).max(1.0));
     let formal_enu = enu_covariance(&cov, layout, &state);
     let vf = if variance_factor.is_finite() {
         variance_factor
     } else {
         1.0
     };
-    let cov_scaled = cov.clone() * vf;
-    let sandwich = sandwich(c.obs, c.sig, used, layout, &state, &cov, dof);
+    let (cov_scaled, _) = scaled_with_prior(&cov, vf, layout);
+    // The sandwich and HAC covariances with a prior: the bread is
+    // (N + Λ)⁻¹ and the prior adds its own Λ to the meat.
+    let with_prior = |m: DMatrix<f64>| match prior_information(layout) {
+        Some(l) => m + &cov * l * &cov,
+        None => m,
+    };
+    let sandwich = with_prior(sandwich(c.obs, c.sig, used, layout, &state, &cov, dof));
     let sandwich_enu = enu_covariance(&sandwich, layout, &state);
-    let hac = super::hac::hac(c.obs, c.sig, used, layout, &state, &cov, dof);
+    let hac = with_prior(super::hac::hac(
+        c.obs, c.sig, used, layout, &state, &cov, dof,
+    ));
     let hac_enu = enu_covariance(&hac, layout, &state);
     let scaled_enu = enu_covariance(&cov_scaled, layout, &state);
     let z_used: Vec<f64> = (0..c.z.len())
@@ -187,6 +238,8 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
         basis,
         reported_params,
         lag1,
+        effective_params: p_eff,
+        formal_c_variance: layout.c_prior().map_or(f64::NAN, |(k, _)| cov[(k, k)]),
     })
 }
 

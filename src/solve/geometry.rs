@@ -95,6 +95,13 @@ pub(crate) fn check_separable(
     let used_all = vec![true; obs.len()];
     let cov = super::covariance::formal_covariance(obs, sig, &used_all, full, c0, x_full);
     let names = full.names();
+    // A sound speed with a prior is never refused: where the geometry
+    // cannot separate it from depth, the prior holds it (and the depth's
+    // sigma says so); the other unknowns are judged without it.
+    let cov = match (cov, full.c_prior()) {
+        (Some(c), Some((k, _))) => Some(c.remove_row(k).remove_column(k)),
+        (c, _) => c,
+    };
     match cov.as_ref().and_then(worst_correlation) {
         Some((_, _, rho)) if rho.abs() < 0.995 => Ok(()),
         Some((i, j, rho)) => Err(Error::Analysis(format!(

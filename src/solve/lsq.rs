@@ -1,6 +1,9 @@
 //! The weighted least-squares problem and its minimiser: Levenberg-Marquardt
 //! on the two-leg model of [`super::model`], each observation scaled by
-//! √(weight)/σ_i, and the residuals at a solution.
+//! √(weight)/σ_i, and the residuals at a solution. A sound speed fitted with
+//! a prior adds one row, `(c − c₀)/σ_c`: the Gaussian prior as a pseudo-
+//! observation (the maximum a-posteriori estimate), never reweighted or
+//! rejected.
 
 use super::model::{Layout, Obs};
 use crate::error::{Error, Result};
@@ -70,11 +73,20 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         self.x.clone()
     }
     fn residuals(&self) -> Option<DVector<f64>> {
-        let r = self.residual_rows();
+        let mut r = self.residual_rows();
+        if let Some((k, info)) = self.layout.c_prior() {
+            let n = r.len();
+            r = r.insert_row(n, (self.x[k] - self.c_fixed_mps) * info.sqrt());
+        }
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let j = self.jacobian_rows();
+        let mut j = self.jacobian_rows();
+        if let Some((k, info)) = self.layout.c_prior() {
+            let n = j.nrows();
+            j = j.insert_row(n, 0.0);
+            j[(n, k)] = info.sqrt();
+        }
         j.iter().all(|v| v.is_finite()).then_some(j)
     }
 }

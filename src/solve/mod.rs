@@ -80,8 +80,14 @@ pub struct SolveOptions {
     pub surface_height_m: f64,
     /// Estimate a constant one-way range bias (the paper's b(r), Eq. 2).
     pub fit_bias: bool,
-    /// Estimate the sound speed.
+    /// Estimate the sound speed from the data alone (no prior).
     pub fit_sound_speed: bool,
+    /// Estimate the sound speed with a Gaussian prior centred on
+    /// `sound_speed_mps` with this standard uncertainty, m/s (issue 12,
+    /// item 5): the given, TEOS-10 or CTD value is known only so well, and
+    /// holding it exact leaks its error into the depth and, off-centre, the
+    /// position. Takes precedence over `fit_sound_speed`.
+    pub sound_speed_prior_sigma_mps: Option<f64>,
     /// Use Huber reweighting and outlier rejection.
     pub robust: bool,
     /// Rejection threshold in (scaled) sigmas.
@@ -106,6 +112,7 @@ impl Default for SolveOptions {
             surface_height_m: 0.0,
             fit_bias: false,
             fit_sound_speed: false,
+            sound_speed_prior_sigma_mps: None,
             robust: true,
             reject_k: 3.0,
             reject_scale: RejectScale::Mad,
@@ -147,6 +154,13 @@ pub struct Solution {
     pub sound_speed_mps: f64,
     /// Whether the sound speed was fitted.
     pub sound_speed_fitted: bool,
+    /// The sound speed's prior and what the data made of it, when it was
+    /// fitted with one.
+    pub sound_speed_prior: Option<SoundSpeedPrior>,
+    /// Parameters the pings determine: the number of unknowns less the
+    /// share of the sound speed that its prior fixes (the degrees of freedom
+    /// of s₀ are `n_used − effective_params`).
+    pub effective_params: f64,
     /// Whether the target height was held (known depth).
     pub depth_fixed: bool,
     /// Parameter names, in the order of `param_sigma`.
@@ -191,6 +205,37 @@ pub struct Solution {
     pub warnings: Vec<String>,
 }
 
+/// A sound speed estimated with a prior (issue 12, item 5).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SoundSpeedPrior {
+    /// The prior's centre: the given, TEOS-10 or CTD sound speed, m/s.
+    pub prior_mps: f64,
+    /// The prior's standard uncertainty, m/s.
+    pub prior_sigma_mps: f64,
+    /// The estimate, m/s.
+    pub estimate_mps: f64,
+    /// The estimate's standard uncertainty from the reported covariance, m/s.
+    pub sigma_mps: f64,
+    /// Correlation of the estimate with the target's up coordinate (None
+    /// when the depth is held): near ±1 where the geometry cannot tell them
+    /// apart, as on a single circle.
+    pub up_correlation: Option<f64>,
+    /// Share of the estimate's information from the pings, 1 − σ²/σ²_prior
+    /// of the formal covariance: 0 when the prior alone holds c (a single
+    /// circle), near 1 when the geometry measures it.
+    pub data_share: f64,
+}
+
+impl SoundSpeedPrior {
+    /// The estimate over the prior's centre: with a CTD profile, the scale
+    /// on the profile's speeds that the data support (a uniform scale leaves
+    /// every ray's path as it is and divides its travel time, so it is the
+    /// same parameter).
+    pub fn scale(&self) -> f64 {
+        self.estimate_mps / self.prior_mps
+    }
+}
+
 impl Solution {
     /// Residuals of the pings in the final fit, metres, in ping order: what
     /// the statistics, the normality tests and the figures are computed on.
@@ -228,7 +273,7 @@ impl Solution {
     /// many independent values). None when the reported covariance is not
     /// scaled by the residuals.
     pub fn covariance_dof(&self) -> Option<f64> {
-        let p = self.param_names.len() as f64;
+        let p = self.effective_params;
         let n = match self.covariance_basis {
             "hac" => crate::stats::serial::effective_n(self.n_used, self.lag1_autocorrelation),
             _ => self.n_used as f64,
@@ -367,11 +412,14 @@ pub fn solve_warm(
         .map(|i| cov.reported_params[(i, i)].max(0.0).sqrt())
         .collect();
     let n = obs.len();
+    let sound_speed_prior = prior_summary(&layout, &cov, c0, &state);
     let solution = Solution {
         enu_m: state.p_enu_m,
         bias_m: layout.fit_bias.then_some(state.bias_m),
         sound_speed_mps: state.c_mps,
         sound_speed_fitted: layout.fit_sound_speed,
+        sound_speed_prior,
+        effective_params: cov.effective_params,
         depth_fixed: layout.fixed_height.is_some(),
         param_names: layout.names().iter().map(|s| s.to_string()).collect(),
         param_sigma,
@@ -442,13 +490,48 @@ pub(crate) fn layouts(table: &PingTable, opts: &SolveOptions) -> (Layout, Layout
         fixed_height,
         fit_bias: false,
         fit_sound_speed: false,
+        c_prior_sigma_mps: None,
     };
+    let prior = opts
+        .sound_speed_prior_sigma_mps
+        .filter(|s| s.is_finite() && *s > 0.0);
     let full = Layout {
         fit_bias: opts.fit_bias,
-        fit_sound_speed: opts.fit_sound_speed,
+        fit_sound_speed: opts.fit_sound_speed || prior.is_some(),
+        c_prior_sigma_mps: prior,
         ..base
     };
     (base, full)
+}
+
+/// The prior on c and what the pings made of it, from the covariances at
+/// the solution.
+fn prior_summary(
+    layout: &Layout,
+    cov: &covariance::Covariances,
+    c0: f64,
+    state: &State,
+) -> Option<SoundSpeedPrior> {
+    let (k, info) = layout.c_prior()?;
+    let prior_sigma_mps = 1.0 / info.sqrt();
+    let c = &cov.reported_params;
+    let sigma_mps = c[(k, k)].max(0.0).sqrt();
+    let up_correlation = layout.fixed_height.is_none().then(|| {
+        let d = (c[(2, 2)] * c[(k, k)]).sqrt();
+        if d > 0.0 {
+            c[(2, k)] / d
+        } else {
+            f64::NAN
+        }
+    });
+    Some(SoundSpeedPrior {
+        prior_mps: c0,
+        estimate_mps: state.c_mps,
+        prior_sigma_mps,
+        sigma_mps,
+        up_correlation,
+        data_share: (1.0 - cov.formal_c_variance * info).clamp(0.0, 1.0),
+    })
 }
 
 /// The starting state: the warm start's position, or the closed form.

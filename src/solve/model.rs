@@ -20,6 +20,12 @@ pub struct Layout {
     pub fit_bias: bool,
     /// Estimate the sound speed c (m/s).
     pub fit_sound_speed: bool,
+    /// With `fit_sound_speed`, the standard uncertainty (m/s) of a Gaussian
+    /// prior on c centred on the given sound speed (the solver's
+    /// `c_fixed_mps`): the data move c only as far as the geometry separates
+    /// it from depth, so a single circle stays at the prior (issue 12,
+    /// item 5). `None` fits c from the data alone.
+    pub c_prior_sigma_mps: Option<f64>,
 }
 
 /// The up coordinate of a point at a fixed ellipsoidal height, as a function
@@ -52,6 +58,15 @@ impl Layout {
         (if self.fixed_height.is_some() { 2 } else { 3 })
             + self.fit_bias as usize
             + self.fit_sound_speed as usize
+    }
+
+    /// Index of c in the parameter vector and the prior's information
+    /// 1/σ_c² (s²/m²), when c is fitted with a prior: the one extra row
+    /// `(c − c₀)/σ_c` of the least-squares problem, and the term Λ it adds
+    /// to the normal matrix.
+    pub fn c_prior(&self) -> Option<(usize, f64)> {
+        let sigma = self.c_prior_sigma_mps.filter(|_| self.fit_sound_speed)?;
+        Some((self.n_params() - 1, 1.0 / (sigma * sigma)))
     }
 
     /// Parameter names in vector order, for messages and covariance labels.
@@ -234,6 +249,7 @@ mod tests {
             fixed_height: None,
             fit_bias: true,
             fit_sound_speed: true,
+            c_prior_sigma_mps: None,
         };
         let obs = Obs {
             x0: [1000.0, 20.0, -7.0],

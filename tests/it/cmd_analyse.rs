@@ -145,9 +145,12 @@ fn result_json_has_the_whole_contract() {
     let (l1, l2) = (tr / 2.0 + disc, tr / 2.0 - disc);
     // 2·F₂,ν(0.95) for the variance factor's ν = n_used − p (FORMATS.md §4).
     let nu = num(&r, "uncertainty.ellipse95_dof");
+    // p counts c only as far as the pings, not its prior, determine it.
     let n_params = r["solve"]["param_sigma"].as_array().unwrap().len() as f64;
+    let p_eff = num(&r, "solve.effective_params");
+    assert!(p_eff <= n_params && p_eff >= n_params - 1.0, "{p_eff}");
     if r["uncertainty"]["covariance_basis"] != "hac" {
-        assert_eq!(nu, num(&r, "residuals.n_used") - n_params);
+        assert!((nu - (num(&r, "residuals.n_used") - p_eff)).abs() < 1e-9);
     }
     let k95 = nu * (0.05f64.powf(-2.0 / nu) - 1.0);
     assert!((num(&r, "uncertainty.ellipse95_k2") - k95).abs() < 1e-12);
@@ -285,6 +288,15 @@ fn residuals_csv_one_row_per_ping_in_contract_order() {
     let tp = at(&truth, "pings").as_array().unwrap();
     assert_eq!(rows.len(), tp.len());
     let c = num(&truth, "sound_speed_mps");
+    // range_m is c·TWTT/2 at the estimated c, which its prior (centred on
+    // the given, true c) keeps within a few of its sigmas.
+    let r = w.json("rep/result.json");
+    let c_fit = num(&r, "solve.sound_speed_mps");
+    let c_sigma = num(&r, "solve.sound_speed_prior.sigma_mps");
+    assert!(
+        (c_fit - c).abs() < 3.0 * c_sigma,
+        "{c_fit} ± {c_sigma} vs {c}"
+    );
     let tat_s = num(&truth, "tat_ms") / 1000.0;
     for (row, p) in rows.iter().zip(tp) {
         let f = |i: usize| row[i].parse::<f64>().unwrap();
@@ -294,7 +306,7 @@ fn residuals_csv_one_row_per_ping_in_contract_order() {
         assert!((f(2) - twtt).abs() < 1e-7);
         // t1 = t0 + TWTT + TAT (docs/FORMATS.md §1), to the printed millisecond.
         assert!((unix_of(&row[1]) - (t0 + twtt + tat_s)).abs() < 1.5e-3);
-        assert!((f(3) - c * twtt / 2.0).abs() < 1e-4);
+        assert!((f(3) - c_fit * twtt / 2.0).abs() < 1e-4);
         let (used, reason) = (&row[7], &row[8]);
         assert!(used == "true" || used == "false");
         assert_eq!(used == "true", reason.is_empty(), "{row:?}");
@@ -549,7 +561,15 @@ fn survey_acceptance(scale: &str) {
         assert!((519..=550).contains(&used), "{scale}: {used} pings used");
     }
     assert_eq!(at(&r, "solve.reject_scale"), scale);
-    assert_eq!(num(&r, "solve.sound_speed_mps"), 1499.3);
+    // Given 1499.3: held by the authors' convention, else the prior's centre.
+    let c_mps = num(&r, "solve.sound_speed_mps");
+    if scale == "rms" {
+        assert_eq!(c_mps, 1499.3);
+    } else {
+        assert_eq!(num(&r, "solve.sound_speed_prior.prior_mps"), 1499.3);
+        let sigma = num(&r, "solve.sound_speed_prior.prior_sigma_mps");
+        assert!((c_mps - 1499.3).abs() < 3.0 * sigma, "{c_mps} ± {sigma}");
+    }
     // The ledger of a ping table: rows are ranges, comments are other.
     let lines = std::fs::read_to_string(SURVEY).unwrap().lines().count();
     assert_eq!(num(&r, "ledger.lines_total") as usize, lines);

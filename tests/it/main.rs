@@ -41,6 +41,7 @@ mod model;
 mod monte_carlo;
 mod solve;
 mod solve_warm;
+mod sound_speed_prior;
 mod stats;
 // plot
 mod plot;
