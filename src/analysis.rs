@@ -697,6 +697,23 @@ pub fn sound_speed_prior_sigma_mps(
     (s.is_finite() && s > 0.0).then_some(s)
 }
 
+/// The sound speed a refinement pass solves with: a prior stays centred on
+/// the source's value; a free fit starts from where the last one ended.
+fn pass_sound_speed(
+    cfg: &Config,
+    sound: &SoundSpeed,
+    params: &Params,
+    sol: &Solution,
+    opts: &mut SolveOptions,
+) {
+    opts.sound_speed_prior_sigma_mps = sound_speed_prior_sigma_mps(cfg, sound.source, params);
+    opts.sound_speed_mps = if sol.sound_speed_fitted && opts.sound_speed_prior_sigma_mps.is_none() {
+        sol.sound_speed_mps
+    } else {
+        sound.value_mps
+    };
+}
+
 /// In the GNSS-A convention (`--reject-scale rms`) on an aligned table, the
 /// table's own error model (its position sigmas on both legs) replaces the
 /// preset's per-ping sigmas; the mismatch refusal is then off, since the
@@ -772,15 +789,7 @@ fn refine(
         sound_speed_at_depth(cfg, ctd.as_ref(), depth, lat_deg, sound)?;
         let median_range_m = median_used_range_m(&sol, depth);
         let (params, mut preset_used) = choice.at(depth, median_range_m);
-        // A prior stays centred on the source's value; a free fit starts
-        // from where the last one ended.
-        opts.sound_speed_prior_sigma_mps = sound_speed_prior_sigma_mps(cfg, sound.source, &params);
-        opts.sound_speed_mps =
-            if sol.sound_speed_fitted && opts.sound_speed_prior_sigma_mps.is_none() {
-                sol.sound_speed_mps
-            } else {
-                sound.value_mps
-            };
+        pass_sound_speed(cfg, sound, &params, &sol, opts);
         let mut budget = model::budget(&params, median_range_m);
         ping_sigmas(table, &sol, &params, median_range_m, true, &mut sigma);
         // The table's own error model weights the GNSS-A convention; the

@@ -230,3 +230,51 @@ fn ctd_share_cap_applies_to_the_final_fit() {
         .sqrt();
     assert!(err < 0.1, "error {err} m");
 }
+
+/// Issue 16 with issue 12 item 5: the water is 0.04% faster than the cast
+/// says (a cast of another day). Circles of two radii (30° and 60°
+/// incidence) separate the sound speed from depth, so the prior on the
+/// profile's scale lets the pings measure it: the scale comes out at the
+/// truth within its sigma, and the target far closer than with the
+/// profile held as it is.
+#[test]
+fn ctd_profile_scale_is_estimated_where_the_geometry_separates_it() {
+    let (z, c) = munk();
+    let k_true = 1.0004;
+    let water = Profile::new(z.clone(), c.iter().map(|v| v * k_true).collect()).unwrap();
+    let circles = [
+        (4000.0 * 30f64.to_radians().tan(), 90),
+        (4000.0 * 60f64.to_radians().tan(), 90),
+    ];
+    let (table, truth) = table_on(&water, &circles, 0.01);
+    let (dir, ctd) = munk_ctd("scale");
+    let mut cfg = Config::default();
+    cfg.lever_arm_m = [0.0, 0.0, 0.0];
+    cfg.ctd = Some(ctd);
+    cfg.sound_speed_sigma_mps = Some(2.0);
+    let (err_scaled, a) = error_m(&cfg, &table, &truth);
+    let mut held = cfg.clone();
+    held.sound_speed_sigma_mps = None;
+    held.fix_sound_speed = true;
+    let (err_held, _) = error_m(&held, &table, &truth);
+    let _ = std::fs::remove_dir_all(&dir);
+    let p = a
+        .solution
+        .sound_speed_prior
+        .expect("estimated with a prior");
+    let (k, k_sigma) = (p.scale(), p.sigma_mps / p.prior_mps);
+    eprintln!(
+        "profile scale {k:.6} ± {k_sigma:.6} (truth {k_true}), data share {:.3}; target error {err_scaled:.4} m scaled, {err_held:.4} m held",
+        p.data_share
+    );
+    assert!(p.data_share > 0.9, "{p:?}");
+    assert!(
+        (k - k_true).abs() < 3.0 * k_sigma.max(2e-6),
+        "{k} ± {k_sigma}"
+    );
+    assert!(err_scaled < 0.05, "{err_scaled} m");
+    assert!(
+        err_held > 0.5 && err_held > 10.0 * err_scaled,
+        "{err_held} m"
+    );
+}
