@@ -646,3 +646,52 @@ fn track_crs_without_proj_says_how_to_get_it() {
     assert_eq!(o.code, Some(2), "{o}");
     assert!(o.stderr.contains("--features proj"), "{o}");
 }
+
+/// The sound-speed options (issue 12, item 5): a prior by default, its σ
+/// settable, held exactly on request; the alternatives exclude each other.
+#[test]
+fn sound_speed_prior_options() {
+    let w = Workdir::new("analyse_sound_prior");
+    let truth = simulate(&w);
+    analyse(&w, &truth, "default", &[]);
+    let r = w.json("default/result.json");
+    let p = &r["solve"]["sound_speed_prior"];
+    // Eq. 7's u(c) with Table I's errors of T, S and depth (`rangefit model`).
+    let u_c = num(
+        &w.json("default/result.json"),
+        "solve.sound_speed_prior.prior_sigma_mps",
+    );
+    assert!((u_c - 0.2294).abs() < 0.001, "{p}");
+    assert_eq!(
+        num(&r, "solve.sound_speed_prior.prior_mps"),
+        num(&truth, "sound_speed_mps")
+    );
+    assert!(w
+        .read("default/report.md")
+        .contains("estimated with the prior"));
+
+    analyse(&w, &truth, "sigma", &["--sound-speed-sigma-mps", "3"]);
+    let r = w.json("sigma/result.json");
+    assert_eq!(num(&r, "solve.sound_speed_prior.prior_sigma_mps"), 3.0);
+
+    analyse(&w, &truth, "held", &["--fix-sound-speed"]);
+    let r = w.json("held/result.json");
+    assert!(r["solve"].get("sound_speed_prior").is_none());
+    assert_eq!(
+        num(&r, "solve.sound_speed_mps"),
+        num(&truth, "sound_speed_mps")
+    );
+    assert_eq!(num(&r, "solve.effective_params"), 3.0);
+
+    let mut args = vec![
+        "analyse",
+        "sim/mission.log",
+        "sim/track.csv",
+        "--out",
+        "bad",
+    ];
+    args.extend(["--fix-sound-speed", "--sound-speed-sigma-mps", "1"]);
+    let o = w.run(&args);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(!w.path("bad").exists());
+}
