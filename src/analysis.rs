@@ -359,6 +359,49 @@ fn align_inputs_shifted(cfg: &Config, inputs: &Inputs, extra_offset_s: f64) -> R
     align::align(log, track, &align_opts)
 }
 
+/// Re-alignments of the same inputs at other lever arms and extra clock
+/// offsets (the checks, the clock estimate): the track's share is
+/// prepared once, on the first ([`align::PreparedTrack`]), instead of at
+/// each of a clock scan's hundred-odd trials; the tables are the same bit
+/// for bit as [`align_inputs_shifted`]'s.
+struct Realigner<'a> {
+    cfg: &'a Config,
+    inputs: &'a Inputs,
+    /// `None` inside: the preparation failed, and each call takes the
+    /// plain path (which reports the error).
+    prepared: std::sync::OnceLock<Option<align::PreparedTrack<'a>>>,
+}
+
+impl<'a> Realigner<'a> {
+    fn new(cfg: &'a Config, inputs: &'a Inputs) -> Self {
+        Realigner {
+            cfg,
+            inputs,
+            prepared: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// The table aligned with `lever_arm_m` and `extra_offset_s` added to
+    /// the configured clock offset.
+    fn align(&self, lever_arm_m: [f64; 3], extra_offset_s: f64) -> Result<PingTable> {
+        let cfg = self.cfg;
+        let Inputs::LogAndTrack { log, track } = self.inputs else {
+            return align_inputs_shifted(cfg, self.inputs, extra_offset_s);
+        };
+        let opts = align::AlignOptions {
+            lever_arm_m,
+            ..cfg.align_options(log.tat_ms, extra_offset_s)
+        };
+        let prepared = self
+            .prepared
+            .get_or_init(|| align::PreparedTrack::new(track, &opts).ok());
+        match prepared {
+            Some(p) => align::align_prepared(log, p, &opts),
+            None => align::align(log, track, &opts),
+        }
+    }
+}
+
 /// Estimates the clock offset jointly with the target (see
 /// [`crate::align::clock`]): Gauss-Newton on (east, north, up, δ), the
 /// δ-column by central differences of re-aligned pings over ±STEP_S at the
@@ -382,8 +425,9 @@ fn estimate_clock_offset(
         fit_bias: false,
         fit_sound_speed: false,
     };
+    let realigner = Realigner::new(cfg, inputs);
     let residuals_at = |delta: f64, state: &State| -> Result<Vec<f64>> {
-        let t = align_inputs_shifted(cfg, inputs, delta)?;
+        let t = realigner.align(cfg.lever_arm_m, delta)?;
         Ok(t.pings
             .iter()
             .map(|p| {
@@ -394,16 +438,7 @@ fn estimate_clock_offset(
     };
     // CHECKS HOOK (issue 13): start in the global minimum's basin.
     let start = crate::checks::clock::global_start_s(&crate::checks::clock::Scanner {
-        realign: &|l, d| {
-            align_inputs_shifted(
-                &Config {
-                    lever_arm_m: l,
-                    ..cfg.clone()
-                },
-                inputs,
-                d,
-            )
-        },
+        realign: &|l, d| realigner.align(l, d),
         lever_arm_m: cfg.lever_arm_m,
         base_offset_s: cfg.clock_offset_s,
         sigma_m: sigma,
@@ -419,7 +454,7 @@ fn estimate_clock_offset(
         iterations: 0,
     };
     for it in 1..=8 {
-        let table = align_inputs_shifted(cfg, inputs, delta)?;
+        let table = realigner.align(cfg.lever_arm_m, delta)?;
         let sol = solve::solve(&table, sigma, opts)?;
         let state = State {
             p_enu_m: sol.enu_m,
@@ -998,16 +1033,8 @@ fn run_checks(
     clock: Option<&crate::align::clock::ClockEstimate>,
 ) -> crate::checks::Summary {
     let applied_s = clock.filter(|c| c.applied).map_or(0.0, |c| c.offset_s);
-    let realign = |l: [f64; 3], d: f64| {
-        align_inputs_shifted(
-            &Config {
-                lever_arm_m: l,
-                ..cfg.clone()
-            },
-            inputs,
-            applied_s + d,
-        )
-    };
+    let realigner = Realigner::new(cfg, inputs);
+    let realign = |l: [f64; 3], d: f64| realigner.align(l, applied_s + d);
     let (track, tat_ms) = match inputs {
         Inputs::LogAndTrack { log, track } => {
             (Some(track), Some(cfg.tat_ms.or(log.tat_ms).unwrap_or(0.0)))
@@ -1045,16 +1072,8 @@ fn explain_refusal(
     if !matches!(inputs, Inputs::LogAndTrack { .. }) {
         return e;
     }
-    let realign = |l: [f64; 3], d: f64| {
-        align_inputs_shifted(
-            &Config {
-                lever_arm_m: l,
-                ..cfg.clone()
-            },
-            inputs,
-            d,
-        )
-    };
+    let realigner = Realigner::new(cfg, inputs);
+    let realign = |l: [f64; 3], d: f64| realigner.align(l, d);
     crate::checks::clock::explain_refusal(
         &crate::checks::clock::Scanner {
             realign: &realign,

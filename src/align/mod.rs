@@ -378,6 +378,71 @@ fn place_reason(which: &str, t_s: f64, place: Place) -> Option<String> {
 /// ([`Error::Usage`] listing them); a reply without any time; a track
 /// without fixes or out of order ([`Error::Input`] at the line).
 pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingTable> {
+    let (records, warnings) = selected_records(log, opts)?;
+    let prepared = PreparedTrack::new(track, opts)?;
+    align_records(log, &prepared, &records, warnings, opts)
+}
+
+/// The track's share of an alignment: the frame (its origin the track's
+/// mean unless `origin` is given) and the checked [`TrackModel`]. It
+/// depends on the track, `origin` and `max_gap_s` only, and each is a pass
+/// over every fix (2.6 M for a month at 1 Hz), so the re-alignments of the
+/// checks at other clock offsets and lever arms (a clock scan makes over a
+/// hundred) prepare it once ([`align_prepared`]).
+#[derive(Debug, Clone)]
+pub struct PreparedTrack<'a> {
+    track: &'a Track,
+    model: TrackModel<'a>,
+    frame: LocalFrame,
+    height_note: Option<String>,
+    origin: Option<Geodetic>,
+    max_gap_s: f64,
+}
+
+impl<'a> PreparedTrack<'a> {
+    /// The frame and the checked model of `track` for `opts.origin` and
+    /// `opts.max_gap_s`; errors as [`align`]'s for the track.
+    pub fn new(track: &'a Track, opts: &AlignOptions) -> Result<Self> {
+        let origin = match opts.origin {
+            Some(o) => o,
+            None => mean_track_origin(track)?,
+        };
+        let frame = LocalFrame::new(origin);
+        let (model, height_note) = TrackModel::new(track, &frame, opts.max_gap_s)?;
+        Ok(PreparedTrack {
+            track,
+            model,
+            frame,
+            height_note,
+            origin: opts.origin,
+            max_gap_s: opts.max_gap_s,
+        })
+    }
+}
+
+/// [`align`] on a track prepared once: the same table, bit for bit, as
+/// `align(log, track, opts)`. `opts` may differ from the preparation's in
+/// everything but `origin` and `max_gap_s` (a usage error otherwise).
+pub fn align_prepared(
+    log: &ModemLog,
+    prepared: &PreparedTrack,
+    opts: &AlignOptions,
+) -> Result<PingTable> {
+    if prepared.origin != opts.origin || prepared.max_gap_s.to_bits() != opts.max_gap_s.to_bits() {
+        return Err(Error::Usage(
+            "the track was prepared for another frame origin or gap limit".into(),
+        ));
+    }
+    let (records, warnings) = selected_records(log, opts)?;
+    align_records(log, prepared, &records, warnings, opts)
+}
+
+/// The options checked and the target's replies selected, with the
+/// warnings about the log (other modems, time jumps, a differing `@TAT`).
+fn selected_records<'l>(
+    log: &'l ModemLog,
+    opts: &AlignOptions,
+) -> Result<(Vec<&'l RangeRecord>, Vec<String>)> {
     let mut warnings = Vec::new();
     check_options(log, opts)?;
     let records = select_target(log, opts, &mut warnings)?;
@@ -390,15 +455,21 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
             ));
         }
     }
+    Ok((records, warnings))
+}
 
-    let origin = match opts.origin {
-        Some(o) => o,
-        None => mean_track_origin(track)?,
-    };
-    let frame = LocalFrame::new(origin);
-    let (model, height_note) = TrackModel::new(track, &frame, opts.max_gap_s)?;
-    if let Some(n) = height_note {
-        warnings.push(n);
+/// The alignment proper, once the replies are selected and the track
+/// prepared: times, placement, the warnings about both.
+fn align_records(
+    log: &ModemLog,
+    prepared: &PreparedTrack,
+    records: &[&RangeRecord],
+    mut warnings: Vec<String>,
+    opts: &AlignOptions,
+) -> Result<PingTable> {
+    let (model, frame, track) = (&prepared.model, prepared.frame, prepared.track);
+    if let Some(n) = &prepared.height_note {
+        warnings.push(n.clone());
     }
     // A tilted vertical drop swings along the heading too.
     let needs_heading = opts.lever_arm_m[0] != 0.0
@@ -412,7 +483,7 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
         );
     }
 
-    let mut pings = timed_pings(log, &records, opts)?;
+    let mut pings = timed_pings(log, records, opts)?;
     pings.sort_by(|a, b| a.t0_s.total_cmp(&b.t0_s));
     let duplicates = exclude_duplicates(&mut pings);
     if duplicates > 0 {
@@ -422,7 +493,7 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
     }
 
     let placer = Placer {
-        model: &model,
+        model,
         frame: &frame,
         lever_arm_m: &opts.lever_arm_m,
         needs_heading,
@@ -441,7 +512,7 @@ pub fn align(log: &ModemLog, track: &Track, opts: &AlignOptions) -> Result<PingT
     Ok(PingTable {
         frame,
         pings,
-        modem_sound_speed_mps: modem_sound_speed_mps(&records),
+        modem_sound_speed_mps: modem_sound_speed_mps(records),
         pings_outside_track: outside,
         warnings,
     })

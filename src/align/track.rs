@@ -58,6 +58,7 @@ pub struct TrackModel<'a> {
     /// Longest allowed time between fixes, seconds.
     pub max_gap_s: f64,
     has_heading: bool,
+    has_attitude: bool,
 }
 
 /// Where the last query left off, kept between queries by the caller: the
@@ -135,6 +136,32 @@ pub fn interpolate_heading_deg(h0_deg: f64, h1_deg: f64, frac: f64) -> f64 {
     (h0_deg + frac * d).rem_euclid(360.0)
 }
 
+/// The first segment `k ≥ i` whose end is not before `t_s`
+/// (`t_s <= t(k + 1)`), or the last segment `n − 2`: what a step-by-step
+/// walk from `i` finds (the times strictly increase, so the condition
+/// flips once), found by doubling steps and then bisection. The fix `i + 1`
+/// must be before `t_s`. A ping every 30 s on 1 Hz fixes is a 30-fix walk
+/// per query, and a month of fixes is 250 MB streamed through the cache at
+/// every re-alignment; this reads about ten.
+fn gallop_forward(fixes: &[crate::ingest::Fix], i: usize, t_s: f64) -> usize {
+    let last = fixes.len() - 2;
+    let before = |k: usize| fixes[k + 1].t_s < t_s;
+    let (mut lo, mut step) = (i, 1);
+    let hi = loop {
+        let hi = lo + step;
+        if hi >= last {
+            break last;
+        }
+        if !before(hi) {
+            break hi;
+        }
+        lo = hi;
+        step *= 2;
+    };
+    // `before(lo)` holds; the answer is in (lo, hi].
+    lo + 1 + fixes[lo + 2..hi + 1].partition_point(|f| f.t_s < t_s)
+}
+
 impl<'a> TrackModel<'a> {
     /// Checks the track (finite values, strictly increasing times) for
     /// `frame`, with heights from [`fill_heights`]; the note says what was
@@ -148,7 +175,7 @@ impl<'a> TrackModel<'a> {
             return Err(Error::input(&track.path, 0, "the track has no fixes"));
         }
         let (fill_height_m, note) = height_fill(track);
-        let mut has_heading = false;
+        let (mut has_heading, mut has_attitude) = (false, false);
         let mut prev: Option<&crate::ingest::Fix> = None;
         for fix in &track.fixes {
             let bad = |what: &str| Error::input(&track.path, fix.line, what.to_string());
@@ -172,6 +199,7 @@ impl<'a> TrackModel<'a> {
                 }
                 has_heading = true;
             }
+            has_attitude |= fix.pitch_deg.is_some() || fix.roll_deg.is_some();
             if let Some(p) = prev {
                 if fix.t_s <= p.t_s {
                     return Err(bad(&format!(
@@ -190,6 +218,7 @@ impl<'a> TrackModel<'a> {
                 fill_height_m,
                 max_gap_s,
                 has_heading,
+                has_attitude,
             },
             note,
         ))
@@ -325,8 +354,8 @@ impl<'a> TrackModel<'a> {
             return Place::After;
         }
         let mut i = cursor.segment.min(n - 2);
-        while i + 2 < n && t_s > t(i + 1) {
-            i += 1;
+        if i + 2 < n && t_s > t(i + 1) {
+            i = gallop_forward(fixes, i, t_s);
         }
         while i > 0 && t_s < t(i) {
             i -= 1;
@@ -402,10 +431,7 @@ impl<'a> TrackModel<'a> {
 
     /// Whether any fix carries a pitch or a roll.
     pub fn has_attitude(&self) -> bool {
-        self.track
-            .fixes
-            .iter()
-            .any(|f| f.pitch_deg.is_some() || f.roll_deg.is_some())
+        self.has_attitude
     }
 
     /// Whether any fix carries a heading.
@@ -518,6 +544,35 @@ mod tests {
         assert_eq!(want[0], raw[5]);
         assert_eq!(want[27], raw[18]);
         assert_eq!(want[58], raw[53]);
+    }
+
+    #[test]
+    fn gallop_finds_the_segment_the_walk_finds() {
+        // Uneven strictly increasing times, every start and query time
+        // (on fixes, between them, at the ends).
+        let mut fixes = stop_and_go().fixes;
+        let mut t = 0.0;
+        for (k, f) in fixes.iter_mut().enumerate() {
+            t += 0.25 + (k * 7 % 5) as f64;
+            f.t_s = t;
+        }
+        let n = fixes.len();
+        let walk = |mut i: usize, t_s: f64| {
+            while i + 2 < n && t_s > fixes[i + 1].t_s {
+                i += 1;
+            }
+            i
+        };
+        for i in 0..n - 2 {
+            for q in 0..4 * n {
+                let t_s = fixes[0].t_s + q as f64 * (t - fixes[0].t_s) / (4 * n) as f64;
+                for t_s in [t_s, fixes[q % n].t_s] {
+                    if t_s > fixes[i + 1].t_s && t_s <= t {
+                        assert_eq!(gallop_forward(&fixes, i, t_s), walk(i, t_s), "{i} {t_s}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -140,6 +140,27 @@ impl Scanner<'_> {
         Some(Self::trial_of(offset_s, &t, sol.as_ref())).filter(|t| t.usable >= 6)
     }
 
+    /// [`Scanner::trial`] at each offset, in order: the trials are
+    /// independent (each re-aligns and solves afresh), so they run on all
+    /// cores in contiguous runs, with the same results as one by one.
+    pub fn trials(&self, offsets_s: &[f64]) -> Vec<Option<Trial>> {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if threads < 2 || offsets_s.len() < 2 {
+            return offsets_s.iter().map(|&o| self.trial(o)).collect();
+        }
+        let per = offsets_s.len().div_ceil(threads);
+        std::thread::scope(|s| {
+            let handles: Vec<_> = offsets_s
+                .chunks(per)
+                .map(|run| s.spawn(move || run.iter().map(|&o| self.trial(o)).collect::<Vec<_>>()))
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_default())
+                .collect()
+        })
+    }
+
     /// The trial of a table already aligned and solved (`None`: refused).
     fn trial_of(offset_s: f64, t: &PingTable, sol: Option<&Solution>) -> Trial {
         let usable = t.pings.iter().filter(|p| p.excluded.is_none()).count();
@@ -165,10 +186,8 @@ impl Scanner<'_> {
         let at_zero = self.trial(0.0);
         let mut hours: Vec<f64> = (1..=14).map(|h| h as f64).chain(ZONES_H).collect();
         hours.extend(hours.clone().iter().map(|h| -h));
-        let mut trials: Vec<Trial> = hours
-            .iter()
-            .filter_map(|h| self.trial(h * 3600.0))
-            .collect();
+        let hours_s: Vec<f64> = hours.iter().map(|h| h * 3600.0).collect();
+        let mut trials: Vec<Trial> = self.trials(&hours_s).into_iter().flatten().collect();
         trials.extend(at_zero.clone());
         // An offset must put at least half as many pings on the track as
         // the best-covered one to be a candidate.
@@ -177,14 +196,19 @@ impl Scanner<'_> {
         trials.retain(|t| t.usable >= min_usable);
         let by_cost = |a: &&Trial, b: &&Trial| a.mean_cost.total_cmp(&b.mean_cost);
         let base = trials.iter().min_by(by_cost)?.offset_s;
-        let mut seconds: Vec<Trial> = (-30..=30)
-            .filter_map(|k| self.trial(base + k as f64))
+        let near: Vec<f64> = (-30..=30).map(|k| base + k as f64).collect();
+        let mut seconds: Vec<Trial> = self
+            .trials(&near)
+            .into_iter()
+            .flatten()
             .filter(|t| t.usable >= min_usable)
             .collect();
         let coarse = seconds.iter().min_by(by_cost)?.offset_s;
+        let tenths: Vec<f64> = (-10..=10).map(|k| coarse + 0.1 * k as f64).collect();
         seconds.extend(
-            (-10..=10)
-                .filter_map(|k| self.trial(coarse + 0.1 * k as f64))
+            self.trials(&tenths)
+                .into_iter()
+                .flatten()
                 .filter(|t| t.usable >= min_usable),
         );
         trials.extend(seconds);
@@ -253,9 +277,10 @@ fn misfit(ctx: &Context, scanner: &Scanner) -> bool {
         return true;
     }
     let zero = Scanner::trial_of(0.0, ctx.table, Some(sol));
-    [-PROBE_S, PROBE_S]
-        .iter()
-        .filter_map(|&o| scanner.trial(o))
+    scanner
+        .trials(&[-PROBE_S, PROBE_S])
+        .into_iter()
+        .flatten()
         .any(|t| t.gain_over(&zero).0 > PROBE_GAIN)
 }
 

@@ -105,7 +105,8 @@ pub struct Summary {
 /// Re-aligns the inputs with another lever arm and an extra clock offset
 /// (seconds added to the one configured); `None` for a ping table, whose
 /// positions are fixed.
-pub type Realign<'a> = &'a dyn Fn([f64; 3], f64) -> Result<PingTable>;
+/// `Sync`, so that a scan's trials can run on all cores.
+pub type Realign<'a> = &'a (dyn Fn([f64; 3], f64) -> Result<PingTable> + Sync);
 
 /// Everything the checks read. Plain references: the checks change nothing.
 pub struct Context<'a> {
