@@ -249,6 +249,11 @@ pub struct Config {
     pub no_robust: bool,
     /// Significance level of the normality tests.
     pub alpha: f64,
+    /// Write every fix of the track into `track.geojson` instead of the
+    /// line simplified to 0.5 m ([`crate::report::geojson::TRACK_TOLERANCE_M`]);
+    /// a month at 1 Hz is then ~90 MB of GeoJSON.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub full_track_geojson: bool,
 }
 
 /// Significance level of the normality tests when none is given.
@@ -297,6 +302,7 @@ impl Default for Config {
             max_reject_share: solve.max_reject_share,
             no_robust: !solve.robust,
             alpha: DEFAULT_ALPHA,
+            full_track_geojson: false,
         }
     }
 }

@@ -289,6 +289,11 @@ pub struct AnalyseArgs {
     #[arg(long, help_heading = "Inputs")]
     #[serde(skip_serializing_if = "no")]
     pub all_targets: bool,
+    /// Write every fix of the track into track.geojson (default: the line simplified to within
+    /// 0.5 m of every fix, Ramer-Douglas-Peucker in the local east/north frame).
+    #[arg(long, help_heading = "Output")]
+    #[serde(skip_serializing_if = "no")]
+    pub full_track_geojson: bool,
     /// Replace an existing report folder (only one rangefit wrote).
     #[arg(long, help_heading = "Output")]
     #[serde(skip)]

@@ -127,7 +127,7 @@ pub fn write_guarded(
         let geo = s.spawn(|| {
             let path = dir.file("track.geojson");
             std::fs::File::create(&path)
-                .and_then(|mut f| geojson::write(a, &mut f))
+                .and_then(|mut f| geojson::write_resolution(a, a.config.full_track_geojson, &mut f))
                 .map_err(|e| Error::io(&path, e))
         });
         let rest: [Result<()>; 5] = {

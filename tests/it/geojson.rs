@@ -143,6 +143,37 @@ fn full_resolution_writes_every_fix() {
 }
 
 #[test]
+fn the_full_track_flag_writes_every_fix_and_is_kept_in_config_toml() {
+    let w = Workdir::new("geojson_full_flag");
+    report(&w);
+    let (_, rows) = read_csv(&w.path("sim/track.csv"));
+    w.ok(&[
+        "analyse",
+        "sim/mission.log",
+        "sim/track.csv",
+        "--lever-arm",
+        "0,0,7",
+        "--sound-speed",
+        "1490",
+        "--full-track-geojson",
+        "--out",
+        "full",
+    ]);
+    let gj: Value = serde_json::from_str(&w.read("full/track.geojson")).unwrap();
+    let track = feature(&gj, "track");
+    assert_eq!(lon_lat(&track["geometry"]["coordinates"]).len(), rows.len());
+    assert_eq!(num(&track["properties"], "simplify_tolerance_m"), 0.0);
+    // The default report's config.toml does not name the option; this
+    // one's does, so a rerun with --config writes every fix again.
+    assert!(!w.read("rep/config.toml").contains("full_track_geojson"));
+    assert!(w
+        .read("full/config.toml")
+        .contains("full_track_geojson = true"));
+    w.ok(&["analyse", "--config", "full/config.toml", "--out", "again"]);
+    assert_eq!(w.read("again/track.geojson"), w.read("full/track.geojson"));
+}
+
+#[test]
 fn ellipse_ring_is_counter_clockwise_with_the_semi_axes_area() {
     let w = Workdir::new("geojson_ellipse");
     let (result, gj) = report(&w);
