@@ -12,7 +12,9 @@
 //!
 //! Environment: `BENCH_DAYS=1,3` limits the curve (default `1,3,10,30`),
 //! `BENCH_MISSIONS=1000` sizes W3, `BENCH_DATA=DIR` moves the generated data
-//! (default `target/bench-data`; regenerated only when the scenario changed).
+//! (default `target/bench-data`; regenerated only when the scenario changed),
+//! `BENCH_FLOOR_ONLY=1` prints the floor (reading the inputs, the float
+//! parser alone over the track) for `BENCH_DAYS` and nothing else.
 //! Targets are printed beside the figures; nothing here fails on a miss.
 
 use rangefit::analysis::{self, Config};
@@ -42,6 +44,10 @@ fn main() {
     let bin = PathBuf::from(env!("CARGO_BIN_EXE_rangefit"));
 
     machine();
+    if std::env::var_os("BENCH_FLOOR_ONLY").is_some() {
+        floor_table(root, &data, &days);
+        return;
+    }
     println!(
         "\n## W1: month-long mission, scaling curve (rangefit analyse, release, figures included)"
     );
@@ -145,6 +151,64 @@ fn main() {
         1e6 * all_s / missions as f64,
         one_s / all_s
     );
+}
+
+/// The floor of W1 for each length (`BENCH_FLOOR_ONLY=1`: this table
+/// alone, no analysis): reading the two inputs (page cache warm), and the
+/// float parser alone over the track, every numeric field of every row
+/// through `str::parse::<f64>` on one core, with no time stamps, fixes or
+/// ledger. Best of 3.
+fn floor_table(root: &Path, data: &Path, days: &[u32]) {
+    let base =
+        Scenario::from_toml_file(&root.join("benches/w1_month.toml"), &Scenario::paper_deep())
+            .expect("benches/w1_month.toml");
+    println!("\n## W1 floor (best of 3)\n");
+    println!("| days | track MB | log MB | read both s | floats parsed | float parse s | float MB/s | read_track s |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for &d in days {
+        let sc = Scenario {
+            name: format!("w1_{d}d"),
+            duration_s: Some(d as f64 * 86_400.0),
+            ..base.clone()
+        };
+        let dir = data.join(format!("w1_{d}d"));
+        generate(&sc, &dir);
+        let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
+        let read_s = best_of(3, || {
+            let a = std::fs::read(&log).expect("log");
+            let b = std::fs::read(&track).expect("track");
+            std::hint::black_box(a.len() + b.len());
+        });
+        let bytes = std::fs::read(&track).expect("track");
+        let mut floats = 0usize;
+        let parse_s = best_of(3, || {
+            let (mut n, mut sum) = (0usize, 0.0);
+            for line in bytes.split(|&b| b == b'\n').skip(1) {
+                for field in line.split(|&b| b == b',') {
+                    // Time stamps start with a digit too; they fail at '-'.
+                    if let Some(v) = std::str::from_utf8(field)
+                        .ok()
+                        .and_then(|t| t.parse::<f64>().ok())
+                    {
+                        sum += v;
+                        n += 1;
+                    }
+                }
+            }
+            floats = n;
+            std::hint::black_box(sum);
+        });
+        let read_track_s = best_of(3, || {
+            let t = ingest::track::read_track(&track, &Default::default()).expect("track");
+            std::hint::black_box(t.fixes.len());
+        });
+        println!(
+            "| {d} | {:.1} | {:.1} | {read_s:.3} | {floats} | {parse_s:.3} | {:.0} | {read_track_s:.3} |",
+            file_mb(&track),
+            file_mb(&log),
+            file_mb(&track) / parse_s,
+        );
+    }
 }
 
 /// `target/` of this build (where `cargo bench` put the binaries).
