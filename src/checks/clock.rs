@@ -88,7 +88,47 @@ impl Trial {
         }
         (d / self.variance_factor.max(1e-6), n)
     }
+
+    /// The gain of [`Trial::gain_over`] as a paired z statistic: the mean
+    /// per-ping cost difference over its standard error, the standard error
+    /// from the differences' own scatter with the effective number of pings
+    /// of their lag-1 autocorrelation. Δχ² alone does not scale: a shift
+    /// re-reads the track at other times, so with n pings the position
+    /// noise it re-draws moves the total cost by ~√n units with no clock
+    /// error at all (hundreds on a month-long mission), while a real offset
+    /// lowers most pings' costs, which a z of many units says at any n.
+    pub fn paired_z(&self, other: &Trial) -> f64 {
+        let d: Vec<f64> = self
+            .costs
+            .iter()
+            .zip(&other.costs)
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .map(|(a, b)| b - a)
+            .collect();
+        if d.len() < 3 {
+            return f64::NAN;
+        }
+        let n = d.len() as f64;
+        let mean = d.iter().sum::<f64>() / n;
+        let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        let rho = crate::stats::serial::lag1_autocorrelation(&d);
+        let n_eff =
+            crate::stats::serial::effective_n(d.len(), if rho.is_finite() { rho } else { 0.0 });
+        if var > 0.0 {
+            mean / (var / n_eff.max(1.0)).sqrt()
+        } else if mean > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        }
+    }
 }
+
+/// Least paired z ([`Trial::paired_z`]) of the best offset over the given
+/// one, and over any rival, for the offset to be named: Bonferroni over the
+/// scan's ~125 trials at 5% is Φ⁻¹(1 − 0.05/125) = 3.35 (a real 5 s offset
+/// on a 126-ping square gives 3.9, one hour 470).
+pub const PAIRED_Z: f64 = 3.5;
 
 /// What a scan found.
 #[derive(Debug, Clone, PartialEq)]
@@ -104,13 +144,18 @@ pub struct Scan {
     /// (the offset is then not observable: a circle flown at constant
     /// speed, or position noise that any shift re-draws).
     pub rival_s: Option<f64>,
+    /// The improvement as a paired z ([`Trial::paired_z`]).
+    pub z: f64,
 }
 
 impl Scan {
     /// Whether the best offset explains the data better than the given
     /// one, and is the only one that does.
     pub fn significant(&self) -> bool {
-        self.best.offset_s != 0.0 && self.delta_chi2 > DELTA_CHI2 && self.rival_s.is_none()
+        self.best.offset_s != 0.0
+            && self.delta_chi2 > DELTA_CHI2
+            && self.z > PAIRED_Z
+            && self.rival_s.is_none()
     }
 }
 
@@ -222,12 +267,14 @@ impl Scanner<'_> {
             ..best.clone()
         });
         let (delta_chi2, _) = best.gain_over(&zero);
+        let z = best.paired_z(&zero);
         let rival_s = trials
             .iter()
             .filter(|t| (t.offset_s - best.offset_s).abs() >= RIVAL_MIN_S)
             .filter(|t| {
                 let (g, n) = best.gain_over(t);
-                n >= min_usable.min(best.usable) / 2 && g < DELTA_CHI2
+                n >= min_usable.min(best.usable) / 2
+                    && (g < DELTA_CHI2 || !(best.paired_z(t) > PAIRED_Z))
             })
             .map(|t| t.offset_s)
             .next();
@@ -236,6 +283,7 @@ impl Scanner<'_> {
             best,
             delta_chi2,
             rival_s,
+            z,
         })
     }
 
@@ -281,12 +329,16 @@ fn misfit(ctx: &Context, scanner: &Scanner) -> bool {
         .trials(&[-PROBE_S, PROBE_S])
         .into_iter()
         .flatten()
-        .any(|t| t.gain_over(&zero).0 > PROBE_GAIN)
+        .any(|t| t.gain_over(&zero).0 > PROBE_GAIN && t.paired_z(&zero) > PROBE_Z)
 }
 
 /// The probe's shift, s, and the gain (Δχ²) that calls for a full scan.
 pub const PROBE_S: f64 = 2.0;
 const PROBE_GAIN: f64 = 4.0;
+/// The probe's least paired z: re-drawn position noise passes it in about
+/// 2% of clean fits per probe, whatever their length, where a gain in Δχ²
+/// alone passes in most long ones.
+const PROBE_Z: f64 = 2.0;
 
 /// Runs the scan when the fit shows a misfit; a finding when an offset
 /// explains the data.
