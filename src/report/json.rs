@@ -299,13 +299,15 @@ fn ledger_json(a: &Analysis) -> LedgerJson {
 
 /// The 95% interval of the residuals' σ in metres: chi-square only when the
 /// verdict found them Gaussian and independent, else the s₀ interval's
-/// relative width (kurtosis- and correlation-adjusted) applied to σ.
-fn std_interval(d: &Descriptive, v: &crate::stats::Assessment) -> (f64, f64) {
+/// interval (kurtosis- and correlation-adjusted) in units of σ of the used
+/// pings, whose s₀ is √`variance_factor`.
+fn std_interval(d: &Descriptive, v: &crate::stats::Assessment, variance_factor: f64) -> (f64, f64) {
     if v.s0_ci_method == "chi_square" {
         return crate::stats::inference::sigma_confidence_interval(d.std, d.n, 0.95);
     }
     let (lo, hi) = v.s0_ci95;
-    (d.std * lo / v.s0, d.std * hi / v.s0)
+    let s0_used = variance_factor.sqrt();
+    (d.std * lo / s0_used, d.std * hi / s0_used)
 }
 
 /// Builds the `result.json` object of an analysis.
@@ -372,7 +374,7 @@ pub fn result_json(a: &Analysis) -> ResultJson<'_> {
             excess_kurtosis: d.map_or(nan, |d| d.excess_kurtosis),
             stats_m: a.residual_stats.clone(),
             stats_standardised: a.standardised_stats.clone(),
-            std_ci95_m: d.map(|d| std_interval(d, &a.assessment)),
+            std_ci95_m: d.map(|d| std_interval(d, &a.assessment, s.variance_factor)),
         },
         normality: &a.normality,
         normality_standardised: &a.normality_standardised,

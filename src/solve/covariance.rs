@@ -91,22 +91,37 @@ pub fn truncated_variance(k: f64) -> f64 {
     1.0 - 2.0 * k * phi / inside
 }
 
-/// Σz²/(n − p) over the used pings, divided by the share of the variance
-/// that a rejection at ±`truncation_z` (standardised units) keeps of a
-/// Gaussian, so that it is unbiased under the Gaussian hypothesis even
-/// though the rejection cut the tails.
-fn variance_factor(z: &[f64], used: &[bool], p: usize, truncation_z: Option<f64>) -> f64 {
-    let n_used = used.iter().filter(|&&u| u).count();
-    let chi2: f64 = (0..z.len())
-        .filter(|&i| used[i])
-        .map(|i| z[i].powi(2))
-        .sum();
-    let dof = n_used.saturating_sub(p);
-    if dof == 0 {
+/// Σz²/ν over the used pings, divided by the share of the variance that a
+/// rejection at ±`truncation_z` (standardised units) keeps of a Gaussian, so
+/// that it is unbiased under the Gaussian hypothesis even though the
+/// rejection cut the tails. ν = n − p for independent residuals; when they
+/// are serially correlated (lag-1 autocorrelation significantly positive)
+/// ν = tr((I − H)R(φ)) of the AR(1) fit ([`super::hac::ar1`]): the fit
+/// absorbs more than p pings' worth of slowly varying noise, and n − p
+/// would bias s₀ low (0.91 instead of 1 at φ = 0.8 on 126 pings, measured).
+fn variance_factor(c: &CovInput, p: usize) -> f64 {
+    let z_used: Vec<f64> = (0..c.z.len())
+        .filter(|&i| c.used[i])
+        .map(|i| c.z[i])
+        .collect();
+    let chi2: f64 = z_used.iter().map(|v| v * v).sum();
+    let lag1 = crate::stats::serial::lag1_autocorrelation(&z_used);
+    let ar1 = crate::stats::serial::significant_positive(lag1, z_used.len())
+        .then(|| {
+            let state = c.layout.unpack(c.x, c.c0);
+            let cov = formal_covariance(c.obs, c.sig, c.used, c.layout, c.c0, c.x)?;
+            super::hac::ar1(c.obs, c.sig, c.used, c.layout, &state, &cov)
+        })
+        .flatten();
+    let dof = match ar1 {
+        Some(f) if f.dof > 1.0 => f.dof,
+        _ => z_used.len().saturating_sub(p) as f64,
+    };
+    if !(dof > 0.0) {
         return f64::NAN;
     }
-    let raw = chi2 / dof as f64;
-    match truncation_z {
+    let raw = chi2 / dof;
+    match c.truncation_z {
         Some(t) if raw > 0.0 => raw / truncated_variance(t / raw.sqrt()),
         _ => raw,
     }
@@ -140,7 +155,7 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
     let n_used = used.iter().filter(|&&u| u).count();
     let state = layout.unpack(c.x, c.c0);
     let dof = n_used.saturating_sub(p);
-    let variance_factor = variance_factor(c.z, used, p, c.truncation_z);
+    let variance_factor = variance_factor(c, p);
     let cov = formal_covariance(c.obs, c.sig, used, layout, c.c0, c.x).ok_or_else(|| {
         Error::Analysis(
             "the normal matrix is singular at the solution: the geometry cannot fix the target"

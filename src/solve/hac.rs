@@ -1,21 +1,157 @@
-//! The covariance that holds when consecutive pings share their errors:
-//! heteroscedasticity- and autocorrelation-consistent (HAC, Newey & West
-//! 1987) on the score sᵢ = gᵢ rᵢ/σᵢ² of the used pings in ping (time) order,
+//! The covariance that holds when consecutive pings share their errors.
 //!
-//! `C = N⁻¹ Ŝ N⁻¹ · n/(n − p)`, `Ŝ = Σ_{|l|≤L} w_l Σᵢ sᵢ sᵢ₊ₗᵀ`,
+//! The used pings, in ping (time) order, have standardised residuals
+//! zᵢ = rᵢ/σᵢ and weighted gradients aᵢ = gᵢ/σᵢ (A their n × p matrix,
+//! N = AᵀA). When the noise is AR(1) with coefficient φ and variance s²,
+//! Cov(z) = s² R(φ), R_ij = φ^|i−j|, and the least-squares estimate has
 //!
-//! with Bartlett weights w_l = 1 − |l|/(L + 1). The Bartlett estimate is
-//! biased low when the correlation is strong, so each score component is
-//! first whitened by its own AR(1) coefficient and the result recoloured
-//! (Andrews & Monahan 1992); L is Andrews' (1991) AR(1) plug-in bandwidth of
-//! the whitened scores. With independent residuals it is close to the
-//! sandwich covariance (L = 0 is White's).
+//! `C = s² N⁻¹ (Aᵀ R A) N⁻¹`, with `E[Σz²] = s² tr((I − H) R)`, H = A N⁻¹ Aᵀ
+//!
+//! (the generalised least-squares sandwich; e.g. Greene, *Econometric
+//! Analysis*, §20.9). Both need φ, and the lag-1 autocorrelation of the
+//! residuals is a biased estimate of it: the fit absorbs the slowly varying
+//! part of the noise (the gradient rotates slowly along a circle), and the
+//! ratio estimator has Kendall's (1954) −2φ/n on top. φ is therefore the
+//! value whose *expected* residual autocorrelation under this fit,
+//!
+//! `E[Σ rᵢrᵢ₊₁]/E[Σ rᵢ²] = tr((I − H) R (I − H) L)/tr((I − H) R) − 2φ/n`
+//!
+//! (L the lag-1 shift), equals the observed one: an estimating equation
+//! solved by bisection, every trace in O(n p²) by filtering A with R.
+//!
+//! Measured on simulated AR(1) range noise (tests/it/honest_stats.rs), the
+//! Newey-West estimate on prewhitened scores that this replaced covered the
+//! truth 86/84/83% at φ = 0.3/0.6/0.8: its recolouring 1/(1 − ρ̂)² used the
+//! biased ρ̂, and the scores of a least-squares fit sum to zero, which biases
+//! any long-run variance taken from them low. That estimate is kept as a
+//! guard against correlation that is not AR(1) (the larger one is
+//! returned).
 
 use super::model::{Layout, Obs, State};
 use crate::stats::serial::{andrews_bandwidth, autocorrelation, bartlett};
 use nalgebra::{DMatrix, DVector};
 
-/// The HAC parameter covariance; `cov` is N⁻¹ = (JᵀWJ)⁻¹ over the used pings.
+/// The AR(1) description of the used residuals.
+pub(crate) struct Ar1 {
+    /// φ: the noise's AR(1) coefficient, bias-corrected.
+    pub phi: f64,
+    /// tr((I − H) R(φ)): the degrees of freedom of Σz² under AR(1) noise
+    /// (n − p for independent noise).
+    pub dof: f64,
+    /// Σz² over the used pings.
+    pub chi2: f64,
+    /// Aᵀ R(φ) A.
+    m: DMatrix<f64>,
+}
+
+/// The weighted gradients aᵢ and standardised residuals zᵢ of the used pings.
+fn rows(
+    obs: &[Obs],
+    sig: &[f64],
+    used: &[bool],
+    layout: &Layout,
+    state: &State,
+) -> (Vec<DVector<f64>>, Vec<f64>) {
+    let mut g = vec![0.0; layout.n_params()];
+    (0..obs.len())
+        .filter(|&i| used[i])
+        .map(|i| {
+            let r = obs[i].residual_and_gradient(state, layout, &mut g);
+            (DVector::from_column_slice(&g) / sig[i], r / sig[i])
+        })
+        .unzip()
+}
+
+/// Aᵀ R A, Σ aᵢ bᵢ₊₁ᵀ and Σ bᵢ aᵢ₊₁ᵀ for B = R(φ) A, by a forward and a
+/// backward AR(1) filter (bᵢ = fᵢ + hᵢ − aᵢ); `a` holds the rows aᵢ, p each.
+fn moments(a: &[f64], p: usize, phi: f64) -> [DMatrix<f64>; 3] {
+    let n = a.len() / p;
+    let mut f = a.to_vec();
+    for i in p..n * p {
+        f[i] += phi * f[i - p];
+    }
+    let mut b = a.to_vec();
+    for i in (0..(n - 1) * p).rev() {
+        b[i] += phi * b[i + p];
+    }
+    // b holds h; bᵢ = fᵢ + hᵢ − aᵢ.
+    for i in 0..n * p {
+        b[i] += f[i] - a[i];
+    }
+    let mut out = [
+        DMatrix::zeros(p, p),
+        DMatrix::zeros(p, p),
+        DMatrix::zeros(p, p),
+    ];
+    for i in 0..n {
+        for (j, k) in (0..p).flat_map(|j| (0..p).map(move |k| (j, k))) {
+            out[0][(j, k)] += a[i * p + j] * b[i * p + k];
+            if i + 1 < n {
+                out[1][(j, k)] += a[i * p + j] * b[(i + 1) * p + k];
+                out[2][(j, k)] += b[i * p + j] * a[(i + 1) * p + k];
+            }
+        }
+    }
+    out
+}
+
+/// Fits the AR(1) model to the used residuals; `cov` is N⁻¹. None with
+/// fewer than 3 used pings.
+pub(crate) fn ar1(
+    obs: &[Obs],
+    sig: &[f64],
+    used: &[bool],
+    layout: &Layout,
+    state: &State,
+    cov: &DMatrix<f64>,
+) -> Option<Ar1> {
+    let (a, z) = rows(obs, sig, used, layout, state);
+    let n = a.len();
+    if n < 3 {
+        return None;
+    }
+    let chi2: f64 = z.iter().map(|v| v * v).sum();
+    let observed = (0..n - 1).map(|i| z[i] * z[i + 1]).sum::<f64>() / chi2;
+    let p = a[0].len();
+    let flat: Vec<f64> = a.iter().flat_map(|r| r.iter().copied()).collect();
+    let mut g = DMatrix::<f64>::zeros(p, p);
+    for i in 0..n - 1 {
+        g += &a[i] * a[i + 1].transpose();
+    }
+    let ng = cov * &g;
+    let nf = n as f64;
+    let expected = |phi: f64| {
+        let [m, k1, k2] = moments(&flat, p, phi);
+        let hm = cov * &m;
+        let dof = nf - hm.trace();
+        let lag = (nf - 1.0) * phi - (cov * k1).trace() - (cov * k2).trace() + (&ng * hm).trace();
+        (lag / dof - 2.0 * phi / nf, dof, m)
+    };
+    let (mut lo, mut hi) = (-0.95, 0.99);
+    let phi = if !(observed.is_finite()) {
+        0.0
+    } else if observed <= expected(lo).0 {
+        lo
+    } else if observed >= expected(hi).0 {
+        hi
+    } else {
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            if expected(mid).0 < observed {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let (_, dof, m) = expected(phi);
+    Some(Ar1 { phi, dof, chi2, m })
+}
+
+/// The covariance under AR(1) noise, (Σz²/tr((I − H)R)) · N⁻¹ AᵀRA N⁻¹, or
+/// the Newey-West one when that is larger (correlation that AR(1) does not
+/// describe); `cov` is N⁻¹ = (JᵀWJ)⁻¹ over the used pings.
 pub(crate) fn hac(
     obs: &[Obs],
     sig: &[f64],
@@ -25,35 +161,38 @@ pub(crate) fn hac(
     cov: &DMatrix<f64>,
     dof: usize,
 ) -> DMatrix<f64> {
-    let p = layout.n_params();
-    let mut g = vec![0.0; p];
-    let scores: Vec<DVector<f64>> = (0..obs.len())
-        .filter(|&i| used[i])
-        .map(|i| {
-            let r = obs[i].residual_and_gradient(state, layout, &mut g);
-            DVector::from_column_slice(&g) * (r / sig[i].powi(2))
-        })
-        .collect();
-    let n = scores.len();
-    if n < 3 {
+    let Some(fit) = ar1(obs, sig, used, layout, state, cov).filter(|f| f.dof > 0.0) else {
         return cov.clone() * f64::NAN;
+    };
+    let ar = cov * &fit.m * cov * (fit.chi2 / fit.dof);
+    let nw = newey_west(obs, sig, used, layout, state, cov, dof, fit.phi);
+    let horizontal = |c: &DMatrix<f64>| c[(0, 0)] + c[(1, 1)];
+    if horizontal(&nw) > horizontal(&ar) {
+        nw
+    } else {
+        ar
     }
-    // Per-component AR(1) coefficients, and the whitened scores.
-    let rho: Vec<f64> = (0..p)
-        .map(|k| {
-            let c: Vec<f64> = scores.iter().map(|s| s[k]).collect();
-            let r = autocorrelation(&c, 1);
-            if r.is_finite() {
-                r.clamp(-0.97, 0.97)
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let d = DVector::from_column_slice(&rho);
-    let w: Vec<DVector<f64>> = (1..n)
-        .map(|i| &scores[i] - d.component_mul(&scores[i - 1]))
-        .collect();
+}
+
+/// Newey & West (1987) on the scores sᵢ = aᵢzᵢ, each component prewhitened
+/// by the AR(1) coefficient `phi` of the residuals and recoloured by
+/// 1/(1 − φ)² (Andrews & Monahan 1992), Bartlett weights at Andrews' (1991)
+/// bandwidth of the whitened scores, times n/(n − p).
+#[allow(clippy::too_many_arguments)]
+fn newey_west(
+    obs: &[Obs],
+    sig: &[f64],
+    used: &[bool],
+    layout: &Layout,
+    state: &State,
+    cov: &DMatrix<f64>,
+    dof: usize,
+    phi: f64,
+) -> DMatrix<f64> {
+    let (a, z) = rows(obs, sig, used, layout, state);
+    let scores: Vec<DVector<f64>> = a.iter().zip(&z).map(|(a, z)| a * *z).collect();
+    let (n, p) = (scores.len(), layout.n_params());
+    let w: Vec<DVector<f64>> = (1..n).map(|i| &scores[i] - &scores[i - 1] * phi).collect();
     let mean_rho = (0..p)
         .map(|k| {
             let c: Vec<f64> = w.iter().map(|s| s[k]).collect();
@@ -75,10 +214,7 @@ pub(crate) fn hac(
         let gl = lagged(l);
         meat += (&gl + gl.transpose()) * bartlett(l, bw);
     }
-    // Recolour: s = (I − D)⁻¹ w in the long run; the whitened series has
-    // n − 1 terms, so scale back to n.
-    let a_inv = DMatrix::from_diagonal(&d.map(|r| 1.0 / (1.0 - r)));
-    let meat = &a_inv * meat * &a_inv * (n as f64 / (n - 1) as f64);
-    let dof_scale = n as f64 / dof.max(1) as f64;
-    cov * meat * cov * dof_scale
+    // The whitened series has n − 1 terms: scale back to n.
+    let recolour = n as f64 / (n - 1) as f64 / (1.0 - phi).powi(2);
+    cov * meat * cov * (recolour * n as f64 / dof.max(1) as f64)
 }

@@ -47,8 +47,12 @@ pub struct Assessment {
     /// Its 95% interval.
     pub s0_ci95: (f64, f64),
     /// How the interval was obtained: `chi_square` (valid for Gaussian,
-    /// independent residuals) or `kurtosis_hac` (the variance of z² from its
-    /// long-run variance: holds under heavy tails and serial correlation).
+    /// independent residuals), `kurtosis_hac` (the variance of z² from its
+    /// long-run variance: holds under heavy tails and serial correlation),
+    /// `kurtosis_hac_either` (when normality is rejected and some flagged
+    /// pings are within what a heavy-tailed noise produces: the hull of that
+    /// interval for the used pings and for the used and those flagged ones,
+    /// blunders or tails), or `none`.
     pub s0_ci_method: &'static str,
     /// Lag-1 autocorrelation of the used standardised residuals in time order.
     pub lag1_autocorrelation: f64,
@@ -79,25 +83,106 @@ fn primary_test(xs: &[f64]) -> (&'static str, Option<TestResult>) {
     }
 }
 
-/// The 95% interval of s₀ and its method: chi-square on ν = n − p when the
-/// residuals look Gaussian and independent, else from the long-run variance
-/// of z² (a delta-method interval on ln s₀², Newey-West with prewhitening),
-/// which widens with kurtosis and with serial correlation.
-fn s0_interval(z_used: &[f64], nu: usize, s0: f64, plain: bool) -> ((f64, f64), &'static str) {
+/// Heavy-tailed noise gives [`crate::solve::reject::outlier_k`] genuine
+/// pings to trim (2.6 of 126 for t(4), 3.5 for Laplace, measured), and the
+/// variance of the kept ones is then biased low: s₀ = 0.85 for a true 1.
+/// The bound beyond which a ping is implausible even for heavy tails is the
+/// Bonferroni one (at the same family-wise α) of a Student t with 4 degrees
+/// of freedom (finite variance, its fourth moment just diverging: tails as
+/// heavy as range noise is taken to have) matched to the robust scale of the
+/// residuals by its quartile: 9.96 robust sigmas for 126 pings, against
+/// 3.54 for a Gaussian.
+pub fn heavy_tail_bound(z_all: &[f64]) -> f64 {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    let n = z_all.len().max(1) as f64;
+    let t4 = StudentsT::new(0.0, 1.0, 4.0).expect("t(4) is a valid distribution");
+    let q = t4.inverse_cdf(1.0 - 0.5 * crate::solve::reject::OUTLIER_ALPHA / n);
+    let scale = crate::solve::robust::zero_mad_scale(z_all);
+    scale * super::dist::norm_ppf(0.75) * q / t4.inverse_cdf(0.75)
+}
+
+/// The 95% interval of s₀: chi-square on ν = n − p when the residuals look
+/// Gaussian and independent (`plain`), else a delta-method interval on
+/// ln s₀² from the long-run variance of z², which widens with kurtosis and
+/// with serial correlation. That long-run variance is the larger of the
+/// prewhitened Newey-West one and the AR(1) one, var(z²)(1 + φ²)/(1 − φ²)
+/// (z² of a Gaussian AR(1) series is correlated φ^2l at lag l), with φ the
+/// lag-1 autocorrelation corrected by Kendall's (1954) (1 + 3φ)/n: measured
+/// on simulated AR(1) noise, Newey-West alone, with its biased ρ̂ of z²,
+/// was a fifth too narrow at φ = 0.8. The quantile is Student's at the
+/// effective number of values of z², n(1 − φ²)/(1 + φ²).
+fn s0_interval(z: &[f64], nu: usize, s0: f64, plain: bool) -> (f64, f64) {
     if nu < 2 || !s0.is_finite() {
-        return ((f64::NAN, f64::NAN), "none");
+        return (f64::NAN, f64::NAN);
     }
     if plain {
         let df = nu as f64;
         let lo = s0 * (df / chi2_ppf(0.975, df)).sqrt();
         let hi = s0 * (df / chi2_ppf(0.025, df)).sqrt();
-        return ((lo, hi), "chi_square");
+        return (lo, hi);
     }
-    let u: Vec<f64> = z_used.iter().map(|z| z * z).collect();
-    let mean_u = u.iter().sum::<f64>() / u.len() as f64;
-    let se_rel = (long_run_variance(&u) / u.len() as f64).sqrt() / mean_u;
-    let half = 0.5 * 1.959_963_984_540_054 * se_rel;
-    ((s0 * (-half).exp(), s0 * half.exp()), "kurtosis_hac")
+    let u: Vec<f64> = z.iter().map(|z| z * z).collect();
+    let n = u.len() as f64;
+    let mean_u = u.iter().sum::<f64>() / n;
+    let var_u = u.iter().map(|v| (v - mean_u).powi(2)).sum::<f64>() / (n - 1.0);
+    let r = lag1_autocorrelation(z);
+    let phi = if r.is_finite() {
+        (r + (1.0 + 3.0 * r) / n).clamp(0.0, 0.97)
+    } else {
+        0.0
+    };
+    let inflate = (1.0 + phi * phi) / (1.0 - phi * phi);
+    let lrv = long_run_variance(&u).max(var_u * inflate);
+    let se_rel = (lrv / n).sqrt() / mean_u;
+    let df = (n / inflate).max(2.0);
+    let q = statrs::distribution::StudentsT::new(0.0, 1.0, df)
+        .map(|t| statrs::distribution::ContinuousCDF::inverse_cdf(&t, 0.975))
+        .unwrap_or(1.959_963_984_540_054);
+    let half = 0.5 * q * se_rel;
+    (s0 * (-half).exp(), s0 * half.exp())
+}
+
+/// s₀, its interval and the interval's method. Gaussian and independent:
+/// √(variance factor) with the chi-square interval. Otherwise
+/// [`s0_interval`]'s kurtosis- and correlation-adjusted interval; and when
+/// the normality test rejected and flagged pings lie within
+/// [`heavy_tail_bound`], nothing in the residuals tells blunders from the
+/// tails of a heavy-tailed noise (trimming the tails biased s₀ to 0.85 for
+/// t(4) noise, measured), so the interval spans both readings: the used
+/// pings alone, and the used pings with those flagged ones
+/// (`kurtosis_hac_either`); s₀ stays that of the used pings.
+fn scale(inp: &AssessInput, z_used: &[f64], plain: bool) -> (f64, (f64, f64), &'static str) {
+    let s0 = inp.variance_factor.sqrt();
+    let nu = z_used.len().saturating_sub(inp.n_params);
+    let ci = s0_interval(z_used, nu, s0, plain);
+    if plain || !ci.0.is_finite() {
+        let method = if !ci.0.is_finite() {
+            "none"
+        } else {
+            "chi_square"
+        };
+        return (s0, ci, method);
+    }
+    let (tails, s_tails) = with_tails(inp);
+    if tails.len() == z_used.len() {
+        return (s0, ci, "kurtosis_hac");
+    }
+    let nu = tails.len().saturating_sub(inp.n_params);
+    let ct = s0_interval(&tails, nu, s_tails, false);
+    (s0, (ci.0.min(ct.0), ci.1.max(ct.1)), "kurtosis_hac_either")
+}
+
+/// The used pings and the flagged ones within [`heavy_tail_bound`], in time
+/// order, and their RMS over n − p: s₀ if those flagged pings are noise.
+fn with_tails(inp: &AssessInput) -> (Vec<f64>, f64) {
+    let bound = heavy_tail_bound(inp.z_all);
+    let tails: Vec<f64> = (0..inp.z_all.len())
+        .filter(|&i| inp.used[i] || inp.z_all[i].abs() <= bound)
+        .map(|i| inp.z_all[i])
+        .collect();
+    let nu = tails.len().saturating_sub(inp.n_params).max(1);
+    let s = (tails.iter().map(|v| v * v).sum::<f64>() / nu as f64).sqrt();
+    (tails, s)
 }
 
 /// Computes the verdict.
@@ -113,13 +198,12 @@ pub fn assess(inp: &AssessInput) -> Assessment {
     let gaussian = primary.is_some_and(|r| !(r.p_value < inp.alpha));
     let rho = lag1_autocorrelation(&z_used);
     let correlated = significant_positive(rho, z_used.len());
-    let s0 = inp.variance_factor.sqrt();
-    let nu = z_used.len().saturating_sub(inp.n_params);
-    let (ci, method) = s0_interval(&z_used, nu, s0, gaussian && !correlated);
+    let (s0, ci, method) = scale(inp, &z_used, gaussian && !correlated);
     let expected_beyond = inp
         .threshold_z
-        .filter(|_| s0 > 0.0)
-        .map(|t| n as f64 * 2.0 * norm_sf(t / s0));
+        .map(|t| (t, inp.variance_factor.sqrt()))
+        .filter(|&(_, s)| s > 0.0)
+        .map(|(t, s)| n as f64 * 2.0 * norm_sf(t / s));
     let mut a = Assessment {
         n,
         n_flagged,

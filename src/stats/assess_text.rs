@@ -11,6 +11,7 @@ fn scale_sentence(a: &Assessment) -> String {
     let how = match a.s0_ci_method {
         "chi_square" => "chi-square",
         "kurtosis_hac" => "adjusted for kurtosis and serial correlation",
+        "kurtosis_hac_either" => "adjusted for kurtosis and serial correlation, spanning both readings of the flagged pings a heavy-tailed noise could produce: blunders or the noise's tails",
         _ => "no interval",
     };
     if !lo.is_finite() {

@@ -445,3 +445,91 @@ fn covariance_breakdown() {
         );
     }
 }
+
+/// Why the s₀ interval misses under heavy tails and correlation: per noise
+/// family, the mean s₀ and interval ends, pings flagged, the untrimmed s₀
+/// (every residual in the fit) and the share of intervals that hold 1.
+///
+/// `HONEST_RUNS=300 cargo test --release --test it honest_stats::s0_breakdown -- --ignored --nocapture`
+#[test]
+#[ignore = "diagnostic: where the s₀ interval's misses come from"]
+fn s0_breakdown() {
+    let runs: u64 = std::env::var("HONEST_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300);
+    for (noise, blunders) in [
+        (Noise::Gaussian, 0.0),
+        (Noise::Gaussian, 0.05),
+        (Noise::T4, 0.0),
+        (Noise::Laplace, 0.0),
+        (Noise::Ar1(0.3), 0.0),
+        (Noise::Ar1(0.6), 0.0),
+        (Noise::Ar1(0.8), 0.0),
+    ] {
+        let m = deep(noise, blunders);
+        let (mut s0, mut lo, mut hi, mut flagged, mut all, mut held) = (0.0, 0.0, 0.0, 0.0, 0.0, 0);
+        let (mut above, mut below) = (0, 0);
+        for seed in 0..runs {
+            let sol = solve_mission(&m, 70_000 + seed);
+            let a = sol.assessment(0.05);
+            let (z, _) = sol.fit_standardised();
+            let r = runs as f64;
+            s0 += a.s0 / r;
+            lo += a.s0_ci95.0 / r;
+            hi += a.s0_ci95.1 / r;
+            flagged += a.n_flagged as f64 / r;
+            all += (z.iter().map(|v| v * v).sum::<f64>() / (z.len() - 3) as f64).sqrt() / r;
+            held += (a.s0_ci95.0 <= 1.0 && 1.0 <= a.s0_ci95.1) as usize;
+            above += (a.s0_ci95.0 > 1.0) as usize;
+            below += (a.s0_ci95.1 < 1.0) as usize;
+        }
+        eprintln!(
+            "{noise:?}, {blunders} blunders: mean s0 {s0:.3} (interval {lo:.3}-{hi:.3}), untrimmed s0 {all:.3}, {flagged:.2} flagged; interval holds 1 {}, below 1 {below}, above 1 {above}",
+            share(held, runs as usize)
+        );
+    }
+}
+
+/// Why the ellipse under-covers under AR(1) noise: per φ, the share of
+/// solutions reporting the HAC covariance, the mean lag-1 estimate, and the
+/// HAC covariance's horizontal NEES and coverage whatever was chosen (with
+/// the reported k² and with χ²₂).
+///
+/// `HONEST_RUNS=300 cargo test --release --test it honest_stats::hac_breakdown -- --ignored --nocapture`
+#[test]
+#[ignore = "diagnostic: where the ellipse's misses under AR(1) noise come from"]
+fn hac_breakdown() {
+    let runs: u64 = std::env::var("HONEST_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300);
+    for phi in [0.0, 0.3, 0.6, 0.8] {
+        let m = deep(Noise::Ar1(phi), 0.0);
+        let r = runs as f64;
+        let (mut hac, mut lag1, mut h_hac, mut h_scaled) = (0, 0.0, 0.0, 0.0);
+        let (mut in_rep, mut in_hac_f, mut in_hac_chi, mut k2) = (0, 0, 0, 0.0);
+        for seed in 0..runs {
+            let sol = solve_mission(&m, 70_000 + seed);
+            let e: Vec<f64> = (0..3).map(|i| sol.enu_m[i] - m.target[i]).collect();
+            hac += (sol.covariance_basis == "hac") as usize;
+            lag1 += sol.lag1_autocorrelation / r;
+            let qh = quad(&sol.cov_hac_enu_m2, &e, 2);
+            h_hac += qh / r;
+            h_scaled += quad(&sol.cov_scaled_enu_m2, &e, 2) / r;
+            let nu =
+                rangefit::stats::serial::effective_n(sol.n_used, sol.lag1_autocorrelation) - 3.0;
+            let kf = rangefit::solve::uncertainty::ellipse95_k2(Some(nu.max(1.0)));
+            k2 += sol.uncertainty().ellipse95_k2 / r;
+            in_hac_f += (qh <= kf) as usize;
+            in_hac_chi += (qh <= rangefit::solve::uncertainty::CHI2_2DOF_95) as usize;
+            in_rep += nees_and_inside(&sol, &m.target).1 as usize;
+        }
+        eprintln!(
+            "phi {phi}: HAC reported {hac}/{runs}, mean lag1 {lag1:.3}, mean k2 {k2:.2}; horizontal NEES HAC {h_hac:.2}, scaled {h_scaled:.2}; holds the truth: reported {}, HAC+F {}, HAC+chi2 {}",
+            share(in_rep, runs as usize),
+            share(in_hac_f, runs as usize),
+            share(in_hac_chi, runs as usize)
+        );
+    }
+}
