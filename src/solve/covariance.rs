@@ -216,7 +216,8 @@ struct Pick {
 
 impl Pick {
     /// Serially correlated residuals (lag-1 autocorrelation significantly
-    /// positive) report the HAC covariance when it is the larger; otherwise
+    /// positive) report the HAC covariance ([`super::hac::hac`]) when it is
+    /// the larger; otherwise
     /// the sandwich when it is clearly (1.5×) larger than the scaled formal
     /// one; otherwise the scaled formal one.
     fn choose(self, warnings: &mut Vec<String>) -> ([[f64; 3]; 3], &'static str, DMatrix<f64>) {
@@ -229,7 +230,7 @@ impl Pick {
         let correlated = crate::stats::serial::significant_positive(self.lag1, self.n_used);
         if correlated && th > ts.max(tw) {
             warnings.push(format!(
-                "consecutive residuals are correlated (lag-1 autocorrelation {:.2}, about {:.0} independent pings of {}): the reported covariance accounts for it (Newey-West with AR(1) prewhitening), which widens the uncertainty {:.2} times over the one that assumes independent pings",
+                "consecutive residuals are correlated (lag-1 autocorrelation {:.2}, about {:.0} independent pings of {}): the reported covariance accounts for it (AR(1) noise with its coefficient corrected for the fit's bias, or Newey-West when that is larger), which widens the uncertainty {:.2} times over the one that assumes independent pings",
                 self.lag1,
                 crate::stats::serial::effective_n(self.n_used, self.lag1),
                 self.n_used,

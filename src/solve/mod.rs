@@ -223,14 +223,20 @@ impl Solution {
     }
 
     /// Degrees of freedom of the variance factor behind the reported
-    /// covariance: n − p, or for the HAC covariance the effective number of
-    /// independent pings less p (its long-run variance rests on about that
-    /// many independent values). None when the reported covariance is not
+    /// covariance: n − p, or for the HAC covariance the Satterthwaite degrees
+    /// of freedom of a covariance estimated under AR(1) noise
+    /// ([`crate::stats::serial::ar1_covariance_dof`]). None when the reported covariance is not
     /// scaled by the residuals.
     pub fn covariance_dof(&self) -> Option<f64> {
         let p = self.param_names.len() as f64;
         let n = match self.covariance_basis {
-            "hac" => crate::stats::serial::effective_n(self.n_used, self.lag1_autocorrelation),
+            "hac" => {
+                let nu = crate::stats::serial::ar1_covariance_dof(
+                    self.n_used,
+                    self.lag1_autocorrelation,
+                );
+                return self.variance_factor.is_finite().then_some(nu.max(1.0));
+            }
             _ => self.n_used as f64,
         };
         self.variance_factor.is_finite().then(|| (n - p).max(1.0))
