@@ -330,13 +330,19 @@ fn verdict_error_rates_bounded() {
 
 #[test]
 fn intervals_hold_under_heavy_tails_and_correlation() {
-    // Known limitations, measured and printed but not asserted: under t(4)
-    // and Laplace noise the rejection trims real tails, so s₀ of the kept
-    // pings is low and its interval misses 1; under AR(1) noise with
-    // φ = 0.6 the HAC covariance and interval still cover only ~80%
-    // (README, "Statistics").
+    // Measured over 2000 missions (README, "Statistics"): s₀ interval
+    // Gaussian / t(4) / Laplace / AR(1) φ = 0.6 at 95 / 85 / 93 / 91%,
+    // ellipse at 94.5 / 92.5 / 92 / 93.5%. Bounds: those less about 2.5
+    // standard errors of 200 runs. t(4), with its fourth moment infinite,
+    // stays below 95%: no interval for a variance built from the sample
+    // holds there at this size.
     let runs = 200;
-    for noise in [Noise::Gaussian, Noise::T4, Noise::Laplace, Noise::Ar1(0.6)] {
+    for (noise, s0_min, ellipse_min) in [
+        (Noise::Gaussian, 0.9, 0.86),
+        (Noise::T4, 0.78, 0.86),
+        (Noise::Laplace, 0.86, 0.86),
+        (Noise::Ar1(0.6), 0.84, 0.88),
+    ] {
         let (s0_in, inside) = s0_and_ellipse(noise, runs);
         eprintln!(
             "{noise:?}: s0 interval holds 1 {}, ellipse holds the truth {}",
@@ -344,12 +350,11 @@ fn intervals_hold_under_heavy_tails_and_correlation() {
             share(inside, runs as usize)
         );
         let (s0_share, in_share) = (s0_in as f64 / runs as f64, inside as f64 / runs as f64);
-        if matches!(noise, Noise::Gaussian) {
-            assert!(s0_share >= 0.9, "{noise:?}: s0 {s0_in}/{runs}");
-        }
-        if !matches!(noise, Noise::Ar1(_)) {
-            assert!(in_share >= 0.86, "{noise:?}: ellipse {inside}/{runs}");
-        }
+        assert!(s0_share >= s0_min, "{noise:?}: s0 {s0_in}/{runs}");
+        assert!(
+            in_share >= ellipse_min,
+            "{noise:?}: ellipse {inside}/{runs}"
+        );
     }
 }
 
