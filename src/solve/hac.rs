@@ -21,7 +21,7 @@
 //!
 //! Measured on simulated AR(1) range noise (tests/it/honest_stats.rs), the
 //! Newey-West estimate on prewhitened scores that this replaced covered the
-//! truth 86/84/83% at φ = 0.3/0.6/0.8: its recolouring 1/(1 − ρ̂)² used the
+//! truth 89/87/84% at φ = 0.3/0.6/0.8 (now 92.5/93.8/95.0%): its recolouring 1/(1 − ρ̂)² used the
 //! biased ρ̂, and the scores of a least-squares fit sum to zero, which biases
 //! any long-run variance taken from them low. That estimate is kept as a
 //! guard against correlation that is not AR(1) (the larger one is
@@ -127,26 +127,59 @@ pub(crate) fn ar1(
         let lag = (nf - 1.0) * phi - (cov * k1).trace() - (cov * k2).trace() + (&ng * hm).trace();
         (lag / dof - 2.0 * phi / nf, dof, m)
     };
-    let (mut lo, mut hi) = (-0.95, 0.99);
-    let phi = if !(observed.is_finite()) {
-        0.0
-    } else if observed <= expected(lo).0 {
-        lo
-    } else if observed >= expected(hi).0 {
-        hi
-    } else {
-        for _ in 0..30 {
-            let mid = 0.5 * (lo + hi);
-            if expected(mid).0 < observed {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi)
-    };
+    let phi = solve_phi(
+        |phi| {
+            let (e, dof, _) = expected(phi);
+            (e, dof)
+        },
+        observed,
+        p,
+    );
     let (_, dof, m) = expected(phi);
     Some(Ar1 { phi, dof, chi2, m })
+}
+
+/// The φ in [−0.95, 0.99] whose expected lag-1 autocorrelation equals
+/// `observed`; `f(φ)` gives that expectation and the degrees of freedom
+/// tr((I − H)R). Below independence, bisection on [−0.95, 0]; above, a
+/// scan in steps of 0.025 for the first crossing, then bisection. The scan
+/// stops where the degrees of freedom fall to p: with a gradient that
+/// barely changes over the pings, tr(HR) grows like p(1 + φ)/(1 − φ) and
+/// the expectation means nothing beyond (on the second half of
+/// data/sfg_gnssa_sw a plain bisection on [−0.95, 0.99] landed there).
+fn solve_phi(f: impl Fn(f64) -> (f64, f64), observed: f64, p: usize) -> f64 {
+    if !observed.is_finite() {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0, 0.0);
+    if f(0.0).0 >= observed {
+        lo = -0.95;
+        if f(lo).0 >= observed {
+            return lo;
+        }
+    } else {
+        loop {
+            let next = (hi + 0.025f64).min(0.99);
+            let (e, dof) = f(next);
+            if next <= hi || dof <= p as f64 {
+                return hi;
+            }
+            lo = hi;
+            hi = next;
+            if e >= observed {
+                break;
+            }
+        }
+    }
+    for _ in 0..25 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid).0 < observed {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// The covariance under AR(1) noise, (Σz²/tr((I − H)R)) · N⁻¹ AᵀRA N⁻¹, or
@@ -217,4 +250,38 @@ fn newey_west(
     // The whitened series has n − 1 terms: scale back to n.
     let recolour = n as f64 / (n - 1) as f64 / (1.0 - phi).powi(2);
     cov * meat * cov * (recolour * n as f64 / dof.max(1) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn moments_match_the_explicit_sums() {
+        // Aᵀ R A, Σ aᵢ bᵢ₊₁ᵀ, Σ bᵢ aᵢ₊₁ᵀ with B = R A, R_ij = φ^|i−j|, summed
+        // term by term in O(n²).
+        let (n, p, phi) = (40, 3, 0.7f64);
+        let a: Vec<f64> = (0..n * p)
+            .map(|k| ((k * 37 % 23) as f64 - 11.0) / 7.0)
+            .collect();
+        let b: Vec<f64> = (0..n * p)
+            .map(|k| {
+                let (i, c) = (k / p, k % p);
+                (0..n)
+                    .map(|j| phi.powi((i as i32 - j as i32).abs()) * a[j * p + c])
+                    .sum()
+            })
+            .collect();
+        let got = moments(&a, p, phi);
+        for (m, (x, y, lag)) in got.iter().zip([(&a, &b, 0), (&a, &b, 1), (&b, &a, 1)]) {
+            for j in 0..p {
+                for k in 0..p {
+                    let want: f64 = (0..n - lag)
+                        .map(|i| x[i * p + j] * y[(i + lag) * p + k])
+                        .sum();
+                    assert!((m[(j, k)] - want).abs() < 1e-9 * want.abs().max(1.0));
+                }
+            }
+        }
+    }
 }

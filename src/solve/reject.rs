@@ -47,7 +47,7 @@ pub(crate) struct Rejection {
 
 /// Family-wise level of the outlier test: the chance that a clean
 /// Gaussian mission loses any ping.
-pub const OUTLIER_ALPHA: f64 = 0.05;
+pub const OUTLIER_ALPHA: f64 = crate::stats::assess::OUTLIER_ALPHA;
 
 /// The outlier threshold for `n` values, in sigmas: Φ⁻¹(1 − α/(2n)) with
 /// α = [`OUTLIER_ALPHA`] (Bonferroni; Pope 1976's τ test uses the same

@@ -83,7 +83,12 @@ fn primary_test(xs: &[f64]) -> (&'static str, Option<TestResult>) {
     }
 }
 
-/// Heavy-tailed noise gives [`crate::solve::reject::outlier_k`] genuine
+/// Family-wise level of the outlier tests: the chance that a clean mission
+/// loses any ping to the rejection (`crate::solve::reject::outlier_k`), and
+/// the level of [`heavy_tail_bound`].
+pub const OUTLIER_ALPHA: f64 = 0.05;
+
+/// Heavy-tailed noise gives the rejection's Bonferroni threshold genuine
 /// pings to trim (2.6 of 126 for t(4), 3.5 for Laplace, measured), and the
 /// variance of the kept ones is then biased low: s₀ = 0.85 for a true 1.
 /// The bound beyond which a ping is implausible even for heavy tails is the
@@ -96,8 +101,10 @@ pub fn heavy_tail_bound(z_all: &[f64]) -> f64 {
     use statrs::distribution::{ContinuousCDF, StudentsT};
     let n = z_all.len().max(1) as f64;
     let t4 = StudentsT::new(0.0, 1.0, 4.0).expect("t(4) is a valid distribution");
-    let q = t4.inverse_cdf(1.0 - 0.5 * crate::solve::reject::OUTLIER_ALPHA / n);
-    let scale = crate::solve::robust::zero_mad_scale(z_all);
+    let q = t4.inverse_cdf(1.0 - 0.5 * OUTLIER_ALPHA / n);
+    // The rejection's robust scale, 1.4826 · median |z| (about zero).
+    let mut abs: Vec<f64> = z_all.iter().map(|z| z.abs()).collect();
+    let scale = 1.482_602_218_505_602 * super::descriptive::median_in_place(&mut abs);
     scale * super::dist::norm_ppf(0.75) * q / t4.inverse_cdf(0.75)
 }
 
@@ -226,4 +233,52 @@ pub fn assess(inp: &AssessInput) -> Assessment {
     };
     a.text = super::assess_text::text(&a, inp.threshold_z, inp.alpha);
     a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heavy_tail_bound_matches_scipy() {
+        // Robust scale exactly 1: 1.4826 · Φ⁻¹(0.75) = 1. scipy:
+        // norm.ppf(0.75) * t.ppf(1 - 0.025/126, 4) / t.ppf(0.75, 4).
+        let z = vec![0.674_489_750_196_081_7; 126];
+        assert!((heavy_tail_bound(&z) - 9.960_183_819_490_043).abs() < 1e-6);
+    }
+
+    #[test]
+    fn flagged_tails_widen_the_interval_to_both_readings() {
+        // 200 values of a fixed spread, 4 flagged at 5 robust sigmas (beyond
+        // a Gaussian's 3.7, within t(4)'s 10.4): the interval reaches from
+        // the kept pings' s₀ to the one that counts them.
+        let mut z: Vec<f64> = (0..200)
+            .map(|i| crate::stats::dist::norm_ppf((i as f64 * 0.618_034).fract() * 0.98 + 0.01))
+            .collect();
+        let mut used = vec![true; 200];
+        for i in [20, 70, 120, 170] {
+            z[i] = 5.0;
+            used[i] = false;
+        }
+        let kept: Vec<f64> = (0..200).filter(|&i| used[i]).map(|i| z[i]).collect();
+        let vf = kept.iter().map(|v| v * v).sum::<f64>() / 193.0;
+        let inp = AssessInput {
+            z_all: &z,
+            used: &used,
+            n_params: 3,
+            variance_factor: vf,
+            threshold_z: Some(3.7),
+            alpha: 0.05,
+        };
+        let a = assess(&inp);
+        assert!(!a.gaussian);
+        assert_eq!(a.s0_ci_method, "kurtosis_hac_either");
+        let all = (z.iter().map(|v| v * v).sum::<f64>() / 197.0).sqrt();
+        assert!(
+            a.s0_ci95.0 < vf.sqrt() && all < a.s0_ci95.1,
+            "{:?}",
+            a.s0_ci95
+        );
+        assert!(a.text.contains("blunders or the noise's tails"));
+    }
 }

@@ -55,10 +55,10 @@ pub fn effective_n(n: usize, rho: f64) -> f64 {
 /// Ĉ ∝ s²(1 + φ)/(1 − φ) for slowly varying gradients, so
 /// Var(ln Ĉ) = 4 Var(φ̂)/(1 − φ²)² + Var(ln s²) with Var(φ̂) = (1 − φ²)/n
 /// (Bartlett 1946) and Var(ln s²) = 2(1 + φ²)/((1 − φ²) n):
-/// ν = n(1 − φ²)/(3 + φ²). Smaller than the effective number of pings,
-/// since the estimated φ is itself uncertain (12 instead of 16 for 126
-/// pings at φ = 0.8; the ellipse then held the truth 95% of the time instead of
-/// 93%, measured).
+/// ν = n(1 − φ²)/(3 + φ²). For weak correlation it is well below the
+/// effective number of pings less p, since the estimated φ is itself
+/// uncertain (38 against 71 for 126 pings at φ = 0.26); for strong
+/// correlation the two agree (16 at φ = 0.74).
 pub fn ar1_covariance_dof(n: usize, rho: f64) -> f64 {
     let r = if rho.is_finite() {
         rho.clamp(0.0, 0.99)
