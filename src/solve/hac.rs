@@ -145,15 +145,14 @@ pub(crate) fn ar1(
 /// scan in steps of 0.025 for the first crossing, then bisection. The scan
 /// stops where the degrees of freedom fall to p: with a gradient that
 /// barely changes over the pings, tr(HR) grows like p(1 + φ)/(1 − φ) and
-/// the expectation means nothing beyond (on the second half of
-/// data/sfg_gnssa_sw a plain bisection on [−0.95, 0.99] landed there).
+/// the expectation means nothing beyond, so a plain bisection on
+/// [−0.95, 0.99] could land there.
 fn solve_phi(f: impl Fn(f64) -> (f64, f64), observed: f64, p: usize) -> f64 {
     if !observed.is_finite() {
         return 0.0;
     }
-    let (mut lo, mut hi) = (0.0, 0.0);
+    let (mut lo, mut hi) = (-0.95, 0.0);
     if f(0.0).0 >= observed {
-        lo = -0.95;
         if f(lo).0 >= observed {
             return lo;
         }
