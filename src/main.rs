@@ -77,6 +77,13 @@ fn main() {
         Command::Compare(a) => cmd::compare::run(a, q),
     };
     if let Err(e) = result {
+        // A signal's handler removed the report's folder under the writers:
+        // the process ends by that signal in a moment, as the signal asked.
+        if rangefit::report::atomic::signals::terminating() {
+            loop {
+                std::thread::sleep(std::time::Duration::from_millis(50));
+            }
+        }
         eprintln!(
             "rangefit: {}",
             rangefit::report::escape::terminal_message(&e.to_string())

@@ -437,6 +437,16 @@ pub mod signals {
     #[cfg(unix)]
     static PIPE_WRITE: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(-1);
 
+    static TERMINATING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+    /// Whether a signal is being handled: the report's folders are being
+    /// removed under the writers' feet, so their errors are the signal's
+    /// doing, and the process is about to end by the signal itself. The
+    /// CLI then waits for it rather than exiting with an I/O error's code.
+    pub fn terminating() -> bool {
+        TERMINATING.load(std::sync::atomic::Ordering::SeqCst)
+    }
+
     /// Adds a folder to remove on SIGINT, SIGTERM or SIGHUP.
     pub fn register(dir: &Path) {
         if let Ok(mut t) = TEMPS.lock() {
@@ -512,6 +522,7 @@ pub mod signals {
                 return;
             }
         }
+        TERMINATING.store(true, std::sync::atomic::Ordering::SeqCst);
         let dirs: Vec<PathBuf> = TEMPS.lock().map(|t| t.clone()).unwrap_or_default();
         for d in &dirs {
             // The report's threads are still writing into it: first move it

@@ -276,7 +276,7 @@ fn every_readme_example_runs_as_written_and_gives_what_it_says() {
     for said in [
         "the model is pessimistic",
         "0.01 times the predicted sigma",
-        "target_moved",
+        "target_drifting",
     ] {
         assert!(
             summary.contains(said),

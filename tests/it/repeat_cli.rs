@@ -137,7 +137,11 @@ fn real_survey_halves() {
     assert_eq!(all["dof"], 3);
     assert!(!r["all"]["consistent"].as_bool().unwrap());
     assert_eq!(all["consistent"], false);
-    assert!(f(&all["p_value"]) < 1e-6 && f(&r["all"]["p_value"]) < 1e-6);
+    // The reference (independent pings) puts p below 1e-6; the reports'
+    // AR(1) covariance (issue 12 item 4) is wider, p ≈ 6e-5: still far
+    // beyond one position at any usual level (χ²₃ > 16.27 is p < 0.001).
+    assert!(f(&r["all"]["p_value"]) < 1e-6);
+    assert!(f(&all["p_value"]) < 1e-3, "{}", all["p_value"]);
     // The reference assumes independent pings; the reports widen their
     // covariances for the serial correlation of this survey's residuals
     // (Newey-West, issue 12), so their χ² is smaller but still far beyond
