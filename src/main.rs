@@ -79,10 +79,9 @@ fn main() {
     if let Err(e) = result {
         // A signal's handler removed the report's folder under the writers:
         // the process ends by that signal in a moment, as the signal asked.
+        // (Bounded: should the signal not end it, the error's code does.)
         if rangefit::report::atomic::signals::terminating() {
-            loop {
-                std::thread::sleep(std::time::Duration::from_millis(50));
-            }
+            std::thread::sleep(std::time::Duration::from_secs(10));
         }
         eprintln!(
             "rangefit: {}",

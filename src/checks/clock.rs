@@ -79,14 +79,22 @@ impl Trial {
     /// the track: Σ(other − self) over them, in units of self's variance
     /// factor; and how many pings that is.
     pub fn gain_over(&self, other: &Trial) -> (f64, usize) {
-        let (mut d, mut n) = (0.0, 0);
-        for (a, b) in self.costs.iter().zip(&other.costs) {
-            if a.is_finite() && b.is_finite() {
-                d += b - a;
-                n += 1;
-            }
-        }
-        (d / self.variance_factor.max(1e-6), n)
+        let d = self.differences(other);
+        (
+            d.iter().sum::<f64>() / self.variance_factor.max(1e-6),
+            d.len(),
+        )
+    }
+
+    /// `other`'s cost less `self`'s, ping by ping, on the pings both place
+    /// on the track (what the gain and its paired z are computed on).
+    fn differences(&self, other: &Trial) -> Vec<f64> {
+        self.costs
+            .iter()
+            .zip(&other.costs)
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .map(|(a, b)| b - a)
+            .collect()
     }
 
     /// The gain of [`Trial::gain_over`] as a paired z statistic: the mean
@@ -98,13 +106,7 @@ impl Trial {
     /// error at all (hundreds on a month-long mission), while a real offset
     /// lowers most pings' costs, which a z of many units says at any n.
     pub fn paired_z(&self, other: &Trial) -> f64 {
-        let d: Vec<f64> = self
-            .costs
-            .iter()
-            .zip(&other.costs)
-            .filter(|(a, b)| a.is_finite() && b.is_finite())
-            .map(|(a, b)| b - a)
-            .collect();
+        let d = self.differences(other);
         if d.len() < 3 {
             return f64::NAN;
         }

@@ -38,7 +38,7 @@ pub(crate) fn formal_covariance(
         c_fixed_mps,
         x: DVector::from_column_slice(x),
     };
-    let j = pr.jacobian_rows();
+    let j = pr.jacobian_rows(false);
     let mut n = j.transpose() * &j;
     if let Some(l) = prior_information(layout) {
         n += l;
@@ -46,23 +46,28 @@ pub(crate) fn formal_covariance(
     n.try_inverse().filter(|m| m.iter().all(|v| v.is_finite()))
 }
 
-/// With a prior: the scaled covariance (N/s₀² + Λ)⁻¹ — the variance factor
-/// scales what the pings say, not the prior, whose σ_c is stated — and the
-/// effective number of parameters the pings determine, p − Λ_cc·C_cc (the
-/// trace of the hat matrix: c counts as a parameter only as far as the data
-/// rather than the prior fix it). Without one: s₀²·C and p.
-fn scaled_with_prior(cov: &DMatrix<f64>, vf: f64, layout: &Layout) -> (DMatrix<f64>, f64) {
+/// The effective number of parameters the pings determine, p − Λ_cc·C_cc
+/// with C = (N + Λ)⁻¹ the formal covariance: the trace of the hat matrix, in
+/// which a sound speed with a prior counts only as far as the data rather
+/// than the prior fix it (p without a prior).
+fn effective_params(cov: &DMatrix<f64>, layout: &Layout) -> f64 {
     let p = layout.n_params() as f64;
+    layout
+        .c_prior()
+        .map_or(p, |(k, info)| p - info * cov[(k, k)])
+}
+
+/// The formal covariance C = (N + Λ)⁻¹ scaled by the variance factor `vf`:
+/// (N/vf + Λ)⁻¹, since s₀ scales what the pings say and not the prior,
+/// whose σ_c is stated; vf·C without a prior.
+fn scaled_covariance(cov: &DMatrix<f64>, vf: f64, layout: &Layout) -> DMatrix<f64> {
     let Some(l) = prior_information(layout) else {
-        return (cov.clone() * vf, p);
+        return cov.clone() * vf;
     };
-    let (k, info) = layout.c_prior().unwrap_or((0, 0.0));
-    let p_eff = p - info * cov[(k, k)];
-    let n_data = cov.clone().try_inverse().map(|n| n - &l);
-    let scaled = n_data
-        .and_then(|n| (n / vf + l).try_inverse())
-        .unwrap_or_else(|| cov.clone() * vf);
-    (scaled, p_eff)
+    cov.clone()
+        .try_inverse()
+        .and_then(|n| ((n - &l) / vf + l).try_inverse())
+        .unwrap_or_else(|| cov.clone() * vf)
 }
 
 /// The ENU covariance (m²) of the target from a parameter covariance,
@@ -138,20 +143,13 @@ pub fn truncated_variance(k: f64) -> f64 {
 /// ν = tr((I − H)R(φ)) of the AR(1) fit ([`super::hac::ar1`]): the fit
 /// absorbs more than p pings' worth of slowly varying noise, and n − p
 /// would bias s₀ low (0.91 instead of 1 at φ = 0.8 on 126 pings, measured).
-fn variance_factor(c: &CovInput, p: usize) -> f64 {
-    let z_used: Vec<f64> = (0..c.z.len())
-        .filter(|&i| c.used[i])
-        .map(|i| c.z[i])
-        .collect();
+fn variance_factor(
+    z_used: &[f64],
+    p: usize,
+    ar1: Option<&super::hac::Ar1>,
+    truncation_z: Option<f64>,
+) -> f64 {
     let chi2: f64 = z_used.iter().map(|v| v * v).sum();
-    let lag1 = crate::stats::serial::lag1_autocorrelation(&z_used);
-    let ar1 = crate::stats::serial::significant_positive(lag1, z_used.len())
-        .then(|| {
-            let state = c.layout.unpack(c.x, c.c0);
-            let cov = formal_covariance(c.obs, c.sig, c.used, c.layout, c.c0, c.x)?;
-            super::hac::ar1(c.obs, c.sig, c.used, c.layout, &state, &cov)
-        })
-        .flatten();
     let dof = match ar1 {
         Some(f) if f.dof > 1.0 => f.dof,
         _ => z_used.len().saturating_sub(p) as f64,
@@ -160,7 +158,7 @@ fn variance_factor(c: &CovInput, p: usize) -> f64 {
         return f64::NAN;
     }
     let raw = chi2 / dof;
-    match c.truncation_z {
+    match truncation_z {
         Some(t) if raw > 0.0 => raw / truncated_variance(t / raw.sqrt()),
         _ => raw,
     }
@@ -200,17 +198,31 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
                 .into(),
         )
     })?;
+    let z_used: Vec<f64> = (0..c.z.len())
+        .filter(|&i| used[i])
+        .map(|i| c.z[i])
+        .collect();
+    let lag1 = crate::stats::serial::lag1_autocorrelation(&z_used);
+    // One AR(1) fit for the HAC covariance and, when the residuals are
+    // serially correlated, the variance factor's degrees of freedom.
+    let ar1 = super::hac::ar1(c.obs, c.sig, used, layout, &state, &cov);
+    let correlated = crate::stats::serial::significant_positive(lag1, z_used.len());
     // A prior fixes part of c: the residuals keep n − p_eff degrees of
-    // freedom, p_eff ≤ p (see `scaled_with_prior`).
-    let (_, p_eff) = scaled_with_prior(&cov, 1.0, layout);
-    let variance_factor = variance_factor(c, p) * (dof as f64 / (n_used as f64 - p_eff).max(1.0));
+    // freedom, p_eff ≤ p.
+    let p_eff = effective_params(&cov, layout);
+    let variance_factor = variance_factor(
+        &z_used,
+        p,
+        ar1.as_ref().filter(|_| correlated),
+        c.truncation_z,
+    ) * (dof as f64 / (n_used as f64 - p_eff).max(1.0));
     let formal_enu = enu_covariance(&cov, layout, &state);
     let vf = if variance_factor.is_finite() {
         variance_factor
     } else {
         1.0
     };
-    let (cov_scaled, _) = scaled_with_prior(&cov, vf, layout);
+    let cov_scaled = scaled_covariance(&cov, vf, layout);
     // The sandwich and HAC covariances with a prior: the bread is
     // (N + Λ)⁻¹ and the prior adds its own Λ to the meat.
     let with_prior = |m: DMatrix<f64>| match prior_information(layout) {
@@ -220,15 +232,17 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
     let sandwich = with_prior(sandwich(c.obs, c.sig, used, layout, &state, &cov, dof));
     let sandwich_enu = enu_covariance(&sandwich, layout, &state);
     let hac = with_prior(super::hac::hac(
-        c.obs, c.sig, used, layout, &state, &cov, dof,
+        c.obs,
+        c.sig,
+        used,
+        layout,
+        &state,
+        &cov,
+        dof,
+        ar1.as_ref(),
     ));
     let hac_enu = enu_covariance(&hac, layout, &state);
     let scaled_enu = enu_covariance(&cov_scaled, layout, &state);
-    let z_used: Vec<f64> = (0..c.z.len())
-        .filter(|&i| used[i])
-        .map(|i| c.z[i])
-        .collect();
-    let lag1 = crate::stats::serial::lag1_autocorrelation(&z_used);
     let pick = Pick {
         scaled: (scaled_enu, cov_scaled),
         sandwich: (sandwich_enu, sandwich),

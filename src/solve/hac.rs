@@ -183,7 +183,9 @@ fn solve_phi(f: impl Fn(f64) -> (f64, f64), observed: f64, p: usize) -> f64 {
 
 /// The covariance under AR(1) noise, (Σz²/tr((I − H)R)) · N⁻¹ AᵀRA N⁻¹, or
 /// the Newey-West one when that is larger (correlation that AR(1) does not
-/// describe); `cov` is N⁻¹ = (JᵀWJ)⁻¹ over the used pings.
+/// describe); `cov` is N⁻¹ = (JᵀWJ)⁻¹ over the used pings and `fit` its
+/// [`ar1`] fit.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn hac(
     obs: &[Obs],
     sig: &[f64],
@@ -192,8 +194,9 @@ pub(crate) fn hac(
     state: &State,
     cov: &DMatrix<f64>,
     dof: usize,
+    fit: Option<&Ar1>,
 ) -> DMatrix<f64> {
-    let Some(fit) = ar1(obs, sig, used, layout, state, cov).filter(|f| f.dof > 0.0) else {
+    let Some(fit) = fit.filter(|f| f.dof > 0.0) else {
         return cov.clone() * f64::NAN;
     };
     let ar = cov * &fit.m * cov * (fit.chi2 / fit.dof);

@@ -21,14 +21,20 @@ pub(crate) struct Problem<'a> {
 }
 
 impl Problem<'_> {
-    /// Scaled residuals alone: Levenberg-Marquardt asks for them at every
-    /// trial step, and for the Jacobian only at accepted ones, so computing
-    /// both each time would do the gradient's divisions for nothing. The
-    /// values are those of [`Obs::residual_and_gradient`] bit for bit.
-    fn residual_rows(&self) -> DVector<f64> {
+    /// The prior's row: c's index and √(1/σ_c²), when c has a prior.
+    fn prior_row(&self) -> Option<(usize, f64)> {
+        self.layout.c_prior().map(|(k, info)| (k, info.sqrt()))
+    }
+
+    /// Scaled residuals alone, then the prior's row `(c − c₀)/σ_c` when
+    /// `with_prior`: Levenberg-Marquardt asks for them at every trial step,
+    /// and for the Jacobian only at accepted ones, so computing both each
+    /// time would do the gradient's divisions for nothing. The values are
+    /// those of [`Obs::residual_and_gradient`] bit for bit.
+    fn residual_rows(&self, with_prior: bool) -> DVector<f64> {
         let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
-        DVector::from_iterator(
-            self.obs.len(),
+        let prior = self.prior_row().filter(|_| with_prior);
+        let pings =
             self.obs.iter().zip(&self.scale).map(
                 |(o, &w)| {
                     if w == 0.0 {
@@ -37,15 +43,23 @@ impl Problem<'_> {
                         o.residual_m(&s) * w
                     }
                 },
-            ),
+            );
+        let extra = prior.map(|(k, w)| (self.x[k] - self.c_fixed_mps) * w);
+        DVector::from_iterator(
+            self.obs.len() + extra.is_some() as usize,
+            pings.chain(extra),
         )
     }
 
-    /// The scaled Jacobian alone.
-    pub(crate) fn jacobian_rows(&self) -> DMatrix<f64> {
+    /// The scaled Jacobian of the pings alone (what the covariances are
+    /// built from), or with the prior's row after them (what the
+    /// minimiser needs).
+    pub(crate) fn jacobian_rows(&self, with_prior: bool) -> DMatrix<f64> {
         let p = self.layout.n_params();
         let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
-        let mut j = DMatrix::zeros(self.obs.len(), p);
+        let prior = self.prior_row().filter(|_| with_prior);
+        let n = self.obs.len();
+        let mut j = DMatrix::zeros(n + prior.is_some() as usize, p);
         let mut g = vec![0.0; p];
         for (i, o) in self.obs.iter().enumerate() {
             let w = self.scale[i];
@@ -56,6 +70,9 @@ impl Problem<'_> {
             for k in 0..p {
                 j[(i, k)] = g[k] * w;
             }
+        }
+        if let Some((k, w)) = prior {
+            j[(n, k)] = w;
         }
         j
     }
@@ -73,20 +90,11 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         self.x.clone()
     }
     fn residuals(&self) -> Option<DVector<f64>> {
-        let mut r = self.residual_rows();
-        if let Some((k, info)) = self.layout.c_prior() {
-            let n = r.len();
-            r = r.insert_row(n, (self.x[k] - self.c_fixed_mps) * info.sqrt());
-        }
+        let r = self.residual_rows(true);
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let mut j = self.jacobian_rows();
-        if let Some((k, info)) = self.layout.c_prior() {
-            let n = j.nrows();
-            j = j.insert_row(n, 0.0);
-            j[(n, k)] = info.sqrt();
-        }
+        let j = self.jacobian_rows(true);
         j.iter().all(|v| v.is_finite()).then_some(j)
     }
 }

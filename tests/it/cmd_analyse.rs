@@ -657,10 +657,7 @@ fn sound_speed_prior_options() {
     let r = w.json("default/result.json");
     let p = &r["solve"]["sound_speed_prior"];
     // Eq. 7's u(c) with Table I's errors of T, S and depth (`rangefit model`).
-    let u_c = num(
-        &w.json("default/result.json"),
-        "solve.sound_speed_prior.prior_sigma_mps",
-    );
+    let u_c = num(&r, "solve.sound_speed_prior.prior_sigma_mps");
     assert!((u_c - 0.2294).abs() < 0.001, "{p}");
     assert_eq!(
         num(&r, "solve.sound_speed_prior.prior_mps"),

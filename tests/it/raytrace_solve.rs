@@ -122,14 +122,7 @@ fn ctd_ray_tracing_recovers_a_deep_target_at_60_degrees() {
     let (z, c) = munk();
     let profile = Profile::new(z.clone(), c.clone()).unwrap();
     let (table, truth) = table(&profile);
-    let dir = std::env::temp_dir().join(format!("rangefit-raysolve-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let ctd = dir.join("munk.csv");
-    let mut text = String::from("depth_m,sound_speed_mps\n");
-    for (z, c) in z.iter().zip(&c) {
-        text.push_str(&format!("{z},{c}\n"));
-    }
-    std::fs::write(&ctd, text).unwrap();
+    let (dir, ctd) = munk_ctd("rays");
 
     let mut with_ctd = Config::default();
     with_ctd.lever_arm_m = [0.0, 0.0, 0.0];
