@@ -23,7 +23,7 @@ use rangefit::solve::{solve, Solution, SolveOptions};
 
 /// Range-noise families, each with unit variance before scaling by σᵢ.
 #[derive(Clone, Copy, Debug)]
-enum Noise {
+pub(crate) enum Noise {
     Gaussian,
     /// Student t with 4 degrees of freedom (excess kurtosis infinite in the
     /// population, heavy tails).
@@ -34,15 +34,15 @@ enum Noise {
 }
 
 #[derive(Clone, Debug)]
-struct Mission {
-    name: &'static str,
-    target: [f64; 3],
-    radii_m: Vec<f64>,
-    pings_per_circle: usize,
-    c_mps: f64,
-    sigma_m: f64,
-    noise: Noise,
-    outlier_share: f64,
+pub(crate) struct Mission {
+    pub(crate) name: &'static str,
+    pub(crate) target: [f64; 3],
+    pub(crate) radii_m: Vec<f64>,
+    pub(crate) pings_per_circle: usize,
+    pub(crate) c_mps: f64,
+    pub(crate) sigma_m: f64,
+    pub(crate) noise: Noise,
+    pub(crate) outlier_share: f64,
 }
 
 fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
@@ -73,7 +73,10 @@ fn draw(noise: Noise, rng: &mut ChaCha8Rng) -> f64 {
 /// The table (glider on circles at 1 m/s, transducer 7 m down, two legs)
 /// and each ping's true sigma (varying ±40% along the mission, as the
 /// error model's do, and known to the solver).
-fn table(m: &Mission, seed: u64) -> (PingTable, Vec<f64>) {
+/// A mission's ping table and per-ping sigmas: circles about the origin,
+/// ranges from the two legs at `m.c_mps` plus the noise family's draws
+/// (also the simulator of `sound_speed_prior`).
+pub(crate) fn table(m: &Mission, seed: u64) -> (PingTable, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut pings, mut sigmas) = (Vec::new(), Vec::new());
     let (mut t, mut ar) = (0.0, 0.0);

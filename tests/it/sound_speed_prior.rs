@@ -15,62 +15,34 @@
 //!
 //! `PRIOR_RUNS=2000 cargo test --release --test it sound_speed_prior:: -- --nocapture`
 
+use crate::honest_stats::{Mission, Noise};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rangefit::align::PingTable;
-use rangefit::geodesy::{Geodetic, LocalFrame};
 use rangefit::solve::{solve, Solution, SolveOptions};
 
 /// The speed the solver is given, m/s (the prior's centre).
 const C_GIVEN_MPS: f64 = 1490.0;
 
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
 /// A mission on circles of `radii_m` about the origin (63 pings each, 0.7 m
-/// Gaussian range noise) to a target at `target`, in water whose true
+/// Gaussian range noise, per-ping sigmas varying ±40%: the missions of
+/// `honest_stats`) to a target at `target`, in water whose true
 /// harmonic-mean speed is `c_true_mps`.
 fn table(radii_m: &[f64], target: &[f64; 3], c_true_mps: f64, seed: u64) -> (PingTable, Vec<f64>) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (mut pings, mut sigmas, mut t) = (Vec::new(), Vec::new(), 0.0);
-    for &r in radii_m {
-        for k in 0..63 {
-            let a0 = k as f64 / 63.0 * std::f64::consts::TAU;
-            let pos = |dt: f64| {
-                let a = a0 + dt / r;
-                [r * a.cos(), r * a.sin(), -7.0]
-            };
-            let x0 = pos(0.0);
-            let mut tw = 2.0 * dist(&x0, target) / c_true_mps;
-            for _ in 0..5 {
-                tw = (dist(&x0, target) + dist(target, &pos(tw))) / c_true_mps;
-            }
-            let x1 = pos(tw);
-            let e: f64 = StandardNormal.sample(&mut rng);
-            let one_way = 0.5 * (dist(&x0, target) + dist(target, &x1)) + 0.7 * e;
-            pings.push(crate::common::simulated_ping(
-                pings.len() + 1,
-                t,
-                tw,
-                one_way,
-                c_true_mps,
-                x0,
-                x1,
-            ));
-            sigmas.push(0.7);
-            t += 30.0;
-        }
-    }
-    let table = PingTable {
-        frame: LocalFrame::new(Geodetic::new(36.7, -122.4, 0.0)),
-        pings,
-        modem_sound_speed_mps: Some(1500.0),
-        pings_outside_track: 0,
-        warnings: Vec::new(),
-    };
-    (table, sigmas)
+    crate::honest_stats::table(
+        &Mission {
+            name: "sound-speed error",
+            target: *target,
+            radii_m: radii_m.to_vec(),
+            pings_per_circle: 63,
+            c_mps: c_true_mps,
+            sigma_m: 0.7,
+            noise: Noise::Gaussian,
+            outlier_share: 0.0,
+        },
+        seed,
+    )
 }
 
 /// How c is treated.
