@@ -306,12 +306,20 @@ fn per_ping_band<DB: DrawingBackend>(
         }
         let style = colour.stroke_width(2);
         for sign in [1.0, -1.0] {
-            let pts = xs.iter().map(|&(x, v)| (x, (sign * k * v).clamp(-yh, yh)));
+            let pts: Vec<(f64, f64)> = xs
+                .iter()
+                .map(|&(x, v)| (x, (sign * k * v).clamp(-yh, yh)))
+                .collect();
+            // Huge counts: what reaches the pixels (see `thin`).
+            let (pw, ph) = chart.plotting_area().dim_in_pixel();
+            let x_span = (pts[0].0, pts[pts.len() - 1].0);
             if joined {
-                chart.draw_series(LineSeries::new(pts, style))?;
+                let kept = super::thin::keep_line(&pts, x_span, pw);
+                chart.draw_series(LineSeries::new(kept.into_iter().map(|i| pts[i]), style))?;
             } else {
-                chart.draw_series(pts.map(|c| {
-                    EmptyElement::at(c) + PathElement::new(vec![(-4, 0), (4, 0)], style)
+                let kept = super::thin::keep(&pts, x_span, (-yh, yh), pw, ph);
+                chart.draw_series(kept.into_iter().map(|i| {
+                    EmptyElement::at(pts[i]) + PathElement::new(vec![(-4, 0), (4, 0)], style)
                 }))?;
             }
         }

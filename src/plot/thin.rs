@@ -51,6 +51,54 @@ pub(crate) fn keep(
     out
 }
 
+/// Indices of the vertices to draw of a line through `points` (x in
+/// increasing order) on a panel `width_px` wide spanning `x`: all of them
+/// up to [`THIN_ABOVE`], else, in each pixel column, the first, lowest,
+/// highest and last vertex (the M4 decimation of Jugel et al. 2014, which
+/// rasterises to the same pixels as the whole line). A month's ±σᵢ band was
+/// 86,000 thick segments, each filled as a polygon. Linear.
+pub(crate) fn keep_line(points: &[(f64, f64)], x: (f64, f64), width_px: u32) -> Vec<usize> {
+    if points.len() <= THIN_ABOVE {
+        return (0..points.len()).collect();
+    }
+    let n = (width_px as usize).max(1);
+    let column = |v: f64| -> usize {
+        let t = if x.1 > x.0 {
+            (v - x.0) / (x.1 - x.0)
+        } else {
+            0.5
+        };
+        ((t * n as f64) as usize).min(n - 1)
+    };
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < points.len() {
+        let c = column(points[start].0);
+        let mut end = start + 1;
+        while end < points.len() && column(points[end].0) == c {
+            end += 1;
+        }
+        let (mut lo, mut hi) = (start, start);
+        for k in start..end {
+            if points[k].1 < points[lo].1 {
+                lo = k;
+            }
+            if points[k].1 > points[hi].1 {
+                hi = k;
+            }
+        }
+        let mut four = [start, lo, hi, end - 1];
+        four.sort_unstable();
+        for k in four {
+            if out.last() != Some(&k) {
+                out.push(k);
+            }
+        }
+        start = end;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -74,5 +122,31 @@ mod tests {
         pts2.push((0.5, 1e9));
         let k2 = keep(&pts2, (0.0, 1.0), (0.0, 1.0), 20, 20);
         assert_eq!(k2, vec![0, 10_000]);
+    }
+
+    #[test]
+    fn a_long_line_keeps_each_columns_extremes_and_ends() {
+        let pts: Vec<(f64, f64)> = (0..20_000)
+            .map(|i| (i as f64, ((i * 7919) % 1000) as f64))
+            .collect();
+        let kept = keep_line(&pts, (0.0, 20_000.0), 100);
+        assert!(kept.len() <= 400, "{}", kept.len());
+        assert!(kept.windows(2).all(|w| w[0] < w[1]));
+        // Column 0 holds points 0..200: its first, last, lowest and highest.
+        let col0: Vec<usize> = kept.iter().copied().filter(|&k| k < 200).collect();
+        let (lo, hi) = (0..200).fold((0, 0), |(lo, hi), k| {
+            (
+                if pts[k].1 < pts[lo].1 { k } else { lo },
+                if pts[k].1 > pts[hi].1 { k } else { hi },
+            )
+        });
+        let mut want = vec![0, lo, hi, 199];
+        want.sort_unstable();
+        want.dedup();
+        assert_eq!(col0, want);
+        assert_eq!(
+            keep_line(&pts[..THIN_ABOVE], (0.0, 1.0), 10).len(),
+            THIN_ABOVE
+        );
     }
 }

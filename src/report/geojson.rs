@@ -14,7 +14,6 @@
 
 use crate::analysis::{Analysis, Inputs};
 use crate::geodesy::Geodetic;
-use geo::{Coord, LineString, SimplifyIdx};
 use serde::Serialize;
 use serde_json::{json, Value};
 
@@ -41,27 +40,21 @@ where
     E: FnMut([f64; 2]) -> std::io::Result<()>,
 {
     let (mut n_in, mut n_out) = (0, 0);
-    let mut enu: Vec<Coord<f64>> = Vec::with_capacity(SIMPLIFY_PIECE);
+    let mut enu: Vec<[f64; 2]> = Vec::with_capacity(SIMPLIFY_PIECE);
     let mut lonlat: Vec<[f64; 2]> = Vec::with_capacity(SIMPLIFY_PIECE);
     // Simplifies the piece, emits its kept points but the first (the last
     // of the piece before, already emitted) and keeps its last point as the
     // start of the next piece.
-    let mut flush = |enu: &mut Vec<Coord<f64>>,
+    let mut flush = |enu: &mut Vec<[f64; 2]>,
                      lonlat: &mut Vec<[f64; 2]>,
                      first_piece: bool|
      -> std::io::Result<usize> {
-        let line = LineString::new(std::mem::take(enu));
-        let kept = if tolerance_m > 0.0 {
-            line.simplify_idx(tolerance_m)
-        } else {
-            (0..line.0.len()).collect()
-        };
+        let kept = super::simplify::rdp_indices(enu, tolerance_m);
         let skip = usize::from(!first_piece);
         for &i in &kept[skip..] {
             emit(lonlat[i])?;
         }
-        let (last_enu, last_ll) = (line.0[line.0.len() - 1], lonlat[lonlat.len() - 1]);
-        *enu = line.0;
+        let (last_enu, last_ll) = (enu[enu.len() - 1], lonlat[lonlat.len() - 1]);
         enu.clear();
         enu.push(last_enu);
         lonlat.clear();
@@ -74,7 +67,7 @@ where
             continue;
         }
         n_in += 1;
-        enu.push(Coord { x: en[0], y: en[1] });
+        enu.push(en);
         lonlat.push(ll);
         if enu.len() == SIMPLIFY_PIECE {
             n_out += flush(&mut enu, &mut lonlat, first_piece)?;

@@ -15,6 +15,7 @@ pub mod geojson;
 pub mod json;
 pub mod markdown;
 pub mod repeat;
+pub mod simplify;
 
 use crate::analysis::Analysis;
 use crate::error::{Error, Result};

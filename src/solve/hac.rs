@@ -65,6 +65,52 @@ fn rows(
 /// Aᵀ R A, Σ aᵢ bᵢ₊₁ᵀ and Σ bᵢ aᵢ₊₁ᵀ for B = R(φ) A, by a forward and a
 /// backward AR(1) filter (bᵢ = fᵢ + hᵢ − aᵢ); `a` holds the rows aᵢ, p each.
 fn moments(a: &[f64], p: usize, phi: f64) -> [DMatrix<f64>; 3] {
+    // The unknowns are 3 to 5 in practice: a fixed size lets the compiler
+    // unroll the p × p updates (the same sums, in the same order).
+    match p {
+        3 => moments_n::<3>(a, phi),
+        4 => moments_n::<4>(a, phi),
+        5 => moments_n::<5>(a, phi),
+        _ => moments_dyn(a, p, phi),
+    }
+}
+
+/// [`moments`] for `P` unknowns.
+fn moments_n<const P: usize>(a: &[f64], phi: f64) -> [DMatrix<f64>; 3] {
+    let n = a.len() / P;
+    let b = filtered(a, P, phi);
+    let mut m = [[[0.0f64; P]; P]; 3];
+    let rows_a: &[[f64; P]] = as_rows(a);
+    let rows_b: &[[f64; P]] = as_rows(&b);
+    for i in 0..n {
+        let (ai, bi) = (&rows_a[i], &rows_b[i]);
+        for j in 0..P {
+            for k in 0..P {
+                m[0][j][k] += ai[j] * bi[k];
+            }
+        }
+        if i + 1 < n {
+            let (an, bn) = (&rows_a[i + 1], &rows_b[i + 1]);
+            for j in 0..P {
+                for k in 0..P {
+                    m[1][j][k] += ai[j] * bn[k];
+                    m[2][j][k] += bi[j] * an[k];
+                }
+            }
+        }
+    }
+    m.map(|x| DMatrix::from_fn(P, P, |j, k| x[j][k]))
+}
+
+/// `a` (rows of `P`) as an array of rows.
+fn as_rows<const P: usize>(a: &[f64]) -> &[[f64; P]] {
+    let (rows, _) = a.as_chunks::<P>();
+    rows
+}
+
+/// The forward filter fᵢ = aᵢ + φfᵢ₋₁ and bᵢ = fᵢ + hᵢ − aᵢ, with the
+/// backward hᵢ = aᵢ + φhᵢ₊₁: B = R(φ)A.
+fn filtered(a: &[f64], p: usize, phi: f64) -> Vec<f64> {
     let n = a.len() / p;
     let mut f = a.to_vec();
     for i in p..n * p {
@@ -78,21 +124,39 @@ fn moments(a: &[f64], p: usize, phi: f64) -> [DMatrix<f64>; 3] {
     for i in 0..n * p {
         b[i] += f[i] - a[i];
     }
-    let mut out = [
-        DMatrix::zeros(p, p),
-        DMatrix::zeros(p, p),
-        DMatrix::zeros(p, p),
-    ];
+    b
+}
+
+/// [`moments`] for any number of unknowns.
+fn moments_dyn(a: &[f64], p: usize, phi: f64) -> [DMatrix<f64>; 3] {
+    let n = a.len() / p;
+    let b = filtered(a, p, phi);
+    // Flat row-major accumulators, each element summed over i in order (the
+    // same sums as element-wise DMatrix updates, without their indexing).
+    let mut acc = vec![0.0; 3 * p * p];
+    let (m0, rest) = acc.split_at_mut(p * p);
+    let (m1, m2) = rest.split_at_mut(p * p);
     for i in 0..n {
-        for (j, k) in (0..p).flat_map(|j| (0..p).map(move |k| (j, k))) {
-            out[0][(j, k)] += a[i * p + j] * b[i * p + k];
-            if i + 1 < n {
-                out[1][(j, k)] += a[i * p + j] * b[(i + 1) * p + k];
-                out[2][(j, k)] += b[i * p + j] * a[(i + 1) * p + k];
+        let (ai, bi) = (&a[i * p..(i + 1) * p], &b[i * p..(i + 1) * p]);
+        for j in 0..p {
+            let row = &mut m0[j * p..(j + 1) * p];
+            for k in 0..p {
+                row[k] += ai[j] * bi[k];
+            }
+        }
+        if i + 1 < n {
+            let (an, bn) = (&a[(i + 1) * p..(i + 2) * p], &b[(i + 1) * p..(i + 2) * p]);
+            for j in 0..p {
+                let (r1, r2) = (&mut m1[j * p..(j + 1) * p], &mut m2[j * p..(j + 1) * p]);
+                for k in 0..p {
+                    r1[k] += ai[j] * bn[k];
+                    r2[k] += bi[j] * an[k];
+                }
             }
         }
     }
-    out
+    let at = |m: &[f64]| DMatrix::from_fn(p, p, |j, k| m[j * p + k]);
+    [at(m0), at(m1), at(m2)]
 }
 
 /// Fits the AR(1) model to the used residuals; `cov` is N⁻¹. None with
@@ -260,28 +324,31 @@ mod tests {
 
     #[test]
     fn moments_match_the_explicit_sums() {
-        // Aᵀ R A, Σ aᵢ bᵢ₊₁ᵀ, Σ bᵢ aᵢ₊₁ᵀ with B = R A, R_ij = φ^|i−j|, summed
-        // term by term in O(n²).
-        let (n, p, phi) = (40, 3, 0.7f64);
-        let a: Vec<f64> = (0..n * p)
-            .map(|k| ((k * 37 % 23) as f64 - 11.0) / 7.0)
-            .collect();
-        let b: Vec<f64> = (0..n * p)
-            .map(|k| {
-                let (i, c) = (k / p, k % p);
-                (0..n)
-                    .map(|j| phi.powi((i as i32 - j as i32).abs()) * a[j * p + c])
-                    .sum()
-            })
-            .collect();
-        let got = moments(&a, p, phi);
-        for (m, (x, y, lag)) in got.iter().zip([(&a, &b, 0), (&a, &b, 1), (&b, &a, 1)]) {
-            for j in 0..p {
-                for k in 0..p {
-                    let want: f64 = (0..n - lag)
-                        .map(|i| x[i * p + j] * y[(i + lag) * p + k])
-                        .sum();
-                    assert!((m[(j, k)] - want).abs() < 1e-9 * want.abs().max(1.0));
+        // 3 and 4 unknowns take the fixed-size path, 6 the general one.
+        for p in [3usize, 4, 6] {
+            // Aᵀ R A, Σ aᵢ bᵢ₊₁ᵀ, Σ bᵢ aᵢ₊₁ᵀ with B = R A, R_ij = φ^|i−j|, summed
+            // term by term in O(n²).
+            let (n, phi) = (40, 0.7f64);
+            let a: Vec<f64> = (0..n * p)
+                .map(|k| ((k * 37 % 23) as f64 - 11.0) / 7.0)
+                .collect();
+            let b: Vec<f64> = (0..n * p)
+                .map(|k| {
+                    let (i, c) = (k / p, k % p);
+                    (0..n)
+                        .map(|j| phi.powi((i as i32 - j as i32).abs()) * a[j * p + c])
+                        .sum()
+                })
+                .collect();
+            let got = moments(&a, p, phi);
+            for (m, (x, y, lag)) in got.iter().zip([(&a, &b, 0), (&a, &b, 1), (&b, &a, 1)]) {
+                for j in 0..p {
+                    for k in 0..p {
+                        let want: f64 = (0..n - lag)
+                            .map(|i| x[i * p + j] * y[(i + lag) * p + k])
+                            .sum();
+                        assert!((m[(j, k)] - want).abs() < 1e-9 * want.abs().max(1.0));
+                    }
                 }
             }
         }
