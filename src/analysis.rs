@@ -1030,20 +1030,32 @@ pub fn run_aligned(
     let assessment = sol.assessment(cfg.alpha);
     // The field-mistake checks (issue 13), as warnings with their codes.
     let solve_table = r.rays.as_ref().map_or(&table, |x| &x.0);
-    let checks = run_checks(
-        cfg,
-        &inputs,
-        solve_table,
-        &r.sigma,
-        &opts,
-        &sol,
-        clock.as_ref(),
-    );
+    let used = sol.used_residuals_m();
+    let std_res = sol.used_standardised();
+    // The residuals' statistics (Shapiro-Wilk and Anderson-Darling on a
+    // month's 84,000 pings) while the checks re-solve.
+    let residual_stats = || {
+        (
+            stats::normality::normality(&used),
+            stats::normality::normality(&std_res),
+        )
+    };
+    let (checks, (normality, normality_standardised)) = std::thread::scope(|s| {
+        let stats = s.spawn(residual_stats);
+        let checks = run_checks(
+            cfg,
+            &inputs,
+            solve_table,
+            &r.sigma,
+            &opts,
+            &sol,
+            clock.as_ref(),
+        );
+        (checks, stats.join().unwrap_or_else(|_| residual_stats()))
+    });
     warnings.extend(checks.findings.iter().map(|f| f.warning()));
 
     let target = table.frame.to_geodetic(&sol.enu_m);
-    let used = sol.used_residuals_m();
-    let std_res = sol.used_standardised();
     Ok(Analysis {
         config: cfg.clone(),
         inputs,
@@ -1062,8 +1074,8 @@ pub fn run_aligned(
         surface_height_m,
         residual_stats: Descriptive::of(&used),
         standardised_stats: Descriptive::of(&std_res),
-        normality: stats::normality::normality(&used),
-        normality_standardised: stats::normality::normality(&std_res),
+        normality,
+        normality_standardised,
         assessment,
         solution: sol,
         table,

@@ -11,6 +11,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 pub mod cnv;
+pub mod decimal;
 pub mod duplicates;
 pub mod garpos;
 pub mod gnssa;

@@ -200,7 +200,8 @@ pub fn read_track_with(
     progress: &dyn crate::progress::Progress,
 ) -> Result<Track> {
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    progress.begin(path, crate::progress::file_len(&file));
+    let file_bytes = crate::progress::file_len(&file);
+    progress.begin(path, file_bytes);
     let fill = |file: &mut std::fs::File, buf: &mut Vec<u8>, want: usize, path: &Path| {
         let before = buf.len();
         let eof = fill(file, buf, want, path);
@@ -273,6 +274,14 @@ pub fn read_track_with(
         if let Some(st) = &mut state {
             let part = parse_block(st, block, line_no + 1, eof, &file_name, opts.time_scale);
             line_no += part.lines;
+            // After the first block, room for the whole file's fixes at its
+            // density (a month is 2.6 million: growing by doubling would
+            // copy them and leave up to half the capacity unused).
+            if track.fixes.is_empty() && !eof && !block.is_empty() {
+                let per_byte = part.fixes.len() as f64 / block.len() as f64;
+                let expected = (per_byte * file_bytes as f64 * 1.02) as usize;
+                track.fixes.reserve(expected.min(MAX_RESERVED_FIXES));
+            }
             st.absorb(part, &mut track);
         }
         buf.drain(..end);
@@ -289,6 +298,10 @@ pub fn read_track_with(
         }
     }
 }
+
+/// The most fixes reserved ahead from the file's size (a size that lies,
+/// such as a device's, must not reserve memory it will never fill).
+const MAX_RESERVED_FIXES: usize = 32 << 20;
 
 /// Bytes of track CSV read and parsed at a time.
 const BLOCK_BYTES: usize = 16 << 20;
@@ -1066,8 +1079,8 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
 /// finite angle within ±90°.
 fn angle_deg(cell: Option<&str>, notes: &mut Vec<String>) -> Option<f64> {
     let f = cell.filter(|f| !f.is_empty())?;
-    match f.parse::<f64>() {
-        Ok(a) if a.is_finite() && a.abs() <= 90.0 => Some(a),
+    match super::decimal::parse_f64(f) {
+        Some(a) if a.is_finite() && a.abs() <= 90.0 => Some(a),
         _ => {
             notes.push(format!(
                 "unreadable pitch or roll '{}' (fix kept level)",
@@ -1113,8 +1126,8 @@ fn row_fix(
         if f.is_empty() {
             continue;
         }
-        match f.parse::<f64>() {
-            Ok(h) if h.is_finite() => {
+        match super::decimal::parse_f64(f) {
+            Some(h) if h.is_finite() => {
                 heading_deg = Some(h.rem_euclid(360.0));
                 break;
             }
@@ -1127,8 +1140,8 @@ fn row_fix(
     let height_m = match cols.height.map(get) {
         _ if ecef_height_m.is_some() => ecef_height_m,
         None | Some("") => None,
-        Some(f) => match f.parse::<f64>() {
-            Ok(h) if h.is_finite() => Some(h),
+        Some(f) => match super::decimal::parse_f64(f) {
+            Some(h) if h.is_finite() => Some(h),
             _ => {
                 notes.push(format!(
                     "unreadable height '{}' (fix kept without height)",
@@ -1200,8 +1213,8 @@ fn number(f: &str, what: &str) -> std::result::Result<f64, String> {
     if f.is_empty() {
         return Err(format!("no {what}"));
     }
-    match f.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
+    match super::decimal::parse_f64(f) {
+        Some(v) if v.is_finite() => Ok(v),
         _ => Err(format!(
             "{what} '{}' is not a finite number",
             excerpt(f, 30)

@@ -75,22 +75,43 @@ fn moments(a: &[f64], p: usize, phi: f64) -> [DMatrix<f64>; 3] {
     }
 }
 
-/// [`moments`] for `P` unknowns.
+/// [`moments`] for `P` unknowns: the backward filter into one buffer, then
+/// one forward pass that filters fᵢ and accumulates as it goes.
 fn moments_n<const P: usize>(a: &[f64], phi: f64) -> [DMatrix<f64>; 3] {
-    let n = a.len() / P;
-    let b = filtered(a, P, phi);
-    let mut m = [[[0.0f64; P]; P]; 3];
     let rows_a: &[[f64; P]] = as_rows(a);
-    let rows_b: &[[f64; P]] = as_rows(&b);
+    let n = rows_a.len();
+    // hᵢ = aᵢ + φhᵢ₊₁, then bᵢ = hᵢ + (fᵢ − aᵢ) as the pass reaches i.
+    let mut b: Vec<[f64; P]> = rows_a.to_vec();
+    for i in (0..n.saturating_sub(1)).rev() {
+        let next = b[i + 1];
+        for (v, w) in b[i].iter_mut().zip(next) {
+            *v += phi * w;
+        }
+    }
+    let mut f = [0.0f64; P];
+    let mut m = [[[0.0f64; P]; P]; 3];
+    // b[i] is made final one row ahead of its use as bᵢ₊₁.
+    let finish = |b: &mut [f64; P], f: &mut [f64; P], a: &[f64; P], first: bool| {
+        for k in 0..P {
+            f[k] = if first { a[k] } else { a[k] + phi * f[k] };
+            b[k] += f[k] - a[k];
+        }
+    };
+    if n > 0 {
+        finish(&mut b[0], &mut f, &rows_a[0], true);
+    }
     for i in 0..n {
-        let (ai, bi) = (&rows_a[i], &rows_b[i]);
+        if i + 1 < n {
+            finish(&mut b[i + 1], &mut f, &rows_a[i + 1], false);
+        }
+        let (ai, bi) = (&rows_a[i], &b[i]);
         for j in 0..P {
             for k in 0..P {
                 m[0][j][k] += ai[j] * bi[k];
             }
         }
         if i + 1 < n {
-            let (an, bn) = (&rows_a[i + 1], &rows_b[i + 1]);
+            let (an, bn) = (&rows_a[i + 1], &b[i + 1]);
             for j in 0..P {
                 for k in 0..P {
                     m[1][j][k] += ai[j] * bn[k];
