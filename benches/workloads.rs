@@ -52,7 +52,7 @@ fn main() {
         "\n## W1: month-long mission, scaling curve (rangefit analyse, release, figures included)"
     );
     println!(
-        "\n| days | fixes | pings | track MB | simulate s | analyse wall s (best of 3) | analyse CPU s | peak RSS MB | track parse s | parse MB/s | analysis::run s | report::write s |"
+        "\n| workload | fixes | pings | track MB | simulate s | analyse wall s (best of 3) | analyse CPU s | peak RSS MB | track parse s | parse MB/s | analysis::run s | report::write s |"
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let base =
@@ -61,13 +61,27 @@ fn main() {
     // Children first: a child forked from a parent that has run a big
     // analysis in process would start with the parent's memory counted.
     let mut rows = Vec::new();
-    for &d in &days {
+    let peer = peer_python(root);
+    let mut peer_rows = Vec::new();
+    let big = std::env::var_os("BENCH_BIG").is_some();
+    let lengths = days
+        .iter()
+        .map(|&d| (d, 1.0))
+        .chain(big.then_some((30, 0.125)));
+    for (d, fix_interval_s) in lengths {
+        // The 2 GB track: the month's pings, fixes at 8 Hz.
+        let name = if fix_interval_s < 1.0 {
+            format!("w1_{d}d_8hz")
+        } else {
+            format!("w1_{d}d")
+        };
         let sc = Scenario {
-            name: format!("w1_{d}d"),
+            name: name.clone(),
             duration_s: Some(d as f64 * 86_400.0),
+            fix_interval_s,
             ..base.clone()
         };
-        let dir = data.join(format!("w1_{d}d"));
+        let dir = data.join(&name);
         let sim_s = generate(&sc, &dir);
         let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
         let mut best = f64::INFINITY;
@@ -79,7 +93,24 @@ fn main() {
             rss_mb = rss_mb.max(rss);
             cpu_best = cpu_best.min(cpu);
         }
-        rows.push((d, dir, sim_s, best, cpu_best, rss_mb));
+        if let Some(py) = &peer {
+            // The peer timed in the same run, right after rangefit on the
+            // same (cached) files: best of 3 up to 3 days, one run beyond.
+            let runs = if d <= 3 { 3 } else { 1 };
+            let (mut wall, mut rss, mut cpu) = (f64::INFINITY, 0.0f64, f64::INFINITY);
+            for _ in 0..runs {
+                let mut cmd = Command::new(py);
+                cmd.arg(root.join("benches/peer/peer.py"))
+                    .arg(&log)
+                    .arg(&track)
+                    .args(["--lever-arm", "0,0,7", "--sound-speed", "1490", "--out"])
+                    .arg(dir.join("peer_report"));
+                let (w, r, c) = child(cmd, "the Python peer");
+                (wall, rss, cpu) = (wall.min(w), rss.max(r), cpu.min(c));
+            }
+            peer_rows.push((name.clone(), best, rss_mb, wall, cpu, rss, runs));
+        }
+        rows.push((name, d, dir, sim_s, best, cpu_best, rss_mb));
     }
     let w2 = data.join("w2_paper_deep");
     generate(&Scenario::paper_deep(), &w2);
@@ -93,7 +124,7 @@ fn main() {
             )
         })
         .collect();
-    for (d, dir, sim_s, best, cpu_best, rss_mb) in rows {
+    for (name, _d, dir, sim_s, best, cpu_best, rss_mb) in rows {
         let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
         let track_mb = file_mb(&track);
         // In process: the parser alone, then the pipeline and the report.
@@ -113,12 +144,28 @@ fn main() {
             _ => 0,
         };
         println!(
-            "| {d} | {fixes} | {} | {track_mb:.1} | {sim_s} | {best:.3} | {cpu_best:.3} | {rss_mb:.0} | {parse_s:.3} | {:.0} | {run_s:.3} | {report_s:.3} |",
+            "| {name} | {fixes} | {} | {track_mb:.1} | {sim_s} | {best:.3} | {cpu_best:.3} | {rss_mb:.0} | {parse_s:.3} | {:.0} | {run_s:.3} | {report_s:.3} |",
             a.table.pings.len(),
             track_mb / parse_s,
         );
     }
-    println!("\nTargets (30 days): analyse ≤ 1.5 s wall and ≤ 400 MB peak; parsing ≥ 300 MB/s; time linear in days.");
+    println!("\nTargets (issue 15, 30 days): analyse ≤ 0.5 s wall and ≤ 150 MB peak, ≥ 16× the peer; the 2 GB track (BENCH_BIG=1) ≤ 5 s and ≤ 250 MB.");
+    match &peer {
+        None => println!(
+            "\nThe Python peer was not run: create its environment (benches/peer/README.md) or set BENCH_PEER to a Python that has its packages."
+        ),
+        Some(py) => {
+            println!("\n## The Python peer (benches/peer/peer.py, {}) in the same run\n", py.display());
+            println!("| workload | rangefit wall s | rangefit peak MB | peer wall s | peer CPU s | peer peak MB | peer runs | speed-up (wall) |");
+            println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+            for (name, rf, rf_mb, wall, cpu, rss, runs) in peer_rows {
+                println!(
+                    "| {name} | {rf:.3} | {rf_mb:.0} | {wall:.2} | {cpu:.2} | {rss:.0} | {runs} | {:.1}× |",
+                    wall / rf
+                );
+            }
+        }
+    }
 
     println!("\n## W2: the paper's deep deployment (126 pings), rangefit analyse end to end");
     let runs = w2_runs;
@@ -276,9 +323,6 @@ fn config(log: &Path, track: Option<&Path>) -> Config {
     }
 }
 
-/// The child is reaped by `wait4` (which also gives its rusage), not by
-/// `Child::wait`.
-#[allow(clippy::zombie_processes)]
 /// `rangefit analyse` as a child: wall seconds, peak RSS in MB, and CPU
 /// seconds (user + system: on a shared machine wall time includes waiting
 /// for a core, CPU time does not).
@@ -290,10 +334,20 @@ fn analyse_child(bin: &Path, log: &Path, track: Option<&Path>, out: &Path) -> (f
     }
     cmd.args(["--lever-arm", "0,0,7", "--sound-speed", "1490", "--force"])
         .arg("--out")
-        .arg(out)
-        .stdout(std::process::Stdio::null());
+        .arg(out);
+    child(cmd, &format!("rangefit analyse on {}", log.display()))
+}
+
+/// Runs `cmd` (output discarded) and returns its wall seconds, peak RSS
+/// in MB and CPU seconds (user + system) from `wait4`; a failure ends the
+/// benchmark, naming `what`. The child is reaped by `wait4` (which also
+/// gives its rusage), not by `Child::wait`.
+#[allow(clippy::zombie_processes)]
+fn child(mut cmd: Command, what: &str) -> (f64, f64, f64) {
+    cmd.stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null());
     let t = Instant::now();
-    let child = cmd.spawn().expect("spawn rangefit");
+    let child = cmd.spawn().unwrap_or_else(|e| panic!("spawn {what}: {e}"));
     let pid = child.id() as libc::pid_t;
     let mut status: libc::c_int = 0;
     // SAFETY: a zeroed rusage is a valid out-parameter; pid is our child.
@@ -303,8 +357,7 @@ fn analyse_child(bin: &Path, log: &Path, track: Option<&Path>, out: &Path) -> (f
     assert!(r == pid, "wait4 failed");
     assert!(
         libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
-        "rangefit analyse failed on {}",
-        log.display()
+        "{what} failed"
     );
     let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
     (
@@ -312,6 +365,16 @@ fn analyse_child(bin: &Path, log: &Path, track: Option<&Path>, out: &Path) -> (f
         ru.ru_maxrss as f64 / 1024.0,
         tv(ru.ru_utime) + tv(ru.ru_stime),
     )
+}
+
+/// The Python that runs the peer: `BENCH_PEER`, else the environment of
+/// benches/peer/README.md when it exists (`None`: the peer is skipped).
+fn peer_python(root: &Path) -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("BENCH_PEER") {
+        return Some(PathBuf::from(p));
+    }
+    let venv = root.join("benches/peer/.venv/bin/python");
+    venv.exists().then_some(venv)
 }
 
 fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
