@@ -273,6 +273,9 @@ pub fn read_bytes_with(
     })?;
     let log_opts = cfg.log_options();
     let track_opts = cfg.track_options();
+    if let Some(read) = read_streamed(cfg, bytes, track_bytes, track_path, progress, warnings)? {
+        return Ok(read);
+    }
     // The track (a month: 250 MB) is read and parsed while the log is; the
     // errors are still reported in the old order: the log's, then the
     // track options', then the track's.
@@ -311,6 +314,55 @@ pub fn read_bytes_with(
             .map(|m| Warning::new(WarningCode::SkippedListCut, m)),
     );
     Ok((Inputs::LogAndTrack { log, track }, None))
+}
+
+/// A long track streamed against the pings (issue 15): the log first, then
+/// the track, keeping the fixes that bracket the pings' times and the
+/// whole track's summary. `None` when the inputs are not for it (a small
+/// or in-memory track, a projected one, the options that read the track at
+/// other times: `--estimate-clock-offset`, `--full-track-geojson`; a log
+/// whose replies cannot be timed, whose errors the plain path reports) or
+/// when the streaming gave up ([`align::retain`]).
+fn read_streamed(
+    cfg: &Config,
+    bytes: &[u8],
+    track_bytes: Option<&[u8]>,
+    track_path: &std::path::Path,
+    progress: &dyn crate::progress::Progress,
+    warnings: &mut Vec<Warning>,
+) -> Result<Option<(Inputs, Option<PingTable>)>> {
+    let big = std::fs::metadata(track_path)
+        .is_ok_and(|m| m.is_file() && m.len() >= cfg.stream_track_above_bytes);
+    let eligible = big
+        && track_bytes.is_none()
+        && cfg.track_crs.is_none()
+        && !cfg.estimate_clock_offset
+        && !cfg.full_track_geojson;
+    if !eligible {
+        return Ok(None);
+    }
+    let Ok(track_opts) = cfg.track_options() else {
+        return Ok(None);
+    };
+    let Ok(log) = ingest::modem::parse_log(bytes, &cfg.log, &cfg.log_options()) else {
+        return Ok(None);
+    };
+    let align_opts = cfg.align_options(log.tat_ms, 0.0);
+    let times = match align::retain::track_times(&log, &align_opts, crate::checks::clock::PROBE_S) {
+        Ok(t) if !t.is_empty() => t,
+        _ => return Ok(None),
+    };
+    let mut sink = align::retain::Retainer::new(times);
+    let Some(track) =
+        ingest::track::read_track_streamed(track_path, &track_opts, progress, &mut sink)?
+    else {
+        return Ok(None);
+    };
+    warnings.extend(
+        ingest::skipped::warning(&[&log.skipped, &track.skipped])
+            .map(|m| Warning::new(WarningCode::SkippedListCut, m)),
+    );
+    Ok(Some((Inputs::LogAndTrack { log, track }, None)))
 }
 
 /// Converts a track read with projected positions (easting in `lon_deg`,
@@ -370,6 +422,9 @@ struct Realigner<'a> {
     /// `None` inside: the preparation failed, and each call takes the
     /// plain path (which reports the error).
     prepared: std::sync::OnceLock<Option<align::PreparedTrack<'a>>>,
+    /// A streamed track read whole, for the offsets its kept fixes do not
+    /// bracket (the clock scan's hours); read at the first such offset.
+    whole: std::sync::OnceLock<Result<Inputs>>,
 }
 
 impl<'a> Realigner<'a> {
@@ -378,6 +433,7 @@ impl<'a> Realigner<'a> {
             cfg,
             inputs,
             prepared: std::sync::OnceLock::new(),
+            whole: std::sync::OnceLock::new(),
         }
     }
 
@@ -388,6 +444,13 @@ impl<'a> Realigner<'a> {
         let Inputs::LogAndTrack { log, track } = self.inputs else {
             return align_inputs_shifted(cfg, self.inputs, extra_offset_s);
         };
+        // A streamed track kept the fixes around the times at offsets 0 and
+        // ± the probe's (`align::retain::track_times`); others need it whole.
+        let probe_s = crate::checks::clock::PROBE_S;
+        let kept = [0.0, probe_s, -probe_s].contains(&extra_offset_s);
+        if track.summary.is_some() && !kept {
+            return self.align_whole(lever_arm_m, extra_offset_s);
+        }
         let opts = align::AlignOptions {
             lever_arm_m,
             ..cfg.align_options(log.tat_ms, extra_offset_s)
@@ -399,6 +462,33 @@ impl<'a> Realigner<'a> {
             Some(p) => align::align_prepared(log, p, &opts),
             None => align::align(log, track, &opts),
         }
+    }
+}
+
+impl Realigner<'_> {
+    /// [`Realigner::align`] on the streamed track read whole (once).
+    fn align_whole(&self, lever_arm_m: [f64; 3], extra_offset_s: f64) -> Result<PingTable> {
+        let cfg = self.cfg;
+        let whole = self.whole.get_or_init(|| {
+            let Inputs::LogAndTrack { log, track } = self.inputs else {
+                return Err(Error::Internal("no track to read whole".into()));
+            };
+            let mut t = ingest::track::read_track(&track.path, &cfg.track_options()?)?;
+            t.path.clone_from(&track.path);
+            Ok(Inputs::LogAndTrack {
+                log: log.clone(),
+                track: t,
+            })
+        });
+        let inputs = whole.as_ref().map_err(|e| Error::Internal(e.to_string()))?;
+        let Inputs::LogAndTrack { log, track } = inputs else {
+            return Err(Error::Internal("no track to read whole".into()));
+        };
+        let opts = align::AlignOptions {
+            lever_arm_m,
+            ..cfg.align_options(log.tat_ms, extra_offset_s)
+        };
+        align::align(log, track, &opts)
     }
 }
 
@@ -582,6 +672,13 @@ pub fn run_bytes(cfg: &Config, log: &[u8], track: Option<&[u8]>) -> Result<Analy
 /// antenna height of the track, else (an aligned table) the transducer's.
 fn surface_height_m(inputs: &Inputs, table: &PingTable) -> f64 {
     match inputs {
+        Inputs::LogAndTrack { track, .. } if track.summary.is_some() => {
+            let s = track.summary.as_deref();
+            match s.map(|s| (s.height_sum_m, s.heights_known)) {
+                Some((sum, n)) if n > 0 => sum / n as f64,
+                _ => 0.0,
+            }
+        }
         Inputs::LogAndTrack { track, .. } => {
             let hs: Vec<f64> = track.fixes.iter().filter_map(|f| f.height_m).collect();
             if hs.is_empty() {

@@ -261,6 +261,22 @@ pub struct Config {
     /// a month at 1 Hz is then ~90 MB of GeoJSON.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub full_track_geojson: bool,
+    /// Track files of at least this many bytes are streamed against the
+    /// pings, keeping only the fixes that bracket them
+    /// ([`crate::align::retain`]; default
+    /// [`STREAM_TRACK_ABOVE_BYTES`], 64 MiB). The report is
+    /// the same but for the track's outline in the map and the GeoJSON.
+    #[serde(skip_serializing_if = "is_default_stream_size")]
+    pub stream_track_above_bytes: u64,
+}
+
+/// Track files from this size on are streamed against the pings
+/// ([`crate::align::retain`]): a month of 1 Hz fixes is 240 MB. Smaller ones
+/// are read whole, while the log is parsed.
+pub const STREAM_TRACK_ABOVE_BYTES: u64 = 64 << 20;
+
+fn is_default_stream_size(b: &u64) -> bool {
+    *b == STREAM_TRACK_ABOVE_BYTES
 }
 
 /// Significance level of the normality tests when none is given.
@@ -312,6 +328,7 @@ impl Default for Config {
             no_robust: !solve.robust,
             alpha: DEFAULT_ALPHA,
             full_track_geojson: false,
+            stream_track_above_bytes: STREAM_TRACK_ABOVE_BYTES,
         }
     }
 }

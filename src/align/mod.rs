@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 
 pub mod clock;
 pub mod jumps;
+pub mod retain;
 pub mod track;
 
 use track::{Place, TrackModel};
@@ -121,33 +122,31 @@ pub fn transducer_enu_m(
 /// fix, no library call): the same positions to a few units in the last
 /// place, so the same origin to well under a nanometre.
 pub fn mean_track_origin(track: &Track) -> Result<Geodetic> {
+    if let Some(s) = &track.summary {
+        return Ok(s.origin);
+    }
     let Some(first) = track.fixes.first() else {
         return Err(Error::input(&track.path, 0, "the track has no fixes"));
     };
     let (fill_m, _) = track::height_fill(track);
     let lat0 = NearAngle::new(first.lat_deg.to_radians());
     let lon0 = NearAngle::new(first.lon_deg.to_radians());
-    let (a, e2) = (crate::geodesy::WGS84_A_M, crate::geodesy::WGS84_E2);
     // Sums of ECEF x, y, z and height over a run of fixes.
     let sums = |fixes: &[crate::ingest::Fix]| -> [f64; 4] {
         let mut sum = [0.0; 4];
         for f in fixes {
             let h = f.height_m.unwrap_or(fill_m);
-            let (sl, cl) = lat0.sin_cos(f.lat_deg.to_radians());
-            let (so, co) = lon0.sin_cos(f.lon_deg.to_radians());
-            // Geodetic::to_ecef, with these sines and cosines.
-            let n = a / (1.0 - e2 * sl * sl).sqrt();
-            sum[0] += (n + h) * cl * co;
-            sum[1] += (n + h) * cl * so;
-            sum[2] += (n * (1.0 - e2) + h) * sl;
+            let (x, _) = ecef_near(&lat0, &lon0, f, h);
+            for k in 0..3 {
+                sum[k] += x[k];
+            }
             sum[3] += h;
         }
         sum
     };
     // Chunks of a fixed size, summed on all cores and added in order: the
     // same bits on any number of cores.
-    const CHUNK: usize = 1 << 19;
-    let chunks: Vec<&[crate::ingest::Fix]> = track.fixes.chunks(CHUNK).collect();
+    let chunks: Vec<&[crate::ingest::Fix]> = track.fixes.chunks(ORIGIN_CHUNK).collect();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let partial: Vec<[f64; 4]> = if chunks.len() < 2 || threads < 2 {
         chunks.iter().map(|c| sums(c)).collect()
@@ -175,6 +174,119 @@ pub fn mean_track_origin(track: &Track) -> Result<Geodetic> {
     let n = track.fixes.len() as f64;
     let mean = Geodetic::from_ecef(&[sum[0] / n, sum[1] / n, sum[2] / n]);
     Ok(Geodetic::new(mean.lat_deg, mean.lon_deg, sum_h_m / n))
+}
+
+/// The ECEF position of fix `f` at height `h_m` (`Geodetic::to_ecef` with
+/// the sines and cosines of [`NearAngle`]s), and the ellipsoid normal's unit
+/// vector there.
+fn ecef_near(
+    lat0: &NearAngle,
+    lon0: &NearAngle,
+    f: &crate::ingest::Fix,
+    h_m: f64,
+) -> ([f64; 3], [f64; 3]) {
+    let (a, e2) = (crate::geodesy::WGS84_A_M, crate::geodesy::WGS84_E2);
+    let (sl, cl) = lat0.sin_cos(f.lat_deg.to_radians());
+    let (so, co) = lon0.sin_cos(f.lon_deg.to_radians());
+    let n = a / (1.0 - e2 * sl * sl).sqrt();
+    (
+        [
+            (n + h_m) * cl * co,
+            (n + h_m) * cl * so,
+            (n * (1.0 - e2) + h_m) * sl,
+        ],
+        [cl * co, cl * so, sl],
+    )
+}
+
+/// [`mean_track_origin`] of a track fed fix by fix (a streamed track,
+/// [`retain`]). The sums are taken in runs of [`ORIGIN_CHUNK`] fixes added
+/// in order, as [`mean_track_origin`] takes them, so a track whose fixes all
+/// have a height, or none has, gets the same origin to the bit. In between,
+/// the heights' mean is not known until the end: a fix without a height is
+/// summed at 0 m, its normal apart, and moved to the mean at the end (the
+/// same origin to a few units in the last place).
+#[derive(Debug, Clone, Default)]
+pub struct OriginSums {
+    near: Option<(NearAngle, NearAngle)>,
+    /// ECEF x, y, z and the given heights: the open run's, and the runs'
+    /// before.
+    run: [f64; 4],
+    done: [f64; 4],
+    /// Sum of the unit normals of the fixes without a height.
+    missing_normals: [f64; 3],
+    /// Fixes with a height, and without.
+    counts: [usize; 2],
+}
+
+/// Fixes per run of the origin's sums ([`mean_track_origin`], [`OriginSums`]).
+const ORIGIN_CHUNK: usize = 1 << 19;
+
+impl OriginSums {
+    /// Adds the next fix.
+    pub fn push(&mut self, f: &crate::ingest::Fix) {
+        if (self.counts[0] + self.counts[1]) % ORIGIN_CHUNK == 0 {
+            for k in 0..4 {
+                self.done[k] += self.run[k];
+            }
+            self.run = [0.0; 4];
+        }
+        let (lat0, lon0) = self.near.get_or_insert_with(|| {
+            (
+                NearAngle::new(f.lat_deg.to_radians()),
+                NearAngle::new(f.lon_deg.to_radians()),
+            )
+        });
+        let h_m = f.height_m.unwrap_or(0.0);
+        let (x, u) = ecef_near(lat0, lon0, f, h_m);
+        for k in 0..3 {
+            self.run[k] += x[k];
+        }
+        self.run[3] += h_m;
+        match f.height_m {
+            Some(_) => self.counts[0] += 1,
+            None => {
+                for k in 0..3 {
+                    self.missing_normals[k] += u[k];
+                }
+                self.counts[1] += 1;
+            }
+        }
+    }
+
+    /// The sums, the open run added.
+    fn total(&self) -> [f64; 4] {
+        let mut t = self.done;
+        for k in 0..4 {
+            t[k] += self.run[k];
+        }
+        t
+    }
+
+    /// Sum of the given heights, m, and how many fixes had one.
+    pub fn heights(&self) -> (f64, usize) {
+        (self.total()[3], self.counts[0])
+    }
+
+    /// The origin ([`mean_track_origin`]'s), `None` without any fix.
+    pub fn origin(&self) -> Option<Geodetic> {
+        let [known, missing] = self.counts;
+        let n = (known + missing) as f64;
+        if n == 0.0 {
+            return None;
+        }
+        let mut sum = self.total();
+        // A missing height is the mean of the given ones (0 m without any).
+        if known > 0 && missing > 0 {
+            let fill_m = sum[3] / known as f64;
+            for k in 0..3 {
+                sum[k] += fill_m * self.missing_normals[k];
+            }
+            sum[3] += fill_m * missing as f64;
+        }
+        let mean = Geodetic::from_ecef(&[sum[0] / n, sum[1] / n, sum[2] / n]);
+        Some(Geodetic::new(mean.lat_deg, mean.lon_deg, sum[3] / n))
+    }
 }
 
 /// Sines and cosines of angles near a reference angle, by angle addition:

@@ -89,12 +89,18 @@ pub fn fill_heights(track: &Track) -> (Vec<f64>, Option<String>) {
 /// saying so (`None` when every fix has a height), without building the
 /// list of heights.
 pub fn height_fill(track: &Track) -> (f64, Option<String>) {
-    let (mut sum_m, mut known) = (0.0, 0usize);
-    for h in track.fixes.iter().filter_map(|f| f.height_m) {
-        sum_m += h;
-        known += 1;
+    let (mut sum_m, mut known, mut total) = (0.0, 0usize, track.fixes.len());
+    match &track.summary {
+        // A streamed track: its heights as every fix gave them.
+        Some(s) => (sum_m, known, total) = (s.height_sum_m, s.heights_known, s.fixes_read),
+        None => {
+            for h in track.fixes.iter().filter_map(|f| f.height_m) {
+                sum_m += h;
+                known += 1;
+            }
+        }
     }
-    let missing = track.fixes.len() - known;
+    let missing = total - known;
     if missing == 0 {
         return (0.0, None);
     }
@@ -113,8 +119,7 @@ pub fn height_fill(track: &Track) -> (f64, Option<String>) {
     (
         mean_m,
         Some(format!(
-            "{missing} of {} fixes have no antenna height: they take the mean of the others, {mean_m:.3} m",
-            track.fixes.len()
+            "{missing} of {total} fixes have no antenna height: they take the mean of the others, {mean_m:.3} m"
         )),
     )
 }
@@ -491,6 +496,7 @@ mod tests {
             fixes,
             ledger: Default::default(),
             skipped: Default::default(),
+            summary: None,
         }
     }
 

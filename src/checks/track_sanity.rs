@@ -27,10 +27,11 @@
 //! vehicle's track) keeps its headings and speeds, so nothing here sees it.
 
 use super::{Finding, Severity};
+use crate::ingest::summary::{Window, WindowScan};
 use crate::ingest::Track;
 
 /// Least time between the two fixes of a COG, s.
-pub const WINDOW_S: f64 = 10.0;
+pub use crate::ingest::summary::WINDOW_S;
 /// Least speed over ground for a COG to be compared, m/s.
 pub const MIN_SPEED_MPS: f64 = 0.3;
 /// Constant compass offset named above this, degrees.
@@ -44,44 +45,17 @@ pub const MAX_SPEED_MPS: f64 = 5.0;
 /// Fewest compared windows for the heading tests.
 const MIN_WINDOWS: usize = 20;
 
-/// One window of the track: speed, COG, heading.
-#[derive(Debug, Clone, Copy)]
-struct Window {
-    speed_mps: f64,
-    cog_deg: f64,
-    heading_deg: Option<f64>,
-}
-
-/// Mean radius of the Earth for short displacements, m.
-const EARTH_RADIUS_M: f64 = 6_371_008.8;
-
-fn windows(track: &Track) -> Vec<Window> {
-    let f = &track.fixes;
-    let mut out = Vec::new();
-    let mut i = 0;
-    let mut j = 0;
-    while i < f.len() {
-        while j < f.len() && f[j].t_s - f[i].t_s < WINDOW_S {
-            j += 1;
-        }
-        if j >= f.len() {
-            break;
-        }
-        let dt = f[j].t_s - f[i].t_s;
-        if dt <= 3.0 * WINDOW_S {
-            let lat = (0.5 * (f[i].lat_deg + f[j].lat_deg)).to_radians();
-            let dn = (f[j].lat_deg - f[i].lat_deg).to_radians() * EARTH_RADIUS_M;
-            let dlon = (f[j].lon_deg - f[i].lon_deg + 540.0).rem_euclid(360.0) - 180.0;
-            let de = dlon.to_radians() * EARTH_RADIUS_M * lat.cos();
-            out.push(Window {
-                speed_mps: de.hypot(dn) / dt,
-                cog_deg: de.atan2(dn).to_degrees(),
-                heading_deg: f[(i + j) / 2].heading_deg,
-            });
-        }
-        i = j;
+/// The track's windows and whether every heading is within ±2π: from the
+/// streamed read's summary, else from the fixes.
+fn windows(track: &Track) -> (Vec<Window>, bool) {
+    if let Some(s) = &track.summary {
+        return (s.windows.clone(), s.headings_within_2pi);
     }
-    out
+    let mut scan = WindowScan::default();
+    for f in &track.fixes {
+        scan.push(f);
+    }
+    scan.finish()
 }
 
 /// Circular mean (degrees, in (−180, 180]) and resultant length of angles.
@@ -113,7 +87,7 @@ fn reading(w: &[Window], f: impl Fn(f64, f64) -> f64) -> Option<Reading> {
 
 /// Every track-sanity finding.
 pub fn check(track: &Track) -> Vec<Finding> {
-    let w = windows(track);
+    let (w, all_small) = windows(track);
     let mut out = Vec::new();
     let mut speeds: Vec<f64> = w.iter().map(|x| x.speed_mps).collect();
     if speeds.len() >= 3 {
@@ -143,11 +117,6 @@ pub fn check(track: &Track) -> Vec<Finding> {
     let Some(given) = reading(&w, |h, g| diff(h - g)) else {
         return out;
     };
-    let all_small = track
-        .fixes
-        .iter()
-        .filter_map(|f| f.heading_deg)
-        .all(|h| h.abs() <= 2.0 * std::f64::consts::PI + 1e-6);
     let radians = all_small
         .then(|| reading(&w, |h, g| diff(h.to_degrees() - g)))
         .flatten();

@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 pub mod attitude;
 #[cfg(feature = "proj")]
 pub mod projected;
+pub mod simplify;
 
 /// WGS84 semi-major axis, metres (NIMA TR8350.2).
 pub const WGS84_A_M: f64 = 6_378_137.0;

@@ -21,6 +21,7 @@ pub mod pings;
 pub mod plausible;
 pub mod profile;
 pub mod skipped;
+pub mod summary;
 pub mod targets;
 mod text;
 pub mod timestamp;
@@ -240,6 +241,11 @@ pub struct Track {
     pub ledger: TrackLedger,
     /// Rows not used, with reasons (bounded: see [`SkippedList`]).
     pub skipped: SkippedList,
+    /// When the track was streamed against the pings (`align::retain`):
+    /// `fixes` holds only the fixes that bracket them, and this what the
+    /// whole track gave. `None`: `fixes` is the whole track.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub summary: Option<Box<summary::TrackSummary>>,
 }
 
 /// Longest run of bytes without a line end that an input may hold. A

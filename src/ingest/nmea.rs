@@ -503,6 +503,7 @@ pub(crate) fn parse_nmea(body: &[u8], path: &Path, scale: TimeScale) -> Result<T
         fixes,
         ledger,
         skipped,
+        summary: None,
     })
 }
 

@@ -199,6 +199,49 @@ pub fn read_track_with(
     opts: &TrackOptions,
     progress: &dyn crate::progress::Progress,
 ) -> Result<Track> {
+    read_csv_or_nmea(path, opts, progress, None)?
+        .ok_or_else(|| Error::Internal("the track reader gave up without a sink".into()))
+}
+
+/// Receives a streamed track's fixes block by block, in file order, and
+/// keeps what it needs of them (`align::retain`: the fixes that bracket the
+/// pings, and the whole track's [`super::summary::TrackSummary`]).
+pub trait FixSink {
+    /// The fixes of the next block; returns those to keep, or `None` to give
+    /// the streaming up (the file is then read whole). A sink that drops a
+    /// fix repeating the time of the one before counts it in `ledger` and
+    /// `skipped`, as [`finish`] would.
+    fn keep(
+        &mut self,
+        fixes: Vec<Fix>,
+        ledger: &mut TrackLedger,
+        skipped: &mut super::SkippedList,
+        file: &str,
+    ) -> Option<Vec<Fix>>;
+
+    /// The end of the file: the kept fixes may take their last members and
+    /// `track.summary` is set; `false` gives the streaming up.
+    fn finish(&mut self, track: &mut Track) -> bool;
+}
+
+/// Reads the CSV track at `path` streamed through `sink`: `Ok(None)` when
+/// the sink gave up (an unsorted or NMEA track, a row without heading: see
+/// `align::retain`), and the caller reads it whole with [`read_track_with`].
+pub fn read_track_streamed(
+    path: &Path,
+    opts: &TrackOptions,
+    progress: &dyn crate::progress::Progress,
+    sink: &mut dyn FixSink,
+) -> Result<Option<Track>> {
+    read_csv_or_nmea(path, opts, progress, Some(sink))
+}
+
+fn read_csv_or_nmea<'s>(
+    path: &Path,
+    opts: &TrackOptions,
+    progress: &dyn crate::progress::Progress,
+    mut sink: Option<&mut (dyn FixSink + 's)>,
+) -> Result<Option<Track>> {
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let file_bytes = crate::progress::file_len(&file);
     progress.begin(path, file_bytes);
@@ -217,8 +260,11 @@ pub fn read_track_with(
         (false, None) => nmea::looks_like_nmea(strip_bom(&buf)),
     };
     if nmea {
+        if sink.is_some() {
+            return Ok(None);
+        }
         super::read_rest_bounded(&mut file, &mut buf, path, progress)?;
-        return parse_track(&buf, path, opts);
+        return parse_track(&buf, path, opts).map(Some);
     }
     let file_name = path.display().to_string();
     let mut bom_checked = false;
@@ -277,12 +323,14 @@ pub fn read_track_with(
             // After the first block, room for the whole file's fixes at its
             // density (a month is 2.6 million: growing by doubling would
             // copy them and leave up to half the capacity unused).
-            if track.fixes.is_empty() && !eof && !block.is_empty() {
+            if sink.is_none() && track.fixes.is_empty() && !eof && !block.is_empty() {
                 let per_byte = part.fixes.len() as f64 / block.len() as f64;
                 let expected = (per_byte * file_bytes as f64 * 1.02) as usize;
                 track.fixes.reserve(expected.min(MAX_RESERVED_FIXES));
             }
-            st.absorb(part, &mut track);
+            if !st.absorb(part, &mut track, sink.as_deref_mut(), &file_name) {
+                return Ok(None);
+            }
         }
         buf.drain(..end);
         if eof {
@@ -292,9 +340,14 @@ pub fn read_track_with(
     match state {
         None => Err(Error::input(path, 0, "empty file: no track rows")),
         Some(st) => {
+            if let Some(sink) = sink {
+                if !sink.finish(&mut track) {
+                    return Ok(None);
+                }
+            }
             st.finish_into(&mut track, path)?;
             finish(&mut track, path)?;
-            Ok(track)
+            Ok(Some(track))
         }
     }
 }
@@ -762,16 +815,30 @@ impl CsvState {
         })
     }
 
-    /// Adds a parsed block, in file order.
-    fn absorb(&mut self, part: Part, track: &mut Track) {
+    /// Adds a parsed block, in file order, through `sink` when there is
+    /// one; false when the sink gave up.
+    fn absorb<'s>(
+        &mut self,
+        part: Part,
+        track: &mut Track,
+        sink: Option<&mut (dyn FixSink + 's)>,
+        file: &str,
+    ) -> bool {
         let (l, p) = (&mut self.ledger, &part.ledger);
         l.rows_total += p.rows_total;
         l.fixes += p.fixes;
         l.malformed += p.malformed;
         l.other += p.other;
         self.data_rows += part.data_rows;
-        track.fixes.extend(part.fixes);
         track.skipped.extend(part.skipped);
+        match sink {
+            None => track.fixes.extend(part.fixes),
+            Some(sink) => match sink.keep(part.fixes, &mut self.ledger, &mut track.skipped, file) {
+                Some(kept) => track.fixes.extend(kept),
+                None => return false,
+            },
+        }
+        true
     }
 
     /// The format and ledger into `track`; refuses a header without rows.
@@ -1069,7 +1136,7 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
         ..Default::default()
     };
     let part = parse_block(&st, block, line_no + 1, true, &file, opts.time_scale);
-    st.absorb(part, &mut track);
+    st.absorb(part, &mut track, None, "");
     st.finish_into(&mut track, path)?;
     Ok(track)
 }

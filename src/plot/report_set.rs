@@ -116,6 +116,23 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
     )?;
 
     let track: Vec<(f64, f64)> = match &a.inputs {
+        // A streamed track: its outline (every fix within 0.5 m of it).
+        Inputs::LogAndTrack { track, .. } if track.summary.is_some() => track
+            .summary
+            .iter()
+            .flat_map(|s| {
+                let step = (s.outline_lon_lat_deg.len() / 20_000).max(1);
+                s.outline_lon_lat_deg.iter().step_by(step)
+            })
+            .map(|&[lon, lat]| {
+                let h = a.table.frame.origin.height_m;
+                let e = a
+                    .table
+                    .frame
+                    .to_enu(&crate::geodesy::Geodetic::new(lat, lon, h));
+                (e[0], e[1])
+            })
+            .collect(),
         Inputs::LogAndTrack { track, .. } => {
             // Decimate very long tracks: a figure needs no more than ~20k vertices.
             let step = (track.fixes.len() / 20_000).max(1);

@@ -49,7 +49,7 @@ where
                      lonlat: &mut Vec<[f64; 2]>,
                      first_piece: bool|
      -> std::io::Result<usize> {
-        let kept = super::simplify::rdp_indices(enu, tolerance_m);
+        let kept = crate::geodesy::simplify::rdp_indices(enu, tolerance_m);
         let skip = usize::from(!first_piece);
         for &i in &kept[skip..] {
             emit(lonlat[i])?;
@@ -171,13 +171,22 @@ pub fn write_resolution(
         }
         Ok(())
     };
-    let tolerance_m = if full_resolution {
+    let mut tolerance_m = if full_resolution {
         0.0
     } else {
         TRACK_TOLERANCE_M
     };
     let frame = &a.table.frame;
     let (n_in, n_out) = match &a.inputs {
+        // A streamed track: its outline, already simplified as it was read.
+        Inputs::LogAndTrack { track, .. } if track.summary.is_some() => {
+            let s = track.summary.as_deref();
+            let outline = s.map_or(&[][..], |s| &s.outline_lon_lat_deg[..]);
+            let points = outline.iter().map(|&ll| ([0.0, 0.0], ll));
+            let (_, n_out) = simplify_line(points, 0.0, push)?;
+            tolerance_m = s.map_or(tolerance_m, |s| s.outline_tolerance_m);
+            (s.map_or(n_out, |s| s.fixes_read), n_out)
+        }
         Inputs::LogAndTrack { track, .. } => {
             let points = track.fixes.iter().map(|f| {
                 let p = frame.to_enu(&Geodetic::new(f.lat_deg, f.lon_deg, 0.0));

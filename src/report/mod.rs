@@ -15,7 +15,6 @@ pub mod geojson;
 pub mod json;
 pub mod markdown;
 pub mod repeat;
-pub mod simplify;
 
 use crate::analysis::Analysis;
 use crate::error::{Error, Result};

@@ -21,6 +21,7 @@ mod ingest_robust;
 mod align;
 mod align_parallel;
 mod clock_offset;
+mod stream;
 // field-mistake checks
 mod checks_false_alarms;
 mod checks_inputs;

@@ -11,7 +11,7 @@
 //! indices are the same (the unit tests compare the two on noisy tracks).
 //!
 //! ```
-//! use rangefit::report::simplify::rdp_indices;
+//! use rangefit::geodesy::simplify::rdp_indices;
 //! let line = [[0.0, 0.0], [1.0, 0.1], [2.0, -0.1], [3.0, 5.0], [4.0, 6.0]];
 //! // (1, 0.1) is within 1 m of the chord from (0, 0) to (2, -0.1), (3, 5)
 //! // within 1 m of the one from (2, -0.1) to (4, 6).

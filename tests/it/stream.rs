@@ -1,0 +1,231 @@
+//! A long track streamed against the pings (issue 15, `align::retain`):
+//! the same analysis as the track read whole, with memory bounded by the
+//! pings. The missions here are small, so the streaming is forced
+//! (`stream_track_above_bytes = 0`) and compared with the whole read
+//! (`u64::MAX`) on the same files: the ping tables, solutions, checks and
+//! warnings must be equal, the outline within its stated tolerance of
+//! every fix, and the cases the streaming cannot serve must read the
+//! track whole.
+
+use crate::checks_support::{circle, codes, config, files, map_track, shallow, square, Files};
+use crate::common::Workdir;
+use rangefit::analysis::{self, Analysis, Config};
+use rangefit::geodesy::Geodetic;
+
+/// `f` written to a scratch folder and analysed from the files there, the
+/// track streamed or read whole.
+fn run_on_disk(cfg: &Config, f: &Files, stream: bool) -> rangefit::Result<Analysis> {
+    let w = Workdir::new("stream");
+    let cfg = Config {
+        log: w.write("mission.log", &f.log),
+        track: Some(w.write("track.csv", &f.track)),
+        stream_track_above_bytes: if stream { 0 } else { u64::MAX },
+        ..cfg.clone()
+    };
+    analysis::run(&cfg)
+}
+
+fn summary(a: &Analysis) -> Option<&rangefit::ingest::summary::TrackSummary> {
+    match &a.inputs {
+        analysis::Inputs::LogAndTrack { track, .. } => track.summary.as_deref(),
+        analysis::Inputs::PingTable { .. } => None,
+    }
+}
+
+fn track(a: &Analysis) -> &rangefit::ingest::Track {
+    match &a.inputs {
+        analysis::Inputs::LogAndTrack { track, .. } => track,
+        analysis::Inputs::PingTable { .. } => panic!("no track"),
+    }
+}
+
+/// Everything a report says, but the track's outline.
+fn assert_same(s: &Analysis, w: &Analysis) {
+    assert_eq!(s.table.frame, w.table.frame);
+    assert_eq!(s.table.pings, w.table.pings);
+    assert_eq!(s.solution.enu_m, w.solution.enu_m);
+    assert_eq!(s.solution.cov_enu_m2, w.solution.cov_enu_m2);
+    assert_eq!(s.surface_height_m, w.surface_height_m);
+    assert_eq!(codes(s), codes(w));
+    let text = |a: &Analysis| {
+        a.warnings
+            .iter()
+            .map(|x| x.message.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(text(s), text(w));
+    assert_eq!(track(s).ledger, track(w).ledger);
+}
+
+#[test]
+fn a_streamed_track_gives_the_whole_tracks_analysis() {
+    for sc in [square(5), circle(2), shallow(3)] {
+        let f = files(&sc);
+        let cfg = config(&f);
+        let s = run_on_disk(&cfg, &f, true).unwrap();
+        let w = run_on_disk(&cfg, &f, false).unwrap();
+        assert!(summary(&w).is_none());
+        let sum = summary(&s).expect("streamed");
+        assert_same(&s, &w);
+        let all = &track(&w).fixes;
+        assert_eq!(sum.fixes_read, all.len());
+        // Kept: the fixes around the pings, a fraction of a 1 Hz track.
+        let kept = track(&s).fixes.len();
+        assert!(kept < all.len() / 2, "{} {kept} of {}", sc.name, all.len());
+    }
+}
+
+#[test]
+fn every_fix_is_within_the_outlines_tolerance() {
+    let f = files(&circle(4));
+    let cfg = config(&f);
+    let s = run_on_disk(&cfg, &f, true).unwrap();
+    let w = run_on_disk(&cfg, &f, false).unwrap();
+    let sum = summary(&s).unwrap();
+    let frame = &w.table.frame;
+    let en = |lat: f64, lon: f64| {
+        let p = frame.to_enu(&Geodetic::new(lat, lon, 0.0));
+        [p[0], p[1]]
+    };
+    let outline: Vec<[f64; 2]> = sum
+        .outline_lon_lat_deg
+        .iter()
+        .map(|&[lon, lat]| en(lat, lon))
+        .collect();
+    assert!(outline.len() > 10 && outline.len() < track(&w).fixes.len());
+    // The outline's vertices are fixes, in order: each fix lies between two
+    // of them and must be within the tolerance of the segment they span.
+    let fixes = &track(&w).fixes;
+    let mut at = Vec::new();
+    let mut i = 0;
+    for v in &sum.outline_lon_lat_deg {
+        while i < fixes.len() && [fixes[i].lon_deg, fixes[i].lat_deg] != *v {
+            i += 1;
+        }
+        assert!(
+            i < fixes.len(),
+            "outline vertex {v:?} is not a fix in order"
+        );
+        at.push(i);
+    }
+    assert_eq!((at[0], at[at.len() - 1]), (0, fixes.len() - 1));
+    let seg = |p: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let l2 = dx * dx + dy * dy;
+        let t = if l2 > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+    };
+    let mut worst: f64 = 0.0;
+    for (k, w2) in at.windows(2).enumerate() {
+        for fx in &fixes[w2[0]..=w2[1]] {
+            let p = en(fx.lat_deg, fx.lon_deg);
+            worst = worst.max(seg(p, outline[k], outline[k + 1]));
+        }
+    }
+    // The plane of the outline is equirectangular: 1e-4 of a kilometre.
+    assert!(
+        worst <= sum.outline_tolerance_m + 0.05,
+        "worst {worst} m, tolerance {}",
+        sum.outline_tolerance_m
+    );
+}
+
+#[test]
+fn a_clock_scan_on_a_streamed_track_reads_it_whole() {
+    // Five seconds late: the probe (±2 s, kept) flags it, the scan over
+    // seconds and hours needs other times and reads the track whole.
+    let sc = rangefit::simulate::Scenario {
+        log_clock_offset_s: 5.0,
+        ..square(5)
+    };
+    let f = files(&sc);
+    let cfg = config(&f);
+    let s = run_on_disk(&cfg, &f, true).unwrap();
+    let w = run_on_disk(&cfg, &f, false).unwrap();
+    assert!(summary(&s).is_some());
+    assert_same(&s, &w);
+    assert!(codes(&s).contains(&"clock_offset"), "{:?}", codes(&s));
+    // An hour: the solve is refused, and the refusal names the offset.
+    let sc = rangefit::simulate::Scenario {
+        log_clock_offset_s: 3600.0,
+        ..square(6)
+    };
+    let f = files(&sc);
+    let e = run_on_disk(&config(&f), &f, true).unwrap_err().to_string();
+    assert!(e.contains("[clock_offset]"), "{e}");
+}
+
+#[test]
+fn what_the_streaming_cannot_serve_reads_the_track_whole() {
+    let f = files(&square(7));
+    // Newest first: out of time order for the streaming.
+    let mut lines: Vec<&str> = f.track.lines().collect();
+    lines[1..].reverse();
+    let reversed = Files {
+        track: lines.join("\n") + "\n",
+        log: f.log.clone(),
+        truth_enu_m: f.truth_enu_m,
+        sc: f.sc.clone(),
+    };
+    // Rows without a heading: a stop's course is taken from fixes before it.
+    let row = std::cell::Cell::new(0usize);
+    let headless = Files {
+        track: map_track(&f.track, |c| {
+            row.set(row.get() + 1);
+            if row.get() % 50 == 0 {
+                c[3].clear();
+            }
+        }),
+        log: f.log.clone(),
+        truth_enu_m: f.truth_enu_m,
+        sc: f.sc.clone(),
+    };
+    for (what, g) in [("reversed", &reversed), ("a missing heading", &headless)] {
+        let s = run_on_disk(&config(g), g, true).unwrap();
+        let w = run_on_disk(&config(g), g, false).unwrap();
+        assert!(summary(&s).is_none(), "{what}: streamed");
+        assert_same(&s, &w);
+    }
+    // Options that read the track at other times.
+    let cfg = Config {
+        estimate_clock_offset: true,
+        ..config(&f)
+    };
+    let s = run_on_disk(&cfg, &f, true).unwrap();
+    assert!(summary(&s).is_none(), "--estimate-clock-offset: streamed");
+}
+
+#[test]
+fn duplicate_fixes_are_counted_as_in_the_whole_read() {
+    let f = files(&circle(8));
+    let mut out = String::new();
+    for (i, line) in f.track.lines().enumerate() {
+        out.push_str(line);
+        out.push('\n');
+        if i > 0 && i % 97 == 0 {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    let g = Files {
+        track: out,
+        log: f.log.clone(),
+        truth_enu_m: f.truth_enu_m,
+        sc: f.sc.clone(),
+    };
+    let s = run_on_disk(&config(&g), &g, true).unwrap();
+    let w = run_on_disk(&config(&g), &g, false).unwrap();
+    assert!(summary(&s).is_some());
+    assert!(track(&w).ledger.duplicates > 10);
+    assert_same(&s, &w);
+    let lines = |a: &Analysis| {
+        let mut l: Vec<usize> = track(a).skipped.iter().map(|x| x.line).collect();
+        l.sort_unstable();
+        l
+    };
+    assert_eq!(lines(&s), lines(&w));
+}
