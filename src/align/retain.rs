@@ -26,7 +26,7 @@
 use crate::geodesy::simplify::rdp_indices;
 use crate::ingest::summary::{TrackSummary, WindowScan};
 use crate::ingest::track::FixSink;
-use crate::ingest::{Fix, Skipped, SkippedList, Track, TrackLedger};
+use crate::ingest::{Fix, Skipped, Track, TrackLedger};
 
 /// The outline's tolerance, m: every fix lies within it of the outline
 /// (the GeoJSON track's default, `report::geojson::TRACK_TOLERANCE_M`).
@@ -50,6 +50,9 @@ pub struct Retainer {
     /// The last fix read, and whether it was kept.
     prev: Option<(Fix, bool)>,
     fixes_read: usize,
+    /// Dropped fixes repeating the time of the one before: their line and
+    /// the kept one's.
+    duplicates: Vec<(usize, usize)>,
     origin: super::OriginSums,
     scan: WindowScan,
     outline: Outline,
@@ -65,6 +68,7 @@ impl Retainer {
             next: 0,
             prev: None,
             fixes_read: 0,
+            duplicates: Vec::new(),
             origin: super::OriginSums::default(),
             scan: WindowScan::default(),
             outline: Outline::default(),
@@ -83,13 +87,7 @@ impl Retainer {
 }
 
 impl FixSink for Retainer {
-    fn keep(
-        &mut self,
-        fixes: Vec<Fix>,
-        ledger: &mut TrackLedger,
-        skipped: &mut SkippedList,
-        file: &str,
-    ) -> Option<Vec<Fix>> {
+    fn keep(&mut self, fixes: Vec<Fix>) -> Option<Vec<Fix>> {
         let mut kept = Vec::new();
         for f in fixes {
             if f.heading_deg.is_none() || f.lon_deg > 180.0 {
@@ -102,13 +100,7 @@ impl FixSink for Retainer {
                 }
                 if f.t_s == p.t_s {
                     // As `ingest::track::finish`: the first in file order stays.
-                    ledger.duplicates += 1;
-                    ledger.fixes -= 1;
-                    skipped.push(Skipped {
-                        file: file.to_string(),
-                        line: f.line,
-                        reason: format!("duplicate time of line {} (first kept)", p.line),
-                    });
+                    self.duplicates.push((f.line, p.line));
                     self.prev = Some((p, p_kept));
                     continue;
                 }
@@ -131,10 +123,20 @@ impl FixSink for Retainer {
         Some(kept)
     }
 
-    fn finish(&mut self, track: &mut Track) -> bool {
+    fn finish(&mut self, track: &mut Track, ledger: &mut TrackLedger) -> bool {
         // The last fix ends the track.
         if let Some((p, false)) = &self.prev {
             track.fixes.push(p.clone());
+        }
+        let file = track.path.display().to_string();
+        for &(line, first) in &self.duplicates {
+            ledger.duplicates += 1;
+            ledger.fixes -= 1;
+            track.skipped.push(Skipped {
+                file: file.clone(),
+                line,
+                reason: format!("duplicate time of line {first} (first kept)"),
+            });
         }
         let Some(origin) = self.origin.origin() else {
             return true;
@@ -289,15 +291,14 @@ mod tests {
     fn keeps_the_pairs_around_each_time_and_the_ends() {
         let mut r = Retainer::new(vec![10.5, 10.7, 20.0, 33.0]);
         let fixes: Vec<Fix> = (0..40).map(|k| fix(k as f64, k + 2)).collect();
-        let (mut ledger, mut skipped) = (TrackLedger::default(), SkippedList::default());
         let (a, b) = fixes.split_at(15);
-        let mut kept = r.keep(a.to_vec(), &mut ledger, &mut skipped, "t").unwrap();
-        kept.extend(r.keep(b.to_vec(), &mut ledger, &mut skipped, "t").unwrap());
+        let mut kept = r.keep(a.to_vec()).unwrap();
+        kept.extend(r.keep(b.to_vec()).unwrap());
         let mut track = Track {
             fixes: kept,
             ..Default::default()
         };
-        assert!(r.finish(&mut track));
+        assert!(r.finish(&mut track, &mut TrackLedger::default()));
         let times: Vec<f64> = track.fixes.iter().map(|f| f.t_s).collect();
         // 20 and 33 fall on fixes: both segments that meet there are kept.
         assert_eq!(
@@ -313,20 +314,23 @@ mod tests {
     #[test]
     fn gives_up_on_disorder_and_counts_duplicates() {
         let mut r = Retainer::new(vec![1.5]);
-        let (mut ledger, mut skipped) = (TrackLedger::default(), SkippedList::default());
-        ledger.fixes = 3;
-        let kept = r
-            .keep(
-                vec![fix(1.0, 2), fix(1.0, 3), fix(2.0, 4)],
-                &mut ledger,
-                &mut skipped,
-                "t",
-            )
-            .unwrap();
+        let kept = r.keep(vec![fix(1.0, 2), fix(1.0, 3), fix(2.0, 4)]).unwrap();
         assert_eq!(kept.len(), 2);
+        let mut ledger = TrackLedger {
+            fixes: 3,
+            ..Default::default()
+        };
+        let mut track = Track {
+            fixes: kept,
+            ..Default::default()
+        };
+        let mut r2 = Retainer::new(vec![1.5]);
+        assert!(r2.keep(vec![fix(1.0, 2), fix(0.5, 5)]).is_none());
+        assert!(r.finish(&mut track, &mut ledger));
         assert_eq!((ledger.duplicates, ledger.fixes), (1, 2));
-        assert!(r
-            .keep(vec![fix(0.5, 5)], &mut ledger, &mut skipped, "t")
-            .is_none());
+        assert_eq!(
+            track.skipped.iter().map(|s| s.line).collect::<Vec<_>>(),
+            vec![3]
+        );
     }
 }

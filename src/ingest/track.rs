@@ -24,6 +24,7 @@ use crate::error::{Error, Result};
 use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
+use std::sync::mpsc::SyncSender;
 
 /// The track exports rangefit knows: the one list that `analyse
 /// --track-format` and `simulate --track-format` share. In TOML the WGMS
@@ -205,23 +206,19 @@ pub fn read_track_with(
 
 /// Receives a streamed track's fixes block by block, in file order, and
 /// keeps what it needs of them (`align::retain`: the fixes that bracket the
-/// pings, and the whole track's [`super::summary::TrackSummary`]).
-pub trait FixSink {
+/// pings, and the whole track's [`super::summary::TrackSummary`]). It runs
+/// on a thread of its own while the reader parses the next block.
+pub trait FixSink: Send {
     /// The fixes of the next block; returns those to keep, or `None` to give
-    /// the streaming up (the file is then read whole). A sink that drops a
-    /// fix repeating the time of the one before counts it in `ledger` and
-    /// `skipped`, as [`finish`] would.
-    fn keep(
-        &mut self,
-        fixes: Vec<Fix>,
-        ledger: &mut TrackLedger,
-        skipped: &mut super::SkippedList,
-        file: &str,
-    ) -> Option<Vec<Fix>>;
+    /// the streaming up (the file is then read whole). A fix repeating the
+    /// time of the one before is the sink's to drop and count ([`finish`]'s
+    /// rule: the first in file order stays).
+    fn keep(&mut self, fixes: Vec<Fix>) -> Option<Vec<Fix>>;
 
-    /// The end of the file: the kept fixes may take their last members and
-    /// `track.summary` is set; `false` gives the streaming up.
-    fn finish(&mut self, track: &mut Track) -> bool;
+    /// The end of the file: the kept fixes (in `track`) may take their last
+    /// members, `track.summary` is set, and the dropped duplicates go into
+    /// `ledger` and `track.skipped`; `false` gives the streaming up.
+    fn finish(&mut self, track: &mut Track, ledger: &mut TrackLedger) -> bool;
 }
 
 /// Reads the CSV track at `path` streamed through `sink`: `Ok(None)` when
@@ -240,7 +237,7 @@ fn read_csv_or_nmea<'s>(
     path: &Path,
     opts: &TrackOptions,
     progress: &dyn crate::progress::Progress,
-    mut sink: Option<&mut (dyn FixSink + 's)>,
+    sink: Option<&mut (dyn FixSink + 's)>,
 ) -> Result<Option<Track>> {
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let file_bytes = crate::progress::file_len(&file);
@@ -266,90 +263,115 @@ fn read_csv_or_nmea<'s>(
         super::read_rest_bounded(&mut file, &mut buf, path, progress)?;
         return parse_track(&buf, path, opts).map(Some);
     }
-    let file_name = path.display().to_string();
-    let mut bom_checked = false;
-    let mut state: Option<CsvState> = None;
-    let mut pre = TrackLedger::default();
-    let mut line_no = 0usize;
-    let mut track = Track {
-        path: path.to_path_buf(),
-        ..Default::default()
-    };
-    loop {
-        if !eof {
-            eof = fill(&mut file, &mut buf, BLOCK_BYTES, path)?;
-        }
-        if !bom_checked && (buf.len() >= BOM_LEN || eof) {
-            if strip_bom(&buf).len() != buf.len() {
-                buf.drain(..BOM_LEN);
-            }
-            bom_checked = true;
-        }
-        // Complete lines only, unless the file has ended.
-        let end = if eof {
-            buf.len()
-        } else {
-            match memchr::memrchr(b'\n', &buf) {
-                Some(i) => i + 1,
-                // A line longer than the buffer: read on, up to the cap
-                // that stops a binary file or a device.
-                None if buf.len() > super::MAX_UNBROKEN_BYTES => {
-                    return Err(super::unbroken(path, line_no + 1));
-                }
-                None => continue,
+    // A sink runs on its own thread, a block behind the parser.
+    std::thread::scope(|scope| {
+        let (to_sink, sink_thread) = match sink {
+            None => (None, None),
+            Some(sink) => {
+                let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Fix>>(2);
+                let h = scope.spawn(move || {
+                    let (mut ok, mut kept) = (true, Vec::new());
+                    for fixes in rx {
+                        if ok {
+                            match sink.keep(fixes) {
+                                Some(k) => kept.extend(k),
+                                None => ok = false,
+                            }
+                        }
+                    }
+                    (ok, kept, sink)
+                });
+                (Some(tx), Some(h))
             }
         };
-        let mut block = buf.get(..end).unwrap_or(&[]);
-        if state.is_none() {
-            // The header is the first non-blank line.
-            while let Some((raw, rest)) = next_line(block, eof) {
-                block = rest;
-                line_no += 1;
-                match header_of(raw) {
-                    None => {
-                        pre.rows_total += 1;
-                        pre.other += 1;
+        let file_name = path.display().to_string();
+        let mut bom_checked = false;
+        let mut state: Option<CsvState> = None;
+        let mut pre = TrackLedger::default();
+        let mut line_no = 0usize;
+        let mut track = Track {
+            path: path.to_path_buf(),
+            ..Default::default()
+        };
+        loop {
+            if !eof {
+                eof = fill(&mut file, &mut buf, BLOCK_BYTES, path)?;
+            }
+            if !bom_checked && (buf.len() >= BOM_LEN || eof) {
+                if strip_bom(&buf).len() != buf.len() {
+                    buf.drain(..BOM_LEN);
+                }
+                bom_checked = true;
+            }
+            // Complete lines only, unless the file has ended.
+            let end = if eof {
+                buf.len()
+            } else {
+                match memchr::memrchr(b'\n', &buf) {
+                    Some(i) => i + 1,
+                    // A line longer than the buffer: read on, up to the cap
+                    // that stops a binary file or a device.
+                    None if buf.len() > super::MAX_UNBROKEN_BYTES => {
+                        return Err(super::unbroken(path, line_no + 1));
                     }
-                    Some(h) => {
-                        state = Some(CsvState::new(h, line_no, path, opts, pre.clone())?);
-                        break;
+                    None => continue,
+                }
+            };
+            let mut block = buf.get(..end).unwrap_or(&[]);
+            if state.is_none() {
+                // The header is the first non-blank line.
+                while let Some((raw, rest)) = next_line(block, eof) {
+                    block = rest;
+                    line_no += 1;
+                    match header_of(raw) {
+                        None => {
+                            pre.rows_total += 1;
+                            pre.other += 1;
+                        }
+                        Some(h) => {
+                            state = Some(CsvState::new(h, line_no, path, opts, pre.clone())?);
+                            break;
+                        }
                     }
                 }
             }
-        }
-        if let Some(st) = &mut state {
-            let part = parse_block(st, block, line_no + 1, eof, &file_name, opts.time_scale);
-            line_no += part.lines;
-            // After the first block, room for the whole file's fixes at its
-            // density (a month is 2.6 million: growing by doubling would
-            // copy them and leave up to half the capacity unused).
-            if sink.is_none() && track.fixes.is_empty() && !eof && !block.is_empty() {
-                let per_byte = part.fixes.len() as f64 / block.len() as f64;
-                let expected = (per_byte * file_bytes as f64 * 1.02) as usize;
-                track.fixes.reserve(expected.min(MAX_RESERVED_FIXES));
-            }
-            if !st.absorb(part, &mut track, sink.as_deref_mut(), &file_name) {
-                return Ok(None);
-            }
-        }
-        buf.drain(..end);
-        if eof {
-            break;
-        }
-    }
-    match state {
-        None => Err(Error::input(path, 0, "empty file: no track rows")),
-        Some(st) => {
-            if let Some(sink) = sink {
-                if !sink.finish(&mut track) {
-                    return Ok(None);
+            if let Some(st) = &mut state {
+                let part = parse_block(st, block, line_no + 1, eof, &file_name, opts.time_scale);
+                line_no += part.lines;
+                // After the first block, room for the whole file's fixes at its
+                // density (a month is 2.6 million: growing by doubling would
+                // copy them and leave up to half the capacity unused).
+                if to_sink.is_none() && track.fixes.is_empty() && !eof && !block.is_empty() {
+                    let per_byte = part.fixes.len() as f64 / block.len() as f64;
+                    let expected = (per_byte * file_bytes as f64 * 1.02) as usize;
+                    track.fixes.reserve(expected.min(MAX_RESERVED_FIXES));
                 }
+                st.absorb(part, &mut track, to_sink.as_ref());
             }
-            st.finish_into(&mut track, path)?;
-            finish(&mut track, path)?;
-            Ok(Some(track))
+            buf.drain(..end);
+            if eof {
+                break;
+            }
         }
-    }
+        match state {
+            None => Err(Error::input(path, 0, "empty file: no track rows")),
+            Some(mut st) => {
+                drop(to_sink);
+                if let Some(h) = sink_thread {
+                    let (ok, kept, sink) = h
+                        .join()
+                        .map_err(|_| Error::Internal("the track's sink thread panicked".into()))?;
+                    track.fixes = kept;
+                    if !ok || !sink.finish(&mut track, &mut st.ledger) {
+                        return Ok(None);
+                    }
+                }
+                st.finish_into(&mut track, path)?;
+                finish(&mut track, path)?;
+                Ok(Some(track))
+            }
+        }
+    })
 }
 
 /// The most fixes reserved ahead from the file's size (a size that lies,
@@ -815,15 +837,9 @@ impl CsvState {
         })
     }
 
-    /// Adds a parsed block, in file order, through `sink` when there is
-    /// one; false when the sink gave up.
-    fn absorb<'s>(
-        &mut self,
-        part: Part,
-        track: &mut Track,
-        sink: Option<&mut (dyn FixSink + 's)>,
-        file: &str,
-    ) -> bool {
+    /// Adds a parsed block, in file order; its fixes go to the sink when
+    /// there is one.
+    fn absorb(&mut self, part: Part, track: &mut Track, sink: Option<&SyncSender<Vec<Fix>>>) {
         let (l, p) = (&mut self.ledger, &part.ledger);
         l.rows_total += p.rows_total;
         l.fixes += p.fixes;
@@ -832,13 +848,13 @@ impl CsvState {
         self.data_rows += part.data_rows;
         track.skipped.extend(part.skipped);
         match sink {
+            // A sink that gave up has stopped listening: nothing is lost,
+            // the file is read again whole.
+            Some(tx) => {
+                let _ = tx.send(part.fixes);
+            }
             None => track.fixes.extend(part.fixes),
-            Some(sink) => match sink.keep(part.fixes, &mut self.ledger, &mut track.skipped, file) {
-                Some(kept) => track.fixes.extend(kept),
-                None => return false,
-            },
         }
-        true
     }
 
     /// The format and ledger into `track`; refuses a header without rows.
@@ -1136,7 +1152,7 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
         ..Default::default()
     };
     let part = parse_block(&st, block, line_no + 1, true, &file, opts.time_scale);
-    st.absorb(part, &mut track, None, "");
+    st.absorb(part, &mut track, None);
     st.finish_into(&mut track, path)?;
     Ok(track)
 }
