@@ -52,9 +52,9 @@ fn main() {
         "\n## W1: month-long mission, scaling curve (rangefit analyse, release, figures included)"
     );
     println!(
-        "\n| workload | fixes | pings | track MB | simulate s | analyse wall s (best of 3) | analyse CPU s | peak RSS MB | track parse s | parse MB/s | analysis::run s | report::write s |"
+        "\n| workload | fixes | fixes kept | pings | track MB | simulate s | analyse wall s (best of 3) | analyse CPU s | peak RSS MB | read_track (whole) s | parse MB/s | analysis::run s | report::write s |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let base =
         Scenario::from_toml_file(&root.join("benches/w1_month.toml"), &Scenario::paper_deep())
             .expect("benches/w1_month.toml");
@@ -139,12 +139,14 @@ fn main() {
         let t = Instant::now();
         rangefit::report::write(&a, &dir.join("report_inproc"), true).expect("report");
         let report_s = t.elapsed().as_secs_f64();
-        let fixes = match &a.inputs {
-            analysis::Inputs::LogAndTrack { track, .. } => track.fixes.len(),
-            _ => 0,
+        // Fixes in the file, and those kept in memory (all of them unless
+        // the track was streamed against the pings, `align::retain`).
+        let (fixes, kept) = match &a.inputs {
+            analysis::Inputs::LogAndTrack { track, .. } => (track.ledger.fixes, track.fixes.len()),
+            _ => (0, 0),
         };
         println!(
-            "| {name} | {fixes} | {} | {track_mb:.1} | {sim_s} | {best:.3} | {cpu_best:.3} | {rss_mb:.0} | {parse_s:.3} | {:.0} | {run_s:.3} | {report_s:.3} |",
+            "| {name} | {fixes} | {kept} | {} | {track_mb:.1} | {sim_s} | {best:.3} | {cpu_best:.3} | {rss_mb:.0} | {parse_s:.3} | {:.0} | {run_s:.3} | {report_s:.3} |",
             a.table.pings.len(),
             track_mb / parse_s,
         );
@@ -300,9 +302,25 @@ fn generate(sc: &Scenario, dir: &Path) -> String {
     {
         return "cached".into();
     }
-    let t = Instant::now();
-    simulate::simulate_to(sc, dir, true).expect("simulate");
-    let s = t.elapsed().as_secs_f64();
+    // In a child process: the benchmark's own memory stays small, and the
+    // children forked after it do not start with a month of simulated
+    // mission counted in their peak RSS.
+    std::fs::create_dir_all(dir).expect("bench data folder");
+    let input = dir.join("scenario_in.toml");
+    std::fs::write(&input, &text).expect("scenario file");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_rangefit"));
+    cmd.args([
+        "-q",
+        "simulate",
+        "--preset",
+        "deep",
+        "--force",
+        "--scenario",
+    ])
+    .arg(&input)
+    .arg("--out")
+    .arg(dir);
+    let (s, _, _) = child(cmd, "rangefit simulate");
     std::fs::write(&stamp, text).expect("stamp");
     format!("{s:.2}")
 }
