@@ -14,7 +14,12 @@
 //! `BENCH_MISSIONS=1000` sizes W3, `BENCH_DATA=DIR` moves the generated data
 //! (default `target/bench-data`; regenerated only when the scenario changed),
 //! `BENCH_FLOOR_ONLY=1` prints the floor (reading the inputs, the float
-//! parser alone over the track) for `BENCH_DAYS` and nothing else.
+//! parser alone over the track) for `BENCH_DAYS` and nothing else,
+//! `BENCH_BIG=1` adds the 2 GB track (the month's pings with fixes at
+//! 8 Hz), `BENCH_PEER=PYTHON` names the Python that runs the peer
+//! (benches/peer/; default its `.venv` when there is one, else the peer is
+//! skipped). The missions are simulated by the release binary in a child
+//! process, so the children timed after it inherit no peak RSS.
 //! Targets are printed beside the figures; nothing here fails on a miss.
 
 use rangefit::analysis::{self, Config};
@@ -205,22 +210,34 @@ fn main() {
 /// The floor of W1 for each length (`BENCH_FLOOR_ONLY=1`: this table
 /// alone, no analysis): reading the two inputs (page cache warm), and the
 /// float parser alone over the track, every numeric field of every row
-/// through `str::parse::<f64>` on one core, with no time stamps, fixes or
-/// ledger. Best of 3.
+/// through `str::parse::<f64>` and through the track parser's own
+/// `ingest::decimal::parse_f64`, on one core, with no time stamps, fixes or
+/// ledger; and `read_track` reading it whole on all cores. Best of 3.
 fn floor_table(root: &Path, data: &Path, days: &[u32]) {
     let base =
         Scenario::from_toml_file(&root.join("benches/w1_month.toml"), &Scenario::paper_deep())
             .expect("benches/w1_month.toml");
     println!("\n## W1 floor (best of 3)\n");
-    println!("| days | track MB | log MB | read both s | floats parsed | float parse s | float MB/s | read_track s |");
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
-    for &d in days {
+    println!("| workload | track MB | log MB | read both s | floats parsed | str::parse s | decimal::parse_f64 s | decimal MB/s | read_track (whole) s |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let big = std::env::var_os("BENCH_BIG").is_some();
+    let lengths = days
+        .iter()
+        .map(|&d| (d, 1.0))
+        .chain(big.then_some((30, 0.125)));
+    for (d, fix_interval_s) in lengths {
+        let name = if fix_interval_s < 1.0 {
+            format!("w1_{d}d_8hz")
+        } else {
+            format!("w1_{d}d")
+        };
         let sc = Scenario {
-            name: format!("w1_{d}d"),
+            name: name.clone(),
             duration_s: Some(d as f64 * 86_400.0),
+            fix_interval_s,
             ..base.clone()
         };
-        let dir = data.join(format!("w1_{d}d"));
+        let dir = data.join(&name);
         generate(&sc, &dir);
         let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
         let read_s = best_of(3, || {
@@ -229,33 +246,36 @@ fn floor_table(root: &Path, data: &Path, days: &[u32]) {
             std::hint::black_box(a.len() + b.len());
         });
         let bytes = std::fs::read(&track).expect("track");
-        let mut floats = 0usize;
-        let parse_s = best_of(3, || {
+        // Every comma-separated field of every row through a float parser
+        // on one core (time stamps fail at their '-').
+        let floats_with = |parse: &dyn Fn(&str) -> Option<f64>| {
             let (mut n, mut sum) = (0usize, 0.0);
             for line in bytes.split(|&b| b == b'\n').skip(1) {
                 for field in line.split(|&b| b == b',') {
-                    // Time stamps start with a digit too; they fail at '-'.
-                    if let Some(v) = std::str::from_utf8(field)
-                        .ok()
-                        .and_then(|t| t.parse::<f64>().ok())
-                    {
+                    if let Some(v) = std::str::from_utf8(field).ok().and_then(parse) {
                         sum += v;
                         n += 1;
                     }
                 }
             }
-            floats = n;
             std::hint::black_box(sum);
+            n
+        };
+        let mut floats = 0usize;
+        let std_s = best_of(3, || floats = floats_with(&|t| t.parse::<f64>().ok()));
+        let fast_s = best_of(3, || {
+            floats_with(&ingest::decimal::parse_f64);
         });
+        drop(bytes);
         let read_track_s = best_of(3, || {
             let t = ingest::track::read_track(&track, &Default::default()).expect("track");
             std::hint::black_box(t.fixes.len());
         });
         println!(
-            "| {d} | {:.1} | {:.1} | {read_s:.3} | {floats} | {parse_s:.3} | {:.0} | {read_track_s:.3} |",
+            "| {name} | {:.1} | {:.1} | {read_s:.3} | {floats} | {std_s:.3} | {fast_s:.3} | {:.0} | {read_track_s:.3} |",
             file_mb(&track),
             file_mb(&log),
-            file_mb(&track) / parse_s,
+            file_mb(&track) / fast_s,
         );
     }
 }
