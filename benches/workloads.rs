@@ -210,16 +210,16 @@ fn main() {
 /// The floor of W1 for each length (`BENCH_FLOOR_ONLY=1`: this table
 /// alone, no analysis): reading the two inputs (page cache warm), and the
 /// float parser alone over the track, every numeric field of every row
-/// through `str::parse::<f64>` and through the track parser's own
-/// `ingest::decimal::parse_f64`, on one core, with no time stamps, fixes or
-/// ledger; and `read_track` reading it whole on all cores. Best of 3.
+/// through `str::parse::<f64>` (the track parser's), on one core, with no
+/// time stamps, fixes or ledger; and `read_track` reading it whole on all
+/// cores. Best of 3.
 fn floor_table(root: &Path, data: &Path, days: &[u32]) {
     let base =
         Scenario::from_toml_file(&root.join("benches/w1_month.toml"), &Scenario::paper_deep())
             .expect("benches/w1_month.toml");
     println!("\n## W1 floor (best of 3)\n");
-    println!("| workload | track MB | log MB | read both s | floats parsed | str::parse s | decimal::parse_f64 s | decimal MB/s | read_track (whole) s |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| workload | track MB | log MB | read both s | floats parsed | float parse s | float MB/s | read_track (whole) s |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
     let big = std::env::var_os("BENCH_BIG").is_some();
     let lengths = days
         .iter()
@@ -263,19 +263,16 @@ fn floor_table(root: &Path, data: &Path, days: &[u32]) {
         };
         let mut floats = 0usize;
         let std_s = best_of(3, || floats = floats_with(&|t| t.parse::<f64>().ok()));
-        let fast_s = best_of(3, || {
-            floats_with(&ingest::decimal::parse_f64);
-        });
         drop(bytes);
         let read_track_s = best_of(3, || {
             let t = ingest::track::read_track(&track, &Default::default()).expect("track");
             std::hint::black_box(t.fixes.len());
         });
         println!(
-            "| {name} | {:.1} | {:.1} | {read_s:.3} | {floats} | {std_s:.3} | {fast_s:.3} | {:.0} | {read_track_s:.3} |",
+            "| {name} | {:.1} | {:.1} | {read_s:.3} | {floats} | {std_s:.3} | {:.0} | {read_track_s:.3} |",
             file_mb(&track),
             file_mb(&log),
-            file_mb(&track) / fast_s,
+            file_mb(&track) / std_s,
         );
     }
 }

@@ -11,7 +11,6 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 pub mod cnv;
-pub mod decimal;
 pub mod duplicates;
 pub mod garpos;
 pub mod gnssa;

@@ -198,7 +198,7 @@ impl<'a> Scan<'a> {
             self.pos = start;
             return Some(0.0);
         }
-        super::decimal::parse_f64(self.s.get(start..self.pos)?)
+        self.s.get(start..self.pos)?.parse::<f64>().ok()
     }
 
     /// Consume a decimal number `[+-]digits[.digits][e[+-]digits]`; no
@@ -231,11 +231,7 @@ impl<'a> Scan<'a> {
                 self.pos = save;
             }
         }
-        match self
-            .s
-            .get(start..self.pos)
-            .and_then(super::decimal::parse_f64)
-        {
+        match self.s.get(start..self.pos).and_then(|t| t.parse().ok()) {
             Some(v) => Some(v),
             None => {
                 self.pos = start;

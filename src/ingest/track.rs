@@ -1162,8 +1162,8 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
 /// finite angle within ±90°.
 fn angle_deg(cell: Option<&str>, notes: &mut Vec<String>) -> Option<f64> {
     let f = cell.filter(|f| !f.is_empty())?;
-    match super::decimal::parse_f64(f) {
-        Some(a) if a.is_finite() && a.abs() <= 90.0 => Some(a),
+    match f.parse::<f64>() {
+        Ok(a) if a.is_finite() && a.abs() <= 90.0 => Some(a),
         _ => {
             notes.push(format!(
                 "unreadable pitch or roll '{}' (fix kept level)",
@@ -1209,8 +1209,8 @@ fn row_fix(
         if f.is_empty() {
             continue;
         }
-        match super::decimal::parse_f64(f) {
-            Some(h) if h.is_finite() => {
+        match f.parse::<f64>() {
+            Ok(h) if h.is_finite() => {
                 heading_deg = Some(h.rem_euclid(360.0));
                 break;
             }
@@ -1223,8 +1223,8 @@ fn row_fix(
     let height_m = match cols.height.map(get) {
         _ if ecef_height_m.is_some() => ecef_height_m,
         None | Some("") => None,
-        Some(f) => match super::decimal::parse_f64(f) {
-            Some(h) if h.is_finite() => Some(h),
+        Some(f) => match f.parse::<f64>() {
+            Ok(h) if h.is_finite() => Some(h),
             _ => {
                 notes.push(format!(
                     "unreadable height '{}' (fix kept without height)",
@@ -1296,8 +1296,8 @@ fn number(f: &str, what: &str) -> std::result::Result<f64, String> {
     if f.is_empty() {
         return Err(format!("no {what}"));
     }
-    match super::decimal::parse_f64(f) {
-        Some(v) if v.is_finite() => Ok(v),
+    match f.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
         _ => Err(format!(
             "{what} '{}' is not a finite number",
             excerpt(f, 30)
