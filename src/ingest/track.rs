@@ -270,15 +270,7 @@ fn read_csv_or_nmea<'s>(
             Some(sink) => {
                 let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Fix>>(2);
                 let h = scope.spawn(move || {
-                    let (mut ok, mut kept) = (true, Vec::new());
-                    for fixes in rx {
-                        if ok {
-                            match sink.keep(fixes) {
-                                Some(k) => kept.extend(k),
-                                None => ok = false,
-                            }
-                        }
-                    }
+                    let (ok, kept) = run_sink(&mut *sink, rx);
                     (ok, kept, sink)
                 });
                 (Some(tx), Some(h))
@@ -319,21 +311,7 @@ fn read_csv_or_nmea<'s>(
             };
             let mut block = buf.get(..end).unwrap_or(&[]);
             if state.is_none() {
-                // The header is the first non-blank line.
-                while let Some((raw, rest)) = next_line(block, eof) {
-                    block = rest;
-                    line_no += 1;
-                    match header_of(raw) {
-                        None => {
-                            pre.rows_total += 1;
-                            pre.other += 1;
-                        }
-                        Some(h) => {
-                            state = Some(CsvState::new(h, line_no, path, opts, pre.clone())?);
-                            break;
-                        }
-                    }
-                }
+                state = header(&mut block, eof, &mut line_no, &mut pre, path, opts)?;
             }
             if let Some(st) = &mut state {
                 let part = parse_block(st, block, line_no + 1, eof, &file_name, opts.time_scale);
@@ -343,8 +321,7 @@ fn read_csv_or_nmea<'s>(
                 // copy them and leave up to half the capacity unused).
                 if to_sink.is_none() && track.fixes.is_empty() && !eof && !block.is_empty() {
                     let per_byte = part.fixes.len() as f64 / block.len() as f64;
-                    let expected = (per_byte * file_bytes as f64 * 1.02) as usize;
-                    track.fixes.reserve(expected.min(MAX_RESERVED_FIXES));
+                    reserve_fixes(&mut track, per_byte * file_bytes as f64);
                 }
                 st.absorb(part, &mut track, to_sink.as_ref());
             }
@@ -372,6 +349,53 @@ fn read_csv_or_nmea<'s>(
             }
         }
     })
+}
+
+/// Feeds the sink the blocks it is sent, until the reader hangs up; after
+/// it gives up, the rest is drained unread. Whether it kept going, and what
+/// it kept.
+fn run_sink(sink: &mut dyn FixSink, rx: std::sync::mpsc::Receiver<Vec<Fix>>) -> (bool, Vec<Fix>) {
+    let (mut ok, mut kept) = (true, Vec::new());
+    for fixes in rx {
+        if ok {
+            match sink.keep(fixes) {
+                Some(k) => kept.extend(k),
+                None => ok = false,
+            }
+        }
+    }
+    (ok, kept)
+}
+
+/// The CSV state from the header, the first non-blank line of `block`
+/// (`None` while the block holds only blank lines, which count as other
+/// rows); `block` is left after the header.
+fn header(
+    block: &mut &[u8],
+    eof: bool,
+    line_no: &mut usize,
+    pre: &mut TrackLedger,
+    path: &Path,
+    opts: &TrackOptions,
+) -> Result<Option<CsvState>> {
+    while let Some((raw, rest)) = next_line(block, eof) {
+        *block = rest;
+        *line_no += 1;
+        match header_of(raw) {
+            None => {
+                pre.rows_total += 1;
+                pre.other += 1;
+            }
+            Some(h) => return CsvState::new(h, *line_no, path, opts, pre.clone()).map(Some),
+        }
+    }
+    Ok(None)
+}
+
+/// Room for `expected` fixes (2 % more), up to [`MAX_RESERVED_FIXES`].
+fn reserve_fixes(track: &mut Track, expected: f64) {
+    let n = (expected * 1.02) as usize;
+    track.fixes.reserve(n.min(MAX_RESERVED_FIXES));
 }
 
 /// The most fixes reserved ahead from the file's size (a size that lies,
