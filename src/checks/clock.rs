@@ -327,10 +327,12 @@ fn misfit(ctx: &Context, scanner: &Scanner) -> bool {
         return true;
     }
     let zero = Scanner::trial_of(0.0, ctx.table, Some(sol));
-    scanner
-        .trials(&[-PROBE_S, PROBE_S])
-        .into_iter()
-        .flatten()
+    // One probe at a time: the checks already run on two cores
+    // (`checks::run_all`), and a month's trial holds its own ping table
+    // and solve (about 40 MB).
+    [-PROBE_S, PROBE_S]
+        .iter()
+        .filter_map(|&o| scanner.trial(o))
         .any(|t| t.gain_over(&zero).0 > PROBE_GAIN && t.paired_z(&zero) > PROBE_Z)
 }
 
