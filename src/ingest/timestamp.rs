@@ -313,9 +313,67 @@ pub fn detect_prefix_style<'a>(lines: impl IntoIterator<Item = &'a str>) -> Pref
 /// A whole field that is an ISO 8601 date-time (`T` or blank separator,
 /// optional fraction, optional `Z` or offset): UTC Unix seconds.
 pub fn parse_iso8601(s: &str) -> Option<f64> {
-    let mut c = Scan::new(s.trim());
+    let s = s.trim();
+    if let Some(t) = same_day(s) {
+        return Some(t);
+    }
+    let mut c = Scan::new(s);
     let t = scan_date_time(&mut c, b'-', true, true)?;
-    c.at_end().then_some(t)
+    if !c.at_end() {
+        return None;
+    }
+    remember_day(s);
+    Some(t)
+}
+
+thread_local! {
+    /// The date (`YYYY-MM-DD`) of the last `YYYY-MM-DDT…` time this thread
+    /// parsed, and its midnight in Unix seconds: a track's consecutive
+    /// rows share their date, and the calendar arithmetic was a tenth of
+    /// reading a month-long track.
+    static LAST_DAY: std::cell::Cell<Option<([u8; 10], f64)>> =
+        const { std::cell::Cell::new(None) };
+}
+
+/// `s` parsed with the remembered midnight when it starts with the same
+/// `YYYY-MM-DDT`: the same sum as [`scan_date_time`]'s, midnight plus the
+/// clock, less the zone. `None`: another day, or not this form (the full
+/// parse decides).
+fn same_day(s: &str) -> Option<f64> {
+    let b = s.as_bytes();
+    let (date, day_s) = LAST_DAY.with(std::cell::Cell::get)?;
+    if b.len() < 11 || b[..10] != date || !matches!(b[10], b'T' | b't') {
+        return None;
+    }
+    let mut c = Scan::new(s);
+    c.pos = 11;
+    let mut t_s = day_s + scan_clock(&mut c)?;
+    t_s -= scan_zone(&mut c)?;
+    c.at_end().then_some(t_s)
+}
+
+/// Remembers the date of `s` (parsed) when it is of the form `same_day`
+/// reads: four-digit year, two-digit month and day, `T`.
+fn remember_day(s: &str) {
+    let b = s.as_bytes();
+    if b.len() < 11 || b[4] != b'-' || b[7] != b'-' || !matches!(b[10], b'T' | b't') {
+        return;
+    }
+    let Some(date) = b.get(..10).and_then(|d| <[u8; 10]>::try_from(d).ok()) else {
+        return;
+    };
+    let num = |r: std::ops::Range<usize>| -> Option<u64> {
+        let t = s.get(r)?;
+        t.bytes()
+            .all(|c| c.is_ascii_digit())
+            .then(|| t.parse().ok())?
+    };
+    let (Some(y), Some(mo), Some(d)) = (num(0..4), num(5..7), num(8..10)) else {
+        return;
+    };
+    if let Some(day_s) = unix_s(y, mo, d, 0, 0, 0, 0.0) {
+        LAST_DAY.with(|c| c.set(Some((date, day_s))));
+    }
 }
 
 /// A whole field `%m/%d/%Y %H:%M:%S` (WGMS display exports; one- or
@@ -374,6 +432,42 @@ mod tests {
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-6
+    }
+
+    #[test]
+    fn a_remembered_day_gives_the_full_parses_bits() {
+        let same = [
+            "2016-03-14T18:22:10.530Z",
+            "2016-03-14T00:00:00Z",
+            "2016-03-14T23:59:60.999+05:30",
+            "2016-03-14t06:07:08-0800",
+            "2016-03-14T18:22:10",
+            "2016-03-14T18:22",
+            "2016-03-14T25:00:00Z",
+            "2016-03-14T18:22:10Z junk",
+            "2016-03-14 18:22:10Z",
+        ];
+        // Cold: each in a thread of its own, nothing remembered.
+        let cold: Vec<Option<u64>> = same
+            .iter()
+            .map(|s| {
+                let s = s.to_string();
+                std::thread::spawn(move || parse_iso8601(&s).map(f64::to_bits))
+                    .join()
+                    .unwrap()
+            })
+            .collect();
+        // Warm: the day remembered from the row before.
+        assert!(parse_iso8601("2016-03-14T12:00:00Z").is_some());
+        for (s, want) in same.iter().zip(&cold) {
+            assert_eq!(parse_iso8601(s).map(f64::to_bits), *want, "{s}");
+        }
+        assert!(cold[0].is_some() && cold[6].is_none() && cold[7].is_none());
+        // A new day is parsed in full and remembered.
+        assert!(close(
+            parse_iso8601("2016-03-15T18:22:10.530Z").unwrap(),
+            T0 + 86_400.53
+        ));
     }
 
     #[test]
