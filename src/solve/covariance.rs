@@ -205,7 +205,8 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
     let lag1 = crate::stats::serial::lag1_autocorrelation(&z_used);
     // One AR(1) fit for the HAC covariance and, when the residuals are
     // serially correlated, the variance factor's degrees of freedom.
-    let ar1 = super::hac::ar1(c.obs, c.sig, used, layout, &state, &cov);
+    let rows = super::hac::Rows::new(c.obs, c.sig, used, layout, &state);
+    let ar1 = super::hac::ar1(&rows, &cov);
     let correlated = crate::stats::serial::significant_positive(lag1, z_used.len());
     // A prior fixes part of c: the residuals keep n − p_eff degrees of
     // freedom, p_eff ≤ p.
@@ -231,16 +232,7 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
     };
     let sandwich = with_prior(sandwich(c.obs, c.sig, used, layout, &state, &cov, dof));
     let sandwich_enu = enu_covariance(&sandwich, layout, &state);
-    let hac = with_prior(super::hac::hac(
-        c.obs,
-        c.sig,
-        used,
-        layout,
-        &state,
-        &cov,
-        dof,
-        ar1.as_ref(),
-    ));
+    let hac = with_prior(super::hac::hac(&rows, &cov, dof, ar1.as_ref()));
     let hac_enu = enu_covariance(&hac, layout, &state);
     let scaled_enu = enu_covariance(&cov_scaled, layout, &state);
     let pick = Pick {

@@ -44,34 +44,49 @@ pub(crate) struct Ar1 {
     m: DMatrix<f64>,
 }
 
-/// The weighted gradients aᵢ and standardised residuals zᵢ of the used pings.
-fn rows(
-    obs: &[Obs],
-    sig: &[f64],
-    used: &[bool],
-    layout: &Layout,
-    state: &State,
-) -> (Vec<DVector<f64>>, Vec<f64>) {
-    let mut g = vec![0.0; layout.n_params()];
-    (0..obs.len())
-        .filter(|&i| used[i])
-        .map(|i| {
-            let r = obs[i].residual_and_gradient(state, layout, &mut g);
-            (DVector::from_column_slice(&g) / sig[i], r / sig[i])
-        })
-        .unzip()
+/// The weighted gradients aᵢ and standardised residuals zᵢ of the used
+/// pings, in ping order: what both the AR(1) fit and the Newey-West guard
+/// read, computed once per solve.
+pub(crate) struct Rows {
+    a: Vec<DVector<f64>>,
+    z: Vec<f64>,
+}
+
+impl Rows {
+    /// The rows at `state`.
+    pub(crate) fn new(
+        obs: &[Obs],
+        sig: &[f64],
+        used: &[bool],
+        layout: &Layout,
+        state: &State,
+    ) -> Rows {
+        let mut g = vec![0.0; layout.n_params()];
+        let (a, z) = (0..obs.len())
+            .filter(|&i| used[i])
+            .map(|i| {
+                let r = obs[i].residual_and_gradient(state, layout, &mut g);
+                (DVector::from_column_slice(&g) / sig[i], r / sig[i])
+            })
+            .unzip();
+        Rows { a, z }
+    }
 }
 
 /// Aᵀ R A, Σ aᵢ bᵢ₊₁ᵀ and Σ bᵢ aᵢ₊₁ᵀ for B = R(φ) A, by a forward and a
 /// backward AR(1) filter (bᵢ = fᵢ + hᵢ − aᵢ); `a` holds the rows aᵢ, p each.
 fn moments(a: &[f64], p: usize, phi: f64) -> [DMatrix<f64>; 3] {
-    // The unknowns are 3 to 5 in practice: a fixed size lets the compiler
-    // unroll the p × p updates (the same sums, in the same order).
+    // A layout has 2 to 5 unknowns (east, north, up, bias, sound speed): a
+    // fixed size lets the compiler unroll the p × p updates.
     match p {
+        1 => moments_n::<1>(a, phi),
+        2 => moments_n::<2>(a, phi),
         3 => moments_n::<3>(a, phi),
         4 => moments_n::<4>(a, phi),
         5 => moments_n::<5>(a, phi),
-        _ => moments_dyn(a, p, phi),
+        6 => moments_n::<6>(a, phi),
+        // No layout has more: the covariance is then unknown, not wrong.
+        _ => [(); 3].map(|_| DMatrix::from_element(p, p, f64::NAN)),
     }
 }
 
@@ -129,68 +144,10 @@ fn as_rows<const P: usize>(a: &[f64]) -> &[[f64; P]] {
     rows
 }
 
-/// The forward filter fᵢ = aᵢ + φfᵢ₋₁ and bᵢ = fᵢ + hᵢ − aᵢ, with the
-/// backward hᵢ = aᵢ + φhᵢ₊₁: B = R(φ)A.
-fn filtered(a: &[f64], p: usize, phi: f64) -> Vec<f64> {
-    let n = a.len() / p;
-    let mut f = a.to_vec();
-    for i in p..n * p {
-        f[i] += phi * f[i - p];
-    }
-    let mut b = a.to_vec();
-    for i in (0..(n - 1) * p).rev() {
-        b[i] += phi * b[i + p];
-    }
-    // b holds h; bᵢ = fᵢ + hᵢ − aᵢ.
-    for i in 0..n * p {
-        b[i] += f[i] - a[i];
-    }
-    b
-}
-
-/// [`moments`] for any number of unknowns.
-fn moments_dyn(a: &[f64], p: usize, phi: f64) -> [DMatrix<f64>; 3] {
-    let n = a.len() / p;
-    let b = filtered(a, p, phi);
-    // Flat row-major accumulators, each element summed over i in order (the
-    // same sums as element-wise DMatrix updates, without their indexing).
-    let mut acc = vec![0.0; 3 * p * p];
-    let (m0, rest) = acc.split_at_mut(p * p);
-    let (m1, m2) = rest.split_at_mut(p * p);
-    for i in 0..n {
-        let (ai, bi) = (&a[i * p..(i + 1) * p], &b[i * p..(i + 1) * p]);
-        for j in 0..p {
-            let row = &mut m0[j * p..(j + 1) * p];
-            for k in 0..p {
-                row[k] += ai[j] * bi[k];
-            }
-        }
-        if i + 1 < n {
-            let (an, bn) = (&a[(i + 1) * p..(i + 2) * p], &b[(i + 1) * p..(i + 2) * p]);
-            for j in 0..p {
-                let (r1, r2) = (&mut m1[j * p..(j + 1) * p], &mut m2[j * p..(j + 1) * p]);
-                for k in 0..p {
-                    r1[k] += ai[j] * bn[k];
-                    r2[k] += bi[j] * an[k];
-                }
-            }
-        }
-    }
-    let at = |m: &[f64]| DMatrix::from_fn(p, p, |j, k| m[j * p + k]);
-    [at(m0), at(m1), at(m2)]
-}
-
 /// Fits the AR(1) model to the used residuals; `cov` is N⁻¹. None with
 /// fewer than 3 used pings.
-pub(crate) fn ar1(
-    obs: &[Obs],
-    sig: &[f64],
-    used: &[bool],
-    layout: &Layout,
-    state: &State,
-    cov: &DMatrix<f64>,
-) -> Option<Ar1> {
-    let (a, z) = rows(obs, sig, used, layout, state);
+pub(crate) fn ar1(rows: &Rows, cov: &DMatrix<f64>) -> Option<Ar1> {
+    let (a, z) = (&rows.a, &rows.z);
     let n = a.len();
     if n < 3 {
         return None;
@@ -270,22 +227,12 @@ fn solve_phi(f: impl Fn(f64) -> (f64, f64), observed: f64, p: usize) -> f64 {
 /// the Newey-West one when that is larger (correlation that AR(1) does not
 /// describe); `cov` is N⁻¹ = (JᵀWJ)⁻¹ over the used pings and `fit` its
 /// [`ar1`] fit.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn hac(
-    obs: &[Obs],
-    sig: &[f64],
-    used: &[bool],
-    layout: &Layout,
-    state: &State,
-    cov: &DMatrix<f64>,
-    dof: usize,
-    fit: Option<&Ar1>,
-) -> DMatrix<f64> {
+pub(crate) fn hac(rows: &Rows, cov: &DMatrix<f64>, dof: usize, fit: Option<&Ar1>) -> DMatrix<f64> {
     let Some(fit) = fit.filter(|f| f.dof > 0.0) else {
         return cov.clone() * f64::NAN;
     };
     let ar = cov * &fit.m * cov * (fit.chi2 / fit.dof);
-    let nw = newey_west(obs, sig, used, layout, state, cov, dof, fit.phi);
+    let nw = newey_west(rows, cov, dof, fit.phi);
     let horizontal = |c: &DMatrix<f64>| c[(0, 0)] + c[(1, 1)];
     if horizontal(&nw) > horizontal(&ar) {
         nw
@@ -298,20 +245,9 @@ pub(crate) fn hac(
 /// by the AR(1) coefficient `phi` of the residuals and recoloured by
 /// 1/(1 − φ)² (Andrews & Monahan 1992), Bartlett weights at Andrews' (1991)
 /// bandwidth of the whitened scores, times n/(n − p).
-#[allow(clippy::too_many_arguments)]
-fn newey_west(
-    obs: &[Obs],
-    sig: &[f64],
-    used: &[bool],
-    layout: &Layout,
-    state: &State,
-    cov: &DMatrix<f64>,
-    dof: usize,
-    phi: f64,
-) -> DMatrix<f64> {
-    let (a, z) = rows(obs, sig, used, layout, state);
-    let scores: Vec<DVector<f64>> = a.iter().zip(&z).map(|(a, z)| a * *z).collect();
-    let (n, p) = (scores.len(), layout.n_params());
+fn newey_west(rows: &Rows, cov: &DMatrix<f64>, dof: usize, phi: f64) -> DMatrix<f64> {
+    let scores: Vec<DVector<f64>> = rows.a.iter().zip(&rows.z).map(|(a, z)| a * *z).collect();
+    let (n, p) = (scores.len(), cov.nrows());
     let w: Vec<DVector<f64>> = (1..n).map(|i| &scores[i] - &scores[i - 1] * phi).collect();
     let mean_rho = (0..p)
         .map(|k| {
@@ -345,8 +281,7 @@ mod tests {
 
     #[test]
     fn moments_match_the_explicit_sums() {
-        // 3 and 4 unknowns take the fixed-size path, 6 the general one.
-        for p in [3usize, 4, 6] {
+        for p in [2usize, 3, 4, 5, 6] {
             // Aᵀ R A, Σ aᵢ bᵢ₊₁ᵀ, Σ bᵢ aᵢ₊₁ᵀ with B = R A, R_ij = φ^|i−j|, summed
             // term by term in O(n²).
             let (n, phi) = (40, 0.7f64);
