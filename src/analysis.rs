@@ -348,11 +348,14 @@ fn read_streamed(
         return Ok(None);
     };
     let align_opts = cfg.align_options(log.tat_ms, 0.0);
-    let times = match align::retain::track_times(&log, &align_opts, crate::checks::clock::PROBE_S) {
+    let times = match align::retain::track_times(&log, &align_opts) {
         Ok(t) if !t.is_empty() => t,
         _ => return Ok(None),
     };
-    let mut sink = align::retain::Retainer::new(times);
+    // The checks re-align at the given offset (the lever-arm flips) and ±
+    // the clock probe's; nothing else is kept for.
+    let probe_s = crate::checks::clock::PROBE_S;
+    let mut sink = align::retain::Retainer::new(&times, &[0.0, -probe_s, probe_s]);
     let Some(track) =
         ingest::track::read_track_streamed(track_path, &track_opts, progress, &mut sink)?
     else {
@@ -424,7 +427,7 @@ struct Realigner<'a> {
     prepared: std::sync::OnceLock<Option<align::PreparedTrack<'a>>>,
     /// A streamed track read whole, for the offsets its kept fixes do not
     /// bracket (the clock scan's hours); read at the first such offset.
-    whole: std::sync::OnceLock<Result<Inputs>>,
+    whole: std::sync::OnceLock<Result<Track>>,
 }
 
 impl<'a> Realigner<'a> {
@@ -444,12 +447,11 @@ impl<'a> Realigner<'a> {
         let Inputs::LogAndTrack { log, track } = self.inputs else {
             return align_inputs_shifted(cfg, self.inputs, extra_offset_s);
         };
-        // A streamed track kept the fixes around the times at offsets 0 and
-        // ± the probe's (`align::retain::track_times`); others need it whole.
-        let probe_s = crate::checks::clock::PROBE_S;
-        let kept = [0.0, probe_s, -probe_s].contains(&extra_offset_s);
-        if track.summary.is_some() && !kept {
-            return self.align_whole(lever_arm_m, extra_offset_s);
+        // A streamed track kept the fixes for a few offsets only.
+        if let Some(s) = &track.summary {
+            if !s.offsets_s.contains(&extra_offset_s) {
+                return self.align_whole(lever_arm_m, extra_offset_s);
+            }
         }
         let opts = align::AlignOptions {
             lever_arm_m,
@@ -469,26 +471,18 @@ impl Realigner<'_> {
     /// [`Realigner::align`] on the streamed track read whole (once).
     fn align_whole(&self, lever_arm_m: [f64; 3], extra_offset_s: f64) -> Result<PingTable> {
         let cfg = self.cfg;
-        let whole = self.whole.get_or_init(|| {
-            let Inputs::LogAndTrack { log, track } = self.inputs else {
-                return Err(Error::Internal("no track to read whole".into()));
-            };
-            let mut t = ingest::track::read_track(&track.path, &cfg.track_options()?)?;
-            t.path.clone_from(&track.path);
-            Ok(Inputs::LogAndTrack {
-                log: log.clone(),
-                track: t,
-            })
-        });
-        let inputs = whole.as_ref().map_err(|e| Error::Internal(e.to_string()))?;
-        let Inputs::LogAndTrack { log, track } = inputs else {
+        let Inputs::LogAndTrack { log, track } = self.inputs else {
             return Err(Error::Internal("no track to read whole".into()));
         };
+        let whole = self
+            .whole
+            .get_or_init(|| ingest::track::read_track(&track.path, &cfg.track_options()?));
+        let whole = whole.as_ref().map_err(|e| Error::Internal(e.to_string()))?;
         let opts = align::AlignOptions {
             lever_arm_m,
             ..cfg.align_options(log.tat_ms, extra_offset_s)
         };
-        align::align(log, track, &opts)
+        align::align(log, whole, &opts)
     }
 }
 

@@ -45,6 +45,8 @@ const OUTLINE_MAX_VERTICES: usize = 1 << 18;
 pub struct Retainer {
     /// The times to bracket, sorted.
     times_s: Vec<f64>,
+    /// The offsets they were moved by (the summary's `offsets_s`).
+    offsets_s: Vec<f64>,
     /// The first time not yet bracketed by a pair already seen.
     next: usize,
     /// The last fix read, and whether it was kept.
@@ -59,12 +61,18 @@ pub struct Retainer {
 }
 
 impl Retainer {
-    /// A retainer for the pings' track times `times_s` (any order).
-    pub fn new(mut times_s: Vec<f64>) -> Self {
-        times_s.retain(|t| t.is_finite());
-        times_s.sort_by(f64::total_cmp);
+    /// A retainer for the pings' track times `times_s` (any order), each
+    /// also moved by every one of `offsets_s` (0 for the times themselves).
+    pub fn new(times_s: &[f64], offsets_s: &[f64]) -> Self {
+        let mut moved: Vec<f64> = offsets_s
+            .iter()
+            .flat_map(|d| times_s.iter().map(move |t| t + d))
+            .filter(|t| t.is_finite())
+            .collect();
+        moved.sort_by(f64::total_cmp);
         Retainer {
-            times_s,
+            times_s: moved,
+            offsets_s: offsets_s.to_vec(),
             next: 0,
             prev: None,
             fixes_read: 0,
@@ -152,6 +160,7 @@ impl FixSink for Retainer {
             headings_within_2pi,
             outline_tolerance_m: self.outline.tolerance_m(),
             outline_lon_lat_deg: std::mem::take(&mut self.outline).finish(),
+            offsets_s: self.offsets_s.clone(),
         }));
         true
     }
@@ -251,22 +260,15 @@ impl Outline {
     }
 }
 
-/// The track times of `log`'s pings under `opts` (transmit and receive,
-/// as [`super::align`] computes them), each also moved by ± `probe_s`.
+/// The track times of `log`'s pings under `opts`: transmit and receive, as
+/// [`super::align`] computes them.
 pub fn track_times(
     log: &crate::ingest::ModemLog,
     opts: &super::AlignOptions,
-    probe_s: f64,
 ) -> crate::error::Result<Vec<f64>> {
     let (records, _) = super::selected_records(log, opts)?;
     let pings = super::timed_pings(log, &records, opts)?;
-    let mut out = Vec::with_capacity(6 * pings.len());
-    for p in &pings {
-        for t in [p.t0_s, p.t1_s] {
-            out.extend([t, t - probe_s, t + probe_s]);
-        }
-    }
-    Ok(out)
+    Ok(pings.iter().flat_map(|p| [p.t0_s, p.t1_s]).collect())
 }
 
 #[cfg(test)]
@@ -289,7 +291,7 @@ mod tests {
 
     #[test]
     fn keeps_the_pairs_around_each_time_and_the_ends() {
-        let mut r = Retainer::new(vec![10.5, 10.7, 20.0, 33.0]);
+        let mut r = Retainer::new(&[10.5, 10.7, 20.0, 33.0], &[0.0]);
         let fixes: Vec<Fix> = (0..40).map(|k| fix(k as f64, k + 2)).collect();
         let (a, b) = fixes.split_at(15);
         let mut kept = r.keep(a.to_vec()).unwrap();
@@ -309,11 +311,12 @@ mod tests {
         assert_eq!(s.fixes_read, 40);
         assert_eq!(s.heights_known, 40);
         assert!((s.origin.height_m - 1.0).abs() < 1e-12);
+        assert_eq!(s.offsets_s, vec![0.0]);
     }
 
     #[test]
     fn gives_up_on_disorder_and_counts_duplicates() {
-        let mut r = Retainer::new(vec![1.5]);
+        let mut r = Retainer::new(&[1.5], &[0.0]);
         let kept = r.keep(vec![fix(1.0, 2), fix(1.0, 3), fix(2.0, 4)]).unwrap();
         assert_eq!(kept.len(), 2);
         let mut ledger = TrackLedger {
@@ -324,7 +327,7 @@ mod tests {
             fixes: kept,
             ..Default::default()
         };
-        let mut r2 = Retainer::new(vec![1.5]);
+        let mut r2 = Retainer::new(&[1.5], &[0.0]);
         assert!(r2.keep(vec![fix(1.0, 2), fix(0.5, 5)]).is_none());
         assert!(r.finish(&mut track, &mut ledger));
         assert_eq!((ledger.duplicates, ledger.fixes), (1, 2));

@@ -35,6 +35,9 @@ pub struct TrackSummary {
     pub outline_lon_lat_deg: Vec<[f64; 2]>,
     /// The simplification's tolerance, m.
     pub outline_tolerance_m: f64,
+    /// The extra clock offsets, s, at which the kept fixes still bracket
+    /// every ping: a re-alignment at any other needs the track whole.
+    pub offsets_s: Vec<f64>,
 }
 
 /// Speed, course over ground and heading over one window of the track (the
