@@ -273,9 +273,12 @@ pub fn read_bytes_with(
     })?;
     let log_opts = cfg.log_options();
     let track_opts = cfg.track_options();
-    if let Some(read) = read_streamed(cfg, bytes, track_bytes, track_path, progress, warnings)? {
-        return Ok(read);
-    }
+    // A log the streaming read already parsed is not parsed again; its
+    // error, if it has one, comes first as it always did.
+    let parsed_log = match read_streamed(cfg, bytes, track_bytes, track_path, progress, warnings)? {
+        Streamed::Read(inputs) => return Ok((inputs, None)),
+        Streamed::Declined(log) => log.transpose()?,
+    };
     // The track (a month: 250 MB) is read and parsed while the log is; the
     // errors are still reported in the old order: the log's, then the
     // track options', then the track's.
@@ -286,7 +289,10 @@ pub fn read_bytes_with(
                 None => ingest::track::read_track_with(track_path, opts, progress),
             })
         });
-        let log = ingest::modem::parse_log(bytes, &cfg.log, &log_opts);
+        let log = match parsed_log {
+            Some(log) => Ok(log),
+            None => ingest::modem::parse_log(bytes, &cfg.log, &log_opts),
+        };
         let track = track.map(|h| {
             h.join().unwrap_or_else(|_| {
                 Err(Error::Internal("the track reading thread panicked".into()))
@@ -318,11 +324,12 @@ pub fn read_bytes_with(
 
 /// A long track streamed against the pings (issue 15): the log first, then
 /// the track, keeping the fixes that bracket the pings' times and the
-/// whole track's summary. `None` when the inputs are not for it (a small
+/// whole track's summary. Declined when the inputs are not for it (a small
 /// or in-memory track, a projected one, the options that read the track at
 /// other times: `--estimate-clock-offset`, `--full-track-geojson`; a log
 /// whose replies cannot be timed, whose errors the plain path reports) or
-/// when the streaming gave up ([`align::retain`]).
+/// when the streaming gave up ([`align::retain`]); the log then goes back
+/// parsed.
 fn read_streamed(
     cfg: &Config,
     bytes: &[u8],
@@ -330,7 +337,7 @@ fn read_streamed(
     track_path: &std::path::Path,
     progress: &dyn crate::progress::Progress,
     warnings: &mut Vec<Warning>,
-) -> Result<Option<(Inputs, Option<PingTable>)>> {
+) -> Result<Streamed> {
     let big = std::fs::metadata(track_path)
         .is_ok_and(|m| m.is_file() && m.len() >= cfg.stream_track_above_bytes);
     let eligible = big
@@ -339,18 +346,19 @@ fn read_streamed(
         && !cfg.estimate_clock_offset
         && !cfg.full_track_geojson;
     if !eligible {
-        return Ok(None);
+        return Ok(Streamed::Declined(None));
     }
     let Ok(track_opts) = cfg.track_options() else {
-        return Ok(None);
+        return Ok(Streamed::Declined(None));
     };
-    let Ok(log) = ingest::modem::parse_log(bytes, &cfg.log, &cfg.log_options()) else {
-        return Ok(None);
+    let log = match ingest::modem::parse_log(bytes, &cfg.log, &cfg.log_options()) {
+        Ok(log) => log,
+        Err(e) => return Ok(Streamed::Declined(Some(Err(e)))),
     };
     let align_opts = cfg.align_options(log.tat_ms, 0.0);
     let times = match align::retain::track_times(&log, &align_opts) {
         Ok(t) if !t.is_empty() => t,
-        _ => return Ok(None),
+        _ => return Ok(Streamed::Declined(Some(Ok(log)))),
     };
     // The checks re-align at the given offset (the lever-arm flips) and ±
     // the clock probe's; nothing else is kept for.
@@ -359,13 +367,20 @@ fn read_streamed(
     let Some(track) =
         ingest::track::read_track_streamed(track_path, &track_opts, progress, &mut sink)?
     else {
-        return Ok(None);
+        return Ok(Streamed::Declined(Some(Ok(log))));
     };
     warnings.extend(
         ingest::skipped::warning(&[&log.skipped, &track.skipped])
             .map(|m| Warning::new(WarningCode::SkippedListCut, m)),
     );
-    Ok(Some((Inputs::LogAndTrack { log, track }, None)))
+    Ok(Streamed::Read(Inputs::LogAndTrack { log, track }))
+}
+
+/// What [`read_streamed`] did: read the inputs, or left them to the plain
+/// path, with the log when it had parsed it (or failed to).
+enum Streamed {
+    Read(Inputs),
+    Declined(Option<Result<ModemLog>>),
 }
 
 /// Converts a track read with projected positions (easting in `lon_deg`,
