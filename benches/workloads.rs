@@ -68,24 +68,8 @@ fn main() {
     let mut rows = Vec::new();
     let peer = peer_python(root);
     let mut peer_rows = Vec::new();
-    let big = std::env::var_os("BENCH_BIG").is_some();
-    let lengths = days
-        .iter()
-        .map(|&d| (d, 1.0))
-        .chain(big.then_some((30, 0.125)));
-    for (d, fix_interval_s) in lengths {
-        // The 2 GB track: the month's pings, fixes at 8 Hz.
-        let name = if fix_interval_s < 1.0 {
-            format!("w1_{d}d_8hz")
-        } else {
-            format!("w1_{d}d")
-        };
-        let sc = Scenario {
-            name: name.clone(),
-            duration_s: Some(d as f64 * 86_400.0),
-            fix_interval_s,
-            ..base.clone()
-        };
+    for (d, sc) in w1_workloads(&base, &days) {
+        let name = sc.name.clone();
         let dir = data.join(&name);
         let sim_s = generate(&sc, &dir);
         let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
@@ -115,7 +99,7 @@ fn main() {
             }
             peer_rows.push((name.clone(), best, rss_mb, wall, cpu, rss, runs));
         }
-        rows.push((name, d, dir, sim_s, best, cpu_best, rss_mb));
+        rows.push((name, dir, sim_s, best, cpu_best, rss_mb));
     }
     let w2 = data.join("w2_paper_deep");
     generate(&Scenario::paper_deep(), &w2);
@@ -129,7 +113,7 @@ fn main() {
             )
         })
         .collect();
-    for (name, _d, dir, sim_s, best, cpu_best, rss_mb) in rows {
+    for (name, dir, sim_s, best, cpu_best, rss_mb) in rows {
         let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
         let track_mb = file_mb(&track);
         // In process: the parser alone, then the pipeline and the report.
@@ -207,6 +191,25 @@ fn main() {
     );
 }
 
+/// W1 cut to each of `days`, and with `BENCH_BIG` the 2 GB track (the
+/// month's pings, fixes at 8 Hz): (days, scenario named after its folder).
+fn w1_workloads(base: &Scenario, days: &[u32]) -> Vec<(u32, Scenario)> {
+    let big = std::env::var_os("BENCH_BIG").is_some();
+    days.iter()
+        .map(|&d| (d, 1.0, format!("w1_{d}d")))
+        .chain(big.then(|| (30, 0.125, "w1_30d_8hz".to_string())))
+        .map(|(d, fix_interval_s, name)| {
+            let sc = Scenario {
+                name,
+                duration_s: Some(d as f64 * 86_400.0),
+                fix_interval_s,
+                ..base.clone()
+            };
+            (d, sc)
+        })
+        .collect()
+}
+
 /// The floor of W1 for each length (`BENCH_FLOOR_ONLY=1`: this table
 /// alone, no analysis): reading the two inputs (page cache warm), and the
 /// float parser alone over the track, every numeric field of every row
@@ -220,23 +223,8 @@ fn floor_table(root: &Path, data: &Path, days: &[u32]) {
     println!("\n## W1 floor (best of 3)\n");
     println!("| workload | track MB | log MB | read both s | floats parsed | float parse s | float MB/s | read_track (whole) s |");
     println!("|---|---:|---:|---:|---:|---:|---:|---:|");
-    let big = std::env::var_os("BENCH_BIG").is_some();
-    let lengths = days
-        .iter()
-        .map(|&d| (d, 1.0))
-        .chain(big.then_some((30, 0.125)));
-    for (d, fix_interval_s) in lengths {
-        let name = if fix_interval_s < 1.0 {
-            format!("w1_{d}d_8hz")
-        } else {
-            format!("w1_{d}d")
-        };
-        let sc = Scenario {
-            name: name.clone(),
-            duration_s: Some(d as f64 * 86_400.0),
-            fix_interval_s,
-            ..base.clone()
-        };
+    for (_, sc) in w1_workloads(&base, days) {
+        let name = sc.name.clone();
         let dir = data.join(&name);
         generate(&sc, &dir);
         let (log, track) = (dir.join("mission.log"), dir.join("track.csv"));
