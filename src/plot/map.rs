@@ -11,6 +11,9 @@ use plotters::prelude::*;
 pub(crate) struct TrackMap {
     /// What the line is (legend wording).
     pub(crate) kind: super::TrackKind,
+    /// How many fixes or positions the line stands for (`None`: one per
+    /// vertex).
+    pub(crate) represented: Option<usize>,
     title: String,
     track: Vec<(f64, f64)>,
     pings: Vec<MapPing>,
@@ -139,6 +142,7 @@ impl TrackMap {
         let vmax_m = if vmax > 0.0 { vmax } else { 1.0 };
         TrackMap {
             kind: super::TrackKind::GliderFixes,
+            represented: None,
             title: title.to_string(),
             track,
             pings: ping_ok,
@@ -252,11 +256,12 @@ fn draw_map<DB: DrawingBackend>(
             m.track.iter().copied(),
             grey.stroke_width(1),
         ))?;
+        let n = m.represented.unwrap_or(m.track.len());
         keys.push((
             match m.kind {
-                super::TrackKind::GliderFixes => format!("Glider track ({} fixes)", m.track.len()),
+                super::TrackKind::GliderFixes => format!("Glider track ({n} fixes)"),
                 super::TrackKind::TransducerPositions => {
-                    format!("Transducer positions ({} pings)", m.track.len())
+                    format!("Transducer positions ({n} pings)")
                 }
             },
             Key::Line(grey, 2, false),

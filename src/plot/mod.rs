@@ -170,11 +170,16 @@ pub enum TrackKind {
     TransducerPositions,
 }
 
-/// [`track_map`] with the kind of its line named in the legend.
+/// [`track_map`] with the kind of its line named in the legend, and the
+/// number of fixes (or positions) it stands for: a long track is drawn
+/// decimated or simplified, and the legend counts the track, not the
+/// vertices drawn.
+#[allow(clippy::too_many_arguments)]
 pub fn track_map_of(
     stem: &Path,
     kind: TrackKind,
     track_en_m: &[(f64, f64)],
+    represented: usize,
     pings: &[MapPing],
     target_en_m: (f64, f64),
     ellipse95: Ellipse,
@@ -182,6 +187,7 @@ pub fn track_map_of(
 ) -> Result<()> {
     let mut fig = map::TrackMap::new(track_en_m, pings, target_en_m, ellipse95, title);
     fig.kind = kind;
+    fig.represented = Some(represented);
     render::render(stem, &fig)
 }
 

@@ -175,10 +175,17 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
         Inputs::LogAndTrack { .. } => super::TrackKind::GliderFixes,
         Inputs::PingTable { .. } => super::TrackKind::TransducerPositions,
     };
+    // The legend counts the track's fixes (a streamed track's too), not the
+    // vertices of the decimated or simplified line drawn.
+    let represented = match &a.inputs {
+        Inputs::LogAndTrack { track: t, .. } => t.ledger.fixes,
+        Inputs::PingTable { .. } => track.len(),
+    };
     super::track_map_of(
         &dir.join("track"),
         kind,
         &track,
+        represented,
         &pings,
         (p_enu[0], p_enu[1]),
         Ellipse {

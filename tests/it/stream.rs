@@ -229,3 +229,16 @@ fn duplicate_fixes_are_counted_as_in_the_whole_read() {
     };
     assert_eq!(lines(&s), lines(&w));
 }
+
+#[test]
+fn the_maps_legend_counts_the_fixes_not_the_outline() {
+    let f = files(&circle(9));
+    let s = run_on_disk(&config(&f), &f, true).unwrap();
+    let sum = summary(&s).unwrap();
+    assert!(sum.outline_lon_lat_deg.len() < sum.fixes_read);
+    let w = Workdir::new("stream_map");
+    let dir = rangefit::report::write(&s, &w.path("rep"), true).unwrap();
+    let svg = std::fs::read_to_string(dir.join("track.svg")).unwrap();
+    let want = format!("Glider track ({} fixes)", sum.fixes_read);
+    assert!(svg.contains(&want), "{want} not in the legend");
+}
