@@ -72,6 +72,53 @@ fn distributions_and_budget(a: &Analysis, dir: &Path) -> Result<()> {
 }
 
 /// Residual series and track map.
+/// The map's line: what it is, its vertices (east, north, m) and how many
+/// fixes or positions it stands for. The legend counts the track's fixes (a
+/// streamed track's too), not the vertices of the decimated or simplified
+/// line drawn: a figure needs no more than ~20k vertices.
+fn map_line(a: &Analysis) -> (super::TrackKind, Vec<(f64, f64)>, usize) {
+    let frame = &a.table.frame;
+    let en = |lat_deg: f64, lon_deg: f64, h_m: f64| {
+        let e = frame.to_enu(&crate::geodesy::Geodetic::new(lat_deg, lon_deg, h_m));
+        (e[0], e[1])
+    };
+    let step = |n: usize| (n / 20_000).max(1);
+    match &a.inputs {
+        Inputs::LogAndTrack { track, .. } => {
+            let line = match &track.summary {
+                // A streamed track: its outline (every fix within its tolerance).
+                Some(s) => {
+                    let o = &s.outline_lon_lat_deg;
+                    o.iter()
+                        .step_by(step(o.len()))
+                        .map(|&[lon, lat]| en(lat, lon, frame.origin.height_m))
+                        .collect()
+                }
+                None => track
+                    .fixes
+                    .iter()
+                    .step_by(step(track.fixes.len()))
+                    .map(|f| {
+                        let h_m = f.height_m.unwrap_or(frame.origin.height_m);
+                        en(f.lat_deg, f.lon_deg, h_m)
+                    })
+                    .collect(),
+            };
+            (super::TrackKind::GliderFixes, line, track.ledger.fixes)
+        }
+        Inputs::PingTable { .. } => {
+            let line: Vec<(f64, f64)> = a
+                .table
+                .pings
+                .iter()
+                .map(|p| (p.tx_enu_m[0], p.tx_enu_m[1]))
+                .collect();
+            let n = line.len();
+            (super::TrackKind::TransducerPositions, line, n)
+        }
+    }
+}
+
 fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
     let label = a
         .config
@@ -115,48 +162,7 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
         &format!("Residuals against time and range, {label}"),
     )?;
 
-    let track: Vec<(f64, f64)> = match &a.inputs {
-        // A streamed track: its outline (every fix within 0.5 m of it).
-        Inputs::LogAndTrack { track, .. } if track.summary.is_some() => track
-            .summary
-            .iter()
-            .flat_map(|s| {
-                let step = (s.outline_lon_lat_deg.len() / 20_000).max(1);
-                s.outline_lon_lat_deg.iter().step_by(step)
-            })
-            .map(|&[lon, lat]| {
-                let h = a.table.frame.origin.height_m;
-                let e = a
-                    .table
-                    .frame
-                    .to_enu(&crate::geodesy::Geodetic::new(lat, lon, h));
-                (e[0], e[1])
-            })
-            .collect(),
-        Inputs::LogAndTrack { track, .. } => {
-            // Decimate very long tracks: a figure needs no more than ~20k vertices.
-            let step = (track.fixes.len() / 20_000).max(1);
-            track
-                .fixes
-                .iter()
-                .step_by(step)
-                .map(|f| {
-                    let e = a.table.frame.to_enu(&crate::geodesy::Geodetic::new(
-                        f.lat_deg,
-                        f.lon_deg,
-                        f.height_m.unwrap_or(a.table.frame.origin.height_m),
-                    ));
-                    (e[0], e[1])
-                })
-                .collect()
-        }
-        Inputs::PingTable { .. } => a
-            .table
-            .pings
-            .iter()
-            .map(|p| (p.tx_enu_m[0], p.tx_enu_m[1]))
-            .collect(),
-    };
+    let (kind, track, represented) = map_line(a);
     let pings: Vec<MapPing> = a
         .table
         .pings
@@ -171,16 +177,6 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
         })
         .collect();
     let e = a.uncertainty.ellipse95;
-    let kind = match &a.inputs {
-        Inputs::LogAndTrack { .. } => super::TrackKind::GliderFixes,
-        Inputs::PingTable { .. } => super::TrackKind::TransducerPositions,
-    };
-    // The legend counts the track's fixes (a streamed track's too), not the
-    // vertices of the decimated or simplified line drawn.
-    let represented = match &a.inputs {
-        Inputs::LogAndTrack { track: t, .. } => t.ledger.fixes,
-        Inputs::PingTable { .. } => track.len(),
-    };
     super::track_map_of(
         &dir.join("track"),
         kind,
