@@ -15,12 +15,10 @@ gps_gaps = 1
 gps_gap_duration_s = 300.0
 ";
 
-/// Simulates and analyses the mission in `w`; returns (result.json,
-/// track.geojson).
-fn report(w: &Workdir) -> (Value, Value) {
-    w.write("scenario.toml", SCENARIO);
-    w.simulate("sim", &["--scenario", "scenario.toml", "--seed", "5"]);
-    w.ok(&[
+/// Analyses the simulated mission in `w` into `out`, with `extra` options;
+/// returns its track.geojson.
+fn analyse(w: &Workdir, out: &str, extra: &[&str]) -> Value {
+    let mut args = vec![
         "analyse",
         "sim/mission.log",
         "sim/track.csv",
@@ -28,10 +26,19 @@ fn report(w: &Workdir) -> (Value, Value) {
         "0,0,7",
         "--sound-speed",
         "1490",
-        "--out",
-        "rep",
-    ]);
-    let gj: Value = serde_json::from_str(&w.read("rep/track.geojson")).unwrap();
+    ];
+    args.extend(extra);
+    args.extend(["--out", out]);
+    w.ok(&args);
+    serde_json::from_str(&w.read(&format!("{out}/track.geojson"))).unwrap()
+}
+
+/// Simulates and analyses the mission in `w`; returns (result.json,
+/// track.geojson).
+fn report(w: &Workdir) -> (Value, Value) {
+    w.write("scenario.toml", SCENARIO);
+    w.simulate("sim", &["--scenario", "scenario.toml", "--seed", "5"]);
+    let gj = analyse(w, "rep", &[]);
     (w.json("rep/result.json"), gj)
 }
 
@@ -147,19 +154,7 @@ fn the_full_track_flag_writes_every_fix_and_is_kept_in_config_toml() {
     let w = Workdir::new("geojson_full_flag");
     report(&w);
     let (_, rows) = read_csv(&w.path("sim/track.csv"));
-    w.ok(&[
-        "analyse",
-        "sim/mission.log",
-        "sim/track.csv",
-        "--lever-arm",
-        "0,0,7",
-        "--sound-speed",
-        "1490",
-        "--full-track-geojson",
-        "--out",
-        "full",
-    ]);
-    let gj: Value = serde_json::from_str(&w.read("full/track.geojson")).unwrap();
+    let gj = analyse(&w, "full", &["--full-track-geojson"]);
     let track = feature(&gj, "track");
     assert_eq!(lon_lat(&track["geometry"]["coordinates"]).len(), rows.len());
     assert_eq!(num(&track["properties"], "simplify_tolerance_m"), 0.0);

@@ -221,6 +221,14 @@ fn coverage(m: &Mission, runs: u64, first_seed: u64) -> Coverage {
     }
 }
 
+/// The missions per kind of a diagnostic run: `HONEST_RUNS`, else `default`.
+fn honest_runs(default: u64) -> u64 {
+    std::env::var("HONEST_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 /// Share with its 95% Wilson interval, for messages and the README.
 fn share(k: usize, n: usize) -> String {
     let (p, nf, z) = (k as f64 / n as f64, n as f64, 1.96);
@@ -365,10 +373,7 @@ fn intervals_hold_under_heavy_tails_and_correlation() {
 #[test]
 #[ignore = "long: the full Monte Carlo behind README's figures"]
 fn honest_statistics_full_run() {
-    let runs: u64 = std::env::var("HONEST_RUNS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(500);
+    let runs = honest_runs(500);
     coverage_all(runs);
     for noise in [Noise::Gaussian, Noise::T4, Noise::Laplace] {
         let k = verdict_rate(noise, runs);
@@ -404,10 +409,7 @@ fn honest_statistics_full_run() {
 #[test]
 #[ignore = "diagnostic: the breakdown behind README's NEES figures"]
 fn covariance_breakdown() {
-    let runs: u64 = std::env::var("HONEST_RUNS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(500);
+    let runs = honest_runs(500);
     let robust = std::env::var("HONEST_NO_ROBUST").is_err();
     for (k, m) in kinds().iter().enumerate() {
         let mut sum = [0.0; 5];
@@ -462,10 +464,7 @@ fn covariance_breakdown() {
 #[test]
 #[ignore = "diagnostic: where the s₀ interval's misses come from"]
 fn s0_breakdown() {
-    let runs: u64 = std::env::var("HONEST_RUNS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(300);
+    let runs = honest_runs(300);
     for (noise, blunders) in [
         (Noise::Gaussian, 0.0),
         (Noise::Gaussian, 0.05),
@@ -508,10 +507,7 @@ fn s0_breakdown() {
 #[test]
 #[ignore = "diagnostic: where the ellipse's misses under AR(1) noise come from"]
 fn hac_breakdown() {
-    let runs: u64 = std::env::var("HONEST_RUNS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(300);
+    let runs = honest_runs(300);
     for phi in [0.0, 0.3, 0.6, 0.8] {
         let m = deep(Noise::Ar1(phi), 0.0);
         let r = runs as f64;
