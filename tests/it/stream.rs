@@ -242,3 +242,199 @@ fn the_maps_legend_counts_the_fixes_not_the_outline() {
     let want = format!("Glider track ({} fixes)", sum.fixes_read);
     assert!(svg.contains(&want), "{want} not in the legend");
 }
+
+/// `track`'s lines with `edit` applied to each (line index, line): what it
+/// returns replaces the line (several lines, or none).
+fn edited(track: &str, edit: impl Fn(usize, &str) -> Vec<String>) -> String {
+    let mut out = String::new();
+    for (i, line) in track.lines().enumerate() {
+        for l in edit(i, line) {
+            out.push_str(&l);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Each skipped row as (line, reason), in line order.
+fn skipped(a: &Analysis) -> Vec<(usize, String)> {
+    let mut l: Vec<(usize, String)> = track(a)
+        .skipped
+        .iter()
+        .map(|x| (x.line, x.reason.clone()))
+        .collect();
+    l.sort();
+    l
+}
+
+/// Damage a user's real export can carry, each alone and all at once: the
+/// streamed read must put every line in the same ledger bucket, with the
+/// same reason, as the whole read, and give the same analysis (or the same
+/// error).
+#[test]
+fn damaged_tracks_stream_as_they_read_whole() {
+    type Edit = Box<dyn Fn(usize, &str) -> Vec<String>>;
+    let keep = |l: &str| vec![l.to_string()];
+    let damages: Vec<(&str, Edit)> = vec![
+        (
+            "blank and whitespace lines",
+            Box::new(move |i, l| match i % 53 {
+                7 => vec![String::new(), l.into()],
+                8 => vec!["   \t".into(), l.into()],
+                _ => keep(l),
+            }),
+        ),
+        ("CRLF line ends", Box::new(|_, l| vec![format!("{l}\r")])),
+        (
+            "malformed numbers and cut rows",
+            Box::new(move |i, l| match i % 61 {
+                11 => vec![l.replacen(',', ",x", 2)],
+                12 => vec![l[..l.len() / 2].into()],
+                13 => vec![l.replace('.', ",")],
+                _ => keep(l),
+            }),
+        ),
+        (
+            "non-finite and out-of-range values",
+            Box::new(move |i, l| {
+                let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+                if i > 0 && f.len() > 3 {
+                    match i % 67 {
+                        5 => f[1] = "NaN".into(),
+                        6 => f[2] = "inf".into(),
+                        7 => f[1] = "91.5".into(),
+                        8 => f[2] = "-181".into(),
+                        _ => {}
+                    }
+                }
+                vec![f.join(",")]
+            }),
+        ),
+        (
+            "quoted fields",
+            Box::new(move |i, l| match i % 71 {
+                3 if i > 0 => vec![l
+                    .split(',')
+                    .map(|x| format!("\"{x}\""))
+                    .collect::<Vec<_>>()
+                    .join(",")],
+                _ => keep(l),
+            }),
+        ),
+        (
+            "a replacement character",
+            Box::new(move |i, l| match i % 71 {
+                4 => vec![format!("\u{FFFD}{l}")],
+                _ => keep(l),
+            }),
+        ),
+        (
+            "an overlong line",
+            Box::new(move |i, l| {
+                if i == 400 {
+                    vec!["9".repeat(70_000), l.into()]
+                } else {
+                    keep(l)
+                }
+            }),
+        ),
+    ];
+    let f = files(&circle(11));
+    let all = damages
+        .iter()
+        .fold(f.track.clone(), |t, (_, e)| edited(&t, e));
+    let mut cases: Vec<(String, String)> = damages
+        .iter()
+        .map(|(name, e)| (name.to_string(), edited(&f.track, e)))
+        .collect();
+    cases.push(("all at once".into(), all));
+    for (name, text) in cases {
+        let g = Files {
+            track: text,
+            log: f.log.clone(),
+            truth_enu_m: f.truth_enu_m,
+            sc: f.sc.clone(),
+        };
+        let s = run_on_disk(&config(&g), &g, true);
+        let w = run_on_disk(&config(&g), &g, false);
+        match (s, w) {
+            (Ok(s), Ok(w)) => {
+                assert!(summary(&s).is_some(), "{name}: not streamed");
+                assert_same(&s, &w);
+                assert_eq!(skipped(&s), skipped(&w), "{name}");
+                let l = &track(&s).ledger;
+                assert_eq!(
+                    l.rows_total,
+                    l.fixes + l.malformed + l.duplicates + l.other,
+                    "{name}: {l:?}"
+                );
+            }
+            (Err(s), Err(w)) => assert_eq!(s.to_string(), w.to_string(), "{name}"),
+            (s, w) => panic!("{name}: streamed {:?}, whole {:?}", s.err(), w.err()),
+        }
+    }
+}
+
+/// A track that is nothing but damage fails streamed with the whole
+/// read's error, naming the file.
+#[test]
+fn a_track_of_garbage_fails_streamed_as_it_does_whole() {
+    let f = files(&circle(12));
+    for junk in [
+        "not,a,track\n1,2,3\n".to_string(),
+        "\u{0}\u{1}\u{2}garbage\n".repeat(5000),
+        edited(&f.track, |i, l| {
+            if i == 0 {
+                vec![l.into()]
+            } else {
+                vec![l.replace(['0', '5'], "q")]
+            }
+        }),
+    ] {
+        let g = Files {
+            track: junk,
+            log: f.log.clone(),
+            truth_enu_m: f.truth_enu_m,
+            sc: f.sc.clone(),
+        };
+        let s = run_on_disk(&config(&g), &g, true)
+            .err()
+            .expect("streamed fails");
+        let w = run_on_disk(&config(&g), &g, false)
+            .err()
+            .expect("whole fails");
+        // Each run has its own folder: compare from the file's name on.
+        let from_name = |e: rangefit::Error| {
+            let t = e.to_string();
+            t[t.find("track.csv").expect("names the track")..].to_string()
+        };
+        assert_eq!(from_name(s), from_name(w));
+    }
+}
+
+/// The WGMS exports stream and give the whole read's analysis. NMEA is
+/// read whole (its dates and headings are resolved over the whole file),
+/// and so is MBARI's export, newest row first and without headings
+/// (README "Long tracks"): the same analysis either way.
+#[test]
+fn every_export_format_streams_as_it_reads_whole() {
+    use rangefit::simulate::TrackFormat;
+    for format in [
+        TrackFormat::Nmea,
+        TrackFormat::WgmsDisplay,
+        TrackFormat::WgmsApi,
+        TrackFormat::Mbari,
+    ] {
+        let sc = rangefit::simulate::Scenario {
+            track_format: format,
+            ..circle(13)
+        };
+        let f = files(&sc);
+        let s = run_on_disk(&config(&f), &f, true).unwrap();
+        let w = run_on_disk(&config(&f), &f, false).unwrap();
+        let streams = matches!(format, TrackFormat::WgmsDisplay | TrackFormat::WgmsApi);
+        assert_eq!(summary(&s).is_some(), streams, "{format:?}");
+        assert_same(&s, &w);
+        assert_eq!(skipped(&s), skipped(&w), "{format:?}");
+    }
+}
