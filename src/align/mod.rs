@@ -225,7 +225,7 @@ const ORIGIN_CHUNK: usize = 1 << 19;
 impl OriginSums {
     /// Adds the next fix.
     pub fn push(&mut self, f: &crate::ingest::Fix) {
-        if (self.counts[0] + self.counts[1]) % ORIGIN_CHUNK == 0 {
+        if (self.counts[0] + self.counts[1]).is_multiple_of(ORIGIN_CHUNK) {
             for k in 0..4 {
                 self.done[k] += self.run[k];
             }

@@ -124,7 +124,7 @@ impl FixSink for Retainer {
             self.scan.push(&f);
             self.outline.push(&f);
             if keep {
-                kept.push(f.clone());
+                kept.push(f);
             }
             self.prev = Some((f, keep));
         }
@@ -134,7 +134,7 @@ impl FixSink for Retainer {
     fn finish(&mut self, track: &mut Track, ledger: &mut TrackLedger) -> bool {
         // The last fix ends the track.
         if let Some((p, false)) = &self.prev {
-            track.fixes.push(p.clone());
+            track.fixes.push(*p);
         }
         let file = track.path.display().to_string();
         for &(line, first) in &self.duplicates {

@@ -167,11 +167,32 @@ pub(crate) fn solve_with(
     sigma_m: &[f64],
     opts: &SolveOptions,
 ) -> Result<Solution> {
+    with_sigmas(table, sigma_m, |s| crate::solve::solve(table, s, opts))
+}
+
+/// As [`solve_with`], for comparing fits: residuals and variance factor,
+/// no covariances ([`crate::solve::solve_fit_only`]).
+pub(crate) fn refit_with(
+    table: &PingTable,
+    sigma_m: &[f64],
+    opts: &SolveOptions,
+) -> Result<Solution> {
+    with_sigmas(table, sigma_m, |s| {
+        crate::solve::solve_fit_only(table, s, opts)
+    })
+}
+
+/// `solve` with `sigma_m` when `table` has as many pings, else their median.
+fn with_sigmas(
+    table: &PingTable,
+    sigma_m: &[f64],
+    solve: impl Fn(&[f64]) -> Result<Solution>,
+) -> Result<Solution> {
     if table.pings.len() == sigma_m.len() {
-        crate::solve::solve(table, sigma_m, opts)
+        solve(sigma_m)
     } else {
         let s = crate::stats::descriptive::median(sigma_m);
-        crate::solve::solve(table, &vec![s; table.pings.len()], opts)
+        solve(&vec![s; table.pings.len()])
     }
 }
 
@@ -183,7 +204,7 @@ impl Scanner<'_> {
         if usable < 6 {
             return None;
         }
-        let sol = solve_with(&t, self.sigma_m, self.opts).ok();
+        let sol = refit_with(&t, self.sigma_m, self.opts).ok();
         Some(Self::trial_of(offset_s, &t, sol.as_ref())).filter(|t| t.usable >= 6)
     }
 

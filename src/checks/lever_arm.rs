@@ -96,7 +96,7 @@ fn flip_check(ctx: &Context, lever: [f64; 3]) -> Option<Finding> {
     let mut best: Option<(&str, [f64; 3], f64)> = None;
     for (name, l) in variants(lever, ctx.solution.depth_fixed) {
         let Ok(t) = realign(l, 0.0) else { continue };
-        let Ok(s) = ctx.solve(&t) else { continue };
+        let Ok(s) = ctx.refit(&t) else { continue };
         let idx = common_used(ctx.solution, ctx.table, &t);
         if idx.len() < 10 {
             continue;

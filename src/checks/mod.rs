@@ -137,6 +137,13 @@ impl Context<'_> {
         clock::solve_with(table, self.sigma_m, self.opts)
     }
 
+    /// As [`Context::solve`], for comparing fits: the same residuals and
+    /// variance factor, every covariance NaN
+    /// ([`crate::solve::solve_fit_only`]).
+    pub fn refit(&self, table: &PingTable) -> Result<Solution> {
+        clock::refit_with(table, self.sigma_m, self.opts)
+    }
+
     /// As [`Context::solve`] with a sound speed estimated under a prior held
     /// at the solution's value: parts of one mission compared with each
     /// other share the prior, so its uncertainty cancels in their

@@ -2,6 +2,7 @@
 
 use super::bins::{self, Bins, Window};
 use super::render::*;
+use super::thin::THIN_ABOVE;
 use super::Normal1;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -14,23 +15,61 @@ pub(crate) struct Histogram {
     window: Window,
     fitted: Option<Normal1>,
     predicted_sigma_m: f64,
-    /// Per-ping predicted sigmas: the predicted curve is the mixture of
-    /// N(0, σᵢ²), what the error model predicts for residuals in metres.
-    mixture_sigmas_m: Vec<f64>,
+    /// The predicted curve as the mixture of N(0, σᵢ²) over the per-ping
+    /// predicted sigmas, what the error model predicts for residuals in
+    /// metres: computed once, for the PNG and the SVG alike.
+    mixture: Option<Mixture>,
     notes: Vec<String>,
 }
 
+/// The mixture curve and the range of the sigmas behind it (the legend).
+struct Mixture {
+    curve: Vec<(f64, f64)>,
+    min_sigma_m: f64,
+    max_sigma_m: f64,
+}
+
 /// Points of the mixture density (1/n) Σ N(0, σᵢ²) across `[lo, hi]`.
+///
+/// Up to [`THIN_ABOVE`] sigmas every one is summed. A month's 84,000 pings
+/// would cost 20 million densities: there the sorted sigmas are taken in
+/// groups that span at most 0.1 % (each group's count at its mean sigma),
+/// which moves the curve by about 10⁻⁶ of its height (the density's second
+/// derivative in σ over a 0.1 % spread), far below a pixel.
 pub(crate) fn mixture_curve(sigmas_m: &[f64], lo: f64, hi: f64) -> Vec<(f64, f64)> {
     const N: usize = 240;
     let n = sigmas_m.len().max(1) as f64;
+    let groups = sigma_groups(sigmas_m);
     (0..=N)
         .map(|i| {
             let x = lo + (hi - lo) * i as f64 / N as f64;
-            let d: f64 = sigmas_m.iter().map(|&s| bins::normal_pdf(x, 0.0, s)).sum();
+            let d: f64 = groups
+                .iter()
+                .map(|&(s, w)| w * bins::normal_pdf(x, 0.0, s))
+                .sum();
             (x, d / n)
         })
         .collect()
+}
+
+/// The sigmas as (sigma, count): each one alone up to [`THIN_ABOVE`], in
+/// their order (so the sum is the plain one, bit for bit), else the
+/// sorted sigmas in groups spanning at most 0.1 % at their mean.
+fn sigma_groups(sigmas_m: &[f64]) -> Vec<(f64, f64)> {
+    if sigmas_m.len() <= THIN_ABOVE {
+        return sigmas_m.iter().map(|&s| (s, 1.0)).collect();
+    }
+    let mut sorted = sigmas_m.to_vec();
+    sorted.sort_unstable_by(f64::total_cmp);
+    let mut out = Vec::new();
+    let mut rest = &sorted[..];
+    while let Some(&first) = rest.first() {
+        let k = rest.partition_point(|&s| s <= first * 1.001);
+        let group = &rest[..k];
+        out.push((group.iter().sum::<f64>() / k as f64, k as f64));
+        rest = &rest[k..];
+    }
+    out
 }
 
 /// Points of the N(mean, sigma²) density across `[lo, hi]`.
@@ -101,7 +140,7 @@ impl Histogram {
             window,
             fitted: fit_ok.then_some(fitted),
             predicted_sigma_m: if pred_ok { predicted_sigma_m } else { f64::NAN },
-            mixture_sigmas_m: Vec::new(),
+            mixture: None,
             notes,
         }
     }
@@ -115,7 +154,14 @@ impl Histogram {
             .filter(|s| s.is_finite() && *s > 0.0)
             .collect();
         if !s.is_empty() {
-            self.mixture_sigmas_m = s;
+            let (min_sigma_m, max_sigma_m) = s
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
+            self.mixture = Some(Mixture {
+                curve: mixture_curve(&s, self.window.lo, self.window.hi),
+                min_sigma_m,
+                max_sigma_m,
+            });
         }
         self
     }
@@ -146,8 +192,8 @@ fn draw_histogram<DB: DrawingBackend>(
         .fitted
         .map(|f| curve(f.mean_m, f.sigma_m, lo, hi))
         .unwrap_or_default();
-    let pred_curve = if !h.mixture_sigmas_m.is_empty() {
-        mixture_curve(&h.mixture_sigmas_m, lo, hi)
+    let pred_curve = if let Some(m) = &h.mixture {
+        m.curve.clone()
     } else if h.predicted_sigma_m.is_finite() {
         curve(0.0, h.predicted_sigma_m, lo, hi)
     } else {
@@ -224,21 +270,16 @@ fn draw_histogram<DB: DrawingBackend>(
                 6,
                 pred_colour.stroke_width(2),
             ))?
-            .label(if h.mixture_sigmas_m.is_empty() {
-                format!(
+            .label(match &h.mixture {
+                None => format!(
                     "Model prediction: mean 0 m, σ = {} m",
                     fmt_num(h.predicted_sigma_m)
-                )
-            } else {
-                let (a, b) = h
-                    .mixture_sigmas_m
-                    .iter()
-                    .fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
-                format!(
+                ),
+                Some(m) => format!(
                     "Model prediction: mixture of N(0, σᵢ²), σᵢ {}-{} m",
-                    fmt_num(a),
-                    fmt_num(b)
-                )
+                    fmt_num(m.min_sigma_m),
+                    fmt_num(m.max_sigma_m)
+                ),
             })
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], pred_colour.stroke_width(2))
@@ -246,4 +287,47 @@ fn draw_histogram<DB: DrawingBackend>(
     }
     draw_legend(&mut chart)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plain mixture, every density summed in order.
+    fn plain(sigmas_m: &[f64], x: f64) -> f64 {
+        sigmas_m
+            .iter()
+            .map(|&s| bins::normal_pdf(x, 0.0, s))
+            .sum::<f64>()
+            / sigmas_m.len() as f64
+    }
+
+    /// Sigmas spread over a decade, as a long mission's geometry gives.
+    fn spread(n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| 0.3 * 10f64.powf(((i * 7919) % n) as f64 / n as f64))
+            .collect()
+    }
+
+    #[test]
+    fn up_to_the_thinning_threshold_the_curve_is_the_plain_sum() {
+        let s = spread(THIN_ABOVE);
+        for (x, d) in mixture_curve(&s, -4.0, 4.0) {
+            assert_eq!(d.to_bits(), plain(&s, x).to_bits(), "at {x}");
+        }
+    }
+
+    #[test]
+    fn grouped_sigmas_move_the_curve_by_far_less_than_a_pixel() {
+        let s = spread(40_000);
+        let groups = sigma_groups(&s);
+        assert!(groups.len() < 4_000, "{} groups", groups.len());
+        assert_eq!(groups.iter().map(|g| g.1).sum::<f64>(), s.len() as f64);
+        let curve = mixture_curve(&s, -6.0, 6.0);
+        let peak = curve.iter().map(|p| p.1).fold(0.0, f64::max);
+        for (x, d) in curve {
+            let want = plain(&s, x);
+            assert!((d - want).abs() < 1e-6 * peak, "at {x}: {d} against {want}");
+        }
+    }
 }

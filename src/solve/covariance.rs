@@ -184,9 +184,24 @@ pub(crate) struct CovInput<'a> {
     pub truncation_z: Option<f64>,
 }
 
-/// Computes the covariances over the used pings at the solution, pushing
-/// the warnings the choice of the reported one implies.
-pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Covariances> {
+/// What every covariance and the variance factor share: N⁻¹, the lag-1
+/// autocorrelation, the AR(1) fit when it was made, and s₀².
+struct Factor {
+    /// N⁻¹ = (JᵀWJ)⁻¹ over the used pings.
+    cov: DMatrix<f64>,
+    lag1: f64,
+    /// The weighted rows of the used pings.
+    rows: super::hac::Rows,
+    /// Their AR(1) fit; not made for a fit-only solve whose residuals are
+    /// not serially correlated (s₀² then does not use it).
+    ar1: Option<super::hac::Ar1>,
+    p_eff: f64,
+    variance_factor: f64,
+}
+
+/// [`Factor`]; `always_ar1`: fit the AR(1) model even when the residuals
+/// are not serially correlated (the HAC covariance needs it).
+fn factor(c: &CovInput, always_ar1: bool) -> Result<Factor> {
     let (layout, used) = (c.layout, c.used);
     let p = layout.n_params();
     let n_used = used.iter().filter(|&&u| u).count();
@@ -203,11 +218,15 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
         .map(|i| c.z[i])
         .collect();
     let lag1 = crate::stats::serial::lag1_autocorrelation(&z_used);
+    let correlated = crate::stats::serial::significant_positive(lag1, z_used.len());
     // One AR(1) fit for the HAC covariance and, when the residuals are
     // serially correlated, the variance factor's degrees of freedom.
     let rows = super::hac::Rows::new(c.obs, c.sig, used, layout, &state);
-    let ar1 = super::hac::ar1(&rows, &cov);
-    let correlated = crate::stats::serial::significant_positive(lag1, z_used.len());
+    let ar1 = if always_ar1 || correlated {
+        super::hac::ar1(&rows, &cov)
+    } else {
+        None
+    };
     // A prior fixes part of c: the residuals keep n − p_eff degrees of
     // freedom, p_eff ≤ p.
     let p_eff = effective_params(&cov, layout);
@@ -217,6 +236,57 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
         ar1.as_ref().filter(|_| correlated),
         c.truncation_z,
     ) * (dof as f64 / (n_used as f64 - p_eff).max(1.0));
+    Ok(Factor {
+        cov,
+        lag1,
+        rows,
+        ar1,
+        p_eff,
+        variance_factor,
+    })
+}
+
+/// The variance factor alone, for a re-solve that compares fits (the
+/// clock and lever-arm checks read residuals and s₀², never a
+/// covariance): the same s₀² as [`covariances`] gives, bit for bit, and
+/// the same refusal of a singular geometry, without the sandwich, HAC
+/// and Newey-West covariances, and without the AR(1) fit when the
+/// residuals are not serially correlated. Every covariance is NaN.
+pub(crate) fn variance_factor_only(c: &CovInput) -> Result<Covariances> {
+    let f = factor(c, false)?;
+    let nan3 = [[f64::NAN; 3]; 3];
+    let p = c.layout.n_params();
+    Ok(Covariances {
+        variance_factor: f.variance_factor,
+        formal_enu: nan3,
+        sandwich_enu: nan3,
+        hac_enu: nan3,
+        scaled_enu: nan3,
+        reported_enu: nan3,
+        basis: "none",
+        reported_params: DMatrix::from_element(p, p, f64::NAN),
+        lag1: f.lag1,
+        effective_params: f.p_eff,
+        formal_c_variance: f64::NAN,
+    })
+}
+
+/// Computes the covariances over the used pings at the solution, pushing
+/// the warnings the choice of the reported one implies.
+pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Covariances> {
+    let (layout, used) = (c.layout, c.used);
+    let p = layout.n_params();
+    let n_used = used.iter().filter(|&&u| u).count();
+    let state = layout.unpack(c.x, c.c0);
+    let dof = n_used.saturating_sub(p);
+    let Factor {
+        cov,
+        lag1,
+        rows,
+        ar1,
+        p_eff,
+        variance_factor,
+    } = factor(c, true)?;
     let formal_enu = enu_covariance(&cov, layout, &state);
     let vf = if variance_factor.is_finite() {
         variance_factor

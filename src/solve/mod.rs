@@ -349,6 +349,35 @@ pub fn solve_warm(
     opts: &SolveOptions,
     warm: Option<&WarmStart>,
 ) -> Result<(Solution, WarmStart)> {
+    solve_for(table, sigma_m, opts, warm, Need::Covariances)
+}
+
+/// As [`solve`], for a re-solve that only compares fits (the clock and
+/// lever-arm checks): the same position, residuals, weights, rejections
+/// and variance factor, bit for bit, and the same errors, but every
+/// covariance and parameter sigma NaN and the covariance warnings left
+/// out. The covariances are most of a long mission's solve (the AR(1)
+/// fit alone evaluates its moments over every ping some 30-50 times).
+pub fn solve_fit_only(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<Solution> {
+    solve_for(table, sigma_m, opts, None, Need::Fit).map(|(s, _)| s)
+}
+
+/// What a solve is for.
+#[derive(Clone, Copy, PartialEq)]
+enum Need {
+    /// The report's solve: every covariance.
+    Covariances,
+    /// A check's re-solve: the fit and its variance factor.
+    Fit,
+}
+
+fn solve_for(
+    table: &PingTable,
+    sigma_m: &[f64],
+    opts: &SolveOptions,
+    warm: Option<&WarmStart>,
+    need: Need,
+) -> Result<(Solution, WarmStart)> {
     check_inputs(table, sigma_m, opts)?;
     let usable = rows::usable_pings(table, sigma_m);
     let (obs, sig, idx) = (&usable.obs, &usable.sig, &usable.idx);
@@ -407,7 +436,10 @@ pub fn solve_warm(
         z: &z,
         truncation_z: threshold_z,
     };
-    let cov = covariance::covariances(&cov_in, &mut warnings)?;
+    let cov = match need {
+        Need::Covariances => covariance::covariances(&cov_in, &mut warnings)?,
+        Need::Fit => covariance::variance_factor_only(&cov_in)?,
+    };
     let state = layout.unpack(&rej.x, c0);
     above_transducer_warning(obs, &state, &mut warnings);
     let r = lsq::residuals_m(obs, &layout, c0, &rej.x);
@@ -415,7 +447,11 @@ pub fn solve_warm(
     let pings = rows::ping_rows(table, sigma_m, &usable, &outcome);
     let p = layout.n_params();
     let param_sigma = (0..p)
-        .map(|i| cov.reported_params[(i, i)].max(0.0).sqrt())
+        .map(|i| match need {
+            Need::Covariances => cov.reported_params[(i, i)].max(0.0).sqrt(),
+            // NaN.max(0) would be a sigma of 0 m.
+            Need::Fit => f64::NAN,
+        })
         .collect();
     let n = obs.len();
     let sound_speed_prior = prior_summary(&layout, &cov, c0, &state);

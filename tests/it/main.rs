@@ -41,6 +41,7 @@ mod honest_stats;
 mod model;
 mod monte_carlo;
 mod solve;
+mod solve_fit_only;
 mod solve_warm;
 mod sound_speed_prior;
 mod stats;

@@ -1,0 +1,73 @@
+//! `solve::solve_fit_only`, the checks' re-solve that compares fits,
+//! against the full `solve`: the same position, residuals and variance
+//! factor bit for bit, white or serially correlated noise, and the same
+//! refusals.
+
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use rangefit::ingest::pings::PingTable;
+use rangefit::simulate::{plan_pings, Scenario};
+use rangefit::solve::{solve, solve_fit_only, SolveOptions};
+
+/// The paper's deep mission of `seed`, its ranges given AR(1) noise of
+/// coefficient `phi` in ping order (0: as simulated).
+fn mission(seed: u64, phi: f64) -> (PingTable, SolveOptions) {
+    let sc = Scenario::paper_deep();
+    let (mut table, _) = plan_pings(&sc, seed).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let normal = Normal::new(0.0, 0.5).unwrap();
+    let mut e = 0.0;
+    for p in &mut table.pings {
+        e = phi * e + (1.0 - phi * phi).sqrt() * normal.sample(&mut rng);
+        p.twtt_s += phi.signum() * 2.0 * e / sc.sound_speed_mps;
+    }
+    let opts = SolveOptions {
+        sound_speed_mps: sc.sound_speed_mps,
+        ..SolveOptions::default()
+    };
+    (table, opts)
+}
+
+#[test]
+fn a_fit_only_solve_is_the_full_solves_fit_bit_for_bit() {
+    let mut correlated = 0;
+    for seed in 0..8 {
+        for phi in [0.0, 0.8] {
+            let (table, opts) = mission(seed, phi);
+            let sigma = vec![0.5; table.pings.len()];
+            let full = solve(&table, &sigma, &opts).unwrap();
+            let fit = solve_fit_only(&table, &sigma, &opts).unwrap();
+            let bits = |v: &[f64; 3]| v.map(f64::to_bits);
+            assert_eq!(bits(&fit.enu_m), bits(&full.enu_m), "seed {seed} φ {phi}");
+            assert_eq!(fit.pings, full.pings);
+            assert_eq!(fit.n_used, full.n_used);
+            assert_eq!(
+                fit.variance_factor.to_bits(),
+                full.variance_factor.to_bits(),
+                "seed {seed} φ {phi}"
+            );
+            assert_eq!(
+                fit.lag1_autocorrelation.to_bits(),
+                full.lag1_autocorrelation.to_bits()
+            );
+            assert!(fit.cov_enu_m2.iter().flatten().all(|v| v.is_nan()));
+            assert!(fit.param_sigma.iter().all(|v| v.is_nan()));
+            correlated += rangefit::stats::serial::significant_positive(
+                full.lag1_autocorrelation,
+                full.n_used,
+            ) as usize;
+        }
+    }
+    // The variance factor's AR(1) degrees of freedom were exercised.
+    assert!(correlated >= 6, "{correlated} correlated missions");
+}
+
+#[test]
+fn a_fit_only_solve_refuses_what_the_full_solve_refuses() {
+    let (mut table, opts) = mission(3, 0.0);
+    table.pings.truncate(3);
+    let sigma = vec![0.5; table.pings.len()];
+    let full = solve(&table, &sigma, &opts).unwrap_err();
+    let fit = solve_fit_only(&table, &sigma, &opts).unwrap_err();
+    assert_eq!(fit.to_string(), full.to_string());
+}
