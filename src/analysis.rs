@@ -914,8 +914,10 @@ fn refine(
         max_reject_share: 1.0,
         ..o.clone()
     };
-    // A refusal that a clock offset explains says so (issue 13).
-    let (mut sol, mut warm) = solve::solve_warm(table, &sigma, &provisional(opts), None)
+    // A refusal that a clock offset explains says so (issue 13). The
+    // provisional passes give positions, residuals and weights to the next;
+    // only the final solve's covariances are read.
+    let (mut sol, mut warm) = solve::solve_fit_only(table, &sigma, &provisional(opts), None)
         .map_err(|e| explain_refusal(cfg, inputs, &sigma, opts, e))?;
     let mut last = None;
     let mut table_note = None;
@@ -940,10 +942,16 @@ fn refine(
         }
         // Without a profile the last pass is the final state and carries the
         // share cap; with one, the converged state is solved again below.
-        let o = if pass == 1 && profile.is_none() {
+        let last_pass = pass == 1 && profile.is_none();
+        let o = if last_pass {
             opts.clone()
         } else {
             provisional(opts)
+        };
+        let solve_pass = if last_pass {
+            solve::solve_warm
+        } else {
+            solve::solve_fit_only
         };
         // Ray bending (issue 16), made exact at the current target; the final
         // pass iterates it (the target moves the correction by a fifth as
@@ -965,7 +973,7 @@ fn refine(
                 ));
             }
             let solve_table = rays.as_ref().map_or(table, |r| &r.0);
-            (sol, warm) = solve::solve_warm(solve_table, &sigma, &o, Some(&warm))
+            (sol, warm) = solve_pass(solve_table, &sigma, &o, Some(&warm))
                 .map_err(|e| explain_refusal(cfg, inputs, &sigma, &o, e))?;
             let moved_m = (0..3)
                 .map(|i| (sol.enu_m[i] - before[i]).powi(2))

@@ -178,7 +178,7 @@ pub(crate) fn refit_with(
     opts: &SolveOptions,
 ) -> Result<Solution> {
     with_sigmas(table, sigma_m, |s| {
-        crate::solve::solve_fit_only(table, s, opts)
+        crate::solve::solve_fit_only(table, s, opts, None).map(|(sol, _)| sol)
     })
 }
 

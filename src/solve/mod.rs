@@ -352,14 +352,21 @@ pub fn solve_warm(
     solve_for(table, sigma_m, opts, warm, Need::Covariances)
 }
 
-/// As [`solve`], for a re-solve that only compares fits (the clock and
-/// lever-arm checks): the same position, residuals, weights, rejections
-/// and variance factor, bit for bit, and the same errors, but every
-/// covariance and parameter sigma NaN and the covariance warnings left
-/// out. The covariances are most of a long mission's solve (the AR(1)
-/// fit alone evaluates its moments over every ping some 30-50 times).
-pub fn solve_fit_only(table: &PingTable, sigma_m: &[f64], opts: &SolveOptions) -> Result<Solution> {
-    solve_for(table, sigma_m, opts, None, Need::Fit).map(|(s, _)| s)
+/// As [`solve_warm`], for a solve whose covariances nobody reads: a check's
+/// re-solve that compares fits (the clock probe, the lever-arm flips) and
+/// the provisional passes of `analyse` before the final one. The same
+/// position, residuals, weights, rejections and variance factor, bit for
+/// bit, and the same errors, but every covariance and parameter sigma NaN
+/// and the covariance warnings left out. The covariances are most of a
+/// long mission's solve (the AR(1) fit alone evaluates its moments over
+/// every ping some 30-50 times).
+pub fn solve_fit_only(
+    table: &PingTable,
+    sigma_m: &[f64],
+    opts: &SolveOptions,
+    warm: Option<&WarmStart>,
+) -> Result<(Solution, WarmStart)> {
+    solve_for(table, sigma_m, opts, warm, Need::Fit)
 }
 
 /// What a solve is for.

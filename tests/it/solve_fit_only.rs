@@ -36,7 +36,7 @@ fn a_fit_only_solve_is_the_full_solves_fit_bit_for_bit() {
             let (table, opts) = mission(seed, phi);
             let sigma = vec![0.5; table.pings.len()];
             let full = solve(&table, &sigma, &opts).unwrap();
-            let fit = solve_fit_only(&table, &sigma, &opts).unwrap();
+            let fit = solve_fit_only(&table, &sigma, &opts, None).unwrap().0;
             let bits = |v: &[f64; 3]| v.map(f64::to_bits);
             assert_eq!(bits(&fit.enu_m), bits(&full.enu_m), "seed {seed} φ {phi}");
             assert_eq!(fit.pings, full.pings);
@@ -68,6 +68,6 @@ fn a_fit_only_solve_refuses_what_the_full_solve_refuses() {
     table.pings.truncate(3);
     let sigma = vec![0.5; table.pings.len()];
     let full = solve(&table, &sigma, &opts).unwrap_err();
-    let fit = solve_fit_only(&table, &sigma, &opts).unwrap_err();
+    let fit = solve_fit_only(&table, &sigma, &opts, None).unwrap_err();
     assert_eq!(fit.to_string(), full.to_string());
 }
