@@ -166,7 +166,7 @@ fn main() {
     cpus.sort_by(f64::total_cmp);
     let rss = runs.iter().map(|r| r.1).fold(0.0, f64::max);
     println!(
-        "\n15 runs: wall best {:.1} ms, median {:.1} ms, worst {:.1} ms; CPU median {:.1} ms; peak RSS {rss:.0} MB (target ≤ 50 ms)",
+        "\n15 runs: wall best {:.1} ms, median {:.1} ms, worst {:.1} ms; CPU median {:.1} ms; peak RSS {rss:.0} MB (target ≤ 20 ms, issue 15)",
         1e3 * walls[0],
         1e3 * walls[walls.len() / 2],
         1e3 * walls[walls.len() - 1],
