@@ -878,6 +878,15 @@ fn gnssa_table_model(
     Some(tm)
 }
 
+/// A solve of the refinement ([`solve::solve_warm`] or, for a provisional
+/// pass, [`solve::solve_fit_only`]).
+type SolveFn = fn(
+    &PingTable,
+    &[f64],
+    &SolveOptions,
+    Option<&solve::WarmStart>,
+) -> Result<(Solution, solve::WarmStart)>;
+
 /// First a solve with a constant sigma, then two refinements: sound speed
 /// at the solved depth, per-ping sigmas from the error model at each ping's
 /// range (each starting where the last solve ended, see
@@ -942,16 +951,11 @@ fn refine(
         }
         // Without a profile the last pass is the final state and carries the
         // share cap; with one, the converged state is solved again below.
-        let last_pass = pass == 1 && profile.is_none();
-        let o = if last_pass {
-            opts.clone()
+        // Only the final state's covariances are read.
+        let (o, solve_pass): (_, SolveFn) = if pass == 1 && profile.is_none() {
+            (opts.clone(), solve::solve_warm)
         } else {
-            provisional(opts)
-        };
-        let solve_pass = if last_pass {
-            solve::solve_warm
-        } else {
-            solve::solve_fit_only
+            (provisional(opts), solve::solve_fit_only)
         };
         // Ray bending (issue 16), made exact at the current target; the final
         // pass iterates it (the target moves the correction by a fifth as

@@ -378,6 +378,31 @@ enum Need {
     Fit,
 }
 
+impl Need {
+    /// The covariances this solve needs (all NaN for a fit).
+    fn covariances(
+        self,
+        c: &covariance::CovInput,
+        warnings: &mut Vec<String>,
+    ) -> Result<covariance::Covariances> {
+        match self {
+            Need::Covariances => covariance::covariances(c, warnings),
+            Need::Fit => covariance::variance_factor_only(c),
+        }
+    }
+
+    /// The parameters' reported sigmas; NaN for a fit (NaN.max(0) would
+    /// be a sigma of 0).
+    fn param_sigmas(self, cov: &covariance::Covariances, p: usize) -> Vec<f64> {
+        (0..p)
+            .map(|i| match self {
+                Need::Covariances => cov.reported_params[(i, i)].max(0.0).sqrt(),
+                Need::Fit => f64::NAN,
+            })
+            .collect()
+    }
+}
+
 fn solve_for(
     table: &PingTable,
     sigma_m: &[f64],
@@ -443,23 +468,14 @@ fn solve_for(
         z: &z,
         truncation_z: threshold_z,
     };
-    let cov = match need {
-        Need::Covariances => covariance::covariances(&cov_in, &mut warnings)?,
-        Need::Fit => covariance::variance_factor_only(&cov_in)?,
-    };
+    let cov = need.covariances(&cov_in, &mut warnings)?;
     let state = layout.unpack(&rej.x, c0);
     above_transducer_warning(obs, &state, &mut warnings);
     let r = lsq::residuals_m(obs, &layout, c0, &rej.x);
     let outcome = rows::FitOutcome::of(&state, &rej, &r, sig);
     let pings = rows::ping_rows(table, sigma_m, &usable, &outcome);
     let p = layout.n_params();
-    let param_sigma = (0..p)
-        .map(|i| match need {
-            Need::Covariances => cov.reported_params[(i, i)].max(0.0).sqrt(),
-            // NaN.max(0) would be a sigma of 0 m.
-            Need::Fit => f64::NAN,
-        })
-        .collect();
+    let param_sigma = need.param_sigmas(&cov, p);
     let n = obs.len();
     let sound_speed_prior = prior_summary(&layout, &cov, c0, &state);
     let solution = Solution {
