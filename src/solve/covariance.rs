@@ -246,9 +246,11 @@ fn factor(c: &CovInput, always_ar1: bool) -> Result<Factor> {
     })
 }
 
-/// The variance factor alone, for a re-solve that compares fits (the
-/// clock and lever-arm checks read residuals and s₀², never a
-/// covariance): the same s₀² as [`covariances`] gives, bit for bit, and
+/// The variance factor alone, for a solve whose covariances nobody reads
+/// (the clock and lever-arm checks compare residuals and s₀²; the
+/// provisional passes of `analyse` hand on positions and weights,
+/// [`super::solve_fit_only`]): the same s₀² as [`covariances`] gives, bit
+/// for bit, and
 /// the same refusal of a singular geometry, without the sandwich, HAC
 /// and Newey-West covariances, and without the AR(1) fit when the
 /// residuals are not serially correlated. Every covariance is NaN.
