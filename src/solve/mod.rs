@@ -360,6 +360,20 @@ pub fn solve_warm(
 /// and the covariance warnings left out. The covariances are most of a
 /// long mission's solve (the AR(1) fit alone evaluates its moments over
 /// every ping some 30-50 times).
+///
+/// ```
+/// use rangefit::simulate::{plan_pings, Scenario};
+/// use rangefit::solve::{solve, solve_fit_only, SolveOptions};
+/// let sc = Scenario::paper_deep();
+/// let (table, _) = plan_pings(&sc, 1).unwrap();
+/// let sigma = vec![0.5; table.pings.len()];
+/// let opts = SolveOptions { sound_speed_mps: sc.sound_speed_mps, ..SolveOptions::default() };
+/// let full = solve(&table, &sigma, &opts).unwrap();
+/// let (fit, _) = solve_fit_only(&table, &sigma, &opts, None).unwrap();
+/// assert_eq!(fit.enu_m, full.enu_m);
+/// assert_eq!(fit.variance_factor, full.variance_factor);
+/// assert!(fit.cov_enu_m2[0][0].is_nan() && !full.cov_enu_m2[0][0].is_nan());
+/// ```
 pub fn solve_fit_only(
     table: &PingTable,
     sigma_m: &[f64],
