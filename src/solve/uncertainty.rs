@@ -129,12 +129,16 @@ pub fn cep(a: f64, b: f64, p: f64) -> f64 {
         // Degenerate to one dimension: P(|x| ≤ R) = erf(R / (a√2)).
         return a * std::f64::consts::SQRT_2 * inverse_erf(p);
     }
+    // The midpoint rule over the angle: q(θ) does not depend on the radius,
+    // so it is computed once, not at every step of the bisection.
+    const K: usize = 256;
+    let q: [f64; K] = std::array::from_fn(|k| {
+        let th = (k as f64 + 0.5) * std::f64::consts::TAU / K as f64;
+        th.cos().powi(2) / (a * a) + th.sin().powi(2) / (b * b)
+    });
     let prob = |r: f64| -> f64 {
-        const K: usize = 256;
         let mut s = 0.0;
-        for k in 0..K {
-            let th = (k as f64 + 0.5) * std::f64::consts::TAU / K as f64;
-            let q = th.cos().powi(2) / (a * a) + th.sin().powi(2) / (b * b);
+        for &q in &q {
             s += (1.0 - (-0.5 * r * r * q).exp()) / q;
         }
         s * (std::f64::consts::TAU / K as f64) / (std::f64::consts::TAU * a * b)
@@ -142,6 +146,10 @@ pub fn cep(a: f64, b: f64, p: f64) -> f64 {
     let (mut lo, mut hi) = (0.0, 10.0 * a);
     for _ in 0..100 {
         let mid = 0.5 * (lo + hi);
+        // Adjacent doubles: every later step would leave them as they are.
+        if mid == lo || mid == hi {
+            break;
+        }
         if prob(mid) < p {
             lo = mid;
         } else {
@@ -183,6 +191,49 @@ mod tests {
         assert!((u.ellipse95.azimuth_deg - 30.0).abs() < 1e-9);
         assert!((u.ellipse95.semi_major_m - 2.0 * CHI2_2DOF_95.sqrt()).abs() < 1e-9);
         assert!((u.ellipse95.semi_minor_m - CHI2_2DOF_95.sqrt()).abs() < 1e-9);
+    }
+
+    /// The bisection as first written: the angles' q recomputed at every
+    /// step, all 100 steps taken.
+    fn cep_plain(a: f64, b: f64, p: f64) -> f64 {
+        let (a, b) = (a.max(b), a.min(b));
+        let prob = |r: f64| -> f64 {
+            const K: usize = 256;
+            let mut s = 0.0;
+            for k in 0..K {
+                let th = (k as f64 + 0.5) * std::f64::consts::TAU / K as f64;
+                let q = th.cos().powi(2) / (a * a) + th.sin().powi(2) / (b * b);
+                s += (1.0 - (-0.5 * r * r * q).exp()) / q;
+            }
+            s * (std::f64::consts::TAU / K as f64) / (std::f64::consts::TAU * a * b)
+        };
+        let (mut lo, mut hi) = (0.0, 10.0 * a);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if prob(mid) < p {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    #[test]
+    fn cep_is_the_plain_bisection_bit_for_bit() {
+        for i in 1..=60 {
+            let a = 0.013 * i as f64 * (1.0 + (i as f64).sin().abs());
+            for ratio in [1.0, 0.7, 0.31, 0.05, 1e-4] {
+                let b = a * ratio;
+                for p in [0.5, 0.95] {
+                    assert_eq!(
+                        cep(a, b, p).to_bits(),
+                        cep_plain(a, b, p).to_bits(),
+                        "{a} {b} {p}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
