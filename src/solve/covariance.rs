@@ -190,18 +190,18 @@ struct Factor {
     /// N⁻¹ = (JᵀWJ)⁻¹ over the used pings.
     cov: DMatrix<f64>,
     lag1: f64,
-    /// The weighted rows of the used pings.
-    rows: super::hac::Rows,
-    /// Their AR(1) fit; not made for a fit-only solve whose residuals are
-    /// not serially correlated (s₀² then does not use it).
+    /// The AR(1) fit of the residuals; not made for a fit-only solve whose
+    /// residuals are not serially correlated (s₀² then does not use it).
     ar1: Option<super::hac::Ar1>,
     p_eff: f64,
     variance_factor: f64,
 }
 
-/// [`Factor`]; `always_ar1`: fit the AR(1) model even when the residuals
-/// are not serially correlated (the HAC covariance needs it).
-fn factor(c: &CovInput, always_ar1: bool) -> Result<Factor> {
+/// [`Factor`]. `rows`: the weighted rows of the used pings at the
+/// solution, given when the AR(1) model is to be fitted whatever the
+/// residuals (the HAC covariance needs it); without them it is fitted, on
+/// rows made here, only when the residuals are serially correlated.
+fn factor(c: &CovInput, rows: Option<&super::hac::Rows>) -> Result<Factor> {
     let (layout, used) = (c.layout, c.used);
     let p = layout.n_params();
     let n_used = used.iter().filter(|&&u| u).count();
@@ -221,11 +221,13 @@ fn factor(c: &CovInput, always_ar1: bool) -> Result<Factor> {
     let correlated = crate::stats::serial::significant_positive(lag1, z_used.len());
     // One AR(1) fit for the HAC covariance and, when the residuals are
     // serially correlated, the variance factor's degrees of freedom.
-    let rows = super::hac::Rows::new(c.obs, c.sig, used, layout, &state);
-    let ar1 = if always_ar1 || correlated {
-        super::hac::ar1(&rows, &cov)
-    } else {
-        None
+    let ar1 = match rows {
+        Some(rows) => super::hac::ar1(rows, &cov),
+        None if correlated => super::hac::ar1(
+            &super::hac::Rows::new(c.obs, c.sig, used, layout, &state),
+            &cov,
+        ),
+        None => None,
     };
     // A prior fixes part of c: the residuals keep n − p_eff degrees of
     // freedom, p_eff ≤ p.
@@ -239,7 +241,6 @@ fn factor(c: &CovInput, always_ar1: bool) -> Result<Factor> {
     Ok(Factor {
         cov,
         lag1,
-        rows,
         ar1,
         p_eff,
         variance_factor,
@@ -250,12 +251,12 @@ fn factor(c: &CovInput, always_ar1: bool) -> Result<Factor> {
 /// (the clock and lever-arm checks compare residuals and s₀²; the
 /// provisional passes of `analyse` hand on positions and weights,
 /// [`super::solve_fit_only`]): the same s₀² as [`covariances`] gives, bit
-/// for bit, and
-/// the same refusal of a singular geometry, without the sandwich, HAC
-/// and Newey-West covariances, and without the AR(1) fit when the
-/// residuals are not serially correlated. Every covariance is NaN.
+/// for bit, and the same refusal of a singular geometry, without the
+/// sandwich, HAC and Newey-West covariances, and without the AR(1) fit
+/// when the residuals are not serially correlated. Every covariance is
+/// NaN.
 pub(crate) fn variance_factor_only(c: &CovInput) -> Result<Covariances> {
-    let f = factor(c, false)?;
+    let f = factor(c, None)?;
     let nan3 = [[f64::NAN; 3]; 3];
     let p = c.layout.n_params();
     Ok(Covariances {
@@ -281,14 +282,14 @@ pub(crate) fn covariances(c: &CovInput, warnings: &mut Vec<String>) -> Result<Co
     let n_used = used.iter().filter(|&&u| u).count();
     let state = layout.unpack(c.x, c.c0);
     let dof = n_used.saturating_sub(p);
+    let rows = super::hac::Rows::new(c.obs, c.sig, used, layout, &state);
     let Factor {
         cov,
         lag1,
-        rows,
         ar1,
         p_eff,
         variance_factor,
-    } = factor(c, true)?;
+    } = factor(c, Some(&rows))?;
     let formal_enu = enu_covariance(&cov, layout, &state);
     let vf = if variance_factor.is_finite() {
         variance_factor

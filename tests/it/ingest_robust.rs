@@ -55,7 +55,10 @@ proptest! {
         };
         if let Ok(log) = parse_log(&bytes, Path::new("p.log"), &opts) {
             let l = &log.ledger;
-            prop_assert_eq!(l.ranges + l.timeouts + l.malformed + l.other, l.lines_total);
+            prop_assert_eq!(
+                l.ranges + l.timeouts + l.malformed + l.other + l.duplicates,
+                l.lines_total
+            );
             prop_assert!(log.ranges.iter().all(|r| r.twtt_s > 0.0 && r.twtt_s.is_finite()));
         }
         if let Ok(t) = parse_track(&bytes, Path::new("p.csv"), &TrackOptions::default()) {
@@ -67,7 +70,8 @@ proptest! {
         let _ = detect_log_kind(&bytes);
         if let Ok(t) = parse_ping_table(&bytes, Path::new("p.txt")) {
             let l = &t.ledger;
-            prop_assert_eq!(l.ranges + l.malformed + l.other, l.lines_total);
+            // Exact duplicate rows have their own bucket (issue 13).
+            prop_assert_eq!(l.ranges + l.malformed + l.other + l.duplicates, l.lines_total);
         }
     }
 }
