@@ -51,19 +51,32 @@ const SPLITS: [(&str, (f64, f64), (f64, f64)); 2] = [
     ("thirds", (0.0, 1.0 / 3.0), (2.0 / 3.0, 1.0)),
 ];
 
-/// The table with every ping outside `keep` excluded.
-fn part(table: &PingTable, keep: &[usize]) -> PingTable {
-    let mut t = table.clone();
-    let mut inside = vec![false; t.pings.len()];
-    for &i in keep {
-        inside[i] = true;
-    }
-    for (p, &k) in t.pings.iter_mut().zip(&inside) {
-        if !k && p.excluded.is_none() {
-            p.excluded = Some("not in this part of the mission (consistency check)".into());
-        }
-    }
-    t
+/// The pings of `keep` alone, in the table's order, and their sigmas.
+///
+/// The solve takes the usable pings in table order, so it sees the same
+/// pings in the same order as on the whole table with every other ping
+/// excluded: the same solution, bit for bit, without copying the whole
+/// table (a month: 84,000 pings of 256 bytes, and an exclusion note for
+/// each ping left out, per part).
+fn part(ctx: &Context, keep: &[usize]) -> (PingTable, Vec<f64>) {
+    let mut idx = keep.to_vec();
+    idx.sort_unstable();
+    let t = ctx.table;
+    let table = PingTable {
+        frame: t.frame,
+        pings: idx.iter().map(|&i| t.pings[i].clone()).collect(),
+        modem_sound_speed_mps: t.modem_sound_speed_mps,
+        pings_outside_track: t.pings_outside_track,
+        warnings: t.warnings.clone(),
+    };
+    // One sigma per ping, or (the sigmas not the table's) the same median
+    // as on the whole table (`clock::solve_with`).
+    let sigma_m = if ctx.sigma_m.len() == t.pings.len() {
+        idx.iter().map(|&i| ctx.sigma_m[i]).collect()
+    } else {
+        ctx.sigma_m.to_vec()
+    };
+    (table, sigma_m)
 }
 
 /// Compares the solutions of two parts; `None` when one cannot be solved.
@@ -71,8 +84,12 @@ fn compare(ctx: &Context, name: &'static str, a: &[usize], b: &[usize]) -> Optio
     if a.len() < MIN_PART || b.len() < MIN_PART {
         return None;
     }
-    let sa = ctx.solve_held_c(&part(ctx.table, a)).ok()?;
-    let sb = ctx.solve_held_c(&part(ctx.table, b)).ok()?;
+    let solve = |keep: &[usize]| {
+        let (table, sigma_m) = part(ctx, keep);
+        ctx.solve_held_c(&table, &sigma_m).ok()
+    };
+    let sa = solve(a)?;
+    let sb = solve(b)?;
     let dof = if ctx.solution.depth_fixed { 2 } else { 3 };
     let d: Vec<f64> = (0..3).map(|k| sb.enu_m[k] - sa.enu_m[k]).collect();
     let c = nalgebra::DMatrix::from_fn(dof, dof, |i, j| sa.cov_enu_m2[i][j] + sb.cov_enu_m2[i][j]);

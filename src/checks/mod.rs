@@ -150,16 +150,19 @@ impl Context<'_> {
     /// difference, and a sound speed that changed between them shows as the
     /// depth change it causes (what `target_moved` names) rather than being
     /// absorbed part by part.
-    pub fn solve_held_c(&self, table: &PingTable) -> Result<Solution> {
+    ///
+    /// `sigma_m`: one per ping of `table` (a part of this context's table
+    /// carries its pings' sigmas), else their median is taken.
+    pub fn solve_held_c(&self, table: &PingTable, sigma_m: &[f64]) -> Result<Solution> {
         if self.opts.sound_speed_prior_sigma_mps.is_none() {
-            return self.solve(table);
+            return clock::solve_with(table, sigma_m, self.opts);
         }
         let opts = SolveOptions {
             sound_speed_mps: self.solution.sound_speed_mps,
             sound_speed_prior_sigma_mps: None,
             ..self.opts.clone()
         };
-        clock::solve_with(table, self.sigma_m, &opts)
+        clock::solve_with(table, sigma_m, &opts)
     }
 }
 
