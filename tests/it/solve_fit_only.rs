@@ -1,7 +1,8 @@
 //! `solve::solve_fit_only`, the checks' re-solve that compares fits,
 //! against the full `solve`: the same position, residuals and variance
 //! factor bit for bit, white or serially correlated noise, and the same
-//! refusals.
+//! refusals; and a solve of some pings as the solve of them all with the
+//! rest excluded (what the consistency check relies on).
 
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -70,4 +71,44 @@ fn a_fit_only_solve_refuses_what_the_full_solve_refuses() {
     let full = solve(&table, &sigma, &opts).unwrap_err();
     let fit = solve_fit_only(&table, &sigma, &opts, None).unwrap_err();
     assert_eq!(fit.to_string(), full.to_string());
+}
+
+/// What the consistency check relies on when it solves a part of the
+/// mission as a table of its own pings: a solve takes the usable pings in
+/// table order, so excluding pings and leaving them out give the same
+/// position, covariance and variance factor, bit for bit.
+#[test]
+fn excluded_pings_and_absent_pings_give_the_same_solve() {
+    for seed in 0..6 {
+        let (table, opts) = mission(seed, if seed % 2 == 0 { 0.0 } else { 0.8 });
+        let n = table.pings.len();
+        let sigma: Vec<f64> = (0..n).map(|i| 0.4 + 0.02 * (i % 7) as f64).collect();
+        let keep: Vec<usize> = (0..n).filter(|i| i % 3 != 1).collect();
+        let mut excluded = table.clone();
+        for (i, p) in excluded.pings.iter_mut().enumerate() {
+            if i % 3 == 1 {
+                p.excluded = Some("not in this part".into());
+            }
+        }
+        let mut absent = table.clone();
+        absent.pings = keep.iter().map(|&i| table.pings[i].clone()).collect();
+        let absent_sigma: Vec<f64> = keep.iter().map(|&i| sigma[i]).collect();
+        let a = solve(&excluded, &sigma, &opts).unwrap();
+        let b = solve(&absent, &absent_sigma, &opts).unwrap();
+        let bits = |v: &[f64; 3]| v.map(f64::to_bits);
+        assert_eq!(bits(&a.enu_m), bits(&b.enu_m), "seed {seed}");
+        for (ra, rb) in a.cov_enu_m2.iter().zip(&b.cov_enu_m2) {
+            assert_eq!(bits(ra), bits(rb), "seed {seed}");
+        }
+        assert_eq!(a.variance_factor.to_bits(), b.variance_factor.to_bits());
+        assert_eq!(a.n_used, b.n_used);
+        let used = |s: &rangefit::solve::Solution| {
+            s.pings
+                .iter()
+                .filter(|p| p.used)
+                .map(|p| p.residual_m.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(used(&a), used(&b));
+    }
 }
