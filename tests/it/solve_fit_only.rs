@@ -8,7 +8,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rangefit::ingest::pings::PingTable;
 use rangefit::simulate::{plan_pings, Scenario};
-use rangefit::solve::{solve, solve_fit_only, SolveOptions};
+use rangefit::solve::{solve, solve_fit_only, solve_warm, SolveOptions};
 
 /// The paper's deep mission of `seed`, its ranges given AR(1) noise of
 /// coefficient `phi` in ping order (0: as simulated).
@@ -36,8 +36,14 @@ fn a_fit_only_solve_is_the_full_solves_fit_bit_for_bit() {
         for phi in [0.0, 0.8] {
             let (table, opts) = mission(seed, phi);
             let sigma = vec![0.5; table.pings.len()];
-            let full = solve(&table, &sigma, &opts).unwrap();
-            let fit = solve_fit_only(&table, &sigma, &opts, None).unwrap().0;
+            let (full, full_end) = solve_warm(&table, &sigma, &opts, None).unwrap();
+            let (fit, fit_end) = solve_fit_only(&table, &sigma, &opts, None).unwrap();
+            // The next pass starts where this one ended: the same start.
+            assert_eq!(fit_end, full_end, "seed {seed} φ {phi}");
+            // And from that start, the same next solve.
+            let (a, _) = solve_warm(&table, &sigma, &opts, Some(&full_end)).unwrap();
+            let (b, _) = solve_warm(&table, &sigma, &opts, Some(&fit_end)).unwrap();
+            assert_eq!(a, b);
             let bits = |v: &[f64; 3]| v.map(f64::to_bits);
             assert_eq!(bits(&fit.enu_m), bits(&full.enu_m), "seed {seed} φ {phi}");
             assert_eq!(fit.pings, full.pings);
