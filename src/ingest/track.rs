@@ -323,7 +323,10 @@ fn read_csv_or_nmea<'s>(
                     let per_byte = part.fixes.len() as f64 / block.len() as f64;
                     reserve_fixes(&mut track, per_byte * file_bytes as f64);
                 }
-                st.absorb(part, &mut track, to_sink.as_ref());
+                // A sink that gave up stops the read (it is read again whole).
+                if !st.absorb(part, &mut track, to_sink.as_ref()) {
+                    break;
+                }
             }
             buf.drain(..end);
             if eof {
@@ -351,20 +354,18 @@ fn read_csv_or_nmea<'s>(
     })
 }
 
-/// Feeds the sink the blocks it is sent, until the reader hangs up; after
-/// it gives up, the rest is drained unread. Whether it kept going, and what
-/// it kept.
+/// Feeds the sink the blocks it is sent, until the reader hangs up or the
+/// sink gives up (it then hangs up itself, which stops the reader). Whether
+/// it kept going, and what it kept.
 fn run_sink(sink: &mut dyn FixSink, rx: std::sync::mpsc::Receiver<Vec<Fix>>) -> (bool, Vec<Fix>) {
-    let (mut ok, mut kept) = (true, Vec::new());
+    let mut kept = Vec::new();
     for fixes in rx {
-        if ok {
-            match sink.keep(fixes) {
-                Some(k) => kept.extend(k),
-                None => ok = false,
-            }
+        match sink.keep(fixes) {
+            Some(k) => kept.extend(k),
+            None => return (false, kept),
         }
     }
-    (ok, kept)
+    (true, kept)
 }
 
 /// The CSV state from the header, the first non-blank line of `block`
@@ -863,7 +864,13 @@ impl CsvState {
 
     /// Adds a parsed block, in file order; its fixes go to the sink when
     /// there is one.
-    fn absorb(&mut self, part: Part, track: &mut Track, sink: Option<&SyncSender<Vec<Fix>>>) {
+    /// Whether the sink, if any, is still listening.
+    fn absorb(
+        &mut self,
+        part: Part,
+        track: &mut Track,
+        sink: Option<&SyncSender<Vec<Fix>>>,
+    ) -> bool {
         let (l, p) = (&mut self.ledger, &part.ledger);
         l.rows_total += p.rows_total;
         l.fixes += p.fixes;
@@ -874,10 +881,11 @@ impl CsvState {
         match sink {
             // A sink that gave up has stopped listening: nothing is lost,
             // the file is read again whole.
-            Some(tx) => {
-                let _ = tx.send(part.fixes);
+            Some(tx) => tx.send(part.fixes).is_ok(),
+            None => {
+                track.fixes.extend(part.fixes);
+                true
             }
-            None => track.fixes.extend(part.fixes),
         }
     }
 
