@@ -681,11 +681,17 @@ pub fn run_bytes(cfg: &Config, log: &[u8], track: Option<&[u8]>) -> Result<Analy
 /// antenna height of the track, else (an aligned table) the transducer's.
 fn surface_height_m(inputs: &Inputs, table: &PingTable) -> f64 {
     match inputs {
-        Inputs::LogAndTrack { track, .. } if track.summary.is_some() => {
-            let s = track.summary.as_deref();
-            match s.map(|s| (s.height_sum_m, s.heights_known)) {
-                Some((sum, n)) if n > 0 => sum / n as f64,
-                _ => 0.0,
+        // A streamed track: its heights as every fix gave them.
+        Inputs::LogAndTrack {
+            track: Track {
+                summary: Some(s), ..
+            },
+            ..
+        } => {
+            if s.heights_known > 0 {
+                s.height_sum_m / s.heights_known as f64
+            } else {
+                0.0
             }
         }
         Inputs::LogAndTrack { track, .. } => {
@@ -1150,16 +1156,15 @@ pub fn run_aligned(
     let solve_table = r.rays.as_ref().map_or(&table, |x| &x.0);
     let used = sol.used_residuals_m();
     let std_res = sol.used_standardised();
-    // The residuals' statistics (Shapiro-Wilk and Anderson-Darling on a
-    // month's 84,000 pings) while the checks re-solve.
-    let residual_stats = || {
-        (
-            stats::normality::normality(&used),
-            stats::normality::normality(&std_res),
-        )
-    };
-    let (checks, (normality, normality_standardised)) = std::thread::scope(|s| {
-        let stats = s.spawn(residual_stats);
+    let (checks, normality) = std::thread::scope(|s| {
+        // The residuals' statistics (Shapiro-Wilk and Anderson-Darling on a
+        // month's 84,000 pings) while the checks re-solve.
+        let stats = s.spawn(|| {
+            (
+                stats::normality::normality(&used),
+                stats::normality::normality(&std_res),
+            )
+        });
         let checks = run_checks(
             cfg,
             &inputs,
@@ -1169,8 +1174,12 @@ pub fn run_aligned(
             &sol,
             clock.as_ref(),
         );
-        (checks, stats.join().unwrap_or_else(|_| residual_stats()))
+        let stats = stats
+            .join()
+            .map_err(|_| Error::Internal("the residual statistics thread panicked".into()));
+        (checks, stats)
     });
+    let (normality, normality_standardised) = normality?;
     warnings.extend(checks.findings.iter().map(|f| f.warning()));
 
     let target = table.frame.to_geodetic(&sol.enu_m);

@@ -28,8 +28,9 @@ use crate::ingest::summary::{TrackSummary, WindowScan};
 use crate::ingest::track::FixSink;
 use crate::ingest::{Fix, Skipped, Track, TrackLedger};
 
-/// The outline's tolerance, m: every fix lies within it of the outline
-/// (the GeoJSON track's default, `report::geojson::TRACK_TOLERANCE_M`).
+/// The outline's tolerance, m: every fix lies within it of the outline.
+/// The GeoJSON track of a track read whole is simplified to the same
+/// (`report::geojson::TRACK_TOLERANCE_M` is this constant).
 pub const OUTLINE_TOLERANCE_M: f64 = 0.5;
 
 /// Points simplified at a time (as the GeoJSON writer's pieces).

@@ -71,7 +71,6 @@ fn distributions_and_budget(a: &Analysis, dir: &Path) -> Result<()> {
     error_budget(a, dir)
 }
 
-/// Residual series and track map.
 /// The map's line: what it is, its vertices (east, north, m) and how many
 /// fixes or positions it stands for. The legend counts the track's fixes (a
 /// streamed track's too), not the vertices of the decimated or simplified
@@ -119,6 +118,7 @@ fn map_line(a: &Analysis) -> (super::TrackKind, Vec<(f64, f64)>, usize) {
     }
 }
 
+/// Residual series and track map.
 fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
     let label = a
         .config

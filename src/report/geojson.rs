@@ -14,13 +14,14 @@
 
 use crate::analysis::{Analysis, Inputs};
 use crate::geodesy::Geodetic;
+use crate::ingest::Track;
 use serde::Serialize;
 use serde_json::{json, Value};
 
 /// Horizontal tolerance of the simplified track line, metres: every fix
 /// lies within it of the line drawn. Half a metre is below the GPS noise of
 /// a glider's fix and the width of a line on any map of a survey.
-pub const TRACK_TOLERANCE_M: f64 = 0.5;
+pub const TRACK_TOLERANCE_M: f64 = crate::align::retain::OUTLINE_TOLERANCE_M;
 
 /// Fixes simplified at a time. The line is cut into pieces of this many
 /// fixes sharing their end points, so that memory stays bounded by the
@@ -179,13 +180,18 @@ pub fn write_resolution(
     let frame = &a.table.frame;
     let (n_in, n_out) = match &a.inputs {
         // A streamed track: its outline, already simplified as it was read.
-        Inputs::LogAndTrack { track, .. } if track.summary.is_some() => {
-            let s = track.summary.as_deref();
-            let outline = s.map_or(&[][..], |s| &s.outline_lon_lat_deg[..]);
-            let points = outline.iter().map(|&ll| ([0.0, 0.0], ll));
+        // (A tolerance of zero keeps every vertex: the plane coordinates
+        // are not needed.)
+        Inputs::LogAndTrack {
+            track: Track {
+                summary: Some(s), ..
+            },
+            ..
+        } => {
+            let points = s.outline_lon_lat_deg.iter().map(|&ll| ([0.0, 0.0], ll));
             let (_, n_out) = simplify_line(points, 0.0, push)?;
-            tolerance_m = s.map_or(tolerance_m, |s| s.outline_tolerance_m);
-            (s.map_or(n_out, |s| s.fixes_read), n_out)
+            tolerance_m = s.outline_tolerance_m;
+            (s.fixes_read, n_out)
         }
         Inputs::LogAndTrack { track, .. } => {
             let points = track.fixes.iter().map(|f| {
