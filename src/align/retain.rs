@@ -189,7 +189,7 @@ struct Outline {
 }
 
 /// Metres per degree of latitude on the mean sphere.
-const M_PER_DEG: f64 = 6_371_008.8 * std::f64::consts::PI / 180.0;
+const M_PER_DEG: f64 = crate::geodesy::MEAN_EARTH_RADIUS_M * std::f64::consts::PI / 180.0;
 
 impl Outline {
     fn push(&mut self, f: &Fix) {

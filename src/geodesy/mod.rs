@@ -29,6 +29,10 @@ pub const WGS84_A_M: f64 = 6_378_137.0;
 pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
 /// First eccentricity squared, e² = f(2 − f).
 pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
+/// Mean radius of the Earth (IUGG R₁ = (2a + b)/3 of WGS-84), m: for the
+/// short displacements of local, equirectangular approximations (the
+/// track-sanity windows, the streamed track's outline).
+pub const MEAN_EARTH_RADIUS_M: f64 = 6_371_008.8;
 
 /// A point on or near the WGS84 ellipsoid.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -9,7 +9,7 @@
 //! and the GeoJSON. Memory then grows with the pings, not with the track.
 
 use super::Fix;
-use crate::geodesy::Geodetic;
+use crate::geodesy::{Geodetic, MEAN_EARTH_RADIUS_M};
 use serde::Serialize;
 
 /// The whole track's share of a streamed read; [`super::Track::fixes`]
@@ -55,9 +55,6 @@ pub struct Window {
 /// Least time between the two fixes of a window, s.
 pub const WINDOW_S: f64 = 10.0;
 
-/// Mean radius of the Earth for short displacements, m.
-const EARTH_RADIUS_M: f64 = 6_371_008.8;
-
 /// The windows of a track fed fix by fix in time order: each starts at the
 /// end of the last, ends at the first fix [`WINDOW_S`] or more later, and
 /// counts when it spans at most three times that. Holds only the fixes of
@@ -88,9 +85,9 @@ impl WindowScan {
         }
         if dt <= 3.0 * WINDOW_S {
             let lat = (0.5 * (lat0 + f.lat_deg)).to_radians();
-            let dn = (f.lat_deg - lat0).to_radians() * EARTH_RADIUS_M;
+            let dn = (f.lat_deg - lat0).to_radians() * MEAN_EARTH_RADIUS_M;
             let dlon = (f.lon_deg - lon0 + 540.0).rem_euclid(360.0) - 180.0;
-            let de = dlon.to_radians() * EARTH_RADIUS_M * lat.cos();
+            let de = dlon.to_radians() * MEAN_EARTH_RADIUS_M * lat.cos();
             // The middle of fixes i..=j, with j this fix.
             let mid = self.open.len() / 2;
             self.windows.push(Window {
@@ -133,7 +130,7 @@ mod tests {
         // middle fix's heading.
         let mut scan = WindowScan::default();
         for k in 0..=35 {
-            let lat = k as f64 / (EARTH_RADIUS_M.to_radians());
+            let lat = k as f64 / (MEAN_EARTH_RADIUS_M.to_radians());
             scan.push(&fix(k as f64, lat, k as f64));
         }
         let (w, small) = scan.finish();
