@@ -140,19 +140,26 @@ pub(crate) fn render(stem: &Path, fig: &impl Figure) -> Result<()> {
 /// times the size, averaged down) and encodes it as the PNG `path`.
 fn render_png(path: &Path, fig: &impl Figure) -> std::result::Result<(), String> {
     let size = fig.size();
-    let mut big = vec![0u8; supersample::buffer_len(size)];
-    {
-        let root = supersample::Supersampled::new(&mut big, size).into_drawing_area();
-        fig.draw(&root)
-            .and_then(|_| root.present())
-            .map_err(|e| e.to_string())?;
-    }
-    let small = supersample::downsample(&big, size);
-    drop(big);
-    let mut png = BitMapBackend::new(path, size);
-    png.blit_bitmap((0, 0), size, &small)
-        .and_then(|_| png.present())
-        .map_err(|e| e.to_string())
+    let small = supersample::with_canvas(size, |big| {
+        {
+            let root = supersample::Supersampled::new(big, size).into_drawing_area();
+            fig.draw(&root)
+                .and_then(|_| root.present())
+                .map_err(|e| e.to_string())?;
+        }
+        Ok::<_, String>(supersample::downsample(big, size))
+    })?;
+    // What plotters' `BitMapBackend::present` does with its own copy of
+    // the pixels, byte for byte, without the copy.
+    image::save_buffer_with_format(
+        path,
+        &small,
+        size.0,
+        size.1,
+        image::ColorType::Rgb8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| e.to_string())
 }
 
 // ---- house style -------------------------------------------------------
@@ -416,4 +423,39 @@ pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
         .background_style(WHITE.mix(0.9))
         .border_style(RGBColor(120, 120, 120))
         .draw()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_png_is_the_bitmap_backends_byte_for_byte() {
+        // render_png encodes the averaged pixels itself; the file must be
+        // the one plotters' BitMapBackend would have written from them.
+        let size = (37u32, 23u32);
+        let pixels: Vec<u8> = (0..size.0 * size.1 * 3)
+            .map(|i| (i * 7 % 251) as u8)
+            .collect();
+        let dir = std::env::temp_dir().join(format!("rangefit-png-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let (ours, theirs) = (dir.join("ours.png"), dir.join("theirs.png"));
+        image::save_buffer_with_format(
+            &ours,
+            &pixels,
+            size.0,
+            size.1,
+            image::ColorType::Rgb8,
+            image::ImageFormat::Png,
+        )
+        .unwrap();
+        {
+            let mut b = BitMapBackend::new(&theirs, size);
+            b.blit_bitmap((0, 0), size, &pixels).unwrap();
+            b.present().unwrap();
+        }
+        let (a, b) = (fs::read(&ours).unwrap(), fs::read(&theirs).unwrap());
+        fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(a, b);
+    }
 }

@@ -118,7 +118,7 @@ fn map_line(a: &Analysis) -> (super::TrackKind, Vec<(f64, f64)>, usize) {
     }
 }
 
-/// Residual series and track map.
+/// Track map and residual series.
 fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
     let label = a
         .config
@@ -126,42 +126,9 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    let t_start = a
-        .table
-        .pings
-        .iter()
-        .map(|p| p.t0_s)
-        .filter(|t| t.is_finite())
-        .fold(f64::INFINITY, f64::min);
     let p_enu = a.solution.enu_m;
-    let series: Vec<ResidualPoint> = a
-        .table
-        .pings
-        .iter()
-        .zip(&a.solution.pings)
-        .filter(|(_, f)| f.residual_m.is_finite())
-        .map(|(p, f)| ResidualPoint {
-            t_s: p.t0_s - t_start,
-            horizontal_range_m: (p.tx_enu_m[0] - p_enu[0]).hypot(p.tx_enu_m[1] - p_enu[1]),
-            residual_m: f.residual_m,
-            used: f.used,
-        })
-        .collect();
-    let sigmas: Vec<f64> = a
-        .solution
-        .pings
-        .iter()
-        .filter(|f| f.residual_m.is_finite())
-        .map(|f| f.sigma_m)
-        .collect();
-    super::residual_series_per_ping(
-        &dir.join("residual_series"),
-        &series,
-        &sigmas,
-        a.budget.sigma_m,
-        &format!("Residuals against time and range, {label}"),
-    )?;
-
+    // The map first: it is the larger figure, so the series then draws on
+    // its already mapped bitmap (`supersample::with_canvas`).
     let (kind, track, represented) = map_line(a);
     let pings: Vec<MapPing> = a
         .table
@@ -190,6 +157,41 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
             azimuth_deg: e.azimuth_deg,
         },
         &format!("Track, pings and target, {label}"),
+    )?;
+
+    let t_start = a
+        .table
+        .pings
+        .iter()
+        .map(|p| p.t0_s)
+        .filter(|t| t.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    let series: Vec<ResidualPoint> = a
+        .table
+        .pings
+        .iter()
+        .zip(&a.solution.pings)
+        .filter(|(_, f)| f.residual_m.is_finite())
+        .map(|(p, f)| ResidualPoint {
+            t_s: p.t0_s - t_start,
+            horizontal_range_m: (p.tx_enu_m[0] - p_enu[0]).hypot(p.tx_enu_m[1] - p_enu[1]),
+            residual_m: f.residual_m,
+            used: f.used,
+        })
+        .collect();
+    let sigmas: Vec<f64> = a
+        .solution
+        .pings
+        .iter()
+        .filter(|f| f.residual_m.is_finite())
+        .map(|f| f.sigma_m)
+        .collect();
+    super::residual_series_per_ping(
+        &dir.join("residual_series"),
+        &series,
+        &sigmas,
+        a.budget.sigma_m,
+        &format!("Residuals against time and range, {label}"),
     )?;
 
     Ok(())

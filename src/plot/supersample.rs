@@ -96,6 +96,60 @@ pub(crate) fn buffer_len(size: (u32, u32)) -> usize {
     (size.0 * FACTOR) as usize * (size.1 * FACTOR) as usize * 3
 }
 
+thread_local! {
+    /// This thread's large bitmap, kept from one figure to the next.
+    static CANVAS: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Largest bitmap a thread keeps between figures (bytes): a report's
+/// largest figure, the track map, needs 14.6 MB.
+const KEEP_AT_MOST: usize = 32 << 20;
+
+/// Runs `draw` on a zeroed RGB buffer of [`buffer_len`]`(size)` bytes, the
+/// same as a fresh `vec![0; n]`, but reusing the thread's last one. A
+/// report draws its five figures on two threads, 8–15 MB of large bitmap
+/// each: freshly allocated, every 4 kB page of them is a page fault on
+/// first touch, which was a quarter of a paper-sized report's CPU time;
+/// clearing pages already mapped costs a fraction of that.
+pub(crate) fn with_canvas<T>(size: (u32, u32), draw: impl FnOnce(&mut [u8]) -> T) -> T {
+    let n = buffer_len(size);
+    let mut buf = CANVAS.with(|c| std::mem::take(&mut *c.borrow_mut()));
+    if buf.capacity() < n {
+        // Growing would copy the old figure's pixels only to clear them.
+        buf = Vec::with_capacity(n);
+        huge_pages(&buf);
+    }
+    buf.clear();
+    buf.resize(n, 0);
+    let out = draw(&mut buf);
+    if buf.capacity() <= KEEP_AT_MOST {
+        CANVAS.with(|c| *c.borrow_mut() = buf);
+    }
+    out
+}
+
+/// Asks Linux to back `buf`'s spare capacity with 2 MB pages where it
+/// can (transparent huge pages, `madvise` mode): a 15 MB bitmap is then 8
+/// page faults rather than 3,600. Advice only: where the kernel says no,
+/// or elsewhere than Linux, nothing changes.
+fn huge_pages(buf: &Vec<u8>) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = buf.as_ptr() as usize;
+        let end = start + buf.capacity();
+        let (a, b) = (start.div_ceil(HUGE) * HUGE, end / HUGE * HUGE);
+        if b > a {
+            // SAFETY: [a, b) lies inside `buf`'s allocation, which is not
+            // yet written; MADV_HUGEPAGE changes how its pages are backed,
+            // never their contents or what may access them.
+            unsafe {
+                libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+}
+
 /// Averages `big` (RGB, `size` × [`FACTOR`]) down to `size`: each output
 /// pixel the rounded mean of its [`FACTOR`] × [`FACTOR`] block.
 pub(crate) fn downsample(big: &[u8], size: (u32, u32)) -> Vec<u8> {
@@ -103,7 +157,9 @@ pub(crate) fn downsample(big: &[u8], size: (u32, u32)) -> Vec<u8> {
     let k = FACTOR as usize;
     let n = (k * k) as u16;
     let big_row = w * k * 3;
-    let mut out = vec![0u8; w * h * 3];
+    let mut out = Vec::with_capacity(w * h * 3);
+    huge_pages(&out);
+    out.resize(w * h * 3, 0);
     // Per output row: the k rows of the large bitmap summed element-wise (a
     // plain vector add, which the compiler vectorises: this touches every
     // byte of the large bitmap), then each run of k pixels summed.
@@ -359,5 +415,26 @@ mod tests {
         let dark = small.chunks_exact(3).filter(|p| p[0] <= 20).count();
         assert!(shades > 30, "{shades} intermediate pixels");
         assert!(dark > 40, "{dark} dark pixels");
+    }
+    #[test]
+    fn a_kept_canvas_comes_back_cleared_and_sized() {
+        // A figure drawn after a larger, dirtier one on the same thread
+        // must see what a fresh `vec![0; n]` holds.
+        let big_size = (30, 20);
+        let small_size = (7, 5);
+        with_canvas(big_size, |b| {
+            assert_eq!(b.len(), buffer_len(big_size));
+            b.fill(200);
+        });
+        with_canvas(small_size, |b| {
+            assert_eq!(b.len(), buffer_len(small_size));
+            assert!(b.iter().all(|&v| v == 0));
+            b.fill(7);
+        });
+        // Growing again: a fresh, zeroed buffer of the new size.
+        with_canvas((31, 21), |b| {
+            assert_eq!(b.len(), buffer_len((31, 21)));
+            assert!(b.iter().all(|&v| v == 0));
+        });
     }
 }
