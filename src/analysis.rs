@@ -695,7 +695,11 @@ fn surface_height_m(inputs: &Inputs, table: &PingTable) -> f64 {
             }
         }
         Inputs::LogAndTrack { track, .. } => {
-            let hs: Vec<f64> = track.fixes.iter().filter_map(|f| f.height_m).collect();
+            let hs: Vec<f64> = track
+                .fixes
+                .iter()
+                .filter_map(|f| f.height_m.get())
+                .collect();
             if hs.is_empty() {
                 0.0
             } else {

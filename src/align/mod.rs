@@ -135,7 +135,7 @@ pub fn mean_track_origin(track: &Track) -> Result<Geodetic> {
     let sums = |fixes: &[crate::ingest::Fix]| -> [f64; 4] {
         let mut sum = [0.0; 4];
         for f in fixes {
-            let h = f.height_m.unwrap_or(fill_m);
+            let h = f.height_m.get().unwrap_or(fill_m);
             let (x, _) = ecef_near(&lat0, &lon0, f, h);
             for k in 0..3 {
                 sum[k] += x[k];
@@ -237,13 +237,13 @@ impl OriginSums {
                 NearAngle::new(f.lon_deg.to_radians()),
             )
         });
-        let h_m = f.height_m.unwrap_or(0.0);
+        let h_m = f.height_m.get().unwrap_or(0.0);
         let (x, u) = ecef_near(lat0, lon0, f, h_m);
         for k in 0..3 {
             self.run[k] += x[k];
         }
         self.run[3] += h_m;
-        match f.height_m {
+        match f.height_m.get() {
             Some(_) => self.counts[0] += 1,
             None => {
                 for k in 0..3 {

@@ -276,16 +276,17 @@ pub fn track_times(
 mod tests {
     use super::*;
     use crate::ingest::track::FixSink;
+    use crate::ingest::OptF64;
 
     fn fix(t_s: f64, line: usize) -> Fix {
         Fix {
             t_s,
             lat_deg: 36.7 + t_s * 1e-5,
             lon_deg: -122.4,
-            height_m: Some(1.0),
-            heading_deg: Some(10.0),
-            pitch_deg: None,
-            roll_deg: None,
+            height_m: Some(1.0).into(),
+            heading_deg: Some(10.0).into(),
+            pitch_deg: OptF64::NONE,
+            roll_deg: OptF64::NONE,
             line,
         }
     }

@@ -81,7 +81,10 @@ pub struct Cursor {
 /// returned note says what was filled in, so that it can be reported.
 pub fn fill_heights(track: &Track) -> (Vec<f64>, Option<String>) {
     let (fill_m, note) = height_fill(track);
-    let h = track.fixes.iter().map(|f| f.height_m.unwrap_or(fill_m));
+    let h = track
+        .fixes
+        .iter()
+        .map(|f| f.height_m.get().unwrap_or(fill_m));
     (h.collect(), note)
 }
 
@@ -94,7 +97,7 @@ pub fn height_fill(track: &Track) -> (f64, Option<String>) {
         // A streamed track: its heights as every fix gave them.
         Some(s) => (sum_m, known, total) = (s.height_sum_m, s.heights_known, s.fixes_read),
         None => {
-            for h in track.fixes.iter().filter_map(|f| f.height_m) {
+            for h in track.fixes.iter().filter_map(|f| f.height_m.get()) {
                 sum_m += h;
                 known += 1;
             }
@@ -184,7 +187,7 @@ impl<'a> TrackModel<'a> {
         let mut prev: Option<&crate::ingest::Fix> = None;
         for fix in &track.fixes {
             let bad = |what: &str| Error::input(&track.path, fix.line, what.to_string());
-            let h_m = fix.height_m.unwrap_or(fill_height_m);
+            let h_m = fix.height_m.get().unwrap_or(fill_height_m);
             if !fix.t_s.is_finite() {
                 return Err(bad("fix time is not a finite number"));
             }
@@ -198,7 +201,7 @@ impl<'a> TrackModel<'a> {
                     fix.lat_deg, fix.lon_deg
                 )));
             }
-            if let Some(h) = fix.heading_deg {
+            if let Some(h) = fix.heading_deg.get() {
                 if !h.is_finite() {
                     return Err(bad("heading is not a finite number"));
                 }
@@ -250,7 +253,7 @@ impl<'a> TrackModel<'a> {
         Geodetic::new(
             f.lat_deg,
             f.lon_deg,
-            f.height_m.unwrap_or(self.fill_height_m),
+            f.height_m.get().unwrap_or(self.fill_height_m),
         )
     }
 
@@ -261,7 +264,10 @@ impl<'a> TrackModel<'a> {
 
     /// Heading of fix `k` from the track, degrees in [0, 360), if given.
     pub fn fix_heading_deg(&self, k: usize) -> Option<f64> {
-        self.track.fixes[k].heading_deg.map(|h| h.rem_euclid(360.0))
+        self.track.fixes[k]
+            .heading_deg
+            .get()
+            .map(|h| h.rem_euclid(360.0))
     }
 
     /// Course over ground of segment `i → i+1` relative to true north *at
@@ -421,7 +427,7 @@ impl<'a> TrackModel<'a> {
     /// a wrap.
     pub fn attitude_deg(&self, place: Place) -> [f64; 2] {
         let fixes = &self.track.fixes;
-        let pick = |f: &crate::ingest::Fix| [f.pitch_deg, f.roll_deg];
+        let pick = |f: &crate::ingest::Fix| [f.pitch_deg.get(), f.roll_deg.get()];
         let (a, b, frac) = match place {
             Place::Single => (pick(&fixes[0]), [None; 2], 0.0),
             Place::Segment { i, frac } => (pick(&fixes[i]), pick(&fixes[i + 1]), frac),
@@ -483,10 +489,10 @@ mod tests {
                 t_s: k as f64,
                 lat_deg: 36.7 + turn * 1e-5,
                 lon_deg: -122.0 + e * 1.12e-5,
-                height_m: None,
-                heading_deg: None,
-                pitch_deg: None,
-                roll_deg: None,
+                height_m: crate::ingest::OptF64::NONE,
+                heading_deg: crate::ingest::OptF64::NONE,
+                pitch_deg: crate::ingest::OptF64::NONE,
+                roll_deg: crate::ingest::OptF64::NONE,
                 line: k + 2,
             });
         }

@@ -130,7 +130,7 @@ pub fn heading_at(track: &Track, t_s: f64) -> Option<f64> {
         .into_iter()
         .flatten()
         .min_by(|&a, &b| (f[a].t_s - t_s).abs().total_cmp(&(f[b].t_s - t_s).abs()))?;
-    f[near].heading_deg
+    f[near].heading_deg.get()
 }
 
 /// Weighted least squares of y on the columns of x; returns (coefficients, RSS).

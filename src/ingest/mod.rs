@@ -16,6 +16,7 @@ pub mod garpos;
 pub mod gnssa;
 pub mod modem;
 pub mod nmea;
+mod opt;
 pub mod pings;
 pub mod plausible;
 pub mod profile;
@@ -28,6 +29,7 @@ pub mod track;
 
 pub use gnssa::{parse_ping_table, read_ping_table, PingTableFile};
 pub use modem::{parse_log, read_log, LogOptions};
+pub use opt::OptF64;
 pub use pings::{Ping, PingTable};
 pub use skipped::SkippedList;
 pub use timestamp::{PrefixStyle, TimeScale};
@@ -186,6 +188,9 @@ pub struct ModemLog {
 }
 
 /// One GPS fix of the float, with the heading that rotates the lever arm.
+///
+/// The optional values are [`OptF64`]s, 8 bytes each rather than an
+/// `Option<f64>`'s 16: a month's streamed read keeps a million fixes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Fix {
     /// Time, UTC Unix seconds.
@@ -195,18 +200,18 @@ pub struct Fix {
     /// Longitude, degrees.
     pub lon_deg: f64,
     /// Antenna height above the ellipsoid, metres, when the track has one.
-    pub height_m: Option<f64>,
+    pub height_m: OptF64,
     /// Heading, degrees clockwise from true north: the sub's where the track
     /// has it (the transducer hangs from the sub), else the float's.
-    pub heading_deg: Option<f64>,
+    pub heading_deg: OptF64,
     /// Pitch, degrees, bow up positive, where the track has it: with the
     /// roll it tilts the lever arm ([`crate::geodesy::attitude`]); absent
     /// counts as level.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub pitch_deg: Option<f64>,
+    #[serde(skip_serializing_if = "OptF64::is_none")]
+    pub pitch_deg: OptF64,
     /// Roll, degrees, starboard down positive, where the track has it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub roll_deg: Option<f64>,
+    #[serde(skip_serializing_if = "OptF64::is_none")]
+    pub roll_deg: OptF64,
     /// 1-based line of the fix in its file.
     pub line: usize,
 }

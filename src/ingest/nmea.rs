@@ -26,7 +26,7 @@
 
 use super::text::{excerpt, head, lines, Scan, MAX_LINE_BYTES};
 use super::timestamp::{roll_to, unix_day, TimeScale};
-use super::{Fix, Skipped, Track, TrackLedger};
+use super::{Fix, OptF64, Skipped, Track, TrackLedger};
 use crate::error::Result;
 use chrono::NaiveDate;
 use std::path::Path;
@@ -408,14 +408,14 @@ fn outcome(
     hdts: &[(f64, f64)],
     scale: TimeScale,
 ) -> std::result::Result<Option<Fix>, String> {
-    let fix = |t: f64, lat_deg, lon_deg, height_m| Fix {
+    let fix = |t: f64, lat_deg, lon_deg, height_m: Option<f64>| Fix {
         t_s: scale.to_utc_s(t),
         lat_deg,
         lon_deg,
-        height_m,
-        heading_deg: heading_at(hdts, t),
-        pitch_deg: None,
-        roll_deg: None,
+        height_m: height_m.into(),
+        heading_deg: heading_at(hdts, t).into(),
+        pitch_deg: OptF64::NONE,
+        roll_deg: OptF64::NONE,
         line: it.line,
     };
     match &it.ev {

@@ -70,10 +70,10 @@ pub struct WindowScan {
 impl WindowScan {
     /// Adds the next fix (in time order).
     pub fn push(&mut self, f: &Fix) {
-        if let Some(h) = f.heading_deg {
+        if let Some(h) = f.heading_deg.get() {
             self.beyond_2pi |= h.abs() > 2.0 * std::f64::consts::PI + 1e-6;
         }
-        let here = (f.t_s, f.lat_deg, f.lon_deg, f.heading_deg);
+        let here = (f.t_s, f.lat_deg, f.lon_deg, f.heading_deg.get());
         let Some(&(t0, lat0, lon0, _)) = self.open.first() else {
             self.open.push(here);
             return;
@@ -110,16 +110,17 @@ impl WindowScan {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ingest::OptF64;
 
     fn fix(t_s: f64, lat_deg: f64, heading_deg: f64) -> Fix {
         Fix {
             t_s,
             lat_deg,
             lon_deg: 0.0,
-            height_m: None,
-            heading_deg: Some(heading_deg),
-            pitch_deg: None,
-            roll_deg: None,
+            height_m: OptF64::NONE,
+            heading_deg: Some(heading_deg).into(),
+            pitch_deg: OptF64::NONE,
+            roll_deg: OptF64::NONE,
             line: 0,
         }
     }

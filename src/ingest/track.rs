@@ -1272,10 +1272,10 @@ fn row_fix(
             t_s,
             lat_deg,
             lon_deg,
-            height_m,
-            heading_deg,
-            pitch_deg,
-            roll_deg,
+            height_m: height_m.into(),
+            heading_deg: heading_deg.into(),
+            pitch_deg: pitch_deg.into(),
+            roll_deg: roll_deg.into(),
             line,
         },
         notes,
@@ -1397,7 +1397,7 @@ mod tests {
         assert_eq!(t.ledger.other, 1);
         assert_eq!(t.fixes[0].line, 3);
         assert_eq!(t.fixes[0].lat_deg, 36.0);
-        assert_eq!(t.fixes[1].heading_deg, Some(10.0));
+        assert_eq!(t.fixes[1].heading_deg.get(), Some(10.0));
     }
 
     #[test]

@@ -98,7 +98,7 @@ fn map_line(a: &Analysis) -> (super::TrackKind, Vec<(f64, f64)>, usize) {
                     .iter()
                     .step_by(step(track.fixes.len()))
                     .map(|f| {
-                        let h_m = f.height_m.unwrap_or(frame.origin.height_m);
+                        let h_m = f.height_m.get().unwrap_or(frame.origin.height_m);
                         en(f.lat_deg, f.lon_deg, h_m)
                     })
                     .collect(),

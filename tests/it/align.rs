@@ -5,7 +5,7 @@
 
 use rangefit::align::{align, antenna_track_enu, mean_track_origin, AlignOptions, PingTable};
 use rangefit::geodesy::{Geodetic, LocalFrame, WGS84_A_M};
-use rangefit::ingest::{Fix, ModemLog, RangeRecord, ReplyKind, RxStats, Track};
+use rangefit::ingest::{Fix, ModemLog, OptF64, RangeRecord, ReplyKind, RxStats, Track};
 use rangefit::Error;
 
 const T_START_S: f64 = 1_700_000_000.0;
@@ -20,10 +20,10 @@ fn track_from_enu(frame: &LocalFrame, pts: &[(f64, [f64; 3], Option<f64>)]) -> T
                 t_s: T_START_S + t,
                 lat_deg: g.lat_deg,
                 lon_deg: g.lon_deg,
-                height_m: Some(g.height_m),
-                heading_deg: *heading,
-                pitch_deg: None,
-                roll_deg: None,
+                height_m: Some(g.height_m).into(),
+                heading_deg: (*heading).into(),
+                pitch_deg: OptF64::NONE,
+                roll_deg: OptF64::NONE,
                 line: k + 2,
             }
         })
@@ -406,10 +406,10 @@ fn default_origin_is_the_mean_position_at_mean_height() {
         t_s: T_START_S + k as f64,
         lat_deg: lat,
         lon_deg: lon,
-        height_m: Some(h),
-        heading_deg: None,
-        pitch_deg: None,
-        roll_deg: None,
+        height_m: Some(h).into(),
+        heading_deg: OptF64::NONE,
+        pitch_deg: OptF64::NONE,
+        roll_deg: OptF64::NONE,
         line: k + 1,
     };
     let track = Track {
@@ -446,7 +446,7 @@ fn missing_heights_are_filled_and_reported() {
     let origin = Geodetic::new(36.7, -122.0, 0.0);
     let mut track = eastbound(&LocalFrame::new(origin), 10);
     for f in track.fixes.iter_mut() {
-        f.height_m = None;
+        f.height_m = OptF64::NONE;
     }
     let t = align(
         &log_of(vec![reply(1, 1.0, 1.0, None)]),
@@ -490,10 +490,10 @@ fn survey_site_ping_matches_pyproj_reference() {
                 t_s: T_START_S + f[0],
                 lat_deg: f[1],
                 lon_deg: f[2],
-                height_m: Some(f[3]),
-                heading_deg: Some(f[4]),
-                pitch_deg: None,
-                roll_deg: None,
+                height_m: Some(f[3]).into(),
+                heading_deg: Some(f[4]).into(),
+                pitch_deg: OptF64::NONE,
+                roll_deg: OptF64::NONE,
                 line: k + 2,
             })
             .collect(),

@@ -58,7 +58,7 @@ fn logger_nmea_prefix_dates_multi_and_quoted_sentences() {
         );
         assert!((f.lat_deg - r["lat_deg"].as_f64().unwrap()).abs() < 1e-12);
         assert!((f.lon_deg - r["lon_deg"].as_f64().unwrap()).abs() < 1e-12);
-        assert_eq!(f.heading_deg, r["heading_deg"][k].as_f64(), "fix {k}");
+        assert_eq!(f.heading_deg.get(), r["heading_deg"][k].as_f64(), "fix {k}");
     }
     let reasons: Vec<(usize, &str)> = t
         .skipped
@@ -129,9 +129,11 @@ fn gnss_csv_spellings_and_0_360_longitudes() {
             "{}",
             f.lon_deg
         );
-        assert!((f.heading_deg.unwrap() - r["heading_deg"][k].as_f64().unwrap()).abs() < 1e-12);
+        assert!(
+            (f.heading_deg.get().unwrap() - r["heading_deg"][k].as_f64().unwrap()).abs() < 1e-12
+        );
     }
-    assert_eq!(t.fixes[0].height_m, Some(-37.3));
+    assert_eq!(t.fixes[0].height_m.get(), Some(-37.3));
     assert!(
         t.skipped
             .iter()
@@ -157,7 +159,7 @@ fn other_header_spellings() {
         .unwrap_or_else(|e| panic!("{text}: {e}"));
         let f = t.fixes[0];
         assert_eq!(
-            (f.t_s, f.lat_deg, f.lon_deg, f.heading_deg),
+            (f.t_s, f.lat_deg, f.lon_deg, f.heading_deg.get()),
             (1_457_979_730.0, 36.5, -122.5, Some(10.0)),
             "{text}"
         );
@@ -169,7 +171,7 @@ fn other_header_spellings() {
         &TrackOptions::default(),
     )
     .unwrap();
-    assert_eq!(t.fixes[0].height_m, None);
+    assert_eq!(t.fixes[0].height_m.get(), None);
 }
 
 #[test]
@@ -188,9 +190,9 @@ fn ecef_columns_become_geodetic() {
         assert!((f.lat_deg - g[0]).abs() < 5e-9, "{} {}", f.lat_deg, g[0]);
         assert!((f.lon_deg - g[1]).abs() < 5e-9, "{} {}", f.lon_deg, g[1]);
         assert!(
-            (f.height_m.unwrap() - g[2]).abs() < 2e-4,
+            (f.height_m.get().unwrap() - g[2]).abs() < 2e-4,
             "{:?} {}",
-            f.height_m,
+            f.height_m.get(),
             g[2]
         );
     }

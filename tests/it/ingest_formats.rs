@@ -244,10 +244,10 @@ fn wgms_display_export() {
     assert_time(Some(t.fixes[1].t_s), "wgms_t2");
     assert_time(Some(t.fixes[2].t_s), "wgms_t3");
     // Sub Heading empty on line 3: Desired Heading (90).
-    assert_eq!(t.fixes[0].heading_deg, Some(90.0));
-    assert_eq!(t.fixes[1].heading_deg, Some(92.5));
+    assert_eq!(t.fixes[0].heading_deg.get(), Some(90.0));
+    assert_eq!(t.fixes[1].heading_deg.get(), Some(92.5));
     // -267 deg = 93 deg.
-    assert_eq!(t.fixes[2].heading_deg, Some(93.0));
+    assert_eq!(t.fixes[2].heading_deg.get(), Some(93.0));
     assert_eq!(t.fixes[0].lat_deg, 36.8001);
     assert_eq!(t.fixes[0].lon_deg, -121.9001);
     let reasons: Vec<(usize, &str)> = t
@@ -274,9 +274,9 @@ fn wgms_api_export() {
     assert_time(Some(t.fixes[1].t_s), "api_t2_fallback");
     // +01:00 offset.
     assert_time(Some(t.fixes[2].t_s), "api_t3_offset");
-    assert_eq!(t.fixes[0].heading_deg, Some(91.0));
+    assert_eq!(t.fixes[0].heading_deg.get(), Some(91.0));
     // headingSubDegrees empty: headingFloatDegrees.
-    assert_eq!(t.fixes[1].heading_deg, Some(89.0));
+    assert_eq!(t.fixes[1].heading_deg.get(), Some(89.0));
     assert_eq!(t.skipped[0].line, 5);
 }
 
@@ -290,7 +290,7 @@ fn mbari_newest_first() {
         vec![5, 3, 2]
     );
     assert_eq!(t.fixes[0].t_s, 1_457_979_730.0);
-    assert_eq!(t.fixes[0].heading_deg, None);
+    assert_eq!(t.fixes[0].heading_deg.get(), None);
     assert_eq!(t.skipped[0].line, 4);
 }
 
@@ -304,9 +304,9 @@ fn generic_with_gaps_duplicates_and_gps_time() {
         vec![2, 5, 3]
     );
     assert_time(Some(t.fixes[0].t_s), "generic_t1");
-    assert_eq!(t.fixes[0].height_m, Some(3.25));
+    assert_eq!(t.fixes[0].height_m.get(), Some(3.25));
     assert_eq!(t.fixes[1].lat_deg, 36.8002);
-    assert_eq!(t.fixes[1].heading_deg, Some(46.0));
+    assert_eq!(t.fixes[1].heading_deg.get(), Some(46.0));
 
     let gps = TrackOptions {
         time_scale: TimeScale::Gps,
@@ -332,9 +332,9 @@ fn nmea_with_bad_checksum_midnight_and_duplicates() {
         assert_time(Some(f.t_s), key);
         assert!((f.lat_deg - reference("nmea_lat1")).abs() < 1e-12);
         assert!((f.lon_deg - reference("nmea_lon1")).abs() < 1e-12);
-        assert!((f.height_m.unwrap() - reference("nmea_height1")).abs() < 1e-9);
+        assert!((f.height_m.get().unwrap() - reference("nmea_height1")).abs() < 1e-9);
     }
-    let h: Vec<Option<f64>> = t.fixes.iter().map(|f| f.heading_deg).collect();
+    let h: Vec<Option<f64>> = t.fixes.iter().map(|f| f.heading_deg.get()).collect();
     assert_eq!(h, vec![Some(91.5), Some(92.5), Some(92.5), Some(92.5)]);
     let bad = reference("nmea_bad_checksum_line") as usize;
     assert!(t
