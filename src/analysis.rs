@@ -144,6 +144,23 @@ pub struct Analysis {
 }
 
 impl Analysis {
+    /// Frees the inputs that only the solve and the checks read, which no
+    /// writer of the report touches: the modem log's range records, and a
+    /// streamed track's kept fixes (the report draws and writes a streamed
+    /// track from its summary). Ledgers, skipped lines and the summary stay.
+    /// At 30 days that is 22 MB of records and 71 MB of fixes, and the
+    /// report's writers (the figures' bitmaps, residuals.csv) come on top of
+    /// what is still held, so this is what `analyse` does before writing it.
+    /// A track read whole keeps its fixes: the map and the GeoJSON draw them.
+    pub fn release_solve_inputs(&mut self) {
+        if let Inputs::LogAndTrack { log, track } = &mut self.inputs {
+            log.ranges = Vec::new();
+            if track.summary.is_some() {
+                track.fixes = Vec::new();
+            }
+        }
+    }
+
     /// Used residuals, metres, in ping order.
     pub fn used_residuals_m(&self) -> Vec<f64> {
         self.solution.used_residuals_m()

@@ -266,7 +266,10 @@ pub struct Config {
     /// ([`crate::align::retain`]; default
     /// [`STREAM_TRACK_ABOVE_BYTES`], 64 MiB). The report is
     /// the same but for the track's outline in the map and the GeoJSON.
-    #[serde(skip_serializing_if = "is_default_stream_size")]
+    #[serde(
+        skip_serializing_if = "is_default_stream_size",
+        serialize_with = "saturating_toml_integer"
+    )]
     pub stream_track_above_bytes: u64,
 }
 
@@ -277,6 +280,16 @@ pub const STREAM_TRACK_ABOVE_BYTES: u64 = 64 << 20;
 
 fn is_default_stream_size(b: &u64) -> bool {
     *b == STREAM_TRACK_ABOVE_BYTES
+}
+
+/// TOML integers are `i64`: a size above `i64::MAX` bytes (`u64::MAX`,
+/// "never stream") is written as `i64::MAX`, which means the same, rather
+/// than failing the report's config.toml.
+fn saturating_toml_integer<S: serde::Serializer>(
+    b: &u64,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_u64((*b).min(i64::MAX as u64))
 }
 
 /// Significance level of the normality tests when none is given.

@@ -416,7 +416,8 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     let mut warnings = Vec::new();
     let aligned = analysis::read_and_align_with(&cfg, &mut warnings, &bar)?;
     bar.stage(&format!("solving {} pings ...", aligned.1.pings.len()));
-    let a = analysis::run_aligned(&cfg, aligned, warnings)?;
+    let mut a = analysis::run_aligned(&cfg, aligned, warnings)?;
+    a.release_solve_inputs();
     let dir = match &out {
         Some(out) => {
             bar.stage("writing the report ...");

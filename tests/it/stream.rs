@@ -243,6 +243,42 @@ fn the_maps_legend_counts_the_fixes_not_the_outline() {
     assert!(svg.contains(&want), "{want} not in the legend");
 }
 
+#[test]
+fn releasing_the_solve_inputs_leaves_every_report_file_as_it_was() {
+    // `analyse` frees the range records and a streamed track's kept fixes
+    // before it writes the report: no writer may have read them. A track
+    // read whole keeps its fixes (the map and the GeoJSON draw them).
+    let f = files(&circle(3));
+    let w = Workdir::new("stream_release");
+    for stream in [true, false] {
+        let full = run_on_disk(&config(&f), &f, stream).unwrap();
+        let mut released = full.clone();
+        released.release_solve_inputs();
+        let kept = track(&released).fixes.len();
+        assert_eq!(kept == 0, stream, "streamed {stream}: {kept} fixes kept");
+        let tag = if stream { "s" } else { "w" };
+        let a = rangefit::report::write(&full, &w.path(&format!("full_{tag}")), true).unwrap();
+        let b = rangefit::report::write(&released, &w.path(&format!("rel_{tag}")), true).unwrap();
+        let mut names: Vec<_> = std::fs::read_dir(&a)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        assert!(names.len() > 10, "{names:?}");
+        for n in names {
+            let (x, y) = (a.join(&n), b.join(&n));
+            if x.is_dir() {
+                continue;
+            }
+            let (x, y) = (std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
+            // The report names its own folder; compare with that swapped.
+            let y =
+                String::from_utf8_lossy(&y).replace(&format!("rel_{tag}"), &format!("full_{tag}"));
+            assert_eq!(String::from_utf8_lossy(&x), y, "{n:?}, streamed {stream}");
+        }
+    }
+}
+
 /// `track`'s lines with `edit` applied to each (line index, line): what it
 /// returns replaces the line (several lines, or none).
 fn edited(track: &str, edit: impl Fn(usize, &str) -> Vec<String>) -> String {
