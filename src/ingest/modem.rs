@@ -205,6 +205,9 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
         r.line(line_no, stamp, rest, kind)?;
     }
     r.log.ledger = r.ledger;
+    // Grown by doubling: up to half the room unused, 8 of 22 MB at 30 days,
+    // held through the checks' re-alignments.
+    r.log.ranges.shrink_to_fit();
     Ok(r.log)
 }
 

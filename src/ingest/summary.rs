@@ -102,7 +102,9 @@ impl WindowScan {
 
     /// The windows, and whether every heading was within ±2π (true when
     /// there is none).
-    pub fn finish(self) -> (Vec<Window>, bool) {
+    pub fn finish(mut self) -> (Vec<Window>, bool) {
+        // Grown by doubling; kept to the end of the checks.
+        self.windows.shrink_to_fit();
         (self.windows, !self.beyond_2pi)
     }
 }

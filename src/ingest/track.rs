@@ -365,6 +365,9 @@ fn run_sink(sink: &mut dyn FixSink, rx: std::sync::mpsc::Receiver<Vec<Fix>>) -> 
             None => return (false, kept),
         }
     }
+    // Grown by doubling; a month's kept fixes are held to the end of the
+    // checks.
+    kept.shrink_to_fit();
     (true, kept)
 }
 
@@ -404,7 +407,7 @@ fn reserve_fixes(track: &mut Track, expected: f64) {
 const MAX_RESERVED_FIXES: usize = 32 << 20;
 
 /// Bytes of track CSV read and parsed at a time.
-const BLOCK_BYTES: usize = 16 << 20;
+const BLOCK_BYTES: usize = 4 << 20;
 const BOM_LEN: usize = 3;
 
 /// Appends up to `want` bytes from `file` to `buf`; true at end of file.
