@@ -345,6 +345,9 @@ fn read_csv_or_nmea<'s>(
                     if !ok || !sink.finish(&mut track, &mut st.ledger) {
                         return Ok(None);
                     }
+                    // Grown by doubling (the sink's last fix too); a month's
+                    // kept fixes are held to the end of the checks.
+                    track.fixes.shrink_to_fit();
                 }
                 st.finish_into(&mut track, path)?;
                 finish(&mut track, path)?;
@@ -365,9 +368,6 @@ fn run_sink(sink: &mut dyn FixSink, rx: std::sync::mpsc::Receiver<Vec<Fix>>) -> 
             None => return (false, kept),
         }
     }
-    // Grown by doubling; a month's kept fixes are held to the end of the
-    // checks.
-    kept.shrink_to_fit();
     (true, kept)
 }
 

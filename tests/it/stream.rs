@@ -76,6 +76,18 @@ fn a_streamed_track_gives_the_whole_tracks_analysis() {
 }
 
 #[test]
+fn the_kept_fixes_hold_no_spare_room() {
+    // A month's kept fixes (a million) are held through the checks: grown
+    // by doubling, up to half their room would be unused. The last fix,
+    // pushed when the track ends, must not grow them again.
+    let f = files(&circle(3));
+    let s = run_on_disk(&config(&f), &f, true).unwrap();
+    let kept = &track(&s).fixes;
+    assert!(kept.len() > 100, "{}", kept.len());
+    assert_eq!(kept.capacity(), kept.len());
+}
+
+#[test]
 fn every_fix_is_within_the_outlines_tolerance() {
     let f = files(&circle(4));
     let cfg = config(&f);
