@@ -415,6 +415,7 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     let bar = super::progress::Bar::new(!quiet && !args.json);
     let mut warnings = Vec::new();
     let aligned = analysis::read_and_align_with(&cfg, &mut warnings, &bar)?;
+    give_back_freed_memory();
     bar.stage(&format!("solving {} pings ...", aligned.1.pings.len()));
     let mut a = analysis::run_aligned(&cfg, aligned, warnings)?;
     a.release_solve_inputs();
@@ -432,6 +433,21 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
         print!("{}", report::escape::terminal_message(&summary(&a, dir)));
     }
     Ok(())
+}
+
+/// Returns to the system what the read freed. The track's parser threads
+/// each leave glibc an arena of freed blocks, which the solve and the
+/// checks, on other threads, do not reuse: at 30 days the peak RSS was
+/// 204-230 MB from run to run, as those arenas happened to be reused or
+/// not, and is 204 MB with this (the 2 GB track: 218-244 MB, now 217-219).
+/// A few milliseconds, once. Elsewhere than glibc, nothing.
+fn give_back_freed_memory() {
+    #[cfg(target_env = "gnu")]
+    // SAFETY: malloc_trim only releases free memory of the allocator's own
+    // arenas; no live allocation is touched.
+    unsafe {
+        libc::malloc_trim(0);
+    }
 }
 
 /// The terminal summary.
