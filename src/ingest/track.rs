@@ -295,19 +295,8 @@ fn read_csv_or_nmea<'s>(
                 }
                 bom_checked = true;
             }
-            // Complete lines only, unless the file has ended.
-            let end = if eof {
-                buf.len()
-            } else {
-                match memchr::memrchr(b'\n', &buf) {
-                    Some(i) => i + 1,
-                    // A line longer than the buffer: read on, up to the cap
-                    // that stops a binary file or a device.
-                    None if buf.len() > super::MAX_UNBROKEN_BYTES => {
-                        return Err(super::unbroken(path, line_no + 1));
-                    }
-                    None => continue,
-                }
+            let Some(end) = complete_lines(&buf, eof, path, line_no)? else {
+                continue;
             };
             let mut block = buf.get(..end).unwrap_or(&[]);
             if state.is_none() {
@@ -355,6 +344,20 @@ fn read_csv_or_nmea<'s>(
             }
         }
     })
+}
+
+/// Where the complete lines of `buf` end (all of it once the file has
+/// ended); `None` when not one line is complete yet, so more must be read,
+/// up to the cap that stops a binary file or a device.
+fn complete_lines(buf: &[u8], eof: bool, path: &Path, line_no: usize) -> Result<Option<usize>> {
+    if eof {
+        return Ok(Some(buf.len()));
+    }
+    match memchr::memrchr(b'\n', buf) {
+        Some(i) => Ok(Some(i + 1)),
+        None if buf.len() > super::MAX_UNBROKEN_BYTES => Err(super::unbroken(path, line_no + 1)),
+        None => Ok(None),
+    }
 }
 
 /// Feeds the sink the blocks it is sent, until the reader hangs up or the
