@@ -1129,27 +1129,57 @@ fn row<'a>(
 /// end of field `last` (then [`split_csv`] must unquote). The same fields
 /// as `split_csv` for such lines: a delimiter is ASCII, so byte positions
 /// are character boundaries, and fields after `last` cannot change the
-/// ones before. A byte loop: `str::split` with a `char` pattern costs a
-/// memchr and a memcmp per field, a third of a month's parsing.
+/// ones before. `str::split` with a `char` pattern costs a memchr and a
+/// memcmp per field, a third of a month's parsing; a byte loop was 8 % of
+/// the 2 GB track's CPU; this looks at 8 bytes at a time ([`next_special`]).
 fn split_plain<'a>(line: &'a str, delim: char, last: usize, fields: &mut Vec<&'a str>) -> bool {
     fields.clear();
     // Delimiters are ',', '\t' or ';' (CsvState::new).
     let d = delim as u8;
     let bytes = line.as_bytes();
     let mut start = 0;
-    for (i, &b) in bytes.iter().enumerate() {
-        if b == d {
-            fields.push(trim_field(line.get(start..i).unwrap_or("")));
-            if fields.len() > last {
-                return true;
-            }
-            start = i + 1;
-        } else if b == b'"' {
+    while let Some(i) = next_special(bytes, start, d) {
+        if bytes[i] == b'"' {
             return false;
         }
+        fields.push(trim_field(line.get(start..i).unwrap_or("")));
+        if fields.len() > last {
+            return true;
+        }
+        start = i + 1;
     }
     fields.push(trim_field(line.get(start..).unwrap_or("")));
     true
+}
+
+/// The first position at or after `from` of the byte `d` or of `"`.
+///
+/// Eight bytes at a time: a byte of `w ^ (d × 0x0101…)` is zero where `w`
+/// holds `d`, and `(x − 0x0101…) & !x & 0x8080…` sets the top bit of the
+/// lowest zero byte of `x` (bytes above it may be flagged falsely, through
+/// the borrow, but never one below), so the lowest flag of the two masks
+/// is the first match (Mycroft's zero-byte test; the words are read
+/// little-endian, lowest address in the lowest byte).
+fn next_special(bytes: &[u8], from: usize, d: u8) -> Option<usize> {
+    const LO: u64 = 0x0101_0101_0101_0101;
+    const HI: u64 = 0x8080_8080_8080_8080;
+    let (dm, qm) = (LO * u64::from(d), LO * u64::from(b'"'));
+    let zero = |x: u64| x.wrapping_sub(LO) & !x & HI;
+    let mut i = from;
+    while let Some(chunk) = bytes.get(i..i + 8) {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(chunk);
+        let w = u64::from_le_bytes(b);
+        let z = zero(w ^ dm) | zero(w ^ qm);
+        if z != 0 {
+            return Some(i + (z.trailing_zeros() / 8) as usize);
+        }
+        i += 8;
+    }
+    let tail = bytes.get(i..).unwrap_or(&[]);
+    tail.iter()
+        .position(|&b| b == d || b == b'"')
+        .map(|k| i + k)
 }
 
 /// `str::trim`, skipped when the field starts and ends with a visible ASCII
@@ -1380,6 +1410,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn plain_split_gives_split_csvs_fields_on_random_lines() {
+        // Lines of up to 100 characters from an alphabet heavy in
+        // delimiters, quotes, spaces and multi-byte characters, so that a
+        // match meets every position within an 8-byte word.
+        let alphabet = [
+            "a", "7", ".", "-", ",", ",", ";", "\t", " ", "\"", "é", "\u{a0}", "\u{3000}", "Z",
+        ];
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let (mut plain, mut quoted) = (0, 0);
+        for _ in 0..20_000 {
+            let len = (next() % 101) as usize;
+            let line: String = (0..len)
+                .map(|_| alphabet[(next() % alphabet.len() as u64) as usize])
+                .collect();
+            for delim in [',', ';', '\t'] {
+                let want = split_csv(&line, delim);
+                let last = (next() % 10) as usize;
+                let mut got = Vec::new();
+                if split_plain(&line, delim, last, &mut got) {
+                    plain += 1;
+                    let n = got.len();
+                    assert!(n == last + 1 || n == want.len(), "{line:?} {last}");
+                    assert_eq!(got[..], want[..n], "{line:?} {delim:?} {last}");
+                } else {
+                    quoted += 1;
+                    assert!(line.contains('"'), "{line:?}");
+                }
+            }
+        }
+        assert!(plain > 10_000 && quoted > 10_000, "{plain} {quoted}");
     }
 
     use super::*;
