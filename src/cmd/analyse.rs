@@ -437,10 +437,10 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
 
 /// Returns to the system what the read freed. The track's parser threads
 /// each leave glibc an arena of freed blocks, which the solve and the
-/// checks, on other threads, do not reuse: at 30 days the peak RSS was
-/// 204-230 MB from run to run, as those arenas happened to be reused or
-/// not, and is 204 MB with this (the 2 GB track: 218-244 MB, now 217-219).
-/// A few milliseconds, once. Elsewhere than glibc, nothing.
+/// checks, on other threads, may or may not reuse. At 30 days, six runs
+/// each, interleaved: 204-225 MB peak with this (four of them 204-208),
+/// 205-231 MB without (two of them under 208). A few milliseconds, once.
+/// Elsewhere than glibc, nothing.
 fn give_back_freed_memory() {
     #[cfg(target_env = "gnu")]
     // SAFETY: malloc_trim only releases free memory of the allocator's own
