@@ -392,12 +392,33 @@ fn child(mut cmd: Command, what: &str) -> (f64, f64, f64) {
 
 /// The Python that runs the peer: `BENCH_PEER`, else the environment of
 /// benches/peer/README.md when it exists (`None`: the peer is skipped).
+/// A Python that cannot import the peer's packages is skipped with a
+/// message, not fatal: timing rangefit does not need the peer.
 fn peer_python(root: &Path) -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("BENCH_PEER") {
-        return Some(PathBuf::from(p));
+    let py = match std::env::var_os("BENCH_PEER") {
+        Some(p) => PathBuf::from(p),
+        None => {
+            let venv = root.join("benches/peer/.venv/bin/python");
+            if !venv.exists() {
+                return None;
+            }
+            venv
+        }
+    };
+    let imports = "import matplotlib, numpy, pandas, pyproj, scipy";
+    let ok = Command::new(&py)
+        .args(["-c", imports])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        eprintln!(
+            "{} cannot run `{imports}`: the Python peer is skipped",
+            py.display()
+        );
     }
-    let venv = root.join("benches/peer/.venv/bin/python");
-    venv.exists().then_some(venv)
+    ok.then_some(py)
 }
 
 fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
