@@ -69,12 +69,14 @@ fn part(ctx: &Context, keep: &[usize]) -> (PingTable, Vec<f64>) {
         pings_outside_track: t.pings_outside_track,
         warnings: t.warnings.clone(),
     };
-    // One sigma per ping, or (the sigmas not the table's) the same median
-    // as on the whole table (`clock::solve_with`).
+    // One sigma per ping, or (the sigmas not the table's) their median for
+    // every ping, as the whole table gets (`clock::solve_with`). Passing
+    // the sigmas on as they are would have the solve take them per ping if
+    // a part happened to have as many pings.
     let sigma_m = if ctx.sigma_m.len() == t.pings.len() {
         idx.iter().map(|&i| ctx.sigma_m[i]).collect()
     } else {
-        ctx.sigma_m.to_vec()
+        vec![crate::stats::descriptive::median(ctx.sigma_m); idx.len()]
     };
     (table, sigma_m)
 }

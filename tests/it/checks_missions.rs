@@ -329,3 +329,48 @@ fn implausible_speed_is_named() {
     .unwrap();
     assert!(checks::track_sanity::check(&track).is_empty());
 }
+
+#[test]
+fn a_parts_sigmas_are_the_median_when_the_tables_are_not_per_ping() {
+    // Sigmas that are not one per ping stand for their median, on the whole
+    // table and on each part of the consistency check alike, even when a
+    // part happens to have as many pings as there are sigmas.
+    use rangefit::checks::consistency;
+    let sc = circle(7);
+    let (table, _) = simulate_pings_in_memory(&sc, 11).unwrap();
+    let opts = SolveOptions {
+        sound_speed_mps: sc.sound_speed_mps,
+        ..SolveOptions::default()
+    };
+    let median = 0.55;
+    let sol = solve(&table, &vec![median; table.pings.len()], &opts).unwrap();
+    let used = sol.pings.iter().filter(|p| p.used).count();
+    let half = (0.5 * used as f64).round() as usize;
+    assert_ne!(half, table.pings.len());
+    // As many sigmas as the first half has pings, spread about the median.
+    let short: Vec<f64> = (0..half)
+        .map(|k| median * (0.5 + (k % 7) as f64 / 6.0))
+        .collect();
+    let m = rangefit::stats::descriptive::median(&short);
+    let sol = solve(&table, &vec![m; table.pings.len()], &opts).unwrap();
+    let per_ping = vec![m; table.pings.len()];
+    let splits = |sigma_m: &[f64]| {
+        consistency::splits(&Context {
+            table: &table,
+            sigma_m,
+            opts: &opts,
+            solution: &sol,
+            track: None,
+            lever_arm_m: None,
+            realign: None,
+            clock_offset_s: 0.0,
+        })
+    };
+    let (a, b) = (splits(&short), splits(&per_ping));
+    assert_eq!(a.len(), 2);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.name, y.name);
+        assert_eq!(x.displacement_enu_m, y.displacement_enu_m, "{}", x.name);
+    }
+}
