@@ -148,7 +148,7 @@ impl Analysis {
     /// writer of the report touches: the modem log's range records, and a
     /// streamed track's kept fixes (the report draws and writes a streamed
     /// track from its summary). Ledgers, skipped lines and the summary stay.
-    /// At 30 days that is 22 MB of records and 71 MB of fixes, and the
+    /// At 30 days that is 14 MB of records and 64 MB of fixes, and the
     /// report's writers (the figures' bitmaps, residuals.csv) come on top of
     /// what is still held, so this is what `analyse` does before writing it.
     /// A track read whole keeps its fixes: the map and the GeoJSON draw them.

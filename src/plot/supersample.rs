@@ -157,9 +157,7 @@ pub(crate) fn downsample(big: &[u8], size: (u32, u32)) -> Vec<u8> {
     let k = FACTOR as usize;
     let n = (k * k) as u16;
     let big_row = w * k * 3;
-    let mut out = Vec::with_capacity(w * h * 3);
-    huge_pages(&out);
-    out.resize(w * h * 3, 0);
+    let mut out = vec![0u8; w * h * 3];
     // Per output row: the k rows of the large bitmap summed element-wise (a
     // plain vector add, which the compiler vectorises: this touches every
     // byte of the large bitmap), then each run of k pixels summed.
@@ -416,6 +414,7 @@ mod tests {
         assert!(shades > 30, "{shades} intermediate pixels");
         assert!(dark > 40, "{dark} dark pixels");
     }
+
     #[test]
     fn a_kept_canvas_comes_back_cleared_and_sized() {
         // A figure drawn after a larger, dirtier one on the same thread
