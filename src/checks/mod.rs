@@ -130,7 +130,28 @@ pub struct Context<'a> {
     pub clock_offset_s: f64,
 }
 
-impl Context<'_> {
+impl<'a> Context<'a> {
+    /// The context of an aligned ping table alone (a GNSS-A table, a
+    /// simulated one): no track, lever arm or re-alignment, so the checks
+    /// that need them say nothing.
+    pub fn of_table(
+        table: &'a PingTable,
+        sigma_m: &'a [f64],
+        opts: &'a SolveOptions,
+        solution: &'a Solution,
+    ) -> Self {
+        Context {
+            table,
+            sigma_m,
+            opts,
+            solution,
+            track: None,
+            lever_arm_m: None,
+            realign: None,
+            clock_offset_s: 0.0,
+        }
+    }
+
     /// Solves `table` with this context's options, reusing its sigmas when
     /// the table has the same pings (a re-alignment keeps every ping).
     pub fn solve(&self, table: &PingTable) -> Result<Solution> {

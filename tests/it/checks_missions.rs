@@ -51,16 +51,7 @@ fn target_moved_halfway_is_found() {
     let drms = (sol.cov_enu_m2[0][0] + sol.cov_enu_m2[1][1]).sqrt();
     let err = (sol.enu_m[0] - p[0]).hypot(sol.enu_m[1] - p[1]);
     assert!(err > 3.0 * drms, "error {err} against DRMS {drms}");
-    let ctx = Context {
-        table: &table,
-        sigma_m: &sigma,
-        opts: &opts,
-        solution: &sol,
-        track: None,
-        lever_arm_m: None,
-        realign: None,
-        clock_offset_s: 0.0,
-    };
+    let ctx = Context::of_table(&table, &sigma, &opts, &sol);
     let f = checks::run_all(&ctx)
         .into_iter()
         .find(|f| f.code == "target_moved")
@@ -354,18 +345,8 @@ fn a_parts_sigmas_are_the_median_when_the_tables_are_not_per_ping() {
     let m = rangefit::stats::descriptive::median(&short);
     let sol = solve(&table, &vec![m; table.pings.len()], &opts).unwrap();
     let per_ping = vec![m; table.pings.len()];
-    let splits = |sigma_m: &[f64]| {
-        consistency::splits(&Context {
-            table: &table,
-            sigma_m,
-            opts: &opts,
-            solution: &sol,
-            track: None,
-            lever_arm_m: None,
-            realign: None,
-            clock_offset_s: 0.0,
-        })
-    };
+    let splits =
+        |sigma_m: &[f64]| consistency::splits(&Context::of_table(&table, sigma_m, &opts, &sol));
     let (a, b) = (splits(&short), splits(&per_ping));
     assert_eq!(a.len(), 2);
     assert_eq!(a.len(), b.len());

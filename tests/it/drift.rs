@@ -122,16 +122,7 @@ fn fit(table: &PingTable, sigma: &[f64]) -> (Solution, Option<drift::Drift>, Vec
         ..SolveOptions::default()
     };
     let sol = solve(table, sigma, &opts).unwrap();
-    let ctx = Context {
-        table,
-        sigma_m: sigma,
-        opts: &opts,
-        solution: &sol,
-        track: None,
-        lever_arm_m: None,
-        realign: None,
-        clock_offset_s: 0.0,
-    };
+    let ctx = Context::of_table(table, sigma, &opts, &sol);
     let (findings, d) = checks::run_all_with_drift(&ctx);
     (sol, d, findings)
 }
@@ -283,16 +274,7 @@ fn target_moved_halfway_is_named_with_its_drift() {
         ..SolveOptions::default()
     };
     let sol = solve(&table, &sigma, &opts).unwrap();
-    let ctx = Context {
-        table: &table,
-        sigma_m: &sigma,
-        opts: &opts,
-        solution: &sol,
-        track: None,
-        lever_arm_m: None,
-        realign: None,
-        clock_offset_s: 0.0,
-    };
+    let ctx = Context::of_table(&table, &sigma, &opts, &sol);
     let found = checks::run_all(&ctx);
     let codes: Vec<&str> = found.iter().map(|f| f.code).collect();
     assert!(codes.contains(&"target_moved"), "{codes:?}");
