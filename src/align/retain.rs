@@ -200,7 +200,7 @@ impl Outline {
                 M_PER_DEG * f.lat_deg.to_radians().cos(),
             )
         });
-        let dlon = (f.lon_deg - lon0 + 540.0).rem_euclid(360.0) - 180.0;
+        let dlon = crate::geodesy::wrap_360(f.lon_deg - lon0 + 540.0) - 180.0;
         self.piece_en_m
             .push([dlon * m_per_lon, (f.lat_deg - lat0) * M_PER_DEG]);
         self.piece_lon_lat.push([f.lon_deg, f.lat_deg]);

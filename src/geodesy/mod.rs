@@ -34,6 +34,30 @@ pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 /// track-sanity windows, the streamed track's outline).
 pub const MEAN_EARTH_RADIUS_M: f64 = 6_371_008.8;
 
+/// An angle in degrees brought to [0, 360): `x.rem_euclid(360.0)`, to the
+/// bit, without the division when `x` is already there (the headings of
+/// every fix of a track are, and a longitude difference moved by 540° is
+/// below 720°; `fmod` was a percent of a 2 GB track's CPU).
+///
+/// ```
+/// use rangefit::geodesy::wrap_360;
+/// assert_eq!(wrap_360(370.0), 10.0);
+/// assert_eq!(wrap_360(-90.0), 270.0);
+/// assert_eq!(wrap_360(123.5), 123.5);
+/// assert_eq!(wrap_360(540.25), 180.25);
+/// ```
+#[inline]
+pub fn wrap_360(x: f64) -> f64 {
+    if (0.0..360.0).contains(&x) {
+        x
+    } else if (360.0..720.0).contains(&x) {
+        // Exact (Sterbenz: x is within a factor 2 of 360), as `fmod` is.
+        x - 360.0
+    } else {
+        x.rem_euclid(360.0)
+    }
+}
+
 /// A point on or near the WGS84 ellipsoid.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Geodetic {
@@ -179,6 +203,34 @@ impl LocalFrame {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_360_is_rem_euclid_to_the_bit() {
+        let mut x: u64 = 0x853C_49E6_748F_EA9B;
+        let special = [
+            0.0,
+            -0.0,
+            360.0,
+            -360.0,
+            359.999_999_999_999_94,
+            719.999_999_999_999_9,
+            720.0,
+            f64::NAN,
+            f64::INFINITY,
+            -1e-300,
+            1e300,
+        ];
+        let mut values: Vec<f64> = special.to_vec();
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            values.push((x as f64 / u64::MAX as f64 - 0.5) * 2000.0);
+        }
+        for v in values {
+            assert_eq!(wrap_360(v).to_bits(), v.rem_euclid(360.0).to_bits(), "{v}");
+        }
+    }
 
     #[test]
     fn equator_prime_meridian_is_semi_major_axis() {

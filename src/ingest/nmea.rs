@@ -225,7 +225,7 @@ fn parse_body(body: &str) -> std::result::Result<Option<Ev>, String> {
                 return Err("HDT heading is not finite".into());
             }
             Ok(Some(Ev::Hdt {
-                heading_deg: h.rem_euclid(360.0),
+                heading_deg: crate::geodesy::wrap_360(h),
             }))
         }
         _ => Ok(None),

@@ -86,7 +86,7 @@ impl WindowScan {
         if dt <= 3.0 * WINDOW_S {
             let lat = (0.5 * (lat0 + f.lat_deg)).to_radians();
             let dn = (f.lat_deg - lat0).to_radians() * MEAN_EARTH_RADIUS_M;
-            let dlon = (f.lon_deg - lon0 + 540.0).rem_euclid(360.0) - 180.0;
+            let dlon = crate::geodesy::wrap_360(f.lon_deg - lon0 + 540.0) - 180.0;
             let de = dlon.to_radians() * MEAN_EARTH_RADIUS_M * lat.cos();
             // The middle of fixes i..=j, with j this fix.
             let mid = self.open.len() / 2;

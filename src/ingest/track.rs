@@ -268,7 +268,7 @@ fn read_csv_or_nmea<'s>(
         let (to_sink, sink_thread) = match sink {
             None => (None, None),
             Some(sink) => {
-                let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Fix>>(2);
+                let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Fix>>(SINK_QUEUE);
                 let h = scope.spawn(move || {
                     let (ok, kept) = run_sink(&mut *sink, rx);
                     (ok, kept, sink)
@@ -285,10 +285,15 @@ fn read_csv_or_nmea<'s>(
             path: path.to_path_buf(),
             ..Default::default()
         };
+        // The next block is read while this one is parsed, into `next`
+        // (which starts with this block's unfinished last line).
+        let mut next: Vec<u8> = Vec::new();
+        let mut read_ahead = false;
         loop {
-            if !eof {
+            if !eof && !read_ahead {
                 eof = fill(&mut file, &mut buf, BLOCK_BYTES, path)?;
             }
+            read_ahead = false;
             if !bom_checked && (buf.len() >= BOM_LEN || eof) {
                 if strip_bom(&buf).len() != buf.len() {
                     buf.drain(..BOM_LEN);
@@ -303,18 +308,39 @@ fn read_csv_or_nmea<'s>(
                 state = header(&mut block, eof, &mut line_no, &mut pre, path, opts)?;
             }
             if let Some(st) = &mut state {
-                let part = parse_block(st, block, line_no + 1, eof, &file_name, opts.time_scale);
-                line_no += part.lines;
+                let (parts, ahead) = parse_block(
+                    st,
+                    block,
+                    line_no + 1,
+                    eof,
+                    &file_name,
+                    opts.time_scale,
+                    || {
+                        (!eof).then(|| {
+                            next.clear();
+                            next.extend_from_slice(buf.get(end..).unwrap_or(&[]));
+                            fill(&mut file, &mut next, BLOCK_BYTES, path)
+                        })
+                    },
+                );
+                line_no += parts.iter().map(|p| p.lines).sum::<usize>();
                 // After the first block, room for the whole file's fixes at its
                 // density (a month is 2.6 million: growing by doubling would
                 // copy them and leave up to half the capacity unused).
                 if to_sink.is_none() && track.fixes.is_empty() && !eof && !block.is_empty() {
-                    let per_byte = part.fixes.len() as f64 / block.len() as f64;
+                    let fixes: usize = parts.iter().map(|p| p.fixes.len()).sum();
+                    let per_byte = fixes as f64 / block.len() as f64;
                     reserve_fixes(&mut track, per_byte * file_bytes as f64);
                 }
                 // A sink that gave up stops the read (it is read again whole).
-                if !st.absorb(part, &mut track, to_sink.as_ref()) {
+                if !st.absorb(parts, &mut track, to_sink.as_ref()) {
                     break;
+                }
+                if let Some(got) = ahead {
+                    eof = got?;
+                    std::mem::swap(&mut buf, &mut next);
+                    read_ahead = true;
+                    continue;
                 }
             }
             buf.drain(..end);
@@ -411,6 +437,10 @@ const MAX_RESERVED_FIXES: usize = 32 << 20;
 
 /// Bytes of track CSV read and parsed at a time.
 const BLOCK_BYTES: usize = 4 << 20;
+
+/// Parsed pieces waiting for the sink: two blocks' worth on two cores
+/// ([`PIECES_PER_CORE`]).
+const SINK_QUEUE: usize = 16;
 const BOM_LEN: usize = 3;
 
 /// Appends up to `want` bytes from `file` to `buf`; true at end of file.
@@ -868,31 +898,36 @@ impl CsvState {
         })
     }
 
-    /// Adds a parsed block, in file order; its fixes go to the sink when
-    /// there is one.
+    /// Adds a parsed block's parts, in file order; their fixes go to the
+    /// sink when there is one, a part at a time (one copy fewer than
+    /// joining them first: the parts of a 2 GB track are 1 GB of fixes).
     /// Whether the sink, if any, is still listening.
     fn absorb(
         &mut self,
-        part: Part,
+        parts: Vec<Part>,
         track: &mut Track,
         sink: Option<&SyncSender<Vec<Fix>>>,
     ) -> bool {
-        let (l, p) = (&mut self.ledger, &part.ledger);
-        l.rows_total += p.rows_total;
-        l.fixes += p.fixes;
-        l.malformed += p.malformed;
-        l.other += p.other;
-        self.data_rows += part.data_rows;
-        track.skipped.extend(part.skipped);
-        match sink {
-            // A sink that gave up has stopped listening: nothing is lost,
-            // the file is read again whole.
-            Some(tx) => tx.send(part.fixes).is_ok(),
-            None => {
-                track.fixes.extend(part.fixes);
-                true
+        for part in parts {
+            let (l, p) = (&mut self.ledger, &part.ledger);
+            l.rows_total += p.rows_total;
+            l.fixes += p.fixes;
+            l.malformed += p.malformed;
+            l.other += p.other;
+            self.data_rows += part.data_rows;
+            track.skipped.extend(part.skipped);
+            match sink {
+                // A sink that gave up has stopped listening: nothing is lost,
+                // the file is read again whole.
+                Some(tx) => {
+                    if !part.fixes.is_empty() && tx.send(part.fixes).is_err() {
+                        return false;
+                    }
+                }
+                None => track.fixes.extend(part.fixes),
             }
         }
+        true
     }
 
     /// The format and ledger into `track`; refuses a header without rows.
@@ -960,26 +995,30 @@ struct Part {
 }
 
 /// Parses the complete lines of `block` (the first is line `first_line`),
-/// split over the available cores at line boundaries; the parts come back
-/// in file order, so the result does not depend on the split.
-fn parse_block(
+/// cut at line boundaries into [`PIECES_PER_CORE`] pieces per core that the
+/// cores take in turn; the parts come back in file order, so the result
+/// does not depend on the cut. `during` runs on the calling thread while
+/// they parse (the next block's read).
+fn parse_block<R>(
     st: &CsvState,
     block: &[u8],
     first_line: usize,
     eof: bool,
     file: &str,
     scale: TimeScale,
-) -> Part {
+    during: impl FnOnce() -> R,
+) -> (Vec<Part>, R) {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     // Below ~1 MB a thread costs more than it saves.
-    let n = if block.len() < (1 << 20) {
-        1
-    } else {
-        threads.min(8)
-    };
-    if n <= 1 {
-        return parse_lines(st, block, first_line, eof, file, scale);
+    if threads < 2 || block.len() < (1 << 20) {
+        let r = during();
+        return (
+            vec![parse_lines(st, block, first_line, eof, file, scale)],
+            r,
+        );
     }
+    let threads = threads.min(8);
+    let n = threads * PIECES_PER_CORE;
     // Cut points just after a line end near each 1/n of the block.
     let mut cuts = vec![0usize];
     for k in 1..n {
@@ -992,48 +1031,49 @@ fn parse_block(
         cuts.push(cut.max(prev));
     }
     cuts.push(block.len());
-    let pieces: Vec<&[u8]> = cuts
-        .windows(2)
-        .map(|w| block.get(w[0]..w[1]).unwrap_or(&[]))
-        .collect();
-    // Line numbers: each piece starts after the line ends of those before it.
-    let mut starts = Vec::with_capacity(pieces.len());
+    // Each piece's first line: after the line ends of those before it
+    // (memchr counts 2 GB of lines in 0.12 s).
+    let mut starts = Vec::with_capacity(n);
     let mut line = first_line;
-    for p in &pieces {
+    for w in cuts.windows(2) {
         starts.push(line);
-        line += memchr::memchr_iter(b'\n', p).count();
+        line += memchr::memchr_iter(b'\n', block.get(w[0]..w[1]).unwrap_or(&[])).count();
     }
-    let last = pieces.len() - 1;
-    let parts: Vec<Part> = std::thread::scope(|sc| {
-        let handles: Vec<_> = pieces
-            .iter()
-            .zip(&starts)
-            .enumerate()
-            .map(|(k, (p, &l))| {
-                let piece_eof = eof && k == last;
-                sc.spawn(move || parse_lines(st, p, l, piece_eof, file, scale))
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let (mut parts, r) = std::thread::scope(|sc| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                let (cuts, starts, next) = (&cuts, &starts, &next);
+                sc.spawn(move || {
+                    let mut done = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        if k >= n {
+                            break done;
+                        }
+                        let piece = block.get(cuts[k]..cuts[k + 1]).unwrap_or(&[]);
+                        let piece_eof = eof && k == n - 1;
+                        done.push((k, parse_lines(st, piece, starts[k], piece_eof, file, scale)));
+                    }
+                })
             })
             .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_default())
-            .collect()
+        let r = during();
+        let mut parts: Vec<(usize, Part)> = Vec::with_capacity(n);
+        for h in handles {
+            parts.extend(h.join().unwrap_or_default());
+        }
+        (parts, r)
     });
-    let mut out = Part::default();
-    let cap: usize = parts.iter().map(|p| p.fixes.len()).sum();
-    out.fixes.reserve_exact(cap);
-    for p in parts {
-        out.ledger.rows_total += p.ledger.rows_total;
-        out.ledger.fixes += p.ledger.fixes;
-        out.ledger.malformed += p.ledger.malformed;
-        out.ledger.other += p.ledger.other;
-        out.data_rows += p.data_rows;
-        out.lines += p.lines;
-        out.fixes.extend(p.fixes);
-        out.skipped.extend(p.skipped);
-    }
-    out
+    parts.sort_unstable_by_key(|&(k, _)| k);
+    (parts.into_iter().map(|(_, part)| part).collect(), r)
 }
+
+/// Pieces of a block per core: a core that finishes its piece early takes
+/// the next, so a core waits at the block's end for one piece at most,
+/// where with one piece per core it waited for whatever the other was
+/// delayed by (the sink's thread shares the cores).
+const PIECES_PER_CORE: usize = 4;
 
 /// Parses lines one after the other (see [`parse_block`]).
 fn parse_lines(
@@ -1131,55 +1171,80 @@ fn row<'a>(
 /// are character boundaries, and fields after `last` cannot change the
 /// ones before. `str::split` with a `char` pattern costs a memchr and a
 /// memcmp per field, a third of a month's parsing; a byte loop was 8 % of
-/// the 2 GB track's CPU; this looks at 8 bytes at a time ([`next_special`]).
+/// the 2 GB track's CPU; this looks at 16 bytes at a time ([`special_mask`]).
 fn split_plain<'a>(line: &'a str, delim: char, last: usize, fields: &mut Vec<&'a str>) -> bool {
     fields.clear();
     // Delimiters are ',', '\t' or ';' (CsvState::new).
     let d = delim as u8;
     let bytes = line.as_bytes();
     let mut start = 0;
-    while let Some(i) = next_special(bytes, start, d) {
-        if bytes[i] == b'"' {
-            return false;
+    let mut base = 0;
+    while base < bytes.len() {
+        let rest = bytes.get(base..).unwrap_or(&[]);
+        let chunk: [u8; 16] = match rest.first_chunk::<16>() {
+            Some(c) => *c,
+            None => {
+                // The zero padding of the tail matches neither kind of byte.
+                let mut c = [0u8; 16];
+                c[..rest.len()].copy_from_slice(rest);
+                c
+            }
+        };
+        let mut mask = special_mask(&chunk, d);
+        while mask != 0 {
+            let i = base + mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if bytes[i] == b'"' {
+                return false;
+            }
+            fields.push(trim_field(line.get(start..i).unwrap_or("")));
+            if fields.len() > last {
+                return true;
+            }
+            start = i + 1;
         }
-        fields.push(trim_field(line.get(start..i).unwrap_or("")));
-        if fields.len() > last {
-            return true;
-        }
-        start = i + 1;
+        base += 16;
     }
     fields.push(trim_field(line.get(start..).unwrap_or("")));
     true
 }
 
-/// The first position at or after `from` of the byte `d` or of `"`.
-///
-/// Eight bytes at a time: a byte of `w ^ (d × 0x0101…)` is zero where `w`
-/// holds `d`, and `(x − 0x0101…) & !x & 0x8080…` sets the top bit of the
-/// lowest zero byte of `x` (bytes above it may be flagged falsely, through
-/// the borrow, but never one below), so the lowest flag of the two masks
-/// is the first match (Mycroft's zero-byte test; the words are read
-/// little-endian, lowest address in the lowest byte).
-fn next_special(bytes: &[u8], from: usize, d: u8) -> Option<usize> {
-    const LO: u64 = 0x0101_0101_0101_0101;
-    const HI: u64 = 0x8080_8080_8080_8080;
-    let (dm, qm) = (LO * u64::from(d), LO * u64::from(b'"'));
-    let zero = |x: u64| x.wrapping_sub(LO) & !x & HI;
-    let mut i = from;
-    while let Some(chunk) = bytes.get(i..i + 8) {
-        let mut b = [0u8; 8];
-        b.copy_from_slice(chunk);
-        let w = u64::from_le_bytes(b);
-        let z = zero(w ^ dm) | zero(w ^ qm);
-        if z != 0 {
-            return Some(i + (z.trailing_zeros() / 8) as usize);
-        }
-        i += 8;
+/// Bit `j` set where `chunk[j]` is the byte `d` or `"`: the whole chunk in
+/// three SSE2 instructions (part of every x86-64), where finding one match
+/// at a time, eight bytes at a time, was a seventh of the 2 GB track's CPU;
+/// the matches are then taken lowest first, with no second look at the
+/// bytes.
+#[cfg(target_arch = "x86_64")]
+fn special_mask(chunk: &[u8; 16], d: u8) -> u32 {
+    use std::arch::x86_64::{
+        __m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_movemask_epi8, _mm_or_si128, _mm_set1_epi8,
+    };
+    // SAFETY: SSE2 is in the x86-64 baseline, so these instructions always
+    // exist; the load reads exactly the 16 bytes of `chunk`, unaligned.
+    unsafe {
+        let v = _mm_loadu_si128(chunk.as_ptr().cast::<__m128i>());
+        let hit = _mm_or_si128(
+            _mm_cmpeq_epi8(v, _mm_set1_epi8(d as i8)),
+            _mm_cmpeq_epi8(v, _mm_set1_epi8(b'"' as i8)),
+        );
+        _mm_movemask_epi8(hit) as u32
     }
-    let tail = bytes.get(i..).unwrap_or(&[]);
-    tail.iter()
-        .position(|&b| b == d || b == b'"')
-        .map(|k| i + k)
+}
+
+/// [`special_mask`] byte by byte, elsewhere (and the reference it is
+/// tested against).
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+fn special_mask_bytes(chunk: &[u8; 16], d: u8) -> u32 {
+    chunk
+        .iter()
+        .enumerate()
+        .filter(|&(_, &b)| b == d || b == b'"')
+        .fold(0, |m, (j, _)| m | 1 << j)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn special_mask(chunk: &[u8; 16], d: u8) -> u32 {
+    special_mask_bytes(chunk, d)
 }
 
 /// `str::trim`, skipped when the field starts and ends with a visible ASCII
@@ -1219,8 +1284,8 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
         path: path.to_path_buf(),
         ..Default::default()
     };
-    let part = parse_block(&st, block, line_no + 1, true, &file, opts.time_scale);
-    st.absorb(part, &mut track, None);
+    let (parts, ()) = parse_block(&st, block, line_no + 1, true, &file, opts.time_scale, || ());
+    st.absorb(parts, &mut track, None);
     st.finish_into(&mut track, path)?;
     Ok(track)
 }
@@ -1279,7 +1344,7 @@ fn row_fix(
         }
         match f.parse::<f64>() {
             Ok(h) if h.is_finite() => {
-                heading_deg = Some(h.rem_euclid(360.0));
+                heading_deg = Some(crate::geodesy::wrap_360(h));
                 break;
             }
             _ => notes.push(format!(
@@ -1408,6 +1473,28 @@ mod tests {
                         assert!(line.contains('"'), "{line:?}");
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_special_mask_is_the_bytewise_one() {
+        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+        let pool = [b',', b';', b'\t', b'"', b'a', 0, 0xff, b' ', 0x80, b'\n'];
+        for _ in 0..50_000 {
+            let mut chunk = [0u8; 16];
+            for b in &mut chunk {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                *b = pool[(x % pool.len() as u64) as usize];
+            }
+            for d in [b',', b';', b'\t'] {
+                assert_eq!(
+                    special_mask(&chunk, d),
+                    special_mask_bytes(&chunk, d),
+                    "{chunk:?}"
+                );
             }
         }
     }

@@ -789,8 +789,8 @@ fn noisy_fix(sc: &Scenario, kin: &Kinematics, t_s: f64, n: [f64; 4]) -> SimFix {
         lat_deg: noisy.lat_deg,
         lon_deg: noisy.lon_deg,
         true_heading_deg: heading_deg,
-        sub_heading_deg: (heading_deg + sc.heading_sigma_deg * nh).rem_euclid(360.0),
-        float_heading_deg: (heading_deg + sc.float_heading_sigma_deg * nf).rem_euclid(360.0),
+        sub_heading_deg: crate::geodesy::wrap_360(heading_deg + sc.heading_sigma_deg * nh),
+        float_heading_deg: crate::geodesy::wrap_360(heading_deg + sc.float_heading_sigma_deg * nf),
         speed_mps: sc.glider_speed_mps,
     }
 }
@@ -815,8 +815,10 @@ impl Physics<'_> {
             lat_deg: lat.to_degrees(),
             lon_deg: lon.to_degrees(),
             true_heading_deg: heading_deg,
-            sub_heading_deg: (heading_deg + sc.heading_sigma_deg * nh).rem_euclid(360.0),
-            float_heading_deg: (heading_deg + sc.float_heading_sigma_deg * nf).rem_euclid(360.0),
+            sub_heading_deg: crate::geodesy::wrap_360(heading_deg + sc.heading_sigma_deg * nh),
+            float_heading_deg: crate::geodesy::wrap_360(
+                heading_deg + sc.float_heading_sigma_deg * nf,
+            ),
             speed_mps: sc.glider_speed_mps,
         }
     }
