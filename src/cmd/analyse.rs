@@ -414,6 +414,7 @@ pub fn run(args: &AnalyseArgs, quiet: bool) -> Result<()> {
     // mission does not look hung; nothing when piped, with --quiet or --json.
     let bar = super::progress::Bar::new(!quiet && !args.json);
     let mut warnings = Vec::new();
+    one_malloc_arena_for_a_long_track(&cfg);
     let aligned = analysis::read_and_align_with(&cfg, &mut warnings, &bar)?;
     give_back_freed_memory();
     bar.stage(&format!("solving {} pings ...", aligned.1.pings.len()));
@@ -448,6 +449,33 @@ fn give_back_freed_memory() {
     unsafe {
         libc::malloc_trim(0);
     }
+}
+
+/// Has glibc keep one arena for every thread when the track is long
+/// enough to stream (`stream_track_above_bytes`). The parser's, the sink's
+/// and the checks' threads each take an arena of their own otherwise, and
+/// the blocks one frees are not reused by another: at 30 days the peak was
+/// 211-226 MB with them and 187 MB with one (two runs each, no slower: 2.24
+/// and 2.26 s against 2.26 and 2.35 s). A short survey keeps the arenas:
+/// its two figure threads allocate at once, and W2 took 92 ms of CPU
+/// instead of 76 with one (`perf stat -r 10`). Elsewhere than glibc,
+/// nothing.
+fn one_malloc_arena_for_a_long_track(cfg: &analysis::Config) {
+    let long = cfg
+        .track
+        .as_ref()
+        .and_then(|p| std::fs::metadata(p).ok())
+        .is_some_and(|m| m.is_file() && m.len() >= cfg.stream_track_above_bytes);
+    #[cfg(target_env = "gnu")]
+    if long {
+        // SAFETY: mallopt only sets a parameter of the allocator, before
+        // the read starts its threads; no allocation is touched.
+        unsafe {
+            libc::mallopt(libc::M_ARENA_MAX, 1);
+        }
+    }
+    #[cfg(not(target_env = "gnu"))]
+    let _ = long;
 }
 
 /// The terminal summary.
