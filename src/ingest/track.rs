@@ -1114,7 +1114,13 @@ fn row<'a>(
         Some(t) => std::borrow::Cow::Borrowed(t),
         None => String::from_utf8_lossy(raw_head),
     };
-    if text.trim().is_empty() && !overlong {
+    // A line that starts with a visible ASCII character is not blank (every
+    // row of a real export); only the others are trimmed to find out.
+    let blank = match text.as_bytes().first() {
+        Some(b) if b.is_ascii_graphic() => false,
+        _ => text.trim().is_empty(),
+    };
+    if blank && !overlong {
         part.ledger.other += 1;
         return;
     }

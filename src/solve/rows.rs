@@ -18,10 +18,14 @@ pub(crate) struct Usable {
 
 /// Sorts the table's pings into usable ones and the rest.
 pub(crate) fn usable_pings(table: &PingTable, sigma_m: &[f64]) -> Usable {
+    // Room for every ping: most are usable, and growing by doubling left a
+    // month's rows in a block of 1.6 times their size (massif: 7.3 MB for
+    // 4.7 MB of rows, during the clock probe's peak).
+    let n = table.pings.len();
     let mut u = Usable {
-        idx: Vec::new(),
-        obs: Vec::new(),
-        sig: Vec::new(),
+        idx: Vec::with_capacity(n),
+        obs: Vec::with_capacity(n),
+        sig: Vec::with_capacity(n),
     };
     for (i, p) in table.pings.iter().enumerate() {
         let finite = p
