@@ -56,19 +56,21 @@ pub fn detect_log_kind(bytes: &[u8]) -> LogKind {
 }
 
 /// Receive statistics of one reception (`CRC:Pass MPD:03.2 SNR:31.3 ...`),
-/// the per-ping inputs of the error model (paper Eq. 4-6).
+/// the per-ping inputs of the error model (paper Eq. 4-6). Each value is an
+/// [`OptF64`] (8 bytes instead of 16): a ping table and the log's records
+/// carry one per ping, 84 thousand in a month.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct RxStats {
     /// Multipath delay spread, milliseconds (`MPD`).
-    pub mpd_ms: Option<f64>,
+    pub mpd_ms: OptF64,
     /// Signal-to-noise ratio, dB (`SNR`).
-    pub snr_db: Option<f64>,
+    pub snr_db: OptF64,
     /// Receiver gain setting (`AGC`), unitless.
-    pub agc: Option<f64>,
+    pub agc: OptF64,
     /// Relative speed from Doppler, knots (`SPD`).
-    pub spd_kn: Option<f64>,
+    pub spd_kn: OptF64,
     /// Corrected errors (`CCERR`).
-    pub ccerr: Option<f64>,
+    pub ccerr: OptF64,
     /// Whether the CRC passed (`CRC:Pass`), when logged.
     pub crc_pass: Option<bool>,
 }

@@ -672,11 +672,11 @@ fn parse_stats(text: &str) -> (RxStats, Vec<String>) {
             ));
         }
         match key.as_str() {
-            "mpd" => s.mpd_ms = v,
-            "snr" => s.snr_db = v,
-            "agc" => s.agc = v,
-            "spd" => s.spd_kn = v,
-            _ => s.ccerr = v,
+            "mpd" => s.mpd_ms = v.into(),
+            "snr" => s.snr_db = v.into(),
+            "agc" => s.agc = v.into(),
+            "spd" => s.spd_kn = v.into(),
+            _ => s.ccerr = v.into(),
         }
     }
     (s, problems)
@@ -912,14 +912,14 @@ mod tests {
             ..LogOptions::default()
         };
         let log = parse_log(text.as_bytes(), Path::new("s"), &opts).unwrap();
-        assert_eq!(log.ranges[0].stats.snr_db, Some(30.0));
+        assert_eq!(log.ranges[0].stats.snr_db.get(), Some(30.0));
         assert_eq!(log.ranges[0].stats.crc_pass, Some(true));
-        assert_eq!(log.ranges[1].stats.snr_db, Some(20.0));
-        assert_eq!(log.ranges[1].stats.mpd_ms, Some(1.5));
+        assert_eq!(log.ranges[1].stats.snr_db.get(), Some(20.0));
+        assert_eq!(log.ranges[1].stats.mpd_ms.get(), Some(1.5));
         // SNR repeats, so `SNR:10 ccerr:3` is the next reception: range 3's.
-        assert_eq!(log.ranges[1].stats.ccerr, None);
-        assert_eq!(log.ranges[2].stats.snr_db, Some(10.0));
-        assert_eq!(log.ranges[2].stats.ccerr, Some(3.0));
+        assert_eq!(log.ranges[1].stats.ccerr.get(), None);
+        assert_eq!(log.ranges[2].stats.snr_db.get(), Some(10.0));
+        assert_eq!(log.ranges[2].stats.ccerr.get(), Some(3.0));
         assert_eq!(log.ledger.stats_lines, 3);
         assert_eq!(log.ledger.tx_time_lines, 2);
     }

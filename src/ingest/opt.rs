@@ -5,7 +5,8 @@
 //! these it takes 64. The streamed read of a month of 1 Hz fixes keeps about
 //! a million of them (those bracketing the pings, and the clock probe's
 //! ±2 s), 107 MB as `Option<f64>`, which was the largest single share of
-//! the run's peak memory (issue 15, BENCHMARKS.md).
+//! the run's peak memory (issue 15, BENCHMARKS.md). The receive statistics
+//! of every ping ([`super::RxStats`]) use it too.
 
 use serde::{Serialize, Serializer};
 
@@ -46,6 +47,16 @@ impl OptF64 {
     #[inline]
     pub fn is_some(&self) -> bool {
         !self.0.is_nan()
+    }
+
+    /// This value, or `other`'s when there is none (`Option::or`).
+    #[inline]
+    pub fn or(self, other: OptF64) -> OptF64 {
+        if self.is_some() {
+            self
+        } else {
+            other
+        }
     }
 }
 

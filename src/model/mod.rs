@@ -168,15 +168,15 @@ pub fn budget(p: &Params, range_m: f64) -> Budget {
 /// speed (`SPD`, knots, sign ignored) wherever the log has them, the
 /// parameters otherwise. These sigmas weight the solver.
 pub fn ping_budget(p: &Params, range_m: f64, stats: &RxStats) -> Budget {
-    let snr_db = match stats.snr_db {
+    let snr_db = match stats.snr_db.get() {
         Some(v) if v.is_finite() => v,
         _ => acoustics::sonar_equation(p, range_m).snr_db,
     };
-    let spread_ms = match stats.mpd_ms {
+    let spread_ms = match stats.mpd_ms.get() {
         Some(v) if v.is_finite() && v >= 0.0 => v,
         _ => p.spread_ms,
     };
-    let speed_mps = match stats.spd_kn {
+    let speed_mps = match stats.spd_kn.get() {
         Some(v) if v.is_finite() => v.abs() * KNOT_MPS,
         _ => p.relative_speed_mps,
     };

@@ -65,9 +65,9 @@ pub fn residuals_csv(a: &Analysis) -> Result<String> {
         f(te, ping.tx_enu_m[0], 3);
         f(tn, ping.tx_enu_m[1], 3);
         f(tu, ping.tx_enu_m[2], 3);
-        o(mpd, ping.stats.mpd_ms);
-        o(snr, ping.stats.snr_db);
-        o(spd, ping.stats.spd_kn);
+        o(mpd, ping.stats.mpd_ms.get());
+        o(snr, ping.stats.snr_db.get());
+        o(spd, ping.stats.spd_kn.get());
         w.write_record(&cols).map_err(err)?;
     }
     let bytes = w

@@ -453,11 +453,11 @@ fn draw_reply(
         .clamp(0.0, 999.0);
     let spd_kn = rate_mps / MPS_PER_KNOT + st.spd_sigma_kn * normal(rs);
     let stats = RxStats {
-        mpd_ms: Some(round_to(mpd_ms, 1)),
-        snr_db: Some(round_to(snr_db, 1)),
-        agc: Some(agc),
-        spd_kn: Some(round_to(spd_kn, 1)),
-        ccerr: Some(ccerr),
+        mpd_ms: Some(round_to(mpd_ms, 1)).into(),
+        snr_db: Some(round_to(snr_db, 1)).into(),
+        agc: Some(agc).into(),
+        spd_kn: Some(round_to(spd_kn, 1)).into(),
+        ccerr: Some(ccerr).into(),
         crc_pass: Some(true),
     };
     Reply {
@@ -695,9 +695,9 @@ pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
                     tx_enu_m: [0.0; 3],
                     rx_enu_m: [0.0; 3],
                     in_gps_gap: false,
-                    mpd_ms: r.stats.mpd_ms.unwrap_or(0.0),
-                    snr_db: r.stats.snr_db.unwrap_or(0.0),
-                    spd_kn: r.stats.spd_kn.unwrap_or(0.0),
+                    mpd_ms: r.stats.mpd_ms.get().unwrap_or(0.0),
+                    snr_db: r.stats.snr_db.get().unwrap_or(0.0),
+                    spd_kn: r.stats.spd_kn.get().unwrap_or(0.0),
                     target_address: several.then_some(addr),
                 });
             }

@@ -58,11 +58,11 @@ pub fn line_text(sc: &Scenario, kind: &LineKind) -> String {
         LineKind::TxTime { modem_s } => utc(*modem_s).format("TX time %H:%M:%S%.3f").to_string(),
         LineKind::Stats(st) => format!(
             "CRC:Pass MPD:{:04.1} SNR:{:04.1} AGC:{:02} SPD:{:+05.1} CCERR:{:03}",
-            st.mpd_ms.unwrap_or(0.0),
-            st.snr_db.unwrap_or(0.0),
-            st.agc.unwrap_or(0.0) as i64,
-            st.spd_kn.unwrap_or(0.0),
-            st.ccerr.unwrap_or(0.0) as i64
+            st.mpd_ms.get().unwrap_or(0.0),
+            st.snr_db.get().unwrap_or(0.0),
+            st.agc.get().unwrap_or(0.0) as i64,
+            st.spd_kn.get().unwrap_or(0.0),
+            st.ccerr.get().unwrap_or(0.0) as i64
         ),
         LineKind::Range {
             round_trip_ms,
@@ -309,11 +309,11 @@ mod tests {
             "Range 1 to 2 : 1499.6 m  (Round-trip  1999.5 ms) speed  0.0 m/s"
         );
         let st = crate::ingest::RxStats {
-            mpd_ms: Some(3.2),
-            snr_db: Some(31.3),
-            agc: Some(91.0),
-            spd_kn: Some(0.0),
-            ccerr: Some(13.0),
+            mpd_ms: Some(3.2).into(),
+            snr_db: Some(31.3).into(),
+            agc: Some(91.0).into(),
+            spd_kn: Some(0.0).into(),
+            ccerr: Some(13.0).into(),
             crc_pass: Some(true),
         };
         assert_eq!(

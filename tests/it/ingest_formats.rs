@@ -66,11 +66,11 @@ fn iso_log_full_exchange_set() {
     assert_time(r.tx_time_s, "iso_tx1");
     assert_time(r.reply_time_s, "iso_reply1");
     assert_eq!(r.stats.crc_pass, Some(true));
-    assert_eq!(r.stats.mpd_ms, Some(3.2));
-    assert_eq!(r.stats.snr_db, Some(31.3));
-    assert_eq!(r.stats.agc, Some(91.0));
-    assert_eq!(r.stats.spd_kn, Some(0.0));
-    assert_eq!(r.stats.ccerr, Some(13.0));
+    assert_eq!(r.stats.mpd_ms.get(), Some(3.2));
+    assert_eq!(r.stats.snr_db.get(), Some(31.3));
+    assert_eq!(r.stats.agc.get(), Some(91.0));
+    assert_eq!(r.stats.spd_kn.get(), Some(0.0));
+    assert_eq!(r.stats.ccerr.get(), Some(13.0));
 
     // The modem clock is past midnight while the logger is not: the TX
     // time is dated the next day.
@@ -79,8 +79,8 @@ fn iso_log_full_exchange_set() {
     assert_time(r.tx_time_s, "iso_tx2");
     assert_time(r.reply_time_s, "iso_reply2");
     // Statistics after the reply belong to it.
-    assert_eq!(r.stats.snr_db, Some(28.0));
-    assert_eq!(r.stats.mpd_ms, Some(1.0));
+    assert_eq!(r.stats.snr_db.get(), Some(28.0));
+    assert_eq!(r.stats.mpd_ms.get(), Some(1.0));
     assert_eq!(r.stats.crc_pass, None);
 
     assert_eq!(l.timeouts.len(), 1);
@@ -110,7 +110,7 @@ fn each_prefix_style_gives_the_same_exchange() {
         assert!((r.twtt_s - 1.9995).abs() < 1e-12, "{name}");
         assert_time(r.tx_time_s, "one_tx");
         assert_time(r.reply_time_s, "one_reply");
-        assert_eq!(r.stats.snr_db, Some(31.3), "{name}");
+        assert_eq!(r.stats.snr_db.get(), Some(31.3), "{name}");
     }
 }
 
@@ -152,11 +152,11 @@ fn no_prefix_log_with_date_and_midnight() {
     assert_time(l.ranges[0].tx_time_s, "none_tx1");
     assert_eq!(l.ranges[0].reply_time_s, None);
     // Stats after reply 1 (it had none before it).
-    assert_eq!(l.ranges[0].stats.ccerr, Some(13.0));
+    assert_eq!(l.ranges[0].stats.ccerr.get(), Some(13.0));
     // The modem clock went from 23:59:59 to 00:00:09: the next day.
     assert_time(l.ranges[1].tx_time_s, "none_tx2");
     assert_eq!(l.ranges[1].stats.crc_pass, Some(false));
-    assert_eq!(l.ranges[1].stats.snr_db, Some(12.5));
+    assert_eq!(l.ranges[1].stats.snr_db.get(), Some(12.5));
     assert!((l.ranges[1].twtt_s - 1.996).abs() < 1e-12);
     assert_eq!(l.timeouts[0].line, 12);
     assert_eq!(l.timeouts[0].dst_addr, Some(2));
@@ -204,7 +204,7 @@ fn crlf_bom_tabs_non_utf8_and_truncated_last_line() {
     assert!((r.twtt_s - 1.9995).abs() < 1e-12);
     assert_time(r.tx_time_s, "one_tx");
     assert_time(r.reply_time_s, "one_reply");
-    assert_eq!(r.stats.mpd_ms, Some(3.2));
+    assert_eq!(r.stats.mpd_ms.get(), Some(3.2));
     assert_eq!(r.stats.crc_pass, Some(true));
     assert_eq!(l.skipped[0].line, 5);
 }

@@ -32,9 +32,9 @@ fn params_of(v: &Value) -> Params {
 
 fn stats_of(v: &Value) -> RxStats {
     RxStats {
-        mpd_ms: v["mpd_ms"].as_f64(),
-        snr_db: v["snr_db"].as_f64(),
-        spd_kn: v["spd_kn"].as_f64(),
+        mpd_ms: v["mpd_ms"].as_f64().into(),
+        snr_db: v["snr_db"].as_f64().into(),
+        spd_kn: v["spd_kn"].as_f64().into(),
         ..RxStats::default()
     }
 }
@@ -204,7 +204,7 @@ fn ping_budget_uses_what_the_log_has() {
     let none = ping_budget(&p, 4000.0, &RxStats::default());
     assert_eq!(none, budget(&p, 4000.0));
     let s = RxStats {
-        mpd_ms: Some(5.0),
+        mpd_ms: Some(5.0).into(),
         ..RxStats::default()
     };
     let b = ping_budget(&p, 4000.0, &s);
