@@ -265,17 +265,7 @@ fn read_csv_or_nmea<'s>(
     }
     // A sink runs on its own thread, a block behind the parser.
     std::thread::scope(|scope| {
-        let (to_sink, sink_thread) = match sink {
-            None => (None, None),
-            Some(sink) => {
-                let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Fix>>(SINK_QUEUE);
-                let h = scope.spawn(move || {
-                    let (ok, kept) = run_sink(&mut *sink, rx);
-                    (ok, kept, sink)
-                });
-                (Some(tx), Some(h))
-            }
-        };
+        let (to_sink, sink_thread) = sink.map(|s| spawn_sink(scope, s)).unzip();
         let file_name = path.display().to_string();
         let mut bom_checked = false;
         let mut state: Option<CsvState> = None;
@@ -295,9 +285,7 @@ fn read_csv_or_nmea<'s>(
             }
             read_ahead = false;
             if !bom_checked && (buf.len() >= BOM_LEN || eof) {
-                if strip_bom(&buf).len() != buf.len() {
-                    buf.drain(..BOM_LEN);
-                }
+                drop_bom(&mut buf);
                 bom_checked = true;
             }
             let Some(end) = complete_lines(&buf, eof, path, line_no)? else {
@@ -324,13 +312,8 @@ fn read_csv_or_nmea<'s>(
                     },
                 );
                 line_no += parts.iter().map(|p| p.lines).sum::<usize>();
-                // After the first block, room for the whole file's fixes at its
-                // density (a month is 2.6 million: growing by doubling would
-                // copy them and leave up to half the capacity unused).
-                if to_sink.is_none() && track.fixes.is_empty() && !eof && !block.is_empty() {
-                    let fixes: usize = parts.iter().map(|p| p.fixes.len()).sum();
-                    let per_byte = fixes as f64 / block.len() as f64;
-                    reserve_fixes(&mut track, per_byte * file_bytes as f64);
+                if to_sink.is_none() && track.fixes.is_empty() && !eof {
+                    reserve_fixes(&mut track, &parts, block.len(), file_bytes);
                 }
                 // A sink that gave up stops the read (it is read again whole).
                 if !st.absorb(parts, &mut track, to_sink.as_ref()) {
@@ -353,16 +336,9 @@ fn read_csv_or_nmea<'s>(
             Some(mut st) => {
                 drop(to_sink);
                 if let Some(h) = sink_thread {
-                    let (ok, kept, sink) = h
-                        .join()
-                        .map_err(|_| Error::Internal("the track's sink thread panicked".into()))?;
-                    track.fixes = kept;
-                    if !ok || !sink.finish(&mut track, &mut st.ledger) {
+                    if !join_sink(h, &mut track, &mut st.ledger)? {
                         return Ok(None);
                     }
-                    // Grown by doubling (the sink's last fix too); a month's
-                    // kept fixes are held to the end of the checks.
-                    track.fixes.shrink_to_fit();
                 }
                 st.finish_into(&mut track, path)?;
                 finish(&mut track, path)?;
@@ -370,6 +346,52 @@ fn read_csv_or_nmea<'s>(
             }
         }
     })
+}
+
+/// A sink's thread; it returns whether the sink kept listening, the fixes
+/// it kept, and the sink, for [`FixSink::finish`].
+type SinkThread<'scope, 'env, 's> =
+    std::thread::ScopedJoinHandle<'scope, (bool, Vec<Fix>, &'env mut (dyn FixSink + 's))>;
+
+/// The sink's thread in `scope`, a block behind the parser, and the channel
+/// that feeds it.
+fn spawn_sink<'scope, 'env, 's>(
+    scope: &'scope std::thread::Scope<'scope, 'env>,
+    sink: &'env mut (dyn FixSink + 's),
+) -> (SyncSender<Vec<Fix>>, SinkThread<'scope, 'env, 's>) {
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Fix>>(SINK_QUEUE);
+    let h = scope.spawn(move || {
+        let (ok, kept) = run_sink(&mut *sink, rx);
+        (ok, kept, sink)
+    });
+    (tx, h)
+}
+
+/// Removes a UTF-8 byte-order mark from the start of `buf`.
+fn drop_bom(buf: &mut Vec<u8>) {
+    if strip_bom(buf).len() != buf.len() {
+        buf.drain(..BOM_LEN);
+    }
+}
+
+/// Waits for the sink's thread and hands it the track to finish; false
+/// when it gave up (the file is then read again whole).
+fn join_sink(
+    h: SinkThread<'_, '_, '_>,
+    track: &mut Track,
+    ledger: &mut TrackLedger,
+) -> Result<bool> {
+    let (ok, kept, sink) = h
+        .join()
+        .map_err(|_| Error::Internal("the track's sink thread panicked".into()))?;
+    track.fixes = kept;
+    if !ok || !sink.finish(track, ledger) {
+        return Ok(false);
+    }
+    // Grown by doubling (the sink's last fix too); a month's kept fixes are
+    // held to the end of the checks.
+    track.fixes.shrink_to_fit();
+    Ok(true)
 }
 
 /// Where the complete lines of `buf` end (all of it once the file has
@@ -425,8 +447,16 @@ fn header(
     Ok(None)
 }
 
-/// Room for `expected` fixes (2 % more), up to [`MAX_RESERVED_FIXES`].
-fn reserve_fixes(track: &mut Track, expected: f64) {
+/// After the first block (`parts`, of `block_bytes`), room for the whole
+/// file's fixes at its density, 2 % more, up to [`MAX_RESERVED_FIXES`] (a
+/// month is 2.6 million: growing by doubling would copy them and leave up
+/// to half the capacity unused).
+fn reserve_fixes(track: &mut Track, parts: &[Part], block_bytes: usize, file_bytes: u64) {
+    if block_bytes == 0 {
+        return;
+    }
+    let fixes: usize = parts.iter().map(|p| p.fixes.len()).sum();
+    let expected = fixes as f64 / block_bytes as f64 * file_bytes as f64;
     let n = (expected * 1.02) as usize;
     track.fixes.reserve(n.min(MAX_RESERVED_FIXES));
 }
