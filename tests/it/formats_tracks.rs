@@ -213,3 +213,45 @@ fn ecef_columns_become_geodetic() {
         "{e}"
     );
 }
+
+/// A track of several read blocks (4 MB each), each parsed in pieces on
+/// every core: every fix keeps the line it came from, and every malformed
+/// row is counted where it is, whatever block or piece it falls in.
+#[test]
+fn a_long_track_numbers_every_line_across_blocks_and_pieces() {
+    let wd = crate::common::Workdir::new("long_track_lines");
+    let rows = 300_000usize;
+    let mut text = String::from("\u{feff}time,lat,lon,heading\n");
+    let mut bad_lines = Vec::new();
+    let mut line = 1usize;
+    for i in 0..rows {
+        line += 1;
+        if i % 997 == 500 {
+            text.push_str("not,a,fix,row\n");
+            bad_lines.push(line);
+            line += 1;
+        }
+        let (h, m, s) = (i / 3600 % 24, i / 60 % 60, i % 60);
+        let d = 1 + i / 86_400;
+        text.push_str(&format!(
+            "2020-01-{d:02}T{h:02}:{m:02}:{s:02}Z,36.{:08},-122.5,{}.5\n",
+            i % 100_000_000,
+            i % 360
+        ));
+    }
+    assert!(text.len() > 12 << 20, "{} bytes", text.len());
+    let path = wd.write("long.csv", &text);
+    let t = read_track(&path, &TrackOptions::default()).unwrap();
+    assert_eq!(t.fixes.len(), rows);
+    assert_eq!(t.ledger.malformed, bad_lines.len());
+    assert_eq!(t.ledger.rows_total, rows + bad_lines.len());
+    let t0 = t.fixes[0].t_s;
+    for f in &t.fixes {
+        let i = (f.t_s - t0).round() as usize;
+        let before = bad_lines.partition_point(|&b| b < f.line);
+        assert_eq!(f.line, 2 + i + before, "fix {i}");
+    }
+    let skipped: Vec<usize> = t.skipped.into_iter().map(|s| s.line).collect();
+    assert!(!skipped.is_empty());
+    assert_eq!(skipped[..], bad_lines[..skipped.len()]);
+}
