@@ -455,11 +455,11 @@ fn give_back_freed_memory() {
 /// enough to stream (`stream_track_above_bytes`). The parser's, the sink's
 /// and the checks' threads each take an arena of their own otherwise, and
 /// the blocks one frees are not reused by another: at 30 days the peak was
-/// 211-226 MB with them and 187 MB with one (two runs each, no slower: 2.24
-/// and 2.26 s against 2.26 and 2.35 s). A short survey keeps the arenas:
-/// its two figure threads allocate at once, and W2 took 92 ms of CPU
-/// instead of 76 with one (`perf stat -r 10`). Elsewhere than glibc,
-/// nothing.
+/// 202-221 MiB with them and 182-183 MiB with one (two runs each, no
+/// slower: 2.24 and 2.26 s against 2.26 and 2.35 s). A short survey keeps
+/// the arenas: its two figure threads allocate at once, and W2 took 92 ms
+/// of CPU instead of 76 with one (`perf stat -r 10`). Elsewhere than
+/// glibc, nothing.
 fn one_malloc_arena_for_a_long_track(cfg: &analysis::Config) {
     let long = cfg
         .track
