@@ -90,7 +90,11 @@ fn compare(ctx: &Context, name: &'static str, a: &[usize], b: &[usize]) -> Optio
         let (table, sigma_m) = part(ctx, keep);
         ctx.solve_held_c(&table, &sigma_m).ok()
     };
-    let sa = solve(a)?;
+    let mut sa = solve(a)?;
+    // Only the position, its covariance and the counts are compared: the
+    // first part's per-ping rows (42,000 in a month's halves) need not be
+    // held while the second part is solved.
+    sa.pings = Vec::new();
     let sb = solve(b)?;
     let dof = if ctx.solution.depth_fixed { 2 } else { 3 };
     let d: Vec<f64> = (0..3).map(|k| sb.enu_m[k] - sa.enu_m[k]).collect();

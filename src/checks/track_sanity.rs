@@ -80,7 +80,7 @@ fn reading(w: &[Window], f: impl Fn(f64, f64) -> f64) -> Option<Reading> {
     circular_mean_deg(
         w.iter()
             .filter(|x| x.speed_mps > MIN_SPEED_MPS)
-            .filter_map(|x| x.heading_deg.map(|h| f(h, x.cog_deg))),
+            .filter_map(|x| x.heading_deg.get().map(|h| f(h, x.cog_deg))),
     )
     .map(|(mean_deg, r)| Reading { mean_deg, r })
 }

@@ -8,7 +8,7 @@
 //! mean, the track-sanity windows and a simplified outline for the figures
 //! and the GeoJSON. Memory then grows with the pings, not with the track.
 
-use super::Fix;
+use super::{Fix, OptF64};
 use crate::geodesy::{Geodetic, MEAN_EARTH_RADIUS_M};
 use serde::Serialize;
 
@@ -48,8 +48,9 @@ pub struct Window {
     pub speed_mps: f64,
     /// Course over ground, degrees from north.
     pub cog_deg: f64,
-    /// Heading of the window's middle fix.
-    pub heading_deg: Option<f64>,
+    /// Heading of the window's middle fix (an [`OptF64`]: a month has
+    /// 260,000 windows).
+    pub heading_deg: OptF64,
 }
 
 /// Least time between the two fixes of a window, s.
@@ -93,7 +94,7 @@ impl WindowScan {
             self.windows.push(Window {
                 speed_mps: de.hypot(dn) / dt,
                 cog_deg: de.atan2(dn).to_degrees(),
-                heading_deg: self.open[mid].3,
+                heading_deg: self.open[mid].3.into(),
             });
         }
         self.open.clear();
@@ -142,7 +143,7 @@ mod tests {
             assert!((x.speed_mps - 1.0).abs() < 1e-9, "{x:?}");
             assert!(x.cog_deg.abs() < 1e-9);
             // Fixes 10i..=10i+10: the middle of the eleven is 10i + 5.
-            assert_eq!(x.heading_deg, Some((10 * i + 5) as f64));
+            assert_eq!(x.heading_deg.get(), Some((10 * i + 5) as f64));
         }
         assert!(!small, "headings up to 35° are not all within ±2π");
     }

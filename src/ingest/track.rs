@@ -1043,7 +1043,7 @@ fn parse_block<R>(
     if threads < 2 || block.len() < (1 << 20) {
         let r = during();
         return (
-            vec![parse_lines(st, block, first_line, eof, file, scale)],
+            vec![parse_lines(st, block, first_line, eof, file, scale, 0)],
             r,
         );
     }
@@ -1063,12 +1063,17 @@ fn parse_block<R>(
     cuts.push(block.len());
     // Each piece's first line: after the line ends of those before it
     // (memchr counts 2 GB of lines in 0.12 s).
-    let mut starts = Vec::with_capacity(n);
+    // Also the room for its fixes: one per line ending in it, and one for a
+    // last line without an end, so that no piece grows its fixes by doubling
+    // (the freed steps fragmented the heap: the read's peak was 50 MB above
+    // what it held).
+    let mut starts = Vec::with_capacity(n + 1);
     let mut line = first_line;
     for w in cuts.windows(2) {
         starts.push(line);
         line += memchr::memchr_iter(b'\n', block.get(w[0]..w[1]).unwrap_or(&[])).count();
     }
+    starts.push(line);
     let next = std::sync::atomic::AtomicUsize::new(0);
     let (mut parts, r) = std::thread::scope(|sc| {
         let handles: Vec<_> = (0..threads)
@@ -1083,7 +1088,9 @@ fn parse_block<R>(
                         }
                         let piece = block.get(cuts[k]..cuts[k + 1]).unwrap_or(&[]);
                         let piece_eof = eof && k == n - 1;
-                        done.push((k, parse_lines(st, piece, starts[k], piece_eof, file, scale)));
+                        let room = starts[k + 1] - starts[k] + 1;
+                        let part = parse_lines(st, piece, starts[k], piece_eof, file, scale, room);
+                        done.push((k, part));
                     }
                 })
             })
@@ -1105,7 +1112,8 @@ fn parse_block<R>(
 /// delayed by (the sink's thread shares the cores).
 const PIECES_PER_CORE: usize = 4;
 
-/// Parses lines one after the other (see [`parse_block`]).
+/// Parses lines one after the other (see [`parse_block`]), with room for
+/// `room` fixes from the start.
 fn parse_lines(
     st: &CsvState,
     mut block: &[u8],
@@ -1113,8 +1121,10 @@ fn parse_lines(
     eof: bool,
     file: &str,
     scale: TimeScale,
+    room: usize,
 ) -> Part {
     let mut part = Part::default();
+    part.fixes.reserve_exact(room);
     let mut line_no = first_line;
     let mut fields: Vec<&str> = Vec::with_capacity(16);
     while let Some((raw, rest)) = next_line(block, eof) {
