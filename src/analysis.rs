@@ -339,6 +339,15 @@ pub fn read_bytes_with(
     Ok((Inputs::LogAndTrack { log, track }, None))
 }
 
+/// Whether the track at `track_path` is a file long enough to stream
+/// (`stream_track_above_bytes`): what decides, with the options, whether
+/// the streamed read takes it, and whether `analyse` gives its threads one
+/// allocator arena.
+pub fn is_long_track(cfg: &Config, track_path: &std::path::Path) -> bool {
+    std::fs::metadata(track_path)
+        .is_ok_and(|m| m.is_file() && m.len() >= cfg.stream_track_above_bytes)
+}
+
 /// A long track streamed against the pings (issue 15): the log first, then
 /// the track, keeping the fixes that bracket the pings' times and the
 /// whole track's summary. Declined when the inputs are not for it (a small
@@ -355,9 +364,7 @@ fn read_streamed(
     progress: &dyn crate::progress::Progress,
     warnings: &mut Vec<Warning>,
 ) -> Result<Streamed> {
-    let big = std::fs::metadata(track_path)
-        .is_ok_and(|m| m.is_file() && m.len() >= cfg.stream_track_above_bytes);
-    let eligible = big
+    let eligible = is_long_track(cfg, track_path)
         && track_bytes.is_none()
         && cfg.track_crs.is_none()
         && !cfg.estimate_clock_offset

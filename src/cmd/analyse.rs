@@ -464,8 +464,7 @@ fn one_malloc_arena_for_a_long_track(cfg: &analysis::Config) {
     let long = cfg
         .track
         .as_ref()
-        .and_then(|p| std::fs::metadata(p).ok())
-        .is_some_and(|m| m.is_file() && m.len() >= cfg.stream_track_above_bytes);
+        .is_some_and(|p| analysis::is_long_track(cfg, p));
     #[cfg(target_env = "gnu")]
     if long {
         // SAFETY: mallopt only sets a parameter of the allocator, before
