@@ -310,7 +310,7 @@ fn read_csv_or_nmea<'s>(
                             fill(&mut file, &mut next, BLOCK_BYTES, path)
                         })
                     },
-                );
+                )?;
                 line_no += parts.iter().map(|p| p.lines).sum::<usize>();
                 if to_sink.is_none() && track.fixes.is_empty() && !eof {
                     reserve_fixes(&mut track, &parts, block.len(), file_bytes);
@@ -1028,7 +1028,8 @@ struct Part {
 /// cut at line boundaries into [`PIECES_PER_CORE`] pieces per core that the
 /// cores take in turn; the parts come back in file order, so the result
 /// does not depend on the cut. `during` runs on the calling thread while
-/// they parse (the next block's read).
+/// they parse (the next block's read). A parser thread that panicked is an
+/// internal error, not a block with fewer rows.
 fn parse_block<R>(
     st: &CsvState,
     block: &[u8],
@@ -1037,15 +1038,15 @@ fn parse_block<R>(
     file: &str,
     scale: TimeScale,
     during: impl FnOnce() -> R,
-) -> (Vec<Part>, R) {
+) -> Result<(Vec<Part>, R)> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     // Below ~1 MB a thread costs more than it saves.
     if threads < 2 || block.len() < (1 << 20) {
         let r = during();
-        return (
+        return Ok((
             vec![parse_lines(st, block, first_line, eof, file, scale, 0)],
             r,
-        );
+        ));
     }
     let threads = threads.min(8);
     let n = threads * PIECES_PER_CORE;
@@ -1096,14 +1097,19 @@ fn parse_block<R>(
             })
             .collect();
         let r = during();
+        // Every thread joined before any error is returned: the scope
+        // would panic on one left unjoined that had panicked.
+        let joined: Vec<_> = handles.into_iter().map(|h| h.join()).collect();
         let mut parts: Vec<(usize, Part)> = Vec::with_capacity(n);
-        for h in handles {
-            parts.extend(h.join().unwrap_or_default());
+        for done in joined {
+            parts.extend(
+                done.map_err(|_| Error::Internal("a track parser thread panicked".into()))?,
+            );
         }
-        (parts, r)
-    });
+        Ok((parts, r))
+    })?;
     parts.sort_unstable_by_key(|&(k, _)| k);
-    (parts.into_iter().map(|(_, part)| part).collect(), r)
+    Ok((parts.into_iter().map(|(_, part)| part).collect(), r))
 }
 
 /// Pieces of a block per core: a core that finishes its piece early takes
@@ -1330,7 +1336,7 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
         path: path.to_path_buf(),
         ..Default::default()
     };
-    let (parts, ()) = parse_block(&st, block, line_no + 1, true, &file, opts.time_scale, || ());
+    let (parts, ()) = parse_block(&st, block, line_no + 1, true, &file, opts.time_scale, || ())?;
     st.absorb(parts, &mut track, None);
     st.finish_into(&mut track, path)?;
     Ok(track)
