@@ -315,8 +315,8 @@ fn ctd_harmonic_mean_matches_numerical_reference() {
 
 #[test]
 fn ctd_errors_name_file_and_line() {
-    let dir = std::env::temp_dir().join(format!("rangefit_model_ctd_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let work = crate::common::Workdir::new("model_ctd");
+    let dir = &work.dir;
     let cases = [
         (
             "nonum.csv",
@@ -351,8 +351,8 @@ fn ctd_errors_name_file_and_line() {
 
 #[test]
 fn params_file_overrides_a_subset_and_reports_lines() {
-    let dir = std::env::temp_dir().join(format!("rangefit_model_toml_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let work = crate::common::Workdir::new("model_toml");
+    let dir = &work.dir;
     let good = dir.join("good.toml");
     std::fs::write(
         &good,

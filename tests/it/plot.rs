@@ -13,16 +13,41 @@ use rangefit::plot::{self, Ellipse, MapPing, Normal1, ResidualPoint};
 use std::fs;
 use std::path::{Path, PathBuf};
 
-fn out_dir(name: &str) -> PathBuf {
-    let base = std::env::var_os("RANGEFIT_PLOT_KEEP")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            std::env::temp_dir().join(format!("rangefit-plot-{}", std::process::id()))
-        });
-    let d = base.join(name);
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
+/// A figure test's folder: under `RANGEFIT_PLOT_KEEP` when set (kept, to
+/// look at the figures), else a temporary one removed when the test passes
+/// (kept when it fails).
+struct OutDir {
+    dir: PathBuf,
+    keep: bool,
+}
+
+impl std::ops::Deref for OutDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.dir
+    }
+}
+
+impl Drop for OutDir {
+    fn drop(&mut self) {
+        if !self.keep && !std::thread::panicking() {
+            let _ = fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+fn out_dir(name: &str) -> OutDir {
+    let keep = std::env::var_os("RANGEFIT_PLOT_KEEP").map(PathBuf::from);
+    let dir = match &keep {
+        Some(base) => base.join(name),
+        None => std::env::temp_dir().join(format!("rangefit-plot-{}-{name}", std::process::id())),
+    };
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    OutDir {
+        dir,
+        keep: keep.is_some(),
+    }
 }
 
 fn normals(seed: u64, n: usize, mean: f64, sd: f64) -> Vec<f64> {
