@@ -36,7 +36,7 @@ pub fn residuals_csv(a: &Analysis) -> Result<String> {
     let mut cols: [String; 18] = Default::default();
     let f = |s: &mut String, v: f64, d: usize| {
         if v.is_finite() {
-            let _ = write!(s, "{v:.d$}");
+            super::fixed::push_fixed(s, v, d);
         }
     };
     let o = |s: &mut String, v: Option<f64>| {

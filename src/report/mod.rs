@@ -11,6 +11,7 @@
 pub mod atomic;
 pub mod csv_out;
 pub mod escape;
+pub mod fixed;
 pub mod geojson;
 pub mod json;
 pub mod markdown;
