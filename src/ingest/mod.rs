@@ -24,6 +24,7 @@ pub mod skipped;
 pub mod summary;
 pub mod targets;
 mod text;
+pub use text::parse_f64;
 pub mod timestamp;
 pub mod track;
 

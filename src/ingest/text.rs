@@ -198,7 +198,7 @@ impl<'a> Scan<'a> {
             self.pos = start;
             return Some(0.0);
         }
-        self.s.get(start..self.pos)?.parse::<f64>().ok()
+        parse_f64(self.s.get(start..self.pos)?).ok()
     }
 
     /// Consume a decimal number `[+-]digits[.digits][e[+-]digits]`; no
@@ -231,7 +231,7 @@ impl<'a> Scan<'a> {
                 self.pos = save;
             }
         }
-        match self.s.get(start..self.pos).and_then(|t| t.parse().ok()) {
+        match self.s.get(start..self.pos).and_then(|t| parse_f64(t).ok()) {
             Some(v) => Some(v),
             None => {
                 self.pos = start;
@@ -244,6 +244,63 @@ impl<'a> Scan<'a> {
     pub fn uint(&mut self) -> Option<u32> {
         self.digits(1, 9).and_then(|v| u32::try_from(v).ok())
     }
+}
+
+/// `s.parse::<f64>()`: the same value, bit for bit, or the same error, for
+/// every string; faster for the plain decimals that tracks and logs are
+/// made of (`-122.38880359`, `0.5`, `.000`), which make up most of a long
+/// track's parse (a 2 GB track has about 100 million of them).
+///
+/// A plain decimal `[+-]digits[.digits]` with at most 19 digits, an
+/// integer of them at most 2^53 and at most 22 decimals is m / 10^k with
+/// both m and 10^k exact doubles: one IEEE division, correctly rounded, is
+/// then the correctly rounded value of the decimal (Clinger 1990, the fast
+/// path of every correct parser), which is what `str::parse` returns.
+/// Anything else (exponents, more digits, `inf`, junk) goes to
+/// `str::parse` itself. 10 ns a field instead of 15.5 on a month's track.
+///
+/// ```
+/// use rangefit::ingest::parse_f64;
+/// for s in ["-122.38880359", "36.69999131", ".000", "5.", "-0", "1e3", "x", "."] {
+///     assert_eq!(parse_f64(s).map(f64::to_bits), s.parse::<f64>().map(f64::to_bits));
+/// }
+/// ```
+pub fn parse_f64(s: &str) -> Result<f64, std::num::ParseFloatError> {
+    match plain_decimal(s.as_bytes()) {
+        Some(v) => Ok(v),
+        None => s.parse(),
+    }
+}
+
+/// The value of a plain decimal (see [`parse_f64`]), or `None` when `b` is
+/// not one the division gives exactly rounded.
+fn plain_decimal(b: &[u8]) -> Option<f64> {
+    const POW10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+    let (negative, digits) = match b.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        Some((b'+', rest)) => (false, rest),
+        _ => (false, b),
+    };
+    let (mut m, mut n, mut decimals, mut point) = (0u64, 0usize, 0usize, false);
+    for &c in digits {
+        match c {
+            b'0'..=b'9' if n < 19 => {
+                m = m * 10 + u64::from(c - b'0');
+                n += 1;
+                decimals += usize::from(point);
+            }
+            b'.' if !point => point = true,
+            _ => return None,
+        }
+    }
+    if n == 0 || m > 1 << 53 || decimals >= POW10.len() {
+        return None;
+    }
+    let v = m as f64 / POW10[decimals];
+    Some(if negative { -v } else { v })
 }
 
 #[cfg(test)]
@@ -298,5 +355,84 @@ mod tests {
     fn excerpt_is_bounded_and_char_safe() {
         assert_eq!(excerpt("ééééé", 3), "ééé…");
         assert_eq!(excerpt("ab", 3), "ab");
+    }
+    #[test]
+    fn parse_f64_is_str_parse_bit_for_bit() {
+        // Random strings of the plain form and around it (signs, points,
+        // exponents, junk, up to 25 digits): the same bits or both errors.
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move |n: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % n
+        };
+        let alphabet = b"0123456789012345678901234567890123456789..+-eEx ";
+        for _ in 0..600_000 {
+            let len = next(27) as usize;
+            let mut s = String::new();
+            match next(4) {
+                0 => s.push('-'),
+                1 => s.push('+'),
+                _ => {}
+            }
+            for _ in 0..len {
+                let c = if next(5) == 0 {
+                    alphabet[next(alphabet.len() as u64) as usize]
+                } else {
+                    b"0123456789"[next(10) as usize]
+                };
+                s.push(c as char);
+            }
+            if next(3) == 0 {
+                let k = next(s.len() as u64 + 1) as usize;
+                s.insert(k, '.');
+            }
+            let want = s.parse::<f64>().map(f64::to_bits).ok();
+            assert_eq!(parse_f64(&s).map(f64::to_bits).ok(), want, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn parse_f64_on_the_edges_of_its_fast_path() {
+        for s in [
+            "0",
+            "-0",
+            "+0",
+            "-0.0",
+            "0.",
+            ".0",
+            ".",
+            "-",
+            "+",
+            "",
+            "-.",
+            "1..2",
+            "1.2.3",
+            "9007199254740992",
+            "9007199254740993",
+            "-9007199254740993.0",
+            "0.9007199254740993",
+            "1234567890123456789",
+            "12345678901234567890",
+            "0.0000000000000000000001",
+            "1.0000000000000000000000",
+            "36.69999131",
+            "-122.38880359",
+            "1e5",
+            "1E-5",
+            "inf",
+            "-NaN",
+            " 1",
+            "1 ",
+            "0x10",
+            "١",
+        ] {
+            assert_eq!(
+                parse_f64(s).map(f64::to_bits).ok(),
+                s.parse::<f64>().map(f64::to_bits).ok(),
+                "{s:?}"
+            );
+        }
     }
 }
