@@ -27,6 +27,8 @@ static COUNTER: AtomicUsize = AtomicUsize::new(0);
 pub struct Workdir {
     /// The folder.
     pub dir: PathBuf,
+    /// Never removed ([`Workdir::kept`]).
+    keep: bool,
 }
 
 impl Workdir {
@@ -36,9 +38,19 @@ impl Workdir {
         let dir = std::env::temp_dir()
             .join("rangefit-clitests")
             .join(format!("{name}-{}-{n}", std::process::id()));
+        Workdir::at(dir, false)
+    }
+
+    /// A fresh, empty folder at `dir` that stays after the test, to look at
+    /// what it wrote (the figure tests under `RANGEFIT_PLOT_KEEP`).
+    pub fn kept(dir: PathBuf) -> Workdir {
+        Workdir::at(dir, true)
+    }
+
+    fn at(dir: PathBuf, keep: bool) -> Workdir {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        Workdir { dir }
+        Workdir { dir, keep }
     }
 
     /// A path inside the folder.
@@ -99,9 +111,16 @@ impl Workdir {
     }
 }
 
+impl std::ops::Deref for Workdir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.dir
+    }
+}
+
 impl Drop for Workdir {
     fn drop(&mut self) {
-        if !std::thread::panicking() {
+        if !self.keep && !std::thread::panicking() {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
     }

@@ -6,6 +6,7 @@
 //!
 //! Set `RANGEFIT_PLOT_KEEP=dir` to keep the figures for looking at.
 
+use crate::common::Workdir;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -14,39 +15,11 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 /// A figure test's folder: under `RANGEFIT_PLOT_KEEP` when set (kept, to
-/// look at the figures), else a temporary one removed when the test passes
-/// (kept when it fails).
-struct OutDir {
-    dir: PathBuf,
-    keep: bool,
-}
-
-impl std::ops::Deref for OutDir {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.dir
-    }
-}
-
-impl Drop for OutDir {
-    fn drop(&mut self) {
-        if !self.keep && !std::thread::panicking() {
-            let _ = fs::remove_dir_all(&self.dir);
-        }
-    }
-}
-
-fn out_dir(name: &str) -> OutDir {
-    let keep = std::env::var_os("RANGEFIT_PLOT_KEEP").map(PathBuf::from);
-    let dir = match &keep {
-        Some(base) => base.join(name),
-        None => std::env::temp_dir().join(format!("rangefit-plot-{}-{name}", std::process::id())),
-    };
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    OutDir {
-        dir,
-        keep: keep.is_some(),
+/// look at the figures), else a scratch one removed when the test passes.
+fn out_dir(name: &str) -> Workdir {
+    match std::env::var_os("RANGEFIT_PLOT_KEEP") {
+        Some(base) => Workdir::kept(PathBuf::from(base).join(name)),
+        None => Workdir::new(&format!("plot-{name}")),
     }
 }
 
