@@ -17,6 +17,7 @@
 //! current's drift and is not used).
 
 use super::nmea;
+use super::text::parse_f64;
 use super::text::{excerpt, head, strip_bom, MAX_LINE_BYTES};
 use super::timestamp::{parse_track_time, TimeScale};
 use super::{Fix, Skipped, Track, TrackLedger};
@@ -1347,7 +1348,7 @@ fn parse_csv(body: &[u8], path: &Path, opts: &TrackOptions) -> Result<Track> {
 /// finite angle within ±90°.
 fn angle_deg(cell: Option<&str>, notes: &mut Vec<String>) -> Option<f64> {
     let f = cell.filter(|f| !f.is_empty())?;
-    match crate::ingest::text::parse_f64(f) {
+    match parse_f64(f) {
         Ok(a) if a.is_finite() && a.abs() <= 90.0 => Some(a),
         _ => {
             notes.push(format!(
@@ -1394,7 +1395,7 @@ fn row_fix(
         if f.is_empty() {
             continue;
         }
-        match crate::ingest::text::parse_f64(f) {
+        match parse_f64(f) {
             Ok(h) if h.is_finite() => {
                 heading_deg = Some(crate::geodesy::wrap_360(h));
                 break;
@@ -1408,7 +1409,7 @@ fn row_fix(
     let height_m = match cols.height.map(get) {
         _ if ecef_height_m.is_some() => ecef_height_m,
         None | Some("") => None,
-        Some(f) => match crate::ingest::text::parse_f64(f) {
+        Some(f) => match parse_f64(f) {
             Ok(h) if h.is_finite() => Some(h),
             _ => {
                 notes.push(format!(
@@ -1481,7 +1482,7 @@ fn number(f: &str, what: &str) -> std::result::Result<f64, String> {
     if f.is_empty() {
         return Err(format!("no {what}"));
     }
-    match crate::ingest::text::parse_f64(f) {
+    match parse_f64(f) {
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(format!(
             "{what} '{}' is not a finite number",

@@ -21,6 +21,20 @@ use std::fmt::Write;
 /// Most decimals the integer path takes (10^9 < 2^30 keeps m·10^d < 2^83).
 pub const MAX_DECIMALS: usize = 9;
 
+/// 10^d for d ≤ [`MAX_DECIMALS`], looked up once a value.
+const POW10: [u64; MAX_DECIMALS + 1] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+    1_000_000_000,
+];
+
 /// Appends `v` with `decimals` digits after the point to `s`: the same
 /// text as `write!(s, "{v:.decimals$}")` (signs of negative zero and of
 /// negatives that round to zero included), for every `f64`.
@@ -59,7 +73,7 @@ fn scaled(v: f64, d: usize) -> Option<u64> {
     } else {
         (frac | (1u64 << 52), exp - 1075)
     };
-    let n = u128::from(m) * 10u128.pow(d as u32);
+    let n = u128::from(m) * u128::from(POW10[d]);
     if e >= 0 {
         // m · 10^d < 2^83: a left shift of up to 44 stays below 2^127.
         return (e <= 44)
