@@ -14,6 +14,7 @@ pub mod cnv;
 pub mod duplicates;
 pub mod garpos;
 pub mod gnssa;
+mod mapped;
 pub mod modem;
 pub mod nmea;
 mod opt;

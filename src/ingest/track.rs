@@ -251,7 +251,7 @@ fn read_csv_or_nmea<'s>(
     };
     // Enough to recognise NMEA (it looks at the first 16 KiB after the BOM).
     let mut buf: Vec<u8> = Vec::with_capacity(BLOCK_BYTES + (1 << 16));
-    let mut eof = fill(&mut file, &mut buf, 16_384 + BOM_LEN, path)?;
+    let eof = fill(&mut file, &mut buf, 16_384 + BOM_LEN, path)?;
     let nmea = match (opts.columns.is_some(), opts.format) {
         (true, _) => false,
         (false, Some(f)) => f == TrackFormat::Nmea,
@@ -264,74 +264,37 @@ fn read_csv_or_nmea<'s>(
         super::read_rest_bounded(&mut file, &mut buf, path, progress)?;
         return parse_track(&buf, path, opts).map(Some);
     }
+    // A file long enough to need more than the first read is mapped
+    // (`mapped`): its pages are parsed where the kernel keeps them.
+    let map = if eof {
+        None
+    } else {
+        super::mapped::Mapped::new(&file)
+    };
     // A sink runs on its own thread, a block behind the parser.
     std::thread::scope(|scope| {
         let (to_sink, sink_thread) = sink.map(|s| spawn_sink(scope, s)).unzip();
-        let file_name = path.display().to_string();
-        let mut bom_checked = false;
-        let mut state: Option<CsvState> = None;
-        let mut pre = TrackLedger::default();
-        let mut line_no = 0usize;
-        let mut track = Track {
-            path: path.to_path_buf(),
-            ..Default::default()
+        let mut blocks = Blocks {
+            path,
+            opts,
+            file_name: path.display().to_string(),
+            file_bytes,
+            to_sink: to_sink.as_ref(),
+            state: None,
+            pre: TrackLedger::default(),
+            line_no: 0,
+            track: Track {
+                path: path.to_path_buf(),
+                ..Default::default()
+            },
         };
-        // The next block is read while this one is parsed, into `next`
-        // (which starts with this block's unfinished last line).
-        let mut next: Vec<u8> = Vec::new();
-        let mut read_ahead = false;
-        loop {
-            if !eof && !read_ahead {
-                eof = fill(&mut file, &mut buf, BLOCK_BYTES, path)?;
-            }
-            read_ahead = false;
-            if !bom_checked && (buf.len() >= BOM_LEN || eof) {
-                drop_bom(&mut buf);
-                bom_checked = true;
-            }
-            let Some(end) = complete_lines(&buf, eof, path, line_no)? else {
-                continue;
-            };
-            let mut block = buf.get(..end).unwrap_or(&[]);
-            if state.is_none() {
-                state = header(&mut block, eof, &mut line_no, &mut pre, path, opts)?;
-            }
-            if let Some(st) = &mut state {
-                let (parts, ahead) = parse_block(
-                    st,
-                    block,
-                    line_no + 1,
-                    eof,
-                    &file_name,
-                    opts.time_scale,
-                    || {
-                        (!eof).then(|| {
-                            next.clear();
-                            next.extend_from_slice(buf.get(end..).unwrap_or(&[]));
-                            fill(&mut file, &mut next, BLOCK_BYTES, path)
-                        })
-                    },
-                )?;
-                line_no += parts.iter().map(|p| p.lines).sum::<usize>();
-                if to_sink.is_none() && track.fixes.is_empty() && !eof {
-                    reserve_fixes(&mut track, &parts, block.len(), file_bytes);
-                }
-                // A sink that gave up stops the read (it is read again whole).
-                if !st.absorb(parts, &mut track, to_sink.as_ref()) {
-                    break;
-                }
-                if let Some(got) = ahead {
-                    eof = got?;
-                    std::mem::swap(&mut buf, &mut next);
-                    read_ahead = true;
-                    continue;
-                }
-            }
-            buf.drain(..end);
-            if eof {
-                break;
-            }
+        match map {
+            Some(map) => blocks.read_mapped(map, buf.len() as u64, progress)?,
+            None => blocks.read_file(&mut file, buf, eof, &fill)?,
         }
+        let Blocks {
+            state, mut track, ..
+        } = blocks;
         match state {
             None => Err(Error::input(path, 0, "empty file: no track rows")),
             Some(mut st) => {
@@ -347,6 +310,146 @@ fn read_csv_or_nmea<'s>(
             }
         }
     })
+}
+
+/// A CSV track being read block by block: where the reading stands
+/// between blocks, whichever way the bytes arrive ([`Blocks::read_file`],
+/// [`Blocks::read_mapped`]).
+struct Blocks<'a> {
+    path: &'a Path,
+    opts: &'a TrackOptions,
+    file_name: String,
+    file_bytes: u64,
+    to_sink: Option<&'a SyncSender<Vec<Fix>>>,
+    /// The CSV state, once the header is read.
+    state: Option<CsvState>,
+    /// Blank lines before the header.
+    pre: TrackLedger,
+    /// Lines taken so far.
+    line_no: usize,
+    track: Track,
+}
+
+impl Blocks<'_> {
+    /// Takes one block of complete lines (`eof`: the file's last), running
+    /// `during` while the block parses (`None`: the header was not in it
+    /// yet, and `during` did not run). False when the sink gave up.
+    fn take<R>(
+        &mut self,
+        mut block: &[u8],
+        eof: bool,
+        during: impl FnOnce() -> R,
+    ) -> Result<(bool, Option<R>)> {
+        if self.state.is_none() {
+            self.state = header(
+                &mut block,
+                eof,
+                &mut self.line_no,
+                &mut self.pre,
+                self.path,
+                self.opts,
+            )?;
+        }
+        let Some(st) = &mut self.state else {
+            return Ok((true, None));
+        };
+        let first_line = self.line_no + 1;
+        let scale = self.opts.time_scale;
+        let (parts, r) = parse_block(st, block, first_line, eof, &self.file_name, scale, during)?;
+        self.line_no += parts.iter().map(|p| p.lines).sum::<usize>();
+        if self.to_sink.is_none() && self.track.fixes.is_empty() && !eof {
+            reserve_fixes(&mut self.track, &parts, block.len(), self.file_bytes);
+        }
+        Ok((st.absorb(parts, &mut self.track, self.to_sink), Some(r)))
+    }
+
+    /// The rest of an unmapped file, after the first `buf` read: the next
+    /// block is read while this one is parsed, into `next` (which starts
+    /// with this block's unfinished last line).
+    fn read_file(
+        &mut self,
+        file: &mut std::fs::File,
+        mut buf: Vec<u8>,
+        mut eof: bool,
+        fill: &dyn Fn(&mut std::fs::File, &mut Vec<u8>, usize, &Path) -> Result<bool>,
+    ) -> Result<()> {
+        let path = self.path;
+        let mut bom_checked = false;
+        let mut next: Vec<u8> = Vec::new();
+        let mut read_ahead = false;
+        loop {
+            if !eof && !read_ahead {
+                eof = fill(file, &mut buf, BLOCK_BYTES, path)?;
+            }
+            read_ahead = false;
+            if !bom_checked && (buf.len() >= BOM_LEN || eof) {
+                drop_bom(&mut buf);
+                bom_checked = true;
+            }
+            let Some(end) = complete_lines(&buf, eof, path, self.line_no)? else {
+                continue;
+            };
+            let block = buf.get(..end).unwrap_or(&[]);
+            let (go, ahead) = self.take(block, eof, || {
+                (!eof).then(|| {
+                    next.clear();
+                    next.extend_from_slice(buf.get(end..).unwrap_or(&[]));
+                    fill(file, &mut next, BLOCK_BYTES, path)
+                })
+            })?;
+            // A sink that gave up stops the read (it is read again whole).
+            if !go {
+                return Ok(());
+            }
+            if let Some(Some(got)) = ahead {
+                eof = got?;
+                std::mem::swap(&mut buf, &mut next);
+                read_ahead = true;
+                continue;
+            }
+            buf.drain(..end);
+            if eof {
+                return Ok(());
+            }
+        }
+    }
+
+    /// A mapped file, whole: blocks of complete lines straight from the
+    /// map, each block's pages handed back once it is parsed. `reported`
+    /// bytes were already counted to `progress` (the first read's).
+    fn read_mapped(
+        &mut self,
+        mut map: super::mapped::Mapped,
+        reported: u64,
+        progress: &dyn crate::progress::Progress,
+    ) -> Result<()> {
+        let all_len = map.bytes().len();
+        let mut pos = all_len - strip_bom(map.bytes()).len();
+        let mut span = BLOCK_BYTES;
+        let mut counted = reported;
+        loop {
+            let stop = pos.saturating_add(span).min(all_len);
+            let eof = stop == all_len;
+            let bytes = map.bytes();
+            let window = bytes.get(pos..stop).unwrap_or(&[]);
+            let Some(end) = complete_lines(window, eof, self.path, self.line_no)? else {
+                // A line longer than the block: look further, up to the cap.
+                span = span.saturating_mul(2);
+                continue;
+            };
+            span = BLOCK_BYTES;
+            let (go, _) = self.take(window.get(..end).unwrap_or(&[]), eof, || ())?;
+            pos += end;
+            map.release_to(pos);
+            if pos as u64 > counted {
+                progress.advance(pos as u64 - counted);
+                counted = pos as u64;
+            }
+            if !go || eof {
+                return Ok(());
+            }
+        }
+    }
 }
 
 /// A sink's thread; it returns whether the sink kept listening, the fixes

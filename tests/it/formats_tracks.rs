@@ -255,3 +255,64 @@ fn a_long_track_numbers_every_line_across_blocks_and_pieces() {
     assert!(!skipped.is_empty());
     assert_eq!(skipped[..], bad_lines[..skipped.len()]);
 }
+
+/// A file long enough to be mapped (`ingest::mapped`) gives the track that
+/// reading it through `read(2)` gives: the same track through a FIFO,
+/// which cannot be mapped. The text starts with a byte-order mark, has
+/// blank lines before its header, and in the middle a 6 MB run without a
+/// line end (longer than a 4 MB block: the reader must look past it), so
+/// the blocks of the two readers fall in different places.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_mapped_track_is_the_track_read_through_a_pipe() {
+    let wd = crate::common::Workdir::new("mapped_track");
+    let mut text = String::from("\u{feff}\n\n  \ntime,lat,lon,heading\n");
+    for i in 0..400_000usize {
+        if i == 150_000 {
+            text.push_str(&"x".repeat(6 << 20));
+            text.push('\n');
+        }
+        if i % 1009 == 7 {
+            text.push_str("2020-01-01T00:00:00Z,91,0,0\n");
+        }
+        let (h, m, s) = (i / 3600 % 24, i / 60 % 60, i % 60);
+        let d = 1 + i / 86_400;
+        text.push_str(&format!(
+            "2020-01-{d:02}T{h:02}:{m:02}:{s:02}.{:03}Z,-33.{:09},151.25,{}\n",
+            i % 1000,
+            i * 7919 % 1_000_000_000,
+            i % 360
+        ));
+    }
+    assert!(text.len() > 24 << 20, "{} bytes", text.len());
+    let path = wd.write("mapped.csv", &text);
+    let fifo = wd.join("pipe.csv");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    assert!(made.is_ok_and(|s| s.success()), "mkfifo");
+    let writer = {
+        let (fifo, text) = (fifo.clone(), text.clone());
+        std::thread::spawn(move || std::fs::write(fifo, text))
+    };
+    let piped = read_track(&fifo, &TrackOptions::default()).unwrap();
+    writer.join().unwrap().unwrap();
+    let mapped = read_track(&path, &TrackOptions::default()).unwrap();
+    assert_eq!(mapped.fixes.len(), 400_000);
+    assert_eq!(mapped.ledger.malformed, piped.ledger.malformed);
+    assert!(mapped.ledger.malformed > 390, "{:?}", mapped.ledger);
+    assert_eq!(mapped.ledger, piped.ledger);
+    assert!(mapped.fixes == piped.fixes, "the fixes differ");
+    let rows = |t: &Track| -> Vec<(usize, String)> {
+        t.skipped
+            .iter()
+            .map(|s| (s.line, s.reason.clone()))
+            .collect()
+    };
+    assert_eq!(rows(&mapped), rows(&piped));
+    // The long run is one malformed line, numbered where it is.
+    let long_line = 5 + 150_000 + 150_000usize.div_ceil(1009);
+    assert!(
+        rows(&mapped).iter().any(|(l, _)| *l == long_line),
+        "{:?}",
+        &rows(&mapped)[..5]
+    );
+}
