@@ -14,10 +14,18 @@
 //!
 //! Only regular, non-empty files are mapped, on Linux; anything else (a
 //! pipe, a device, a platform without `mmap`, a map that fails) is read as
-//! before. One cost of a map: if another program truncates the file while
-//! it is being read, touching the pages past the new end raises `SIGBUS`,
-//! as in every mapping reader (ripgrep documents the same). The length is
-//! the file's at opening: lines appended while it is read are not seen.
+//! before. The length is the file's at opening: lines appended while it is
+//! read are not seen.
+//!
+//! One cost of a map: if another program truncates the file while it is
+//! being read, touching the pages past the new end raises `SIGBUS`, which
+//! would kill the process with no word of why. So the first map installs a
+//! `SIGBUS` handler that writes one line naming the mapped file to stderr
+//! and ends the process with [`crate::error::EXIT_IO_INTERNAL`], as any
+//! other failed read does (the handler may only do async-signal-safe work:
+//! `write(2)` of a message prepared when the file was mapped, then
+//! `_exit(2)`). A program using rangefit as a library gets the same
+//! handler once it reads a long track.
 
 use std::fs::File;
 
@@ -96,6 +104,7 @@ fn map(file: &File, len: usize) -> Option<Mapped> {
     if ptr == libc::MAP_FAILED {
         return None;
     }
+    bus::arm(file_path_hint(file));
     // SAFETY: advice on the mapping just made; a failure changes nothing.
     unsafe { libc::madvise(ptr, len, libc::MADV_SEQUENTIAL) };
     Some(Mapped {
@@ -103,6 +112,69 @@ fn map(file: &File, len: usize) -> Option<Mapped> {
         len,
         released: 0,
     })
+}
+
+/// The mapped file's name for the `SIGBUS` message: its path from
+/// `/proc/self/fd` (the caller's path may be relative to a directory the
+/// message would not show), else "the track".
+#[cfg(target_os = "linux")]
+fn file_path_hint(file: &File) -> String {
+    use std::os::unix::io::AsRawFd;
+    std::fs::read_link(format!("/proc/self/fd/{}", file.as_raw_fd()))
+        .map_or_else(|_| "the track".into(), |p| p.display().to_string())
+}
+
+/// The `SIGBUS` handler of a mapped file that shrank; see the module's text.
+#[cfg(target_os = "linux")]
+mod bus {
+    use std::sync::atomic::{AtomicPtr, AtomicUsize, Ordering};
+    use std::sync::Once;
+
+    /// The message the handler writes: set before the handler can run for
+    /// the map it names, never freed (one short string per map made).
+    static MESSAGE: AtomicPtr<u8> = AtomicPtr::new(std::ptr::null_mut());
+    static MESSAGE_LEN: AtomicUsize = AtomicUsize::new(0);
+    static INSTALL: Once = Once::new();
+
+    /// Prepares the message naming `path` and installs the handler once.
+    pub(super) fn arm(path: String) {
+        let msg = format!(
+            "rangefit: error: {path}: the file shrank while it was being read (another program truncated or rewrote it); run again on the complete file\n"
+        )
+        .into_bytes()
+        .into_boxed_slice();
+        let len = msg.len();
+        let ptr = Box::leak(msg).as_mut_ptr();
+        // The length first, then the pointer: the handler reads the pointer
+        // and then the length, so it never reads past a message.
+        MESSAGE_LEN.store(0, Ordering::SeqCst);
+        MESSAGE.store(ptr, Ordering::SeqCst);
+        MESSAGE_LEN.store(len, Ordering::SeqCst);
+        INSTALL.call_once(|| {
+            // SAFETY: a zeroed sigaction with a plain handler and an empty
+            // mask is a valid argument; the handler only calls write(2) and
+            // _exit(2), both async-signal-safe.
+            unsafe {
+                let mut sa: libc::sigaction = std::mem::zeroed();
+                sa.sa_sigaction = on_bus as extern "C" fn(libc::c_int) as usize;
+                libc::sigemptyset(&mut sa.sa_mask);
+                libc::sigaction(libc::SIGBUS, &sa, std::ptr::null_mut());
+            }
+        });
+    }
+
+    extern "C" fn on_bus(_sig: libc::c_int) {
+        let ptr = MESSAGE.load(Ordering::SeqCst);
+        let len = MESSAGE_LEN.load(Ordering::SeqCst);
+        // SAFETY: `ptr` is null or a leaked message of at least `len` bytes;
+        // write(2) and _exit(2) are async-signal-safe.
+        unsafe {
+            if !ptr.is_null() {
+                libc::write(2, ptr.cast(), len);
+            }
+            libc::_exit(crate::error::EXIT_IO_INTERNAL);
+        }
+    }
 }
 
 #[cfg(not(target_os = "linux"))]
@@ -150,6 +222,58 @@ mod tests {
         assert_eq!(m.bytes(), &body[..]);
         drop(m);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A mapped file truncated under the reader: the child process (this
+    /// test binary again, running only the test below) ends with the I/O
+    /// exit code and a message naming the file, not with a bare SIGBUS.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_file_truncated_while_mapped_is_a_clean_error() {
+        let exe = std::env::current_exe().unwrap();
+        let out = std::process::Command::new(exe)
+            .args([
+                "--exact",
+                "ingest::mapped::tests::truncate_under_the_map",
+                "--nocapture",
+            ])
+            .args(["--test-threads", "1"])
+            .env("RANGEFIT_MAPPED_CHILD", "1")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(crate::error::EXIT_IO_INTERNAL),
+            "{err}"
+        );
+        assert!(
+            err.contains("shrunk.csv: the file shrank while it was being read"),
+            "{err}"
+        );
+    }
+
+    /// The child of the test above: maps, truncates, touches the lost page.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn truncate_under_the_map() {
+        if std::env::var_os("RANGEFIT_MAPPED_CHILD").is_none() {
+            return;
+        }
+        let dir = std::env::temp_dir().join(format!("rangefit-mapped-t-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("shrunk.csv");
+        std::fs::write(&path, vec![b'x'; 4 * PAGE]).unwrap();
+        let m = Mapped::new(&File::open(&path).unwrap()).unwrap();
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .unwrap()
+            .set_len(0)
+            .unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let b = std::hint::black_box(m.bytes()[3 * PAGE]);
+        panic!("read {b} past the end without SIGBUS");
     }
 
     #[test]
