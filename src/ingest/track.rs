@@ -312,6 +312,10 @@ fn read_csv_or_nmea<'s>(
     })
 }
 
+/// Appends up to so many bytes of a file to a buffer, counting them to the
+/// progress bar; true at the end of the file ([`fill`]).
+type Fill<'a> = dyn Fn(&mut std::fs::File, &mut Vec<u8>, usize, &Path) -> Result<bool> + 'a;
+
 /// A CSV track being read block by block: where the reading stands
 /// between blocks, whichever way the bytes arrive ([`Blocks::read_file`],
 /// [`Blocks::read_mapped`]).
@@ -371,7 +375,7 @@ impl Blocks<'_> {
         file: &mut std::fs::File,
         mut buf: Vec<u8>,
         mut eof: bool,
-        fill: &dyn Fn(&mut std::fs::File, &mut Vec<u8>, usize, &Path) -> Result<bool>,
+        fill: &Fill<'_>,
     ) -> Result<()> {
         let path = self.path;
         let mut bom_checked = false;
