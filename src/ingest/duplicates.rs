@@ -14,8 +14,8 @@ use std::collections::HashMap;
 fn key(p: &Ping) -> Vec<u64> {
     let mut k = vec![p.t0_s.to_bits(), p.t1_s.to_bits(), p.twtt_s.to_bits()];
     k.extend(p.tx_enu_m.iter().chain(&p.rx_enu_m).map(|v| v.to_bits()));
-    for s in [p.tx_sigma_enu_m, p.rx_sigma_enu_m] {
-        k.extend(s.iter().flatten().map(|v| v.to_bits()));
+    for s in [&p.tx_sigma_enu_m, &p.rx_sigma_enu_m] {
+        k.extend(s.iter().flat_map(|b| b.iter()).map(|v| v.to_bits()));
     }
     k
 }

@@ -220,8 +220,8 @@ fn parse_row(t: &str, t_epoch: f64, line: usize) -> std::result::Result<Ping, St
         twtt_s,
         tx_enu_m: [e0, n0, u0],
         rx_enu_m: [e1, n1, u1],
-        tx_sigma_enu_m: Some([se0, sn0, su0]),
-        rx_sigma_enu_m: Some([se1, sn1, su1]),
+        tx_sigma_enu_m: Some(Box::new([se0, sn0, su0])),
+        rx_sigma_enu_m: Some(Box::new([se1, sn1, su1])),
         stats: Default::default(),
         excluded: None,
     })
@@ -280,7 +280,7 @@ mod tests {
         assert_eq!(t.ledger.other, 3);
         let p = &t.table.pings[0];
         assert_eq!(p.tx_enu_m, [2.0, 1.0, 3.0]);
-        assert_eq!(p.rx_sigma_enu_m, Some([0.5, 0.4, 0.6]));
+        assert_eq!(p.rx_sigma_enu_m.as_deref(), Some(&[0.5, 0.4, 0.6]));
         // 2020-01-01T00:00:10Z = 1577836810.
         assert_eq!(p.t0_s, 1_577_836_810.0);
         assert_eq!(t.skipped[0].line, 4);

@@ -28,9 +28,12 @@ pub struct Ping {
     /// Transducer position at receive, local ENU metres; NaN as for `tx_enu_m`.
     pub rx_enu_m: [f64; 3],
     /// 1-sigma of the transmit position (E, N, U metres), when known.
-    pub tx_sigma_enu_m: Option<[f64; 3]>,
+    /// Boxed: only GNSS-A ping tables carry it, and unboxed the two sigmas
+    /// were 64 of a ping's 216 bytes in every table (a month's 84,000 pings
+    /// are held in two or three tables at once: issue 15).
+    pub tx_sigma_enu_m: Option<Box<[f64; 3]>>,
     /// 1-sigma of the receive position (E, N, U metres), when known.
-    pub rx_sigma_enu_m: Option<[f64; 3]>,
+    pub rx_sigma_enu_m: Option<Box<[f64; 3]>>,
     /// Receive statistics from the modem for this exchange.
     pub stats: RxStats,
     /// `None` when usable; otherwise why the ping cannot be used (e.g.
@@ -55,4 +58,20 @@ pub struct PingTable {
     /// a missing heading, filled-in heights, replies to other addresses), in
     /// words for the report.
     pub warnings: Vec<String>,
+}
+
+#[cfg(test)]
+mod tests {
+    /// A ping's size is what a month's tables cost (84,000 pings in two or
+    /// three at once): the boxed sigmas keep it at 168 bytes on 64-bit
+    /// targets, 216 before.
+    #[cfg(target_pointer_width = "64")]
+    #[test]
+    fn a_ping_is_168_bytes() {
+        assert!(
+            std::mem::size_of::<super::Ping>() <= 168,
+            "{}",
+            std::mem::size_of::<super::Ping>()
+        );
+    }
 }

@@ -19,7 +19,7 @@ use crate::align::{Ping, PingTable};
 /// One-way line-of-sight sigma of a ping's transducer positions to
 /// `target_enu_m`, metres, or `None` without position sigmas.
 pub fn line_of_sight_sigma_m(p: &Ping, target_enu_m: &[f64; 3]) -> Option<f64> {
-    let (s0, s1) = (p.tx_sigma_enu_m?, p.rx_sigma_enu_m?);
+    let (s0, s1) = (p.tx_sigma_enu_m.as_deref()?, p.rx_sigma_enu_m.as_deref()?);
     let unit = |x: &[f64; 3]| {
         let d = [
             target_enu_m[0] - x[0],

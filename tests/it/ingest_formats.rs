@@ -409,7 +409,10 @@ fn real_gnssa_ping_table() {
     assert_time(Some(p0.t1_s), "gnssa_first_t1");
     assert_eq!(p0.tx_enu_m, [115.8632, 55.7853, 53.3079]);
     assert_eq!(p0.rx_enu_m, [115.8985, 55.8253, 53.2556]);
-    assert_eq!(p0.tx_sigma_enu_m, Some([0.0150, 0.0168, 0.0177]));
+    assert_eq!(
+        p0.tx_sigma_enu_m.as_deref(),
+        Some(&[0.0150, 0.0168, 0.0177])
+    );
     assert_eq!(p0.twtt_s, 0.1858);
     assert!(t.table.pings.windows(2).all(|w| w[0].t0_s <= w[1].t0_s));
     // A modem log is not a ping table.
