@@ -1146,7 +1146,7 @@ fn sound_speed_warning(sound: &SoundSpeed) -> Option<Warning> {
 /// [`run`] does once the inputs are read and aligned).
 pub fn run_aligned(
     cfg: &Config,
-    (inputs, mut table): (Inputs, PingTable),
+    (mut inputs, mut table): (Inputs, PingTable),
     mut warnings: Vec<Warning>,
 ) -> Result<Analysis> {
     warnings.extend(Warning::all(WarningCode::Alignment, &table.warnings));
@@ -1184,6 +1184,7 @@ pub fn run_aligned(
     let solve_table = r.rays.as_ref().map_or(&table, |x| &x.0);
     let used = sol.used_residuals_m();
     let std_res = sol.used_standardised();
+    let sanity = track_sanity_first(&mut inputs);
     let (checks, normality) = std::thread::scope(|s| {
         // The residuals' statistics (Shapiro-Wilk and Anderson-Darling on a
         // month's 84,000 pings) while the checks re-solve.
@@ -1196,6 +1197,7 @@ pub fn run_aligned(
         let checks = run_checks(
             cfg,
             &inputs,
+            sanity.as_deref(),
             solve_table,
             &r.sigma,
             &opts,
@@ -1244,9 +1246,27 @@ pub fn run_aligned(
 }
 
 /// CHECKS HOOK (issue 13): the checks' context from the pipeline's state.
+/// The track-sanity findings of a streamed track, made before the checks
+/// re-solve, and its windows dropped: nothing else reads them, and a
+/// month's 260,000 (6.2 MB) were held through the checks, where the run's
+/// memory peaks (issue 15). `None` for a track read whole (the check makes
+/// its windows from the fixes then) or a ping table.
+fn track_sanity_first(inputs: &mut Inputs) -> Option<Vec<crate::checks::Finding>> {
+    let Inputs::LogAndTrack { track, .. } = inputs else {
+        return None;
+    };
+    track.summary.as_ref()?;
+    let made = crate::checks::track_sanity::check(track);
+    if let Some(s) = track.summary.as_mut() {
+        s.windows = Vec::new();
+    }
+    Some(made)
+}
+
 fn run_checks(
     cfg: &Config,
     inputs: &Inputs,
+    track_sanity: Option<&[crate::checks::Finding]>,
     table: &PingTable,
     sigma: &[f64],
     opts: &SolveOptions,
@@ -1268,6 +1288,7 @@ fn run_checks(
         opts,
         solution: sol,
         track,
+        track_sanity,
         lever_arm_m: track.map(|_| cfg.lever_arm_m),
         realign: track.map(|_| &realign as crate::checks::Realign),
         clock_offset_s: cfg.clock_offset_s + applied_s,

@@ -120,6 +120,10 @@ pub struct Context<'a> {
     pub solution: &'a Solution,
     /// The track, for a log and track run.
     pub track: Option<&'a Track>,
+    /// The track-sanity findings when they were made before the re-solves
+    /// (a streamed track's windows are dropped before the checks hold the
+    /// run's peak: [`crate::analysis`]); `None` makes them from `track`.
+    pub track_sanity: Option<&'a [Finding]>,
     /// The lever arm used, for a log and track run.
     pub lever_arm_m: Option<[f64; 3]>,
     /// Re-alignment, for a log and track run: extra offsets are relative
@@ -146,6 +150,7 @@ impl<'a> Context<'a> {
             opts,
             solution,
             track: None,
+            track_sanity: None,
             lever_arm_m: None,
             realign: None,
             clock_offset_s: 0.0,
@@ -218,8 +223,10 @@ pub fn run_all_with_drift(ctx: &Context) -> (Vec<Finding>, Option<drift::Drift>)
         (first, drift, clock)
     });
     let mut out = Vec::new();
-    if let Some(track) = ctx.track {
-        out.extend(track_sanity::check(track));
+    match (ctx.track_sanity, ctx.track) {
+        (Some(made), _) => out.extend(made.iter().cloned()),
+        (None, Some(track)) => out.extend(track_sanity::check(track)),
+        (None, None) => {}
     }
     out.extend(lever);
     out.extend(moved);
