@@ -1187,11 +1187,15 @@ pub fn run_aligned(
     let sanity = track_sanity_first(&mut inputs);
     let (checks, normality) = std::thread::scope(|s| {
         // The residuals' statistics (Shapiro-Wilk and Anderson-Darling on a
-        // month's 84,000 pings) while the checks re-solve.
-        let stats = s.spawn(|| {
+        // month's 84,000 pings) while the checks re-solve; the residuals
+        // are the thread's, and gone before the checks' peak (issue 15).
+        let stats = s.spawn(move || {
             (
-                stats::normality::normality(&used),
-                stats::normality::normality(&std_res),
+                (
+                    stats::normality::normality(&used),
+                    stats::normality::normality(&std_res),
+                ),
+                (Descriptive::of(&used), Descriptive::of(&std_res)),
             )
         });
         let checks = run_checks(
@@ -1209,7 +1213,7 @@ pub fn run_aligned(
             .map_err(|_| Error::Internal("the residual statistics thread panicked".into()));
         (checks, stats)
     });
-    let (normality, normality_standardised) = normality?;
+    let ((normality, normality_standardised), (residual_stats, standardised_stats)) = normality?;
     warnings.extend(checks.findings.iter().map(|f| f.warning()));
 
     let target = table.frame.to_geodetic(&sol.enu_m);
@@ -1229,8 +1233,8 @@ pub fn run_aligned(
         target,
         target_depth_m: surface_height_m - target.height_m,
         surface_height_m,
-        residual_stats: Descriptive::of(&used),
-        standardised_stats: Descriptive::of(&std_res),
+        residual_stats,
+        standardised_stats,
         normality,
         normality_standardised,
         assessment,

@@ -669,7 +669,7 @@ fn timed_pings(log: &ModemLog, records: &[&RangeRecord], opts: &AlignOptions) ->
             r.twtt_s
         };
         let round_trip_s = twtt_s + tat_s;
-        let t0_s = match (r.tx_time_s, r.reply_time_s) {
+        let t0_s = match (r.tx_time_s.get(), r.reply_time_s.get()) {
             (Some(tx), _) => tx + opts.clock_offset_s,
             (None, Some(reply)) => reply - round_trip_s - opts.latency_s + opts.clock_offset_s,
             (None, None) => {
@@ -699,7 +699,7 @@ fn timed_pings(log: &ModemLog, records: &[&RangeRecord], opts: &AlignOptions) ->
             rx_sigma_enu_m: None,
             stats: r.stats,
             excluded: (twtt_s <= 0.0).then(|| {
-                format!("travel time {twtt_s} s is not positive (turn-around time removed)")
+                format!("travel time {twtt_s} s is not positive (turn-around time removed)").into()
             }),
         });
     }
@@ -709,8 +709,8 @@ fn timed_pings(log: &ModemLog, records: &[&RangeRecord], opts: &AlignOptions) ->
 /// Adds `why` to a ping's exclusion reasons.
 fn add_exclusion(p: &mut Ping, why: String) {
     p.excluded = Some(match p.excluded.take() {
-        Some(prev) => format!("{prev}; {why}"),
-        None => why,
+        Some(prev) => format!("{prev}; {why}").into(),
+        None => why.into(),
     });
 }
 

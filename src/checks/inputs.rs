@@ -136,7 +136,7 @@ fn describe_log(s: &mut String, name: &str, log: &ModemLog) {
         span_text(
             log.ranges
                 .iter()
-                .filter_map(|r| r.tx_time_s.or(r.reply_time_s))
+                .filter_map(|r| r.tx_time_s.get().or(r.reply_time_s.get()))
         )
     );
 }

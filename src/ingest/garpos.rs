@@ -331,7 +331,7 @@ fn shot(
     }
     let flag = cell(2).to_ascii_lowercase();
     let excluded = match flag.as_str() {
-        "true" | "1" => Some("flagged in the GARPOS shot table".to_string()),
+        "true" | "1" => Some("flagged in the GARPOS shot table".into()),
         "false" | "0" => None,
         other => {
             return Err(format!(

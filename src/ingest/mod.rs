@@ -103,10 +103,12 @@ pub struct RangeRecord {
     /// The range the modem printed with its own sound-speed setting, metres.
     pub modem_range_m: f64,
     /// Transmit time from the preceding `TX time` line (UTC Unix seconds,
-    /// clock offset not yet applied), when the log has one.
-    pub tx_time_s: Option<f64>,
+    /// clock offset not yet applied), when the log has one. An [`OptF64`],
+    /// as the reply time: 8 bytes instead of 16 (a month's log holds
+    /// 84,000 records through the run: issue 15).
+    pub tx_time_s: OptF64,
     /// Logger time-stamp of the reply line (UTC Unix seconds), when prefixed.
-    pub reply_time_s: Option<f64>,
+    pub reply_time_s: OptF64,
     /// Receive statistics belonging to this exchange.
     pub stats: RxStats,
 }

@@ -354,8 +354,8 @@ impl Reader<'_> {
             dst_addr,
             twtt_s: p.twtt_s,
             modem_range_m: p.modem_range_m,
-            tx_time_s,
-            reply_time_s: stamp,
+            tx_time_s: tx_time_s.into(),
+            reply_time_s: stamp.into(),
             stats: self.pending_stats.take().unwrap_or_default(),
         });
         self.open_reply = (!had_stats).then(|| self.log.ranges.len() - 1);

@@ -39,7 +39,7 @@ pub struct Ping {
     /// `None` when usable; otherwise why the ping cannot be used (e.g.
     /// outside the track, inside a GPS gap). Such pings stay in the table so
     /// that `residuals.csv` lists every ping.
-    pub excluded: Option<String>,
+    pub excluded: Option<Box<str>>,
 }
 
 /// The ping table: the only thing downstream stages read.

@@ -384,7 +384,7 @@ pub fn simulate_pings_in_memory(scenario: &Scenario, seed: u64) -> Result<(PingT
             },
             excluded: p
                 .in_gps_gap
-                .then(|| "t0 or t1 in a GPS gap or outside the track".to_string()),
+                .then(|| "t0 or t1 in a GPS gap or outside the track".into()),
         });
     }
     let table = PingTable {

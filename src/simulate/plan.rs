@@ -250,7 +250,7 @@ pub fn plan_pings(sc: &Scenario, seed: u64) -> Result<(PingTable, PlanTruth)> {
             },
             excluded: p
                 .in_gps_gap
-                .then(|| "t0 or t1 in a GPS gap or outside the track".to_string()),
+                .then(|| "t0 or t1 in a GPS gap or outside the track".into()),
         });
     }
     let enu = frame.to_enu(&ph.target);

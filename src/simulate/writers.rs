@@ -263,7 +263,7 @@ mod tests {
                 };
                 let log = parse_log(text.as_bytes(), Path::new("m.log"), &opts).unwrap();
                 assert_eq!(log.ranges.len(), 1, "{style} {format:?}: {text}");
-                let got = log.ranges[0].reply_time_s;
+                let got = log.ranges[0].reply_time_s.get();
                 if style == PrefixStyle::None {
                     assert_eq!(got, None);
                 } else {

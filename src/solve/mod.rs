@@ -140,7 +140,7 @@ pub struct PingFit {
     /// and was rejected).
     pub flagged: bool,
     /// Why not, when not used.
-    pub reason: Option<String>,
+    pub reason: Option<Box<str>>,
 }
 
 /// The solution: the hand-over from the solver to statistics and report.

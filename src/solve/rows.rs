@@ -119,12 +119,15 @@ pub(crate) fn ping_rows(
             pings[i].used = true;
         } else {
             pings[i].flagged = true;
-            pings[i].reason = Some(format!(
-                "outlier: |residual| {:.3} m > {:.3} m ({})",
-                fit.r_m[k].abs(),
-                fit.threshold_m[k],
-                fit.rule
-            ));
+            pings[i].reason = Some(
+                format!(
+                    "outlier: |residual| {:.3} m > {:.3} m ({})",
+                    fit.r_m[k].abs(),
+                    fit.threshold_m[k],
+                    fit.rule
+                )
+                .into(),
+            );
         }
     }
     pings

@@ -44,8 +44,8 @@ fn reply(line: usize, tx_s: f64, twtt_s: f64, dst: Option<u32>) -> RangeRecord {
         dst_addr: dst,
         twtt_s,
         modem_range_m: 1500.0 * twtt_s / 2.0,
-        tx_time_s: Some(T_START_S + tx_s),
-        reply_time_s: None,
+        tx_time_s: Some(T_START_S + tx_s).into(),
+        reply_time_s: None.into(),
         stats: RxStats::default(),
     }
 }
@@ -352,8 +352,8 @@ fn reply_stamp_minus_round_trip_latency_and_clock_offset() {
     let frame = LocalFrame::new(origin);
     let track = eastbound(&frame, 100);
     let mut r = reply(7, 0.0, 3.0, None);
-    r.tx_time_s = None;
-    r.reply_time_s = Some(T_START_S + 50.0);
+    r.tx_time_s = None.into();
+    r.reply_time_s = Some(T_START_S + 50.0).into();
     let opts = AlignOptions {
         clock_offset_s: -2.0,
         latency_s: 0.2,
@@ -380,7 +380,7 @@ fn a_reply_without_any_time_names_its_line() {
     let origin = Geodetic::new(36.7, -122.0, 0.0);
     let track = eastbound(&LocalFrame::new(origin), 10);
     let mut r = reply(42, 0.0, 1.0, None);
-    r.tx_time_s = None;
+    r.tx_time_s = None.into();
     let e = align(&log_of(vec![r]), &track, &opts_at(origin)).unwrap_err();
     assert!(e.to_string().starts_with("mission.log:42:"), "{e}");
 }

@@ -25,8 +25,8 @@ fn log_at(tx_s: &[f64]) -> ModemLog {
             dst_addr: Some(2),
             twtt_s: 2.0,
             modem_range_m: 1500.0,
-            tx_time_s: Some(T0_S + t),
-            reply_time_s: None,
+            tx_time_s: Some(T0_S + t).into(),
+            reply_time_s: None.into(),
             stats: RxStats::default(),
         })
         .collect();

@@ -23,9 +23,9 @@ fn reference(key: &str) -> f64 {
 }
 
 /// Times agree to 1 µs (f64 at 1.5e9 s resolves 0.24 µs).
-fn assert_time(got: Option<f64>, key: &str) {
+fn assert_time(got: impl Into<Option<f64>>, key: &str) {
     let want = reference(key);
-    let got = got.unwrap_or_else(|| panic!("no time for {key}"));
+    let got = got.into().unwrap_or_else(|| panic!("no time for {key}"));
     assert!((got - want).abs() < 1e-6, "{key}: got {got}, want {want}");
 }
 
@@ -150,7 +150,7 @@ fn no_prefix_log_with_date_and_midnight() {
     assert_eq!(l.prefix_style, "none");
     assert_eq!(ledger(&l), [17, 2, 1, 0, 14, 3, 2]);
     assert_time(l.ranges[0].tx_time_s, "none_tx1");
-    assert_eq!(l.ranges[0].reply_time_s, None);
+    assert_eq!(l.ranges[0].reply_time_s.get(), None);
     // Stats after reply 1 (it had none before it).
     assert_eq!(l.ranges[0].stats.ccerr.get(), Some(13.0));
     // The modem clock went from 23:59:59 to 00:00:09: the next day.
