@@ -63,15 +63,15 @@ pub struct PingTable {
 #[cfg(test)]
 mod tests {
     /// A ping's size is what a month's tables cost (84,000 pings in two or
-    /// three at once): the boxed sigmas keep it at 168 bytes on 64-bit
-    /// targets, 216 before.
+    /// three at once), and a log record's what the log costs through the
+    /// run: 160 and 112 bytes on 64-bit targets (216 and 128 before the
+    /// boxed sigmas and reasons and the `OptF64` times).
     #[cfg(target_pointer_width = "64")]
     #[test]
-    fn a_ping_is_168_bytes() {
-        assert!(
-            std::mem::size_of::<super::Ping>() <= 168,
-            "{}",
-            std::mem::size_of::<super::Ping>()
-        );
+    fn a_ping_is_160_bytes_and_a_log_record_112() {
+        let ping = std::mem::size_of::<super::Ping>();
+        let record = std::mem::size_of::<crate::ingest::RangeRecord>();
+        assert!(ping <= 160, "{ping}");
+        assert!(record <= 112, "{record}");
     }
 }
