@@ -1249,7 +1249,6 @@ pub fn run_aligned(
     })
 }
 
-/// CHECKS HOOK (issue 13): the checks' context from the pipeline's state.
 /// The track-sanity findings of a streamed track, made before the checks
 /// re-solve, and its windows dropped: nothing else reads them, and a
 /// month's 260,000 (6.2 MB) were held through the checks, where the run's
@@ -1267,6 +1266,7 @@ fn track_sanity_first(inputs: &mut Inputs) -> Option<Vec<crate::checks::Finding>
     Some(made)
 }
 
+/// CHECKS HOOK (issue 13): the checks' context from the pipeline's state.
 fn run_checks(
     cfg: &Config,
     inputs: &Inputs,

@@ -486,3 +486,25 @@ fn every_export_format_streams_as_it_reads_whole() {
         assert_eq!(skipped(&s), skipped(&w), "{format:?}");
     }
 }
+
+/// A streamed track's track-sanity findings are made before the checks
+/// re-solve and its windows then dropped (`analysis`, issue 15): the
+/// findings are the whole read's, a compass 60° off among them, and no
+/// window is left in the summary.
+#[test]
+fn a_streamed_tracks_sanity_findings_are_the_whole_reads() {
+    let f = files(&circle(9));
+    let off = Files {
+        track: map_track(&f.track, |c| {
+            c[3] = format!("{:.1}", (c[3].parse::<f64>().unwrap() + 60.0) % 360.0)
+        }),
+        ..files(&circle(9))
+    };
+    let cfg = config(&off);
+    let s = run_on_disk(&cfg, &off, true).unwrap();
+    let w = run_on_disk(&cfg, &off, false).unwrap();
+    assert!(codes(&w).contains(&"compass_offset"), "{:?}", codes(&w));
+    assert_same(&s, &w);
+    assert_eq!(s.checks.findings, w.checks.findings);
+    assert!(summary(&s).expect("streamed").windows.is_empty());
+}
