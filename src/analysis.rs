@@ -1200,8 +1200,7 @@ pub fn run_aligned(
         });
         let checks = run_checks(
             cfg,
-            &inputs,
-            sanity.as_deref(),
+            (&inputs, sanity.as_deref()),
             solve_table,
             &r.sigma,
             &opts,
@@ -1266,11 +1265,12 @@ fn track_sanity_first(inputs: &mut Inputs) -> Option<Vec<crate::checks::Finding>
     Some(made)
 }
 
-/// CHECKS HOOK (issue 13): the checks' context from the pipeline's state.
+/// CHECKS HOOK (issue 13): the checks' context from the pipeline's state:
+/// the inputs, with the track-sanity findings when they were made already
+/// ([`track_sanity_first`]).
 fn run_checks(
     cfg: &Config,
-    inputs: &Inputs,
-    track_sanity: Option<&[crate::checks::Finding]>,
+    (inputs, track_sanity): (&Inputs, Option<&[crate::checks::Finding]>),
     table: &PingTable,
     sigma: &[f64],
     opts: &SolveOptions,
