@@ -37,11 +37,6 @@ pub(crate) struct Mapped {
     released: usize,
 }
 
-// SAFETY: the mapping is read-only and owned by this value alone; its bytes
-// are only ever read, from any thread, through `bytes`.
-unsafe impl Send for Mapped {}
-unsafe impl Sync for Mapped {}
-
 impl Mapped {
     /// Maps `file` when it is a regular, non-empty file on Linux; `None`
     /// otherwise, or when the map fails (the caller then reads it).
