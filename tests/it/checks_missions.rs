@@ -247,13 +247,7 @@ fn headings_in_radians_are_named() {
 
 #[test]
 fn compass_offset_is_named() {
-    let f = files(&circle(9));
-    let off = Files {
-        track: map_track(&f.track, |c| {
-            c[3] = format!("{:.1}", (c[3].parse::<f64>().unwrap() + 60.0) % 360.0)
-        }),
-        ..files(&circle(9))
-    };
+    let off = compass_turned(&files(&circle(9)), 60.0);
     let a = run(&config(&off), &off).unwrap();
     let o = figure(finding(&a, "compass_offset"), "offset_deg");
     assert!((o - 60.0).abs() < 5.0, "offset {o}");

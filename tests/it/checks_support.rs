@@ -69,6 +69,7 @@ pub fn shallow(seed: u64) -> Scenario {
 }
 
 /// The mission's log and track text and the truth.
+#[derive(Clone)]
 pub struct Files {
     /// The modem log.
     pub log: String,
@@ -148,6 +149,17 @@ pub fn map_track(track: &str, f: impl Fn(&mut Vec<String>)) -> String {
         out.push('\n');
     }
     out
+}
+
+/// `f` with every heading turned by `offset_deg` (a compass mounted off
+/// the glider's axis): what the track-sanity check names.
+pub fn compass_turned(f: &Files, offset_deg: f64) -> Files {
+    Files {
+        track: map_track(&f.track, |c| {
+            c[3] = format!("{:.1}", (c[3].parse::<f64>().unwrap() + offset_deg) % 360.0)
+        }),
+        ..f.clone()
+    }
 }
 
 /// 95% Wilson interval of a proportion k/n, percent.

@@ -7,7 +7,9 @@
 //! every fix, and the cases the streaming cannot serve must read the
 //! track whole.
 
-use crate::checks_support::{circle, codes, config, files, map_track, shallow, square, Files};
+use crate::checks_support::{
+    circle, codes, compass_turned, config, files, map_track, shallow, square, Files,
+};
 use crate::common::Workdir;
 use rangefit::analysis::{self, Analysis, Config};
 use rangefit::geodesy::Geodetic;
@@ -493,13 +495,7 @@ fn every_export_format_streams_as_it_reads_whole() {
 /// window is left in the summary.
 #[test]
 fn a_streamed_tracks_sanity_findings_are_the_whole_reads() {
-    let f = files(&circle(9));
-    let off = Files {
-        track: map_track(&f.track, |c| {
-            c[3] = format!("{:.1}", (c[3].parse::<f64>().unwrap() + 60.0) % 360.0)
-        }),
-        ..files(&circle(9))
-    };
+    let off = compass_turned(&files(&circle(9)), 60.0);
     let cfg = config(&off);
     let s = run_on_disk(&cfg, &off, true).unwrap();
     let w = run_on_disk(&cfg, &off, false).unwrap();
