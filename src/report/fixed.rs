@@ -121,7 +121,8 @@ fn push_scaled(s: &mut String, negative: bool, mut q: u64, d: usize) {
     if negative {
         put(b'-');
     }
-    s.push_str(std::str::from_utf8(&buf[i..]).expect("ASCII digits"));
+    // Only ASCII digits, the point and the sign were put: always UTF-8.
+    s.push_str(std::str::from_utf8(&buf[i..]).unwrap_or_default());
 }
 
 #[cfg(test)]
