@@ -28,6 +28,7 @@
 //! handler once it reads a long track.
 
 use std::fs::File;
+use std::path::Path;
 
 /// A whole file mapped read-only; see the module's text.
 pub(crate) struct Mapped {
@@ -38,15 +39,16 @@ pub(crate) struct Mapped {
 }
 
 impl Mapped {
-    /// Maps `file` when it is a regular, non-empty file on Linux; `None`
-    /// otherwise, or when the map fails (the caller then reads it).
-    pub(crate) fn new(file: &File) -> Option<Mapped> {
+    /// Maps `file` (opened from `path`, which the `SIGBUS` message names)
+    /// when it is a regular, non-empty file on Linux; `None` otherwise, or
+    /// when the map fails (the caller then reads it).
+    pub(crate) fn new(file: &File, path: &Path) -> Option<Mapped> {
         let meta = file.metadata().ok()?;
         let len = usize::try_from(meta.len()).ok()?;
         if !meta.is_file() || len == 0 {
             return None;
         }
-        map(file, len)
+        map(file, len, path)
     }
 
     /// The file's bytes, as they were at opening.
@@ -82,7 +84,7 @@ impl Mapped {
 const PAGE: usize = 4096;
 
 #[cfg(target_os = "linux")]
-fn map(file: &File, len: usize) -> Option<Mapped> {
+fn map(file: &File, len: usize, path: &Path) -> Option<Mapped> {
     use std::os::unix::io::AsRawFd;
     // SAFETY: a fresh private read-only mapping of `len` bytes of an open
     // file; the result is checked before use.
@@ -99,7 +101,7 @@ fn map(file: &File, len: usize) -> Option<Mapped> {
     if ptr == libc::MAP_FAILED {
         return None;
     }
-    bus::arm(file_path_hint(file));
+    bus::arm(path.display().to_string());
     // SAFETY: advice on the mapping just made; a failure changes nothing.
     unsafe { libc::madvise(ptr, len, libc::MADV_SEQUENTIAL) };
     Some(Mapped {
@@ -107,16 +109,6 @@ fn map(file: &File, len: usize) -> Option<Mapped> {
         len,
         released: 0,
     })
-}
-
-/// The mapped file's name for the `SIGBUS` message: its path from
-/// `/proc/self/fd` (the caller's path may be relative to a directory the
-/// message would not show), else "the track".
-#[cfg(target_os = "linux")]
-fn file_path_hint(file: &File) -> String {
-    use std::os::unix::io::AsRawFd;
-    std::fs::read_link(format!("/proc/self/fd/{}", file.as_raw_fd()))
-        .map_or_else(|_| "the track".into(), |p| p.display().to_string())
 }
 
 /// The `SIGBUS` handler of a mapped file that shrank; see the module's text.
@@ -134,7 +126,7 @@ mod bus {
     /// Prepares the message naming `path` and installs the handler once.
     pub(super) fn arm(path: String) {
         let msg = format!(
-            "rangefit: error: {path}: the file shrank while it was being read (another program truncated or rewrote it); run again on the complete file\n"
+            "rangefit: {path}: the file shrank while it was being read (another program truncated or rewrote it); run again on the complete file\n"
         )
         .into_bytes()
         .into_boxed_slice();
@@ -173,7 +165,7 @@ mod bus {
 }
 
 #[cfg(not(target_os = "linux"))]
-fn map(_file: &File, _len: usize) -> Option<Mapped> {
+fn map(_file: &File, _len: usize, _path: &Path) -> Option<Mapped> {
     None
 }
 
@@ -191,20 +183,26 @@ impl Drop for Mapped {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::io::Write;
+    use std::path::PathBuf;
 
+    /// A file of `body` named `name` in a fresh scratch folder of this
+    /// process: (folder, file).
+    fn scratch(tag: &str, name: &str, body: &[u8]) -> (PathBuf, PathBuf) {
+        let dir =
+            std::env::temp_dir().join(format!("rangefit-mapped-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        std::fs::write(&path, body).unwrap();
+        (dir, path)
+    }
+
+    #[cfg(target_os = "linux")]
     #[test]
     fn maps_a_file_and_reads_it_after_release() {
-        let dir = std::env::temp_dir().join(format!("rangefit-mapped-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("t.csv");
         let body: Vec<u8> = (0..3 * PAGE + 17).map(|i| (i % 251) as u8).collect();
-        std::fs::File::create(&path)
-            .unwrap()
-            .write_all(&body)
-            .unwrap();
+        let (dir, path) = scratch("read", "t.csv", &body);
         let f = File::open(&path).unwrap();
-        let mut m = Mapped::new(&f).expect("a regular file maps on Linux");
+        let mut m = Mapped::new(&f, &path).expect("a regular file maps on Linux");
         assert_eq!(m.bytes(), &body[..]);
         m.release_to(2 * PAGE + 5);
         assert_eq!(m.released, 2 * PAGE);
@@ -220,19 +218,20 @@ mod tests {
     }
 
     /// A mapped file truncated under the reader: the child process (this
-    /// test binary again, running only the test below) ends with the I/O
-    /// exit code and a message naming the file, not with a bare SIGBUS.
+    /// test binary again, running only the ignored test below) ends with
+    /// the I/O exit code and a message naming the file, not with a bare
+    /// SIGBUS.
     #[cfg(target_os = "linux")]
     #[test]
     fn a_file_truncated_while_mapped_is_a_clean_error() {
         let exe = std::env::current_exe().unwrap();
         let out = std::process::Command::new(exe)
             .args([
+                "--ignored",
                 "--exact",
                 "ingest::mapped::tests::truncate_under_the_map",
-                "--nocapture",
             ])
-            .args(["--test-threads", "1"])
+            .args(["--nocapture", "--test-threads", "1"])
             .env("RANGEFIT_MAPPED_CHILD", "1")
             .output()
             .unwrap();
@@ -248,18 +247,17 @@ mod tests {
         );
     }
 
-    /// The child of the test above: maps, truncates, touches the lost page.
+    /// The child of the test above (ignored, so that a plain run does not
+    /// count it as a pass): maps, truncates, touches the lost page.
     #[cfg(target_os = "linux")]
     #[test]
+    #[ignore = "run as a child by a_file_truncated_while_mapped_is_a_clean_error"]
     fn truncate_under_the_map() {
         if std::env::var_os("RANGEFIT_MAPPED_CHILD").is_none() {
             return;
         }
-        let dir = std::env::temp_dir().join(format!("rangefit-mapped-t-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("shrunk.csv");
-        std::fs::write(&path, vec![b'x'; 4 * PAGE]).unwrap();
-        let m = Mapped::new(&File::open(&path).unwrap()).unwrap();
+        let (dir, path) = scratch("cut", "shrunk.csv", &vec![b'x'; 4 * PAGE]);
+        let m = Mapped::new(&File::open(&path).unwrap(), &path).unwrap();
         std::fs::OpenOptions::new()
             .write(true)
             .open(&path)
@@ -273,14 +271,12 @@ mod tests {
 
     #[test]
     fn an_empty_file_or_a_pipe_is_not_mapped() {
-        let dir = std::env::temp_dir().join(format!("rangefit-mapped-e-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("empty.csv");
-        std::fs::File::create(&path).unwrap();
-        assert!(Mapped::new(&File::open(&path).unwrap()).is_none());
+        let (dir, path) = scratch("empty", "empty.csv", b"");
+        assert!(Mapped::new(&File::open(&path).unwrap(), &path).is_none());
         std::fs::remove_dir_all(&dir).unwrap();
-        if let Ok(null) = File::open("/dev/null") {
-            assert!(Mapped::new(&null).is_none());
+        let null = Path::new("/dev/null");
+        if let Ok(f) = File::open(null) {
+            assert!(Mapped::new(&f, null).is_none());
         }
     }
 }

@@ -17,8 +17,7 @@
 //! current's drift and is not used).
 
 use super::nmea;
-use super::text::parse_f64;
-use super::text::{excerpt, head, strip_bom, MAX_LINE_BYTES};
+use super::text::{excerpt, head, parse_f64, strip_bom, MAX_LINE_BYTES};
 use super::timestamp::{parse_track_time, TimeScale};
 use super::{Fix, Skipped, Track, TrackLedger};
 use crate::error::{Error, Result};
@@ -243,15 +242,9 @@ fn read_csv_or_nmea<'s>(
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let file_bytes = crate::progress::file_len(&file);
     progress.begin(path, file_bytes);
-    let fill = |file: &mut std::fs::File, buf: &mut Vec<u8>, want: usize, path: &Path| {
-        let before = buf.len();
-        let eof = fill(file, buf, want, path);
-        progress.advance((buf.len() - before) as u64);
-        eof
-    };
     // Enough to recognise NMEA (it looks at the first 16 KiB after the BOM).
     let mut buf: Vec<u8> = Vec::with_capacity(BLOCK_BYTES + (1 << 16));
-    let eof = fill(&mut file, &mut buf, 16_384 + BOM_LEN, path)?;
+    let eof = fill(&mut file, &mut buf, 16_384 + BOM_LEN, path, progress)?;
     let nmea = match (opts.columns.is_some(), opts.format) {
         (true, _) => false,
         (false, Some(f)) => f == TrackFormat::Nmea,
@@ -269,7 +262,7 @@ fn read_csv_or_nmea<'s>(
     let map = if eof {
         None
     } else {
-        super::mapped::Mapped::new(&file)
+        super::mapped::Mapped::new(&file, path)
     };
     // A sink runs on its own thread, a block behind the parser.
     std::thread::scope(|scope| {
@@ -290,7 +283,7 @@ fn read_csv_or_nmea<'s>(
         };
         match map {
             Some(map) => blocks.read_mapped(map, buf.len() as u64, progress)?,
-            None => blocks.read_file(&mut file, buf, eof, &fill)?,
+            None => blocks.read_file(&mut file, buf, eof, progress)?,
         }
         let Blocks {
             state, mut track, ..
@@ -311,10 +304,6 @@ fn read_csv_or_nmea<'s>(
         }
     })
 }
-
-/// Appends up to so many bytes of a file to a buffer, counting them to the
-/// progress bar; true at the end of the file ([`fill`]).
-type Fill<'a> = dyn Fn(&mut std::fs::File, &mut Vec<u8>, usize, &Path) -> Result<bool> + 'a;
 
 /// A CSV track being read block by block: where the reading stands
 /// between blocks, whichever way the bytes arrive ([`Blocks::read_file`],
@@ -375,7 +364,7 @@ impl Blocks<'_> {
         file: &mut std::fs::File,
         mut buf: Vec<u8>,
         mut eof: bool,
-        fill: &Fill<'_>,
+        progress: &dyn crate::progress::Progress,
     ) -> Result<()> {
         let path = self.path;
         let mut bom_checked = false;
@@ -383,7 +372,7 @@ impl Blocks<'_> {
         let mut read_ahead = false;
         loop {
             if !eof && !read_ahead {
-                eof = fill(file, &mut buf, BLOCK_BYTES, path)?;
+                eof = fill(file, &mut buf, BLOCK_BYTES, path, progress)?;
             }
             read_ahead = false;
             if !bom_checked && (buf.len() >= BOM_LEN || eof) {
@@ -398,7 +387,7 @@ impl Blocks<'_> {
                 (!eof).then(|| {
                     next.clear();
                     next.extend_from_slice(buf.get(end..).unwrap_or(&[]));
-                    fill(file, &mut next, BLOCK_BYTES, path)
+                    fill(file, &mut next, BLOCK_BYTES, path, progress)
                 })
             })?;
             // A sink that gave up stops the read (it is read again whole).
@@ -581,16 +570,23 @@ const BLOCK_BYTES: usize = 4 << 20;
 const SINK_QUEUE: usize = 16;
 const BOM_LEN: usize = 3;
 
-/// Appends up to `want` bytes from `file` to `buf`; true at end of file.
-/// Reads into the vector's spare room (no zero-filling of a block that a
-/// small file would mostly leave unused: a 16 MB memset and its page faults
-/// were a fifth of a short survey's run time).
-fn fill(file: &mut std::fs::File, buf: &mut Vec<u8>, want: usize, path: &Path) -> Result<bool> {
+/// Appends up to `want` bytes from `file` to `buf`, counted to `progress`;
+/// true at end of file. Reads into the vector's spare room (no zero-filling
+/// of a block that a small file would mostly leave unused: a 16 MB memset
+/// and its page faults were a fifth of a short survey's run time).
+fn fill(
+    file: &mut std::fs::File,
+    buf: &mut Vec<u8>,
+    want: usize,
+    path: &Path,
+    progress: &dyn crate::progress::Progress,
+) -> Result<bool> {
     use std::io::Read;
     let got = file
         .take(want as u64)
         .read_to_end(buf)
         .map_err(|e| Error::io(path, e))?;
+    progress.advance(got as u64);
     Ok(got < want)
 }
 
