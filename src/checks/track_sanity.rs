@@ -29,6 +29,7 @@
 use super::{Finding, Severity};
 use crate::ingest::summary::{Window, WindowScan};
 use crate::ingest::Track;
+use std::borrow::Cow;
 
 /// Least time between the two fixes of a COG, s.
 pub use crate::ingest::summary::WINDOW_S;
@@ -45,17 +46,19 @@ pub const MAX_SPEED_MPS: f64 = 5.0;
 /// Fewest compared windows for the heading tests.
 const MIN_WINDOWS: usize = 20;
 
-/// The track's windows and whether every heading is within ±2π: from the
-/// streamed read's summary, else from the fixes.
-fn windows(track: &Track) -> (Vec<Window>, bool) {
+/// The track's windows and whether every heading is within ±2π: borrowed
+/// from the streamed read's summary (a month's 260,000, not copied), else
+/// made from the fixes.
+fn windows(track: &Track) -> (Cow<'_, [Window]>, bool) {
     if let Some(s) = &track.summary {
-        return (s.windows.clone(), s.headings_within_2pi);
+        return (Cow::Borrowed(&s.windows), s.headings_within_2pi);
     }
     let mut scan = WindowScan::default();
     for f in &track.fixes {
         scan.push(f);
     }
-    scan.finish()
+    let (w, within) = scan.finish();
+    (Cow::Owned(w), within)
 }
 
 /// Circular mean (degrees, in (−180, 180]) and resultant length of angles.
