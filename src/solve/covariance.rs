@@ -38,7 +38,7 @@ pub(crate) fn formal_covariance(
         c_fixed_mps,
         x: DVector::from_column_slice(x),
     };
-    let j = pr.jacobian_rows(false);
+    let j = pr.jacobian_rows();
     let mut n = j.transpose() * &j;
     if let Some(l) = prior_information(layout) {
         n += l;

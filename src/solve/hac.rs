@@ -183,41 +183,86 @@ pub(crate) fn ar1(rows: &Rows, cov: &DMatrix<f64>) -> Option<Ar1> {
 
 /// The φ in [−0.95, 0.99] whose expected lag-1 autocorrelation equals
 /// `observed`; `f(φ)` gives that expectation and the degrees of freedom
-/// tr((I − H)R). Below independence, bisection on [−0.95, 0]; above, a
-/// scan in steps of 0.025 for the first crossing, then bisection. The scan
-/// stops where the degrees of freedom fall to p: with a gradient that
-/// barely changes over the pings, tr(HR) grows like p(1 + φ)/(1 − φ) and
-/// the expectation means nothing beyond, so a plain bisection on
-/// [−0.95, 0.99] could land there.
+/// tr((I − H)R). Below independence, the root on [−0.95, 0]; above, a
+/// scan in steps of 0.025 for the first crossing, then the root in that
+/// step. The scan stops where the degrees of freedom fall to p: with a
+/// gradient that barely changes over the pings, tr(HR) grows like
+/// p(1 + φ)/(1 − φ) and the expectation means nothing beyond, so a search
+/// on all of [−0.95, 0.99] could land there.
 fn solve_phi(f: impl Fn(f64) -> (f64, f64), observed: f64, p: usize) -> f64 {
     if !observed.is_finite() {
         return 0.0;
     }
-    let (mut lo, mut hi) = (-0.95, 0.0);
-    if f(0.0).0 >= observed {
-        if f(lo).0 >= observed {
-            return lo;
+    let g = |phi: f64| f(phi).0 - observed;
+    let g0 = g(0.0);
+    let (lower, upper) = if g0 >= 0.0 {
+        let g_lo = g(-0.95);
+        if g_lo >= 0.0 {
+            return -0.95;
         }
+        ((-0.95, g_lo), (0.0, g0))
     } else {
+        // The last point scanned, below the observed value.
+        let mut last = (0.0f64, g0);
         loop {
-            let next = (hi + 0.025f64).min(0.99);
+            let next = (last.0 + 0.025f64).min(0.99);
             let (e, dof) = f(next);
-            if next <= hi || dof <= p as f64 {
-                return hi;
+            if next <= last.0 || dof <= p as f64 {
+                return last.0;
             }
-            lo = hi;
-            hi = next;
-            if e >= observed {
-                break;
+            if e - observed >= 0.0 {
+                break (last, (next, e - observed));
             }
+            last = (next, e - observed);
         }
-    }
-    for _ in 0..25 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid).0 < observed {
-            lo = mid;
+    };
+    bracketed_root(g, lower, upper)
+}
+
+/// The root of `g` in [lo, hi], where g(lo) < 0 ≤ g(hi), to 10⁻¹² in φ:
+/// regula falsi with the Illinois modification (Dowell & Jarratt 1971),
+/// which halves the value kept at an end that two steps in a row leave in
+/// place, so that both ends close in (superlinearly, order about 1.44) and
+/// a step never leaves the bracket. Bisection to the same width took 25
+/// evaluations of the O(n p²) expectation; this takes 5 to 8.
+fn bracketed_root(
+    g: impl Fn(f64) -> f64,
+    (mut lo, mut g_lo): (f64, f64),
+    (mut hi, mut g_hi): (f64, f64),
+) -> f64 {
+    const TOL: f64 = 1e-12;
+    // Which end the last step moved: −1 the lower, +1 the upper.
+    let mut side = 0;
+    for _ in 0..100 {
+        if hi - lo <= TOL {
+            break;
+        }
+        let mut m = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+        if !(m > lo && m < hi) {
+            m = 0.5 * (lo + hi);
+        }
+        let g_m = g(m);
+        if !g_m.is_finite() {
+            return 0.5 * (lo + hi);
+        }
+        if g_m < 0.0 {
+            if m - lo <= TOL {
+                return m;
+            }
+            (lo, g_lo) = (m, g_m);
+            if side == -1 {
+                g_hi *= 0.5;
+            }
+            side = -1;
         } else {
-            hi = mid;
+            if hi - m <= TOL || g_m == 0.0 {
+                return m;
+            }
+            (hi, g_hi) = (m, g_m);
+            if side == 1 {
+                g_lo *= 0.5;
+            }
+            side = 1;
         }
     }
     0.5 * (lo + hi)
@@ -278,6 +323,35 @@ fn newey_west(rows: &Rows, cov: &DMatrix<f64>, dof: usize, phi: f64) -> DMatrix<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_root_is_found_to_the_tolerance_in_few_evaluations() {
+        // Curved both ways, roots near either end and in the middle.
+        for (target, k) in [(0.3f64, 3.0f64), (-0.9, 1.0), (0.999, 5.0), (0.0, 0.5)] {
+            let count = std::cell::Cell::new(0);
+            let g = |x: f64| {
+                count.set(count.get() + 1);
+                (k * x).tanh() - target
+            };
+            let (lo, hi) = (-0.95f64, 0.99f64);
+            let root = bracketed_root(g, (lo, g(lo)), (hi, g(hi)));
+            let want = target.atanh() / k;
+            if (lo..=hi).contains(&want) {
+                assert!((root - want).abs() < 1e-11, "{target}: {root} vs {want}");
+                assert!(count.get() <= 2 + 20, "{} evaluations", count.get());
+            }
+        }
+        // A step of the scan: width 0.025, as solve_phi hands it over.
+        let count = std::cell::Cell::new(0);
+        let g = |x: f64| {
+            count.set(count.get() + 1);
+            x * x + 0.1 * x - 0.05
+        };
+        let root = bracketed_root(g, (0.175, g(0.175)), (0.2, g(0.2)));
+        let want = (-0.1 + (0.01f64 + 0.2).sqrt()) / 2.0;
+        assert!((root - want).abs() < 1e-12, "{root} vs {want}");
+        assert!(count.get() <= 2 + 8, "{} evaluations", count.get());
+    }
 
     #[test]
     fn moments_match_the_explicit_sums() {

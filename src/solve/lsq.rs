@@ -1,14 +1,14 @@
 //! The weighted least-squares problem and its minimiser: Levenberg-Marquardt
-//! on the two-leg model of [`super::model`], each observation scaled by
+//! ([`super::marquardt`]) on the two-leg model of [`super::model`], each observation scaled by
 //! √(weight)/σ_i, and the residuals at a solution. A sound speed fitted with
 //! a prior adds one row, `(c − c₀)/σ_c`: the Gaussian prior as a pseudo-
 //! observation (the maximum a-posteriori estimate), never reweighted or
 //! rejected.
 
+use super::marquardt::{minimise, Normal, MAX_P};
 use super::model::{Layout, Obs};
 use crate::error::{Error, Result};
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use nalgebra::{DMatrix, DVector};
 
 /// The weighted least-squares problem handed to Levenberg-Marquardt.
 pub(crate) struct Problem<'a> {
@@ -26,40 +26,40 @@ impl Problem<'_> {
         self.layout.c_prior().map(|(k, info)| (k, info.sqrt()))
     }
 
-    /// Scaled residuals alone, then the prior's row `(c − c₀)/σ_c` when
-    /// `with_prior`: Levenberg-Marquardt asks for them at every trial step,
-    /// and for the Jacobian only at accepted ones, so computing both each
-    /// time would do the gradient's divisions for nothing. The values are
-    /// those of [`Obs::residual_and_gradient`] bit for bit.
-    fn residual_rows(&self, with_prior: bool) -> DVector<f64> {
-        let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
-        let prior = self.prior_row().filter(|_| with_prior);
-        let pings =
-            self.obs.iter().zip(&self.scale).map(
-                |(o, &w)| {
-                    if w == 0.0 {
-                        0.0
-                    } else {
-                        o.residual_m(&s) * w
-                    }
-                },
-            );
-        let extra = prior.map(|(k, w)| (self.x[k] - self.c_fixed_mps) * w);
-        DVector::from_iterator(
-            self.obs.len() + extra.is_some() as usize,
-            pings.chain(extra),
-        )
+    /// The normal equations at `x`, over the scaled pings and then the
+    /// prior's row `(c − c₀)/σ_c`: one pass, no n × p Jacobian kept (see
+    /// [`super::marquardt`]). A ping of scale 0 adds nothing, as a zero row
+    /// would.
+    fn normal(&self, x: &[f64]) -> Normal {
+        let p = self.layout.n_params();
+        let s = self.layout.unpack(x, self.c_fixed_mps);
+        let mut ne = Normal::new(p);
+        let mut g = [0.0; MAX_P];
+        for (o, &w) in self.obs.iter().zip(&self.scale) {
+            if w == 0.0 {
+                continue;
+            }
+            let r = o.residual_and_gradient(&s, &self.layout, &mut g[..p]);
+            for v in &mut g[..p] {
+                *v *= w;
+            }
+            ne.add(r * w, &g[..p]);
+        }
+        if let Some((k, w)) = self.prior_row() {
+            let mut row = [0.0; MAX_P];
+            row[k] = w;
+            ne.add((x[k] - self.c_fixed_mps) * w, &row[..p]);
+        }
+        ne
     }
 
-    /// The scaled Jacobian of the pings alone (what the covariances are
-    /// built from), or with the prior's row after them (what the
-    /// minimiser needs).
-    pub(crate) fn jacobian_rows(&self, with_prior: bool) -> DMatrix<f64> {
+    /// The scaled Jacobian of the pings alone (the prior's row is not in
+    /// it): what the covariances are built from.
+    pub(crate) fn jacobian_rows(&self) -> DMatrix<f64> {
         let p = self.layout.n_params();
         let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
-        let prior = self.prior_row().filter(|_| with_prior);
         let n = self.obs.len();
-        let mut j = DMatrix::zeros(n + prior.is_some() as usize, p);
+        let mut j = DMatrix::zeros(n, p);
         let mut g = vec![0.0; p];
         for (i, o) in self.obs.iter().enumerate() {
             let w = self.scale[i];
@@ -71,35 +71,16 @@ impl Problem<'_> {
                 j[(i, k)] = g[k] * w;
             }
         }
-        if let Some((k, w)) = prior {
-            j[(n, k)] = w;
-        }
         j
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
+/// Most steps a fit may try: a fit from a good start takes 3 to 6, one
+/// from a poor start a few dozen.
+const MAX_STEPS: usize = 200;
 
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x.copy_from(x);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.x.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let r = self.residual_rows(true);
-        r.iter().all(|v| v.is_finite()).then_some(r)
-    }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let j = self.jacobian_rows(true);
-        j.iter().all(|v| v.is_finite()).then_some(j)
-    }
-}
-
-/// Minimises with the given per-observation scales from `x0`.
+/// Minimises with the given per-observation scales from `x0`
+/// ([`super::marquardt::minimise`]).
 pub(crate) fn fit(
     obs: &[Obs],
     scale: Vec<f64>,
@@ -114,16 +95,12 @@ pub(crate) fn fit(
         c_fixed_mps,
         x: DVector::from_column_slice(x0),
     };
-    let (solved, report) = LevenbergMarquardt::new()
-        .with_patience(200)
-        .minimize(problem);
-    if !report.termination.was_successful() {
-        return Err(Error::Analysis(format!(
-            "the least-squares fit did not converge ({:?}); the data cannot give a trustworthy position",
-            report.termination
-        )));
-    }
-    Ok(solved.x)
+    let x = minimise(x0, MAX_STEPS, |x| Some(problem.normal(x))).map_err(|why| {
+        Error::Analysis(format!(
+            "the least-squares fit did not converge ({why}); the data cannot give a trustworthy position"
+        ))
+    })?;
+    Ok(DVector::from_vec(x))
 }
 
 /// Residuals (metres) of all observations at a parameter vector.

@@ -28,6 +28,7 @@ pub mod geometry;
 pub(crate) mod hac;
 pub mod init;
 pub(crate) mod lsq;
+pub mod marquardt;
 pub mod model;
 pub mod reject;
 pub(crate) mod robust;
