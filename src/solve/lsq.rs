@@ -31,26 +31,47 @@ impl Problem<'_> {
     /// [`super::marquardt`]). A ping of scale 0 adds nothing, as a zero row
     /// would.
     fn normal(&self, x: &[f64]) -> Normal {
-        let p = self.layout.n_params();
+        let mut ne = match self.layout.n_params() {
+            2 => self.ping_sums::<2>(x),
+            3 => self.ping_sums::<3>(x),
+            4 => self.ping_sums::<4>(x),
+            5 => self.ping_sums::<5>(x),
+            _ => self.ping_sums::<6>(x),
+        };
+        if let Some((k, w)) = self.prior_row() {
+            let mut row = [0.0; MAX_P];
+            row[k] = w;
+            ne.add(
+                (x[k] - self.c_fixed_mps) * w,
+                &row[..self.layout.n_params()],
+            );
+        }
+        ne
+    }
+
+    /// The pings' part of [`Problem::normal`] for `P` unknowns, summed in
+    /// the order [`Normal::add`] sums, with the sums in registers.
+    fn ping_sums<const P: usize>(&self, x: &[f64]) -> Normal {
         let s = self.layout.unpack(x, self.c_fixed_mps);
-        let mut ne = Normal::new(p);
-        let mut g = [0.0; MAX_P];
+        let (mut jtj, mut jtr, mut cost) = ([[0.0; P]; P], [0.0; P], 0.0);
+        let mut g = [0.0; P];
         for (o, &w) in self.obs.iter().zip(&self.scale) {
             if w == 0.0 {
                 continue;
             }
-            let r = o.residual_and_gradient(&s, &self.layout, &mut g[..p]);
-            for v in &mut g[..p] {
+            let r = o.residual_and_gradient(&s, &self.layout, &mut g) * w;
+            for v in &mut g {
                 *v *= w;
             }
-            ne.add(r * w, &g[..p]);
+            cost += r * r;
+            for a in 0..P {
+                jtr[a] += g[a] * r;
+                for b in a..P {
+                    jtj[a][b] += g[a] * g[b];
+                }
+            }
         }
-        if let Some((k, w)) = self.prior_row() {
-            let mut row = [0.0; MAX_P];
-            row[k] = w;
-            ne.add((x[k] - self.c_fixed_mps) * w, &row[..p]);
-        }
-        ne
+        Normal::from_sums(&jtj, &jtr, cost)
     }
 
     /// The scaled Jacobian of the pings alone (the prior's row is not in

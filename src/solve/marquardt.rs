@@ -107,6 +107,22 @@ impl Normal {
         }
     }
 
+    /// The normal equations from sums made elsewhere, for `P` unknowns:
+    /// JᵀJ (its upper triangle is read), Jᵀr and Σr². A caller that knows
+    /// `P` at compile time can keep the sums in registers, which [`add`]
+    /// with its run-time `p` cannot.
+    ///
+    /// [`add`]: Normal::add
+    pub fn from_sums<const P: usize>(jtj: &[[f64; P]; P], jtr: &[f64; P], cost: f64) -> Normal {
+        let mut ne = Normal::new(P);
+        for a in 0..P {
+            ne.jtr[a] = jtr[a];
+            ne.jtj[a][..P].copy_from_slice(&jtj[a]);
+        }
+        ne.cost = cost;
+        ne
+    }
+
     /// Σr² over the rows added.
     pub fn cost(&self) -> f64 {
         self.cost

@@ -179,11 +179,16 @@ fn dist(from: &[f64; 3], to: &[f64; 3]) -> f64 {
     }
 }
 
+/// `|to − from|` and the unit vector along it (zero for a zero or NaN
+/// distance). One reciprocal, not three divisions: a fit evaluates this
+/// twice per ping per step, and the divisions' latency was most of it.
+#[inline(always)]
 fn dist_and_unit(from: &[f64; 3], to: &[f64; 3]) -> (f64, [f64; 3]) {
     let d = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
     let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
     if r > 0.0 {
-        (r, [d[0] / r, d[1] / r, d[2] / r])
+        let inv = 1.0 / r;
+        (r, [d[0] * inv, d[1] * inv, d[2] * inv])
     } else {
         (0.0, [0.0; 3])
     }
@@ -213,6 +218,7 @@ impl Obs {
 
     /// Residual (measured − predicted, metres) and its gradient by the
     /// parameters of `layout`, written into `grad`.
+    #[inline(always)]
     pub fn residual_and_gradient(&self, s: &State, layout: &Layout, grad: &mut [f64]) -> f64 {
         let (d0, u0) = dist_and_unit(&self.x0, &s.p_enu_m);
         let (d1, u1) = dist_and_unit(&self.x1, &s.p_enu_m);
