@@ -167,6 +167,106 @@ impl FixSink for Retainer {
     }
 }
 
+/// A [`Retainer`] whose times are still being made: the modem log is
+/// parsed on another thread while the track's first blocks are parsed, and
+/// the blocks that arrive before the times wait, in order, to go through
+/// the retainer once they come. On two cores the log's parse (a fifth of
+/// a second for a month) no longer leaves the other core idle; what is
+/// kept is the same, block for block, as a [`Retainer`] made first.
+pub struct Deferred {
+    /// The pings' track times, or `None` when the log gives none (it failed
+    /// to parse, or no ping can be timed): the streaming is then given up.
+    times_s: std::sync::mpsc::Receiver<Option<Vec<f64>>>,
+    offsets_s: Vec<f64>,
+    state: Waiting,
+    /// Fixes in the waiting blocks.
+    waiting_fixes: usize,
+}
+
+/// Most fixes that wait for the times (12 MB): past them the parser waits
+/// too. A month's log takes as long to parse as about 650,000 fixes, which
+/// would be 40 MB held at once; this many let the log's parse overlap the
+/// track's for most of the gain while the read stays below the checks'
+/// peak (issue 15).
+const MAX_WAITING_FIXES: usize = 192 * 1024;
+
+/// Where a [`Deferred`] is.
+enum Waiting {
+    /// No times yet: the blocks so far.
+    Blocks(Vec<Vec<Fix>>),
+    Ready(Box<Retainer>),
+    GaveUp,
+}
+
+impl Deferred {
+    /// A retainer for the times that `times_s` will give, each also moved
+    /// by every one of `offsets_s` (as [`Retainer::new`]).
+    pub fn new(times_s: std::sync::mpsc::Receiver<Option<Vec<f64>>>, offsets_s: &[f64]) -> Self {
+        Deferred {
+            times_s,
+            offsets_s: offsets_s.to_vec(),
+            state: Waiting::Blocks(Vec::new()),
+            waiting_fixes: 0,
+        }
+    }
+
+    /// Takes the times (waiting for them when `wait`): the waiting blocks
+    /// then go through the retainer, and their kept fixes are returned.
+    /// `Some(empty)` while the times are not there and `wait` is false;
+    /// `None` when the streaming is given up.
+    fn start(&mut self, wait: bool) -> Option<Vec<Fix>> {
+        let Waiting::Blocks(blocks) = &mut self.state else {
+            return matches!(self.state, Waiting::Ready(_)).then(Vec::new);
+        };
+        let times = if wait {
+            self.times_s.recv().ok().flatten()
+        } else {
+            match self.times_s.try_recv() {
+                Err(std::sync::mpsc::TryRecvError::Empty) => return Some(Vec::new()),
+                other => other.ok().flatten(),
+            }
+        };
+        let blocks = std::mem::take(blocks);
+        self.state = Waiting::GaveUp;
+        let mut r = Box::new(Retainer::new(&times?, &self.offsets_s));
+        let mut kept = Vec::new();
+        for b in blocks {
+            kept.extend(r.keep(b)?);
+        }
+        self.state = Waiting::Ready(r);
+        Some(kept)
+    }
+}
+
+impl FixSink for Deferred {
+    fn keep(&mut self, fixes: Vec<Fix>) -> Option<Vec<Fix>> {
+        let full = self.waiting_fixes + fixes.len() > MAX_WAITING_FIXES;
+        let mut kept = self.start(full)?;
+        match &mut self.state {
+            Waiting::Blocks(blocks) => {
+                self.waiting_fixes += fixes.len();
+                blocks.push(fixes);
+            }
+            Waiting::Ready(r) => kept.extend(r.keep(fixes)?),
+            Waiting::GaveUp => return None,
+        }
+        Some(kept)
+    }
+
+    fn finish(&mut self, track: &mut Track, ledger: &mut TrackLedger) -> bool {
+        // Every block kept so far returned nothing while the times were
+        // awaited, so the waiting blocks' fixes come after those kept.
+        match self.start(true) {
+            Some(kept) => track.fixes.extend(kept),
+            None => return false,
+        }
+        match &mut self.state {
+            Waiting::Ready(r) => r.finish(track, ledger),
+            _ => false,
+        }
+    }
+}
+
 /// The track simplified as it streams past: pieces of [`PIECE`] fixes, each
 /// by Ramer–Douglas–Peucker at [`OUTLINE_TOLERANCE_M`] in an equirectangular
 /// plane about the first fix (within 10⁻⁴ of true distances over the tens of
@@ -337,5 +437,81 @@ mod tests {
             track.skipped.iter().map(|s| s.line).collect::<Vec<_>>(),
             vec![3]
         );
+    }
+
+    /// The fixes a sink keeps of `blocks` and the summary it makes (None
+    /// when it gives up), with `before(k)` run before block k.
+    fn run(
+        sink: &mut dyn FixSink,
+        blocks: &[Vec<Fix>],
+        mut before: impl FnMut(usize),
+    ) -> Option<(Vec<f64>, usize, TrackLedger)> {
+        let mut track = Track::default();
+        for (k, b) in blocks.iter().enumerate() {
+            before(k);
+            track.fixes.extend(sink.keep(b.clone())?);
+        }
+        before(blocks.len());
+        let mut ledger = TrackLedger {
+            fixes: blocks.iter().map(Vec::len).sum(),
+            ..Default::default()
+        };
+        sink.finish(&mut track, &mut ledger).then_some(())?;
+        let s = track.summary?;
+        Some((
+            track.fixes.iter().map(|f| f.t_s).collect(),
+            s.fixes_read + s.outline_lon_lat_deg.len(),
+            ledger,
+        ))
+    }
+
+    #[test]
+    fn a_deferred_retainer_keeps_what_a_retainer_keeps_whenever_the_times_come() {
+        let times = [10.5, 10.7, 20.0, 33.0, 250_000.5, 250_001.0];
+        // Three blocks, the last long enough to pass the waiting bound, and
+        // a duplicate time.
+        let mut all: Vec<Fix> = (0..300_000).map(|k| fix(k as f64, k + 2)).collect();
+        all.insert(21, fix(20.0, 99));
+        let blocks = vec![all[..15].to_vec(), all[15..40].to_vec(), all[40..].to_vec()];
+        let want = run(&mut Retainer::new(&times, &[0.0, 5.0]), &blocks, |_| ()).unwrap();
+        assert_eq!(want.2.duplicates, 1);
+        // The times come before block `at`.
+        for at in 0..=2 {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let mut tx = Some(tx);
+            let mut d = Deferred::new(rx, &[0.0, 5.0]);
+            let got = run(&mut d, &blocks, |k| {
+                if k == at {
+                    tx.take().unwrap().send(Some(times.to_vec())).unwrap();
+                }
+            });
+            assert_eq!(got.as_ref(), Some(&want), "times before block {at}");
+        }
+        // They come late, from the log's thread, so the long block (past
+        // the waiting bound) waits for them.
+        let (tx, rx) = std::sync::mpsc::channel();
+        let late = std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            tx.send(Some(times.to_vec())).unwrap();
+        });
+        let got = run(&mut Deferred::new(rx, &[0.0, 5.0]), &blocks, |_| ());
+        late.join().unwrap();
+        assert_eq!(got.as_ref(), Some(&want), "times late");
+        // A log that gives no times gives the streaming up, at once or when
+        // a block waits; so does one whose thread has gone.
+        for at in [0, 2] {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let mut tx = Some(tx);
+            let mut d = Deferred::new(rx, &[0.0]);
+            let got = run(&mut d, &blocks, |k| {
+                if k == at {
+                    tx.take().unwrap().send(None).unwrap();
+                }
+            });
+            assert!(got.is_none(), "no times before block {at}");
+        }
+        let (tx, rx) = std::sync::mpsc::channel::<Option<Vec<f64>>>();
+        drop(tx);
+        assert!(run(&mut Deferred::new(rx, &[0.0]), &blocks, |_| ()).is_none());
     }
 }

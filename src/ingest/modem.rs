@@ -180,7 +180,13 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
     for (line_no, raw) in lines(body) {
         r.ledger.lines_total += 1;
         let (raw_head, overlong) = head(raw);
-        let text_cow = String::from_utf8_lossy(raw_head);
+        // Valid UTF-8 (every real log) is borrowed as it is: `from_utf8`'s
+        // ASCII fast path is several times quicker than the lossy scan,
+        // which is kept for the rest.
+        let text_cow = match std::str::from_utf8(raw_head) {
+            Ok(t) => std::borrow::Cow::Borrowed(t),
+            Err(_) => String::from_utf8_lossy(raw_head),
+        };
         let text: &str = &text_cow;
         let (stamp, rest) = match parse_prefix(text, style) {
             Some((t, r)) => (Some(t), r),

@@ -31,12 +31,19 @@ impl Problem<'_> {
     /// [`super::marquardt`]). A ping of scale 0 adds nothing, as a zero row
     /// would.
     fn normal(&self, x: &[f64]) -> Normal {
-        let mut ne = match self.layout.n_params() {
-            2 => self.ping_sums::<2>(x),
-            3 => self.ping_sums::<3>(x),
-            4 => self.ping_sums::<4>(x),
-            5 => self.ping_sums::<5>(x),
-            _ => self.ping_sums::<6>(x),
+        let n = self.obs.len();
+        let mut ne = if n >= SPLIT_PINGS {
+            // Two halves, summed apart and then added: the same bits on a
+            // machine of any number of cores.
+            let mid = n / 2;
+            std::thread::scope(|s| {
+                let first = s.spawn(|| self.ping_sums(x, 0..mid));
+                let second = self.ping_sums(x, mid..n);
+                let first = first.join().unwrap_or_else(|_| self.ping_sums(x, 0..mid));
+                first.plus(&second)
+            })
+        } else {
+            self.ping_sums(x, 0..n)
         };
         if let Some((k, w)) = self.prior_row() {
             let mut row = [0.0; MAX_P];
@@ -49,13 +56,25 @@ impl Problem<'_> {
         ne
     }
 
-    /// The pings' part of [`Problem::normal`] for `P` unknowns, summed in
-    /// the order [`Normal::add`] sums, with the sums in registers.
-    fn ping_sums<const P: usize>(&self, x: &[f64]) -> Normal {
+    /// The normal equations of the pings `range` alone.
+    fn ping_sums(&self, x: &[f64], range: std::ops::Range<usize>) -> Normal {
+        match self.layout.n_params() {
+            2 => self.ping_sums_n::<2>(x, range),
+            3 => self.ping_sums_n::<3>(x, range),
+            4 => self.ping_sums_n::<4>(x, range),
+            5 => self.ping_sums_n::<5>(x, range),
+            _ => self.ping_sums_n::<6>(x, range),
+        }
+    }
+
+    /// [`Problem::ping_sums`] for `P` unknowns, summed in the order
+    /// [`Normal::add`] sums, with the sums in registers.
+    fn ping_sums_n<const P: usize>(&self, x: &[f64], range: std::ops::Range<usize>) -> Normal {
         let s = self.layout.unpack(x, self.c_fixed_mps);
         let (mut jtj, mut jtr, mut cost) = ([[0.0; P]; P], [0.0; P], 0.0);
         let mut g = [0.0; P];
-        for (o, &w) in self.obs.iter().zip(&self.scale) {
+        let (obs, scale) = (&self.obs[range.clone()], &self.scale[range]);
+        for (o, &w) in obs.iter().zip(scale) {
             if w == 0.0 {
                 continue;
             }
@@ -95,6 +114,11 @@ impl Problem<'_> {
         j
     }
 }
+
+/// Pings from which an evaluation is summed in two halves on two threads:
+/// a month's 84,000 take 1-2 ms a half, against some 50 µs to start a
+/// thread; a paper-sized mission stays on one.
+const SPLIT_PINGS: usize = 20_000;
 
 /// Most steps a fit may try: a fit from a good start takes 3 to 6, one
 /// from a poor start a few dozen.

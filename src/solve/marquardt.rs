@@ -123,6 +123,20 @@ impl Normal {
         ne
     }
 
+    /// The normal equations of the rows of `self` and of `other` together
+    /// (the same unknowns).
+    pub fn plus(&self, other: &Normal) -> Normal {
+        let mut ne = *self;
+        for a in 0..self.p {
+            ne.jtr[a] += other.jtr[a];
+            for b in 0..self.p {
+                ne.jtj[a][b] += other.jtj[a][b];
+            }
+        }
+        ne.cost += other.cost;
+        ne
+    }
+
     /// Σr² over the rows added.
     pub fn cost(&self) -> f64 {
         self.cost
