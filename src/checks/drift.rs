@@ -41,9 +41,9 @@
 //! message says so.
 
 use super::{Context, Finding, Severity};
+use crate::solve::marquardt::{self, Normal};
 use crate::solve::model::{Layout, Obs, State};
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, FisherSnedecor};
 
@@ -187,38 +187,28 @@ impl DriftProblem<'_> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for DriftProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x.copy_from(x);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.x.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let r = self.rows(false).0;
-        r.iter().all(|v| v.is_finite()).then_some(r)
-    }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let j = self.rows(true).1?;
-        j.iter().all(|v| v.is_finite()).then_some(j)
-    }
-}
-
-/// Minimises from `x0`; the weighted RSS and the problem at the minimum.
+/// Minimises from `x0` ([`marquardt::minimise`], the solver's own); the
+/// weighted RSS and the problem at the minimum.
 fn minimise(mut problem: DriftProblem<'_>, x0: Vec<f64>) -> Option<(f64, DriftProblem<'_>)> {
-    problem.x = DVector::from_vec(x0);
-    let (solved, report) = LevenbergMarquardt::new()
-        .with_patience(200)
-        .minimize(problem);
-    if !report.termination.was_successful() {
-        return None;
-    }
-    let rss = solved.rows(false).0.norm_squared();
-    rss.is_finite().then_some((rss, solved))
+    let np = x0.len();
+    let x = marquardt::minimise(&x0, 200, |x| {
+        problem.x = DVector::from_column_slice(x);
+        let (r, j) = problem.rows(true);
+        let j = j?;
+        let mut ne = Normal::new(np);
+        let mut row = vec![0.0; np];
+        for (i, &ri) in r.iter().enumerate() {
+            for (k, v) in row.iter_mut().enumerate() {
+                *v = j[(i, k)];
+            }
+            ne.add(ri, &row);
+        }
+        Some(ne)
+    })
+    .ok()?;
+    problem.x = DVector::from_vec(x);
+    let rss = problem.rows(false).0.norm_squared();
+    rss.is_finite().then_some((rss, problem))
 }
 
 /// Fits the drifting and the still model to the final solution's used
@@ -433,11 +423,11 @@ mod tests {
             let h = if k >= 4 { 1e-7 } else { 1e-4 };
             let mut xp = x.clone();
             xp[k] += h;
-            p.set_params(&xp);
+            p.x = xp.clone();
             let rp = p.rows(false).0;
             let mut xm = x.clone();
             xm[k] -= h;
-            p.set_params(&xm);
+            p.x = xm.clone();
             let rm = p.rows(false).0;
             for i in 0..obs.len() {
                 let fd = (rp[i] - rm[i]) / (2.0 * h);

@@ -41,8 +41,9 @@
 //! assert!((x[0] - 2.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12);
 //! ```
 
-/// The most unknowns a fit can have (the layouts have at most five).
-pub const MAX_P: usize = 6;
+/// The most unknowns a fit can have: the layouts have at most five, and
+/// the drift check adds a velocity (two) to them.
+pub const MAX_P: usize = 8;
 
 /// Relative reduction of Σr² below which the cost can no longer judge a
 /// step: residuals of kilometre ranges carry about 10⁻¹² m of rounding
@@ -411,6 +412,10 @@ mod tests {
             // m each, which moves Σr² by about 10⁻¹¹ of itself.
             let cost = |x: &[f64]| pr_cost(n, depth, noise, x);
             let (c_ours, c_minpack) = (cost(&ours), cost(solved.x.as_slice()));
+            assert!(
+                c_ours <= c_minpack * (1.0 + 1e-11) + 1e-20,
+                "n {n}: Σr² {c_ours} vs MINPACK {c_minpack}"
+            );
             // At least as close to the minimum: the gradient as nearly
             // zero, to its rounding (10⁻¹² of ‖J‖‖r‖ at kilometre ranges);
             // an exact fit has no direction to compare.
@@ -473,7 +478,8 @@ mod tests {
         ne.jtj[0][0] = 4.0;
         ne.jtj[0][1] = 2.0;
         ne.jtj[1][1] = 3.0;
-        ne.jtr = [1.0, 2.0, 0.0, 0.0, 0.0, 0.0];
+        ne.jtr[0] = 1.0;
+        ne.jtr[1] = 2.0;
         let mut d = [0.0; MAX_P];
         d[0] = 1.0;
         d[1] = 1.0;

@@ -1,8 +1,8 @@
 //! Stage 4, solve: where the target is and how well that is known.
 //!
 //! 1. A closed-form start ([`init`]), so no guess is needed.
-//! 2. Levenberg-Marquardt on the two-leg model ([`model`]), each ping
-//!    weighted by 1/σ_i² from its predicted sigma.
+//! 2. Levenberg-Marquardt ([`marquardt`]) on the two-leg model ([`model`]),
+//!    each ping weighted by 1/σ_i² from its predicted sigma.
 //! 3. Robust by default: Huber reweighting (k = 1.345 on the MAD scale of the
 //!    standardised residuals), then iterated rejection of pings beyond
 //!    k scaled sigmas, k = max(`reject_k`, [`reject::outlier_k`]) so that blunders
