@@ -5,9 +5,10 @@
 //! sound speed) and from a hundred to a hundred thousand pings. A general
 //! minimiser (MINPACK's `lmder`, as the `levenberg-marquardt` crate has it)
 //! stores the n × p Jacobian and factors it by a pivoted QR at every
-//! accepted step: at a month of pings that was a fifth of a whole
-//! `analyse` run, and at a paper-sized mission its allocations were most of
-//! a fit. Here one pass over the observations gives JᵀJ, Jᵀr and Σr²
+//! accepted step: the QR alone was a tenth of the CPU of a month-long
+//! `analyse` run and of a paper-sized mission's simulation and solve
+//! (BENCHMARKS.md, tenth round). Here one pass over the observations gives
+//! JᵀJ, Jᵀr and Σr²
 //! (p × p, on the stack), and the damped step solves
 //!
 //! `(JᵀJ + μ D) h = −Jᵀr`
@@ -18,12 +19,13 @@
 //! (Madsen, Nielsen & Tingleff 2004, *Methods for non-linear least squares
 //! problems*, Algorithm 3.16).
 //!
-//! Forming JᵀJ squares the Jacobian's condition number, which bounds how
-//! exactly each *step* is solved, not where the iteration ends: the fixed
-//! point is where Jᵀr, summed directly from the residuals, vanishes. The
-//! layouts the geometry checks let through have conditions of at most about
-//! 10⁴ once scaled by D, so a step is exact to about 10⁻⁸ of itself and the
-//! iteration still converges in a few steps.
+//! Forming JᵀJ squares the Jacobian's condition number κ, which bounds how
+//! exactly each *step* is solved (to about κ²ε of itself), not where the
+//! iteration ends: the fixed point is where Jᵀr, summed directly from the
+//! residuals, vanishes, and an inexact step only slows the approach to it.
+//! The separability check (`geometry::check_separable`) refuses a layout
+//! with two unknowns correlated to 0.995 or more, a pair's condition of
+//! (1 + ρ)/(1 − ρ) < 400 once scaled, far from where κ²ε nears 1.
 //!
 //! ```
 //! use rangefit::solve::marquardt::{minimise, Normal};
