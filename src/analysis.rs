@@ -1281,9 +1281,7 @@ fn track_sanity_first(inputs: &mut Inputs) -> Option<Vec<crate::checks::Finding>
     };
     track.summary.as_ref()?;
     let made = crate::checks::track_sanity::check(track);
-    if let Some(s) = track.summary.as_mut() {
-        s.windows = Vec::new();
-    }
+    track.summary.as_mut()?.windows = Vec::new();
     Some(made)
 }
 

@@ -52,12 +52,7 @@ pub fn find_jumps(t_s: &[f64], lines: &[usize]) -> Vec<String> {
 pub fn record_jumps(records: &[&RangeRecord]) -> Vec<String> {
     let t: Vec<f64> = records
         .iter()
-        .map(|r| {
-            r.tx_time_s
-                .get()
-                .or(r.reply_time_s.get())
-                .unwrap_or(f64::NAN)
-        })
+        .map(|r| r.stamp_s().unwrap_or(f64::NAN))
         .collect();
     let lines: Vec<usize> = records.iter().map(|r| r.line).collect();
     find_jumps(&t, &lines)

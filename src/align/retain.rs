@@ -179,8 +179,6 @@ pub struct Deferred {
     times_s: std::sync::mpsc::Receiver<Option<Vec<f64>>>,
     offsets_s: Vec<f64>,
     state: Waiting,
-    /// Fixes in the waiting blocks.
-    waiting_fixes: usize,
 }
 
 /// Most fixes that wait for the times (12 MB): past them the parser waits
@@ -206,7 +204,6 @@ impl Deferred {
             times_s,
             offsets_s: offsets_s.to_vec(),
             state: Waiting::Blocks(Vec::new()),
-            waiting_fixes: 0,
         }
     }
 
@@ -240,13 +237,13 @@ impl Deferred {
 
 impl FixSink for Deferred {
     fn keep(&mut self, fixes: Vec<Fix>) -> Option<Vec<Fix>> {
-        let full = self.waiting_fixes + fixes.len() > MAX_WAITING_FIXES;
-        let mut kept = self.start(full)?;
+        let waiting = match &self.state {
+            Waiting::Blocks(blocks) => blocks.iter().map(Vec::len).sum(),
+            _ => 0,
+        };
+        let mut kept = self.start(waiting + fixes.len() > MAX_WAITING_FIXES)?;
         match &mut self.state {
-            Waiting::Blocks(blocks) => {
-                self.waiting_fixes += fixes.len();
-                blocks.push(fixes);
-            }
+            Waiting::Blocks(blocks) => blocks.push(fixes),
             Waiting::Ready(r) => kept.extend(r.keep(fixes)?),
             Waiting::GaveUp => return None,
         }

@@ -11,7 +11,7 @@
 //! `cmd::analyse`, where the arguments are.)
 
 use crate::error::Error;
-use crate::ingest::{self, ModemLog, Track};
+use crate::ingest::{self, ModemLog, RangeRecord, Track};
 use std::fmt::Write;
 use std::path::Path;
 
@@ -133,11 +133,7 @@ fn describe_log(s: &mut String, name: &str, log: &ModemLog) {
     let _ = writeln!(
         s,
         "         spans {}",
-        span_text(
-            log.ranges
-                .iter()
-                .filter_map(|r| r.tx_time_s.get().or(r.reply_time_s.get()))
-        )
+        span_text(log.ranges.iter().filter_map(RangeRecord::stamp_s))
     );
 }
 

@@ -81,7 +81,7 @@ pub fn inspect_text(
             let log_span = span(
                 log.ranges
                     .iter()
-                    .filter_map(|r| r.tx_time_s.get().or(r.reply_time_s.get()))
+                    .filter_map(rangefit::ingest::RangeRecord::stamp_s)
                     // On the track's clock, as the aligner will see it.
                     .map(|t| t + cfg.clock_offset_s),
             );

@@ -113,6 +113,15 @@ pub struct RangeRecord {
     pub stats: RxStats,
 }
 
+impl RangeRecord {
+    /// When the exchange happened on the log's clock: the transmit time,
+    /// else the reply's stamp (what the log's span and its clock jumps are
+    /// measured on).
+    pub fn stamp_s(&self) -> Option<f64> {
+        self.tx_time_s.get().or(self.reply_time_s.get())
+    }
+}
+
 /// An interrogation that timed out (`Response Not Received.`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Timeout {

@@ -44,7 +44,9 @@
 //! logger clocks). In logs without prefixes, a modem clock that goes back by
 //! more than 12 h between `TX time` lines advances the date by one day.
 
-use super::text::{excerpt, head, lines, starts_with_ci, strip_bom, Scan, MAX_LINE_BYTES};
+use super::text::{
+    excerpt, head, lines, starts_with_ci, strip_bom, utf8_lossy, Scan, MAX_LINE_BYTES,
+};
 use super::timestamp::{
     detect_prefix_style, parse_prefix, roll_to, scan_clock, unix_day, PrefixStyle,
 };
@@ -180,13 +182,7 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
     for (line_no, raw) in lines(body) {
         r.ledger.lines_total += 1;
         let (raw_head, overlong) = head(raw);
-        // Valid UTF-8 (every real log) is borrowed as it is: `from_utf8`'s
-        // ASCII fast path is several times quicker than the lossy scan,
-        // which is kept for the rest.
-        let text_cow = match std::str::from_utf8(raw_head) {
-            Ok(t) => std::borrow::Cow::Borrowed(t),
-            Err(_) => String::from_utf8_lossy(raw_head),
-        };
+        let text_cow = utf8_lossy(raw_head);
         let text: &str = &text_cow;
         let (stamp, rest) = match parse_prefix(text, style) {
             Some((t, r)) => (Some(t), r),

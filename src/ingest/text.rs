@@ -59,6 +59,17 @@ pub(crate) fn head(raw: &[u8]) -> (&[u8], bool) {
     }
 }
 
+/// A line as text: `String::from_utf8_lossy`'s result, borrowed when the
+/// bytes are valid UTF-8 (every real file), but found through
+/// `str::from_utf8`, whose ASCII fast path is several times quicker than
+/// the lossy scan on the millions of lines of a month's track and log.
+pub(crate) fn utf8_lossy(raw: &[u8]) -> std::borrow::Cow<'_, str> {
+    match std::str::from_utf8(raw) {
+        Ok(t) => std::borrow::Cow::Borrowed(t),
+        Err(_) => String::from_utf8_lossy(raw),
+    }
+}
+
 /// Number of lines [`lines`] yields, without materialising them.
 pub(crate) fn count_lines(body: &[u8]) -> usize {
     lines(body).count()

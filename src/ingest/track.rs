@@ -17,7 +17,7 @@
 //! current's drift and is not used).
 
 use super::nmea;
-use super::text::{excerpt, head, parse_f64, strip_bom, MAX_LINE_BYTES};
+use super::text::{excerpt, head, parse_f64, strip_bom, utf8_lossy, MAX_LINE_BYTES};
 use super::timestamp::{parse_track_time, TimeScale};
 use super::{Fix, Skipped, Track, TrackLedger};
 use crate::error::{Error, Result};
@@ -1259,10 +1259,10 @@ fn row<'a>(
     part.ledger.rows_total += 1;
     let (raw_head, overlong) = head(raw);
     // Valid UTF-8 (every real export) is borrowed, not copied.
-    let utf8 = std::str::from_utf8(raw_head).ok();
-    let text = match utf8 {
-        Some(t) => std::borrow::Cow::Borrowed(t),
-        None => String::from_utf8_lossy(raw_head),
+    let text = utf8_lossy(raw_head);
+    let utf8 = match &text {
+        std::borrow::Cow::Borrowed(t) => Some(*t),
+        std::borrow::Cow::Owned(_) => None,
     };
     // A line that starts with a visible ASCII character is not blank (every
     // row of a real export); only the others are trimmed to find out.

@@ -36,9 +36,8 @@ pub(crate) fn formal_covariance(
         scale,
         layout: *layout,
         c_fixed_mps,
-        x: DVector::from_column_slice(x),
     };
-    let j = pr.jacobian_rows();
+    let j = pr.jacobian_rows(x);
     let mut n = j.transpose() * &j;
     if let Some(l) = prior_information(layout) {
         n += l;

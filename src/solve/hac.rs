@@ -223,8 +223,10 @@ fn solve_phi(f: impl Fn(f64) -> (f64, f64), observed: f64, p: usize) -> f64 {
 /// regula falsi with the Illinois modification (Dowell & Jarratt 1971),
 /// which halves the value kept at an end that two steps in a row leave in
 /// place, so that both ends close in (superlinearly, order about 1.44) and
-/// a step never leaves the bracket. Bisection to the same width took 25
-/// evaluations of the O(n p²) expectation; this takes 5 to 8.
+/// a step never leaves the bracket. Bisection took 25 evaluations of the
+/// O(n p²) expectation; a whole [`solve_phi`] now takes 3 to 10, scan
+/// included (counted on data/deep, data/shallow, the real survey and the
+/// 1- and 30-day benchmark missions).
 fn bracketed_root(
     g: impl Fn(f64) -> f64,
     (mut lo, mut g_lo): (f64, f64),
@@ -327,19 +329,19 @@ mod tests {
     #[test]
     fn the_root_is_found_to_the_tolerance_in_few_evaluations() {
         // Curved both ways, roots near either end and in the middle.
-        for (target, k) in [(0.3f64, 3.0f64), (-0.9, 1.0), (0.999, 5.0), (0.0, 0.5)] {
+        for (target, k) in [(0.3f64, 3.0f64), (-0.7, 1.0), (0.999, 5.0), (0.0, 0.5)] {
             let count = std::cell::Cell::new(0);
             let g = |x: f64| {
                 count.set(count.get() + 1);
                 (k * x).tanh() - target
             };
             let (lo, hi) = (-0.95f64, 0.99f64);
-            let root = bracketed_root(g, (lo, g(lo)), (hi, g(hi)));
             let want = target.atanh() / k;
-            if (lo..=hi).contains(&want) {
-                assert!((root - want).abs() < 1e-11, "{target}: {root} vs {want}");
-                assert!(count.get() <= 2 + 20, "{} evaluations", count.get());
-            }
+            assert!((lo..=hi).contains(&want), "{target}: root {want} outside");
+            let root = bracketed_root(g, (lo, g(lo)), (hi, g(hi)));
+            assert!((root - want).abs() < 1e-11, "{target}: {root} vs {want}");
+            // Measured 5 to 17 inside the bracket, the full [−0.95, 0.99].
+            assert!(count.get() <= 2 + 17, "{} evaluations", count.get());
         }
         // A step of the scan: width 0.025, as solve_phi hands it over.
         let count = std::cell::Cell::new(0);
@@ -350,7 +352,8 @@ mod tests {
         let root = bracketed_root(g, (0.175, g(0.175)), (0.2, g(0.2)));
         let want = (-0.1 + (0.01f64 + 0.2).sqrt()) / 2.0;
         assert!((root - want).abs() < 1e-12, "{root} vs {want}");
-        assert!(count.get() <= 2 + 8, "{} evaluations", count.get());
+        // Measured 6 inside the bracket.
+        assert!(count.get() <= 2 + 6, "{} evaluations", count.get());
     }
 
     #[test]

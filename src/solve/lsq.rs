@@ -17,7 +17,6 @@ pub(crate) struct Problem<'a> {
     pub(crate) scale: Vec<f64>,
     pub(crate) layout: Layout,
     pub(crate) c_fixed_mps: f64,
-    pub(crate) x: DVector<f64>,
 }
 
 impl Problem<'_> {
@@ -93,11 +92,11 @@ impl Problem<'_> {
         Normal::from_sums(&jtj, &jtr, cost)
     }
 
-    /// The scaled Jacobian of the pings alone (the prior's row is not in
-    /// it): what the covariances are built from.
-    pub(crate) fn jacobian_rows(&self) -> DMatrix<f64> {
+    /// The scaled Jacobian of the pings alone at `x` (the prior's row is
+    /// not in it): what the covariances are built from.
+    pub(crate) fn jacobian_rows(&self, x: &[f64]) -> DMatrix<f64> {
         let p = self.layout.n_params();
-        let s = self.layout.unpack(self.x.as_slice(), self.c_fixed_mps);
+        let s = self.layout.unpack(x, self.c_fixed_mps);
         let n = self.obs.len();
         let mut j = DMatrix::zeros(n, p);
         let mut g = vec![0.0; p];
@@ -138,7 +137,6 @@ pub(crate) fn fit(
         scale,
         layout,
         c_fixed_mps,
-        x: DVector::from_column_slice(x0),
     };
     let x = minimise(x0, MAX_STEPS, |x| Some(problem.normal(x))).map_err(|why| {
         Error::Analysis(format!(

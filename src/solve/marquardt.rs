@@ -202,36 +202,34 @@ pub fn minimise(
         for k in 0..p {
             trial_x[k] = x[k] + h[k];
         }
-        if predicted <= FTOL * cur.cost {
-            // Below the cost's rounding the step's length judges it: the
-            // iteration converges linearly, so each step is shorter than
-            // the last until rounding stops it.
-            if polished == POLISH_STEPS || step > 0.5 * last_polish {
+        // Below the cost's rounding the step's length judges it: the
+        // iteration converges linearly, so each step is shorter than the
+        // last until rounding stops it.
+        let polishing = predicted <= FTOL * cur.cost;
+        if polishing && (polished == POLISH_STEPS || step > 0.5 * last_polish) {
+            return Ok(x);
+        }
+        let Some(t) = eval(&trial_x).filter(|t| t.p == p && t.is_finite()) else {
+            if polishing {
                 return Ok(x);
             }
-            match eval(&trial_x).filter(|t| t.p == p && t.is_finite()) {
-                Some(t) => {
-                    x.copy_from_slice(&trial_x);
-                    cur = t;
-                    widen(&mut d, &cur);
-                    (polished, last_polish) = (polished + 1, step);
-                    mu /= 3.0;
-                    continue;
-                }
-                None => return Ok(x),
-            }
+            (mu, nu) = refused(mu, nu);
+            continue;
+        };
+        if polishing {
+            (polished, last_polish) = (polished + 1, step);
+            mu /= 3.0;
+        } else if t.cost < cur.cost {
+            let rho = (cur.cost - t.cost) / predicted;
+            mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+            nu = 2.0;
+        } else {
+            (mu, nu) = refused(mu, nu);
+            continue;
         }
-        match eval(&trial_x).filter(|t| t.p == p && t.is_finite()) {
-            Some(t) if t.cost < cur.cost => {
-                let rho = (cur.cost - t.cost) / predicted;
-                mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-                nu = 2.0;
-                x.copy_from_slice(&trial_x);
-                cur = t;
-                widen(&mut d, &cur);
-            }
-            _ => (mu, nu) = refused(mu, nu),
-        }
+        x.copy_from_slice(&trial_x);
+        cur = t;
+        widen(&mut d, &cur);
     }
     Err("no convergence within the evaluations allowed")
 }
