@@ -140,26 +140,41 @@ pub(crate) fn render(stem: &Path, fig: &impl Figure) -> Result<()> {
 /// times the size, averaged down) and encodes it as the PNG `path`.
 fn render_png(path: &Path, fig: &impl Figure) -> std::result::Result<(), String> {
     let size = fig.size();
-    let small = supersample::with_canvas(size, |big| {
+    let small = supersample::with_canvas(size, |big, stale| {
         {
-            let root = supersample::Supersampled::new(big, size).into_drawing_area();
+            let backend = if stale {
+                supersample::Supersampled::reusing(big, size)
+            } else {
+                supersample::Supersampled::new(big, size)
+            };
+            let root = backend.into_drawing_area();
             fig.draw(&root)
                 .and_then(|_| root.present())
                 .map_err(|e| e.to_string())?;
         }
         Ok::<_, String>(supersample::downsample(big, size))
     })?;
-    // What plotters' `BitMapBackend::present` does with its own copy of
-    // the pixels, byte for byte, without the copy.
-    image::save_buffer_with_format(
-        path,
-        &small,
-        size.0,
-        size.1,
-        image::ColorType::Rgb8,
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| e.to_string())
+    encode_png(path, &small, size)
+}
+
+/// Writes RGB `pixels` of `size` as the PNG `path`, each row filtered by
+/// Paeth's predictor (Paeth 1991; PNG specification §9) and compressed
+/// by the fast deflate plotters' bitmap backend uses too.
+///
+/// Why Paeth rather than the adaptive choice among the five filters that
+/// plotters and `image` default to: measured on the deep sample's five
+/// figures, the adaptive choice took 14.9 ms to encode them and Paeth
+/// 8.4 ms, for 598 kB against 617 kB (the track map smaller with Paeth);
+/// Sub and Up took 7.3 ms but 1.0 MB.
+fn encode_png(path: &Path, pixels: &[u8], size: (u32, u32)) -> std::result::Result<(), String> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::ImageEncoder;
+    let file = fs::File::create(path).map_err(|e| e.to_string())?;
+    let mut out = std::io::BufWriter::new(file);
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Paeth)
+        .write_image(pixels, size.0, size.1, image::ColorType::Rgb8)
+        .map_err(|e| e.to_string())?;
+    std::io::Write::flush(&mut out).map_err(|e| e.to_string())
 }
 
 // ---- house style -------------------------------------------------------
@@ -430,32 +445,38 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_png_is_the_bitmap_backends_byte_for_byte() {
-        // render_png encodes the averaged pixels itself; the file must be
-        // the one plotters' BitMapBackend would have written from them.
+    fn the_png_holds_the_pixels_exactly() {
+        // encode_png filters by Paeth, not as plotters' BitMapBackend
+        // would: the bytes differ, the pixels must not. Decoded by the
+        // `png` crate's reader (the encoder's counterpart), the pixels
+        // must be the ones given, for a figure-like image (flat runs, an
+        // edge) and a noisy one.
         let size = (37u32, 23u32);
-        let pixels: Vec<u8> = (0..size.0 * size.1 * 3)
+        let noisy: Vec<u8> = (0..size.0 * size.1 * 3)
             .map(|i| (i * 7 % 251) as u8)
+            .collect();
+        let flat: Vec<u8> = (0..size.0 * size.1 * 3)
+            .map(|i| {
+                if (i / 3) % size.0 < 20 {
+                    255
+                } else {
+                    (i % 3 * 90) as u8
+                }
+            })
             .collect();
         let dir = std::env::temp_dir().join(format!("rangefit-png-{}", std::process::id()));
         fs::create_dir_all(&dir).unwrap();
-        let (ours, theirs) = (dir.join("ours.png"), dir.join("theirs.png"));
-        image::save_buffer_with_format(
-            &ours,
-            &pixels,
-            size.0,
-            size.1,
-            image::ColorType::Rgb8,
-            image::ImageFormat::Png,
-        )
-        .unwrap();
-        {
-            let mut b = BitMapBackend::new(&theirs, size);
-            b.blit_bitmap((0, 0), size, &pixels).unwrap();
-            b.present().unwrap();
+        for (k, pixels) in [noisy, flat].iter().enumerate() {
+            let path = dir.join(format!("{k}.png"));
+            encode_png(&path, pixels, size).unwrap();
+            let decoder = png::Decoder::new(fs::File::open(&path).unwrap());
+            let mut reader = decoder.read_info().unwrap();
+            let mut got = vec![0u8; reader.output_buffer_size()];
+            let info = reader.next_frame(&mut got).unwrap();
+            assert_eq!((info.width, info.height), size);
+            assert_eq!(info.color_type, png::ColorType::Rgb);
+            assert_eq!(&got[..info.buffer_size()], &pixels[..], "image {k}");
         }
-        let (a, b) = (fs::read(&ours).unwrap(), fs::read(&theirs).unwrap());
         fs::remove_dir_all(&dir).unwrap();
-        assert_eq!(a, b);
     }
 }

@@ -28,7 +28,9 @@ use plotters_backend::{
 /// coverage for 4 times the pixels; 3 gives 10 and looks smoother still,
 /// but adds about three times the CPU time to a report (measured on the
 /// deep sample: +55 ms with 2, +165 ms with 3, over 70 ms without), most
-/// of it filling, faulting in and averaging the large bitmaps.
+/// of it filling, faulting in and averaging the large bitmaps. Another
+/// factor needs [`downsample`] rewritten for its blocks (a compile-time
+/// check there says so).
 pub(crate) const FACTOR: u32 = 2;
 
 type Error = DrawingErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>;
@@ -38,6 +40,10 @@ type Error = DrawingErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorT
 pub(crate) struct Supersampled<'a> {
     inner: BitMapBackend<'a>,
     size: (u32, u32),
+    /// Whether the large bitmap still holds an earlier figure's pixels
+    /// ([`Supersampled::reusing`]), to be cleared before the first drawing
+    /// that does not paint over every one of them.
+    stale: bool,
 }
 
 /// A colour and a stroke width: a style scaled to the large bitmap.
@@ -77,7 +83,35 @@ impl<'a> Supersampled<'a> {
         Supersampled {
             inner: BitMapBackend::with_buffer(buf, big),
             size,
+            stale: false,
         }
+    }
+
+    /// As [`Supersampled::new`] on a bitmap that holds whatever an earlier
+    /// figure left ([`with_canvas`]): the figure sees a zeroed bitmap, as
+    /// with `new` on a fresh one, but the clearing pass is skipped when
+    /// the first drawing paints every pixel opaque (every report figure
+    /// starts by filling its background), which would overwrite it.
+    pub(crate) fn reusing(buf: &'a mut [u8], size: (u32, u32)) -> Supersampled<'a> {
+        Supersampled {
+            stale: true,
+            ..Supersampled::new(buf, size)
+        }
+    }
+
+    /// Clears a stale bitmap (see [`Supersampled::reusing`]) before a
+    /// drawing that leaves some of its pixels as they are: zero bytes, as
+    /// a fresh bitmap holds, are an opaque black fill.
+    fn settle(&mut self) -> Result<(), Error> {
+        if std::mem::take(&mut self.stale) {
+            let big = (self.size.0 as i32 * K, self.size.1 as i32 * K);
+            let black = BackendColor {
+                alpha: 1.0,
+                rgb: (0, 0, 0),
+            };
+            self.inner.draw_rect((0, 0), big, &black, true)?;
+        }
+        Ok(())
     }
 
     /// Fills the large pixels `[x0, x1) × [y0, y1)`.
@@ -87,6 +121,15 @@ impl<'a> Supersampled<'a> {
         (x1, y1): BackendCoord,
         c: BackendColor,
     ) -> Result<(), Error> {
+        let (w, h) = (self.size.0 as i32 * K, self.size.1 as i32 * K);
+        // An opaque fill of the whole bitmap paints over every stale pixel
+        // (plotters writes an opaque fill, it does not blend it).
+        let paints_all = c.alpha >= 1.0 && x0 <= 0 && y0 <= 0 && x1 >= w && y1 >= h;
+        if paints_all {
+            self.stale = false;
+        } else {
+            self.settle()?;
+        }
         self.inner.draw_rect((x0, y0), (x1, y1), &c, true)
     }
 }
@@ -105,30 +148,39 @@ thread_local! {
 /// largest figure, the track map, needs 14.6 MB.
 const KEEP_AT_MOST: usize = 32 << 20;
 
-/// Runs `draw` on a zeroed RGB buffer of [`buffer_len`]`(size)` bytes, the
-/// same as a fresh `vec![0; n]`, but reusing the thread's last one. A
-/// report draws its five figures on two threads, 8–15 MB of large bitmap
-/// each: freshly allocated, every 4 kB page of them is a page fault on
-/// first touch, which was a quarter of a paper-sized report's CPU time;
-/// clearing pages already mapped costs a fraction of that.
-pub(crate) fn with_canvas<T>(size: (u32, u32), draw: impl FnOnce(&mut [u8]) -> T) -> T {
+/// Runs `draw` on an RGB buffer of [`buffer_len`]`(size)` bytes, reusing
+/// the thread's last one, and says whether it is stale: true when it holds
+/// an earlier figure's pixels, for [`Supersampled::reusing`], which clears
+/// them unless the figure paints over them all; false when it is zeroed,
+/// as a fresh `vec![0; n]`. A report draws its five figures on two
+/// threads, 8–15 MB of large bitmap each: freshly allocated, every 4 kB
+/// page of them is a page fault on first touch, which was a quarter of a
+/// paper-sized report's CPU time; a kept one is mapped already, and
+/// clearing it before its background is filled was a pass over it for
+/// nothing.
+pub(crate) fn with_canvas<T>(size: (u32, u32), draw: impl FnOnce(&mut [u8], bool) -> T) -> T {
     let n = buffer_len(size);
     let mut buf = CANVAS.with(|c| std::mem::take(&mut *c.borrow_mut()));
+    let stale = buf.capacity() >= n && !buf.is_empty();
     if buf.capacity() < n {
         // Growing would copy the old figure's pixels only to clear them.
-        buf = Vec::with_capacity(n);
+        // Zeroed by the allocator: a large block comes straight from the
+        // kernel's zero pages, so nothing is written until the figure
+        // draws (and the huge pages are asked for before that).
+        buf = vec![0u8; n];
         huge_pages(&buf);
+    } else {
+        // Any tail a larger figure needs beyond the last one is zeroed.
+        buf.resize(n, 0);
     }
-    buf.clear();
-    buf.resize(n, 0);
-    let out = draw(&mut buf);
+    let out = draw(&mut buf, stale);
     if buf.capacity() <= KEEP_AT_MOST {
         CANVAS.with(|c| *c.borrow_mut() = buf);
     }
     out
 }
 
-/// Asks Linux to back `buf`'s spare capacity with 2 MB pages where it
+/// Asks Linux to back `buf`'s pages with 2 MB pages where it
 /// can (transparent huge pages, `madvise` mode): a 15 MB bitmap is then 8
 /// page faults rather than 3,600. Advice only: where the kernel says no,
 /// or elsewhere than Linux, nothing changes.
@@ -140,9 +192,9 @@ fn huge_pages(buf: &Vec<u8>) {
         let end = start + buf.capacity();
         let (a, b) = (start.div_ceil(HUGE) * HUGE, end / HUGE * HUGE);
         if b > a {
-            // SAFETY: [a, b) lies inside `buf`'s allocation, which is not
-            // yet written; MADV_HUGEPAGE changes how its pages are backed,
-            // never their contents or what may access them.
+            // SAFETY: [a, b) lies inside `buf`'s allocation; MADV_HUGEPAGE
+            // changes how its pages are backed, never their contents or
+            // what may access them.
             unsafe {
                 libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
             }
@@ -151,41 +203,65 @@ fn huge_pages(buf: &Vec<u8>) {
 }
 
 /// Averages `big` (RGB, `size` × [`FACTOR`]) down to `size`: each output
-/// pixel the rounded mean of its [`FACTOR`] × [`FACTOR`] block.
+/// pixel the rounded mean of its 2 × 2 block.
+///
+/// Most of a figure is white background: a run of [`WHITE_RUN`] output
+/// pixels whose blocks are all white (checked by one AND over their bytes,
+/// which the compiler vectorises) is written white without the sums,
+/// which are what cost (they cannot be vectorised across the interleaved
+/// channels). Measured on the deep sample's track map at 2640 × 1840 (best
+/// of 20): 1.4 ms against 3.4 ms summing every block, and 1.8-2.1 ms for
+/// the same check written for any factor, which is why this is for 2 only.
 pub(crate) fn downsample(big: &[u8], size: (u32, u32)) -> Vec<u8> {
+    const _: () = assert!(FACTOR == 2, "downsample averages 2 × 2 blocks");
     let (w, h) = (size.0 as usize, size.1 as usize);
-    let k = FACTOR as usize;
-    let n = (k * k) as u16;
-    let big_row = w * k * 3;
+    let big_row = w * 6;
     let mut out = vec![0u8; w * h * 3];
-    // Per output row: the k rows of the large bitmap summed element-wise (a
-    // plain vector add, which the compiler vectorises: this touches every
-    // byte of the large bitmap), then each run of k pixels summed.
-    let mut sum = vec![0u16; big_row];
     for (out_row, rows) in out
         .chunks_exact_mut(w * 3)
-        .zip(big.chunks_exact(big_row * k))
+        .zip(big.chunks_exact(big_row * 2))
     {
-        sum.fill(0);
-        for row in rows.chunks_exact(big_row) {
-            for (s, &b) in sum.iter_mut().zip(row) {
-                *s += u16::from(b);
-            }
+        let (r0, r1) = rows.split_at(big_row);
+        // Whole runs as arrays (their length known, the loops unrolled),
+        // then the row's last, shorter one.
+        let (o_runs, o_rest) = out_row.as_chunks_mut::<{ WHITE_RUN * 3 }>();
+        let (a_runs, a_rest) = r0.as_chunks::<{ WHITE_RUN * 6 }>();
+        let (b_runs, b_rest) = r1.as_chunks::<{ WHITE_RUN * 6 }>();
+        for ((o, a), b) in o_runs.iter_mut().zip(a_runs).zip(b_runs) {
+            average_run(a, b, o);
         }
-        for (o, block) in out_row.chunks_exact_mut(3).zip(sum.chunks_exact(k * 3)) {
-            let (mut r, mut g, mut b) = (0u16, 0u16, 0u16);
-            for px in block.chunks_exact(3) {
-                r += px[0];
-                g += px[1];
-                b += px[2];
-            }
-            o[0] = ((r + n / 2) / n) as u8;
-            o[1] = ((g + n / 2) / n) as u8;
-            o[2] = ((b + n / 2) / n) as u8;
-        }
+        average_run(a_rest, b_rest, o_rest);
     }
     out
 }
+
+/// One run of [`downsample`]: `a` and `b` the run's bytes in the two large
+/// rows, `out` its output pixels.
+#[inline(always)]
+fn average_run(a: &[u8], b: &[u8], out: &mut [u8]) {
+    let white = a.iter().zip(b).fold(255u8, |acc, (&x, &y)| acc & x & y);
+    if white == 255 {
+        out.fill(255);
+        return;
+    }
+    // The two rows summed byte by byte; then channel c of output pixel i
+    // is bytes 6i + c and 6i + 3 + c of the sums.
+    let mut sum = [0u16; WHITE_RUN * 6];
+    let sum = &mut sum[..a.len()];
+    for ((s, &x), &y) in sum.iter_mut().zip(a).zip(b) {
+        *s = u16::from(x) + u16::from(y);
+    }
+    for (o, s) in out.chunks_exact_mut(3).zip(sum.chunks_exact(6)) {
+        o[0] = ((s[0] + s[3] + 2) >> 2) as u8;
+        o[1] = ((s[1] + s[4] + 2) >> 2) as u8;
+        o[2] = ((s[2] + s[5] + 2) >> 2) as u8;
+    }
+}
+
+/// Output pixels checked for white at a time in [`downsample`]: long
+/// enough for the check to run at vector speed, short enough that a
+/// figure's lines and dots leave most runs white.
+const WHITE_RUN: usize = 16;
 
 impl DrawingBackend for Supersampled<'_> {
     type ErrorType = <BitMapBackend<'static> as DrawingBackend>::ErrorType;
@@ -242,6 +318,7 @@ impl DrawingBackend for Supersampled<'_> {
             // figure's resolution: drawn so, each pixel a block, as before.
             return plotters_backend::rasterizer::draw_line(self, from, to, style);
         }
+        self.settle()?;
         self.inner
             .draw_line(centre(from), centre(to), &scaled(style))
     }
@@ -287,6 +364,7 @@ impl DrawingBackend for Supersampled<'_> {
         // A repeated point is a zero-length segment, whose direction
         // plotters' polygonizer would divide by zero to find.
         points.dedup();
+        self.settle()?;
         self.inner.draw_path(points, &scaled(style))
     }
 
@@ -297,6 +375,7 @@ impl DrawingBackend for Supersampled<'_> {
         style: &S,
         fill: bool,
     ) -> Result<(), Error> {
+        self.settle()?;
         self.inner
             .draw_circle(centre(c), r * FACTOR + FACTOR / 2, &scaled(style), fill)
     }
@@ -307,6 +386,7 @@ impl DrawingBackend for Supersampled<'_> {
         style: &S,
     ) -> Result<(), Error> {
         let points: Vec<BackendCoord> = vert.into_iter().map(centre).collect();
+        self.settle()?;
         self.inner.fill_polygon(points, &style.color())
     }
 
@@ -328,6 +408,7 @@ impl DrawingBackend for Supersampled<'_> {
             color: style.color(),
             pos: style.anchor(),
         };
+        self.settle()?;
         self.inner.draw_text(text, &big, centre(pos))
     }
 }
@@ -416,24 +497,126 @@ mod tests {
     }
 
     #[test]
-    fn a_kept_canvas_comes_back_cleared_and_sized() {
-        // A figure drawn after a larger, dirtier one on the same thread
-        // must see what a fresh `vec![0; n]` holds.
-        let big_size = (30, 20);
-        let small_size = (7, 5);
-        with_canvas(big_size, |b| {
-            assert_eq!(b.len(), buffer_len(big_size));
-            b.fill(200);
-        });
-        with_canvas(small_size, |b| {
-            assert_eq!(b.len(), buffer_len(small_size));
-            assert!(b.iter().all(|&v| v == 0));
-            b.fill(7);
-        });
-        // Growing again: a fresh, zeroed buffer of the new size.
-        with_canvas((31, 21), |b| {
-            assert_eq!(b.len(), buffer_len((31, 21)));
-            assert!(b.iter().all(|&v| v == 0));
-        });
+    fn a_kept_canvas_comes_back_stale_and_sized() {
+        // The first canvas of a thread is zeroed, as a fresh `vec![0; n]`;
+        // a later one of no larger size comes back holding the last
+        // figure's bytes and says so; a larger one is fresh again.
+        std::thread::spawn(|| {
+            let big_size = (30, 20);
+            let small_size = (7, 5);
+            with_canvas(big_size, |b, stale| {
+                assert!(!stale);
+                assert_eq!(b.len(), buffer_len(big_size));
+                assert!(b.iter().all(|&v| v == 0));
+                b.fill(200);
+            });
+            with_canvas(small_size, |b, stale| {
+                assert!(stale);
+                assert_eq!(b.len(), buffer_len(small_size));
+                assert!(b.iter().all(|&v| v == 200));
+                b.fill(7);
+            });
+            // Back up to the kept capacity: the tail beyond the last
+            // figure's length is zeroed.
+            with_canvas(big_size, |b, stale| {
+                assert!(stale);
+                assert_eq!(b.len(), buffer_len(big_size));
+                let tail = buffer_len(small_size);
+                assert!(b[..tail].iter().all(|&v| v == 7));
+                assert!(b[tail..].iter().all(|&v| v == 0));
+            });
+            with_canvas((31, 21), |b, stale| {
+                assert!(!stale);
+                assert_eq!(b.len(), buffer_len((31, 21)));
+                assert!(b.iter().all(|&v| v == 0));
+            });
+        })
+        .join()
+        .unwrap();
+    }
+
+    /// A small figure's drawing: `background` first (an opaque white fill
+    /// of everything, a translucent one, or none), then a dot and a wide
+    /// line, on `b`.
+    fn draw_sample(b: &mut Supersampled, background: Option<f64>) {
+        let size = b.get_size();
+        if let Some(alpha) = background {
+            let white = BackendColor {
+                alpha,
+                rgb: (255, 255, 255),
+            };
+            let far = (size.0 as i32, size.1 as i32);
+            b.draw_rect((0, 0), far, &white, true).unwrap();
+        }
+        let dark = BackendColor {
+            alpha: 1.0,
+            rgb: (10, 40, 90),
+        };
+        b.draw_pixel((3, 4), dark).unwrap();
+        let s = Stroke {
+            color: dark,
+            width: 3,
+        };
+        b.draw_line((1, 2), (15, 9), &s).unwrap();
+        b.present().unwrap();
+    }
+
+    #[test]
+    fn a_reused_canvas_draws_what_a_fresh_one_does() {
+        // Whatever the stale bytes, the figure is the one drawn on zeros:
+        // with a background that paints everything (nothing to clear),
+        // a translucent one (which blends with what is below, so the
+        // stale bytes must go first) and none.
+        let size = (17, 11);
+        for background in [Some(1.0), Some(0.5), None] {
+            let mut fresh = vec![0u8; buffer_len(size)];
+            draw_sample(&mut Supersampled::new(&mut fresh, size), background);
+            let mut reused: Vec<u8> = (0..buffer_len(size))
+                .map(|i| (i * 13 % 256) as u8)
+                .collect();
+            draw_sample(&mut Supersampled::reusing(&mut reused, size), background);
+            assert_eq!(
+                downsample(&reused, size),
+                downsample(&fresh, size),
+                "{background:?}"
+            );
+            assert_eq!(reused, fresh, "{background:?}");
+        }
+    }
+
+    #[test]
+    fn white_runs_average_as_every_block_does() {
+        // Runs of white, partly white and coloured blocks, widths that do
+        // and do not divide into runs: the same means as each block's own.
+        for size in [(1u32, 1u32), (16, 2), (37, 5), (100, 3)] {
+            let (w, h) = (size.0 as usize, size.1 as usize);
+            let k = FACTOR as usize;
+            let big: Vec<u8> = (0..buffer_len(size))
+                .map(|i| {
+                    let x = (i / 3) % (w * k) / k;
+                    if x % 23 < 14 {
+                        255
+                    } else {
+                        (i * 31 % 256) as u8
+                    }
+                })
+                .collect();
+            let small = downsample(&big, size);
+            for y in 0..h {
+                for x in 0..w {
+                    for c in 0..3 {
+                        let mut s = 0u32;
+                        for dy in 0..k {
+                            for dx in 0..k {
+                                s += u32::from(big[((y * k + dy) * w * k + x * k + dx) * 3 + c]);
+                            }
+                        }
+                        let n = (k * k) as u32;
+                        let want = ((s + n / 2) / n) as u8;
+                        assert_eq!(small[(y * w + x) * 3 + c], want, "{size:?} {x} {y} {c}");
+                    }
+                }
+            }
+        }
     }
 }
