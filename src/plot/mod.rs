@@ -18,6 +18,7 @@ pub mod colormap;
 
 mod budget;
 mod compare;
+mod glyphs;
 mod histogram;
 mod map;
 mod qq;

@@ -22,8 +22,8 @@ use std::sync::OnceLock;
 /// The font family every text element names; also the CSS list written to SVG.
 pub(crate) const FAMILY: &str = "DejaVu Sans, sans-serif";
 
-const REGULAR_TTF: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
-const BOLD_TTF: &[u8] = include_bytes!("fonts/DejaVuSans-Bold.ttf");
+pub(crate) const REGULAR_TTF: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
+pub(crate) const BOLD_TTF: &[u8] = include_bytes!("fonts/DejaVuSans-Bold.ttf");
 
 /// Registers the bundled fonts once per process. Registered under [`FAMILY`]
 /// and under plotters' generic `"sans-serif"` too, so that any text style that

@@ -409,7 +409,11 @@ impl DrawingBackend for Supersampled<'_> {
             pos: style.anchor(),
         };
         self.settle()?;
-        self.inner.draw_text(text, &big, centre(pos))
+        // Each glyph rasterised once per size (`glyphs`), the same pixels.
+        match super::glyphs::draw_text(&mut self.inner, text, &big, centre(pos)) {
+            Some(drawn) => drawn,
+            None => self.inner.draw_text(text, &big, centre(pos)),
+        }
     }
 }
 
