@@ -9,36 +9,68 @@ use std::path::Path;
 
 /// Writes every figure of a report into `dir` (PNG and SVG each).
 ///
-/// The figures are independent, so they are drawn in two groups of about
-/// equal cost on two threads (rasterising and PNG-encoding dominate a short
-/// survey's run time); the first error in figure order is returned.
+/// The figures are independent, so two threads take them one at a time
+/// from a queue, the costliest first (rasterising and PNG-encoding
+/// dominate a short survey's run time); the first error in figure order
+/// is returned. Why a queue rather than two fixed groups: which figures
+/// cost most depends on the survey. On a paper-sized one the five cost
+/// about the same; on a month of pings the residual series (two panels of
+/// tens of thousands of thinned markers) and the map were ~170 and
+/// ~120 ms, the other three together ~70, so the fixed pair of series and
+/// map on one thread held the report back by a hundred milliseconds.
 pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
-    let (first, second) = std::thread::scope(|s| {
-        let h = s.spawn(|| series_and_map(a, dir));
-        let first = distributions_and_budget(a, dir);
-        let second = h.join().unwrap_or_else(|_| {
-            Err(crate::error::Error::Internal(
-                "a figure thread panicked".into(),
-            ))
+    // In the order they are taken: the two largest canvases first, so
+    // each thread's canvas is sized once (`supersample::with_canvas`).
+    type Draw = fn(&Analysis, &Path) -> Result<()>;
+    const QUEUE: [Draw; 5] = [series, map, histogram, qq_plot, error_budget];
+    // The order errors are reported in: histogram, Q-Q, budget, map, series.
+    const REPORTED: [usize; 5] = [2, 3, 4, 1, 0];
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let work = || {
+        let mut done: Vec<(usize, Result<()>)> = Vec::new();
+        loop {
+            let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let Some(draw) = QUEUE.get(k) else {
+                break done;
+            };
+            done.push((k, draw(a, dir)));
+        }
+    };
+    let mut results: Vec<(usize, Result<()>)> = std::thread::scope(|s| {
+        let h = s.spawn(work);
+        let mut mine = work();
+        let theirs = h.join().unwrap_or_else(|_| {
+            vec![(
+                usize::MAX,
+                Err(crate::error::Error::Internal(
+                    "a figure thread panicked".into(),
+                )),
+            )]
         });
-        (first, second)
+        mine.extend(theirs);
+        mine
     });
-    first.and(second)
+    results.sort_by_key(|(k, _)| REPORTED.iter().position(|r| r == k).unwrap_or(usize::MAX));
+    results.into_iter().map(|(_, r)| r).collect()
 }
 
-/// Histogram, Q-Q plot and error budget.
-fn distributions_and_budget(a: &Analysis, dir: &Path) -> Result<()> {
+/// The figures' label for the survey: the log's file name.
+fn label(a: &Analysis) -> String {
+    a.config
+        .log
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default()
+}
+
+/// The residual histogram with the model's predicted density.
+fn histogram(a: &Analysis, dir: &Path) -> Result<()> {
     let used = a.used_residuals_m();
     let (mean, std) = a
         .residual_stats
         .as_ref()
         .map_or((0.0, f64::NAN), |d| (d.mean, d.std));
-    let label = a
-        .config
-        .log
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
+    let label = label(a);
     // The predicted curve in metres is the mixture of N(0, σᵢ²) over the
     // used pings (issue 12): one normal cannot stand for sigmas that differ.
     let fig = super::histogram::Histogram::new(
@@ -51,8 +83,12 @@ fn distributions_and_budget(a: &Analysis, dir: &Path) -> Result<()> {
         &format!("Range residuals, {label}"),
     )
     .with_mixture(&a.solution.used_sigmas_m());
-    super::render::render(&dir.join("residual_histogram"), &fig)?;
+    super::render::render(&dir.join("residual_histogram"), &fig)
+}
 
+/// The normal Q-Q plot of the standardised residuals with its band.
+fn qq_plot(a: &Analysis, dir: &Path) -> Result<()> {
+    let label = label(a);
     let z = a.standardised_residuals();
     let pts = inference::qq_points(&z);
     let (theo, samp): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
@@ -66,9 +102,7 @@ fn distributions_and_budget(a: &Analysis, dir: &Path) -> Result<()> {
         &samp,
         &band,
         &format!("Normal Q-Q of standardised residuals, {label}"),
-    )?;
-
-    error_budget(a, dir)
+    )
 }
 
 /// The map's line: what it is, its vertices (east, north, m) and how many
@@ -118,17 +152,11 @@ fn map_line(a: &Analysis) -> (super::TrackKind, Vec<(f64, f64)>, usize) {
     }
 }
 
-/// Track map and residual series.
-fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
-    let label = a
-        .config
-        .log
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
+/// The track map: the line, the pings coloured by residual, the target
+/// and its 95 % ellipse.
+fn map(a: &Analysis, dir: &Path) -> Result<()> {
+    let label = label(a);
     let p_enu = a.solution.enu_m;
-    // The map first: it is the larger figure, so the series then draws on
-    // its already mapped bitmap (`supersample::with_canvas`).
     let (kind, track, represented) = map_line(a);
     let pings: Vec<MapPing> = a
         .table
@@ -157,8 +185,14 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
             azimuth_deg: e.azimuth_deg,
         },
         &format!("Track, pings and target, {label}"),
-    )?;
+    )
+}
 
+/// The residuals against time and against horizontal range, with each
+/// ping's ±σᵢ.
+fn series(a: &Analysis, dir: &Path) -> Result<()> {
+    let label = label(a);
+    let p_enu = a.solution.enu_m;
     let t_start = a
         .table
         .pings
@@ -192,9 +226,7 @@ fn series_and_map(a: &Analysis, dir: &Path) -> Result<()> {
         &sigmas,
         a.budget.sigma_m,
         &format!("Residuals against time and range, {label}"),
-    )?;
-
-    Ok(())
+    )
 }
 
 /// The predicted error budget by source.
