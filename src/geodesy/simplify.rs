@@ -131,6 +131,25 @@ mod tests {
     }
 
     #[test]
+    fn keeps_the_points_geo_keeps_over_many_tracks() {
+        // Noise from a tenth to ten times the tolerance, scales from
+        // centimetres to kilometres, repeated points and points that
+        // project onto a chord's ends: the pruned search must choose as
+        // the full arithmetic does every time.
+        for seed in 0..120u64 {
+            let n = 200 + (seed as usize * 37) % 3000;
+            let scale = [0.01, 1.0, 1000.0][seed as usize % 3];
+            let tol = [0.05, 0.5, 5.0][(seed / 3) as usize % 3] * scale;
+            let pts: Vec<[f64; 2]> = track(n, seed + 11)
+                .into_iter()
+                .map(|p| [p[0] * scale, p[1] * scale])
+                .collect();
+            let line = LineString::new(pts.iter().map(|&p| coord(p)).collect());
+            assert_eq!(rdp_indices(&pts, tol), line.simplify_idx(tol), "seed {seed}");
+        }
+    }
+
+    #[test]
     fn every_dropped_point_is_within_the_tolerance() {
         let pts = track(4096, 9);
         let kept = rdp_indices(&pts, 1.0);
