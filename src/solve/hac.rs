@@ -17,7 +17,7 @@
 //! `E[Σ rᵢrᵢ₊₁]/E[Σ rᵢ²] = tr((I − H) R (I − H) L)/tr((I − H) R) − 2φ/n`
 //!
 //! (L the lag-1 shift), equals the observed one: an estimating equation
-//! solved by bisection, every trace in O(n p²) by filtering A with R.
+//! solved by regula falsi, every trace in O(n p²) by filtering A with R.
 //!
 //! Measured on simulated AR(1) range noise (tests/it/honest_stats.rs), the
 //! Newey-West estimate on prewhitened scores that this replaced covered the
@@ -29,7 +29,7 @@
 
 use super::model::{Layout, Obs, State};
 use crate::stats::serial::{andrews_bandwidth, autocorrelation, bartlett};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 /// The AR(1) description of the used residuals.
 pub(crate) struct Ar1 {
@@ -46,9 +46,14 @@ pub(crate) struct Ar1 {
 
 /// The weighted gradients aᵢ and standardised residuals zᵢ of the used
 /// pings, in ping order: what both the AR(1) fit and the Newey-West guard
-/// read, computed once per solve.
+/// read, computed once per solve. The rows are one flat array (a vector
+/// per ping, and a p × p product per ping and lag, were a tenth of a
+/// planning solve's time in the allocator).
 pub(crate) struct Rows {
-    a: Vec<DVector<f64>>,
+    /// aᵢ, p values per ping, ping after ping.
+    a: Vec<f64>,
+    /// p: the unknowns.
+    p: usize,
     z: Vec<f64>,
 }
 
@@ -61,16 +66,33 @@ impl Rows {
         layout: &Layout,
         state: &State,
     ) -> Rows {
-        let mut g = vec![0.0; layout.n_params()];
-        let (a, z) = (0..obs.len())
-            .filter(|&i| used[i])
-            .map(|i| {
-                let r = obs[i].residual_and_gradient(state, layout, &mut g);
-                (DVector::from_column_slice(&g) / sig[i], r / sig[i])
-            })
-            .unzip();
-        Rows { a, z }
+        let p = layout.n_params();
+        let mut g = vec![0.0; p];
+        let n_used = used.iter().filter(|&&u| u).count();
+        let (mut a, mut z) = (Vec::with_capacity(n_used * p), Vec::with_capacity(n_used));
+        for i in (0..obs.len()).filter(|&i| used[i]) {
+            let r = obs[i].residual_and_gradient(state, layout, &mut g);
+            a.extend(g.iter().map(|v| v / sig[i]));
+            z.push(r / sig[i]);
+        }
+        Rows { a, p, z }
     }
+}
+
+/// Σᵢ wᵢ₊ₗ wᵢᵀ over the rows of `w` (p values each, row after row), summed
+/// in row order.
+fn lagged_sum(w: &[f64], p: usize, l: usize) -> DMatrix<f64> {
+    let mut m = vec![0.0; p * p];
+    let rows: Vec<&[f64]> = w.chunks_exact(p.max(1)).collect();
+    for i in 0..rows.len().saturating_sub(l) {
+        let (later, earlier) = (rows[i + l], rows[i]);
+        for j in 0..p {
+            for k in 0..p {
+                m[j * p + k] += later[j] * earlier[k];
+            }
+        }
+    }
+    DMatrix::from_row_slice(p, p, &m)
 }
 
 /// Aᵀ R A, Σ aᵢ bᵢ₊₁ᵀ and Σ bᵢ aᵢ₊₁ᵀ for B = R(φ) A, by a forward and a
@@ -147,23 +169,19 @@ fn as_rows<const P: usize>(a: &[f64]) -> &[[f64; P]] {
 /// Fits the AR(1) model to the used residuals; `cov` is N⁻¹. None with
 /// fewer than 3 used pings.
 pub(crate) fn ar1(rows: &Rows, cov: &DMatrix<f64>) -> Option<Ar1> {
-    let (a, z) = (&rows.a, &rows.z);
-    let n = a.len();
+    let (flat, z, p) = (&rows.a, &rows.z, rows.p);
+    let n = z.len();
     if n < 3 {
         return None;
     }
     let chi2: f64 = z.iter().map(|v| v * v).sum();
     let observed = (0..n - 1).map(|i| z[i] * z[i + 1]).sum::<f64>() / chi2;
-    let p = a[0].len();
-    let flat: Vec<f64> = a.iter().flat_map(|r| r.iter().copied()).collect();
-    let mut g = DMatrix::<f64>::zeros(p, p);
-    for i in 0..n - 1 {
-        g += &a[i] * a[i + 1].transpose();
-    }
+    // Σ aᵢ aᵢ₊₁ᵀ.
+    let g = lagged_sum(flat, p, 1).transpose();
     let ng = cov * &g;
     let nf = n as f64;
     let expected = |phi: f64| {
-        let [m, k1, k2] = moments(&flat, p, phi);
+        let [m, k1, k2] = moments(flat, p, phi);
         let hm = cov * &m;
         let dof = nf - hm.trace();
         let lag = (nf - 1.0) * phi - (cov * k1).trace() - (cov * k2).trace() + (&ng * hm).trace();
@@ -293,28 +311,30 @@ pub(crate) fn hac(rows: &Rows, cov: &DMatrix<f64>, dof: usize, fit: Option<&Ar1>
 /// 1/(1 − φ)² (Andrews & Monahan 1992), Bartlett weights at Andrews' (1991)
 /// bandwidth of the whitened scores, times n/(n − p).
 fn newey_west(rows: &Rows, cov: &DMatrix<f64>, dof: usize, phi: f64) -> DMatrix<f64> {
-    let scores: Vec<DVector<f64>> = rows.a.iter().zip(&rows.z).map(|(a, z)| a * *z).collect();
-    let (n, p) = (scores.len(), cov.nrows());
-    let w: Vec<DVector<f64>> = (1..n).map(|i| &scores[i] - &scores[i - 1] * phi).collect();
+    let (n, p) = (rows.z.len(), cov.nrows());
+    // sᵢ = aᵢzᵢ, then wᵢ = sᵢ − φsᵢ₋₁ for i ≥ 1, flat as the rows.
+    let scores: Vec<f64> = rows
+        .a
+        .chunks_exact(p.max(1))
+        .zip(&rows.z)
+        .flat_map(|(a, z)| a.iter().map(move |v| v * z))
+        .collect();
+    let w: Vec<f64> = (p..scores.len())
+        .map(|i| scores[i] - scores[i - p] * phi)
+        .collect();
+    let n_w = n.saturating_sub(1);
     let mean_rho = (0..p)
         .map(|k| {
-            let c: Vec<f64> = w.iter().map(|s| s[k]).collect();
+            let c: Vec<f64> = w.iter().skip(k).step_by(p).copied().collect();
             autocorrelation(&c, 1)
         })
         .filter(|r| r.is_finite())
         .sum::<f64>()
         / p as f64;
-    let bw = andrews_bandwidth(mean_rho, w.len());
-    let lagged = |l: usize| {
-        let mut m = DMatrix::<f64>::zeros(p, p);
-        for i in 0..w.len() - l {
-            m += &w[i + l] * w[i].transpose();
-        }
-        m
-    };
-    let mut meat = lagged(0);
+    let bw = andrews_bandwidth(mean_rho, n_w);
+    let mut meat = lagged_sum(&w, p, 0);
     for l in 1..=bw {
-        let gl = lagged(l);
+        let gl = lagged_sum(&w, p, l);
         meat += (&gl + gl.transpose()) * bartlett(l, bw);
     }
     // The whitened series has n − 1 terms: scale back to n.
