@@ -25,7 +25,7 @@
 //! track. Paths with straight legs, corners, or off-centre circles show it.
 
 use super::{capped_cost, common_used, variance_factor, Context, Finding, Severity};
-use crate::ingest::Track;
+use crate::ingest::{Fix, Track};
 use statrs::distribution::{ContinuousCDF, FisherSnedecor};
 
 /// Fit improvement (Δχ² in units of the better fit's variance factor) above
@@ -125,7 +125,38 @@ fn flip_check(ctx: &Context, lever: [f64; 3]) -> Option<Finding> {
 /// Heading of the track fix nearest in time to `t_s`, degrees.
 pub fn heading_at(track: &Track, t_s: f64) -> Option<f64> {
     let f = &track.fixes;
-    let i = f.partition_point(|x| x.t_s < t_s);
+    nearest_heading(f, t_s, f.partition_point(|x| x.t_s < t_s))
+}
+
+/// [`heading_at`] for times in increasing order: `cursor` is where the
+/// last time fell among the fixes (start at 0), and the search walks on
+/// from there rather than bisecting all of them again (a month's pings
+/// each bisected a million kept fixes: 7 % of the checks' time). The same
+/// fix is found: a time out of order, or far ahead, is bisected.
+fn heading_from(fixes: &[Fix], t_s: f64, cursor: &mut usize) -> Option<f64> {
+    // The fixes are in time order (`ingest::track::finish` sorts them), so
+    // the partition point is the first fix not before `t_s`.
+    let mut i = (*cursor).min(fixes.len());
+    if i > 0 && !(fixes[i - 1].t_s < t_s) {
+        i = fixes.partition_point(|x| x.t_s < t_s);
+    } else {
+        let mut steps = 0;
+        while i < fixes.len() && fixes[i].t_s < t_s {
+            i += 1;
+            steps += 1;
+            if steps == 64 {
+                i = fixes.partition_point(|x| x.t_s < t_s);
+                break;
+            }
+        }
+    }
+    *cursor = i;
+    nearest_heading(fixes, t_s, i)
+}
+
+/// The heading of whichever of the fixes either side of partition point `i`
+/// is nearer in time to `t_s` (the earlier on a tie).
+fn nearest_heading(f: &[Fix], t_s: f64, i: usize) -> Option<f64> {
     let near = [i.checked_sub(1), (i < f.len()).then_some(i)]
         .into_iter()
         .flatten()
@@ -176,12 +207,13 @@ fn heading_term_observable(rows: &[Vec<f64>]) -> bool {
 fn heading_signature(ctx: &Context, track: &Track, lever: [f64; 3]) -> Option<Finding> {
     let target = ctx.solution.enu_m;
     let (mut x0, mut x1, mut y) = (Vec::new(), Vec::new(), Vec::new());
+    let mut cursor = 0;
     for (i, fit) in ctx.solution.pings.iter().enumerate() {
         let p = &ctx.table.pings[i];
         if !fit.used {
             continue;
         }
-        let h = heading_at(track, p.t0_s)?;
+        let h = heading_from(&track.fixes, p.t0_s, &mut cursor)?;
         let d = [
             target[0] - p.tx_enu_m[0],
             target[1] - p.tx_enu_m[1],
@@ -226,4 +258,55 @@ fn heading_signature(ctx: &Context, track: &Track, lever: [f64; 3]) -> Option<Fi
         ),
         figures: vec![("f_statistic", f), ("p_value", p), ("forward_error_m", ef), ("starboard_error_m", es)],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ingest::OptF64;
+
+    #[test]
+    fn the_walk_finds_the_fix_the_bisection_finds() {
+        // Fixes at uneven times with repeats; times in order, on fixes,
+        // between them, before and after the track, far ahead (past the
+        // walk's reach), backwards, and NaN.
+        let mut t = 0.0;
+        let fixes: Vec<Fix> = (0..500)
+            .map(|k| {
+                t += [1.0, 0.0, 2.5, 0.5][k % 4];
+                Fix {
+                    t_s: t,
+                    lat_deg: 0.0,
+                    lon_deg: 0.0,
+                    height_m: OptF64::NONE,
+                    heading_deg: Some(k as f64).into(),
+                    pitch_deg: OptF64::NONE,
+                    roll_deg: OptF64::NONE,
+                    line: k + 2,
+                }
+            })
+            .collect();
+        let track = Track {
+            fixes: fixes.clone(),
+            ..Default::default()
+        };
+        let mut times: Vec<f64> = (0..400).map(|k| -3.0 + k as f64 * 0.37).collect();
+        times.extend([
+            fixes[10].t_s,
+            fixes[11].t_s,
+            499.0,
+            2000.0,
+            5.0,
+            5.0,
+            f64::NAN,
+            1.75,
+        ]);
+        times.extend((0..50).map(|k| 300.0 + k as f64 * 7.9));
+        let mut cursor = 0;
+        for &t_s in &times {
+            let want = heading_at(&track, t_s);
+            assert_eq!(heading_from(&fixes, t_s, &mut cursor), want, "t {t_s}");
+        }
+        assert!(times.iter().any(|&t| heading_at(&track, t).is_some()));
+    }
 }
