@@ -205,23 +205,46 @@ pub fn run_all(ctx: &Context) -> Vec<Finding> {
 /// the `checks` summary of `result.json`).
 pub fn run_all_with_drift(ctx: &Context) -> (Vec<Finding>, Option<drift::Drift>) {
     // The checks are independent re-solves of the same pings (a month is
-    // 84,000 of them): two groups of about equal work on two cores, the
-    // findings put in the one order below whatever finishes first.
-    let lever_and_parts = || {
-        let lever = ctx
-            .lever_arm_m
-            .map(|l| lever_arm::check(ctx, l))
-            .unwrap_or_default();
-        (lever, consistency::check(ctx))
+    // 84,000 of them): two threads take them from a queue, the longest
+    // first, and the findings are put in the one order below whatever
+    // finishes first. Measured on a month (ms): the clock check 250-340,
+    // the consistency check 150-230, the drift fit 85-145, the lever-arm
+    // check 30-45. As two fixed pairs (lever and consistency, drift and
+    // clock) one thread waited 150-200 ms for the other.
+    use std::sync::OnceLock;
+    let (lever, moved) = (OnceLock::new(), OnceLock::new());
+    let (drift, clock) = (OnceLock::new(), OnceLock::new());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let work = || loop {
+        match next.fetch_add(1, std::sync::atomic::Ordering::Relaxed) {
+            0 => {
+                let _ = clock.set(ctx.realign.and_then(|_| clock::check(ctx)));
+            }
+            1 => {
+                let _ = moved.set(consistency::check(ctx));
+            }
+            2 => {
+                let _ = drift.set(drift::fit(ctx));
+            }
+            3 => {
+                let found = ctx.lever_arm_m.map(|l| lever_arm::check(ctx, l));
+                let _ = lever.set(found.unwrap_or_default());
+            }
+            _ => break,
+        }
     };
-    let ((lever, moved), drift, clock) = std::thread::scope(|s| {
-        let first = s.spawn(lever_and_parts);
-        let drift = drift::fit(ctx);
-        let clock = ctx.realign.and_then(|_| clock::check(ctx));
-        // A check that cannot run says nothing (a panic included).
-        let first = first.join().unwrap_or_default();
-        (first, drift, clock)
+    std::thread::scope(|s| {
+        let other = s.spawn(work);
+        // A check that cannot run says nothing (a panic included: the
+        // other thread goes on with the queue).
+        let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
+        let _ = (other.join(), mine);
     });
+    let (lever, moved) = (
+        lever.into_inner().unwrap_or_default(),
+        moved.into_inner().flatten(),
+    );
+    let (drift, clock) = (drift.into_inner().flatten(), clock.into_inner().flatten());
     let mut out = Vec::new();
     match (ctx.track_sanity, ctx.track) {
         (Some(made), _) => out.extend(made.iter().cloned()),

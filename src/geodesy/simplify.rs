@@ -145,7 +145,11 @@ mod tests {
                 .map(|p| [p[0] * scale, p[1] * scale])
                 .collect();
             let line = LineString::new(pts.iter().map(|&p| coord(p)).collect());
-            assert_eq!(rdp_indices(&pts, tol), line.simplify_idx(tol), "seed {seed}");
+            assert_eq!(
+                rdp_indices(&pts, tol),
+                line.simplify_idx(tol),
+                "seed {seed}"
+            );
         }
     }
 
