@@ -6,7 +6,9 @@
 //! without plotters' `ttf` feature, so no system font (and no fontconfig) is
 //! ever looked up. DejaVu Sans is compiled into the binary for that reason.
 //! In SVG the text stays text, with `font-family="DejaVu Sans, sans-serif"`,
-//! so a viewer without DejaVu still falls back to its own sans-serif.
+//! so a viewer without DejaVu still falls back to its own sans-serif. In
+//! PNG it is rasterised from the same bundled faces, each glyph once per
+//! size ([`super::glyphs`]).
 
 use super::supersample;
 use crate::error::{Error, Result};

@@ -51,7 +51,7 @@ pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
         mine
     });
     results.sort_by_key(|(k, _)| REPORTED.iter().position(|r| r == k).unwrap_or(usize::MAX));
-    results.into_iter().map(|(_, r)| r).collect()
+    results.into_iter().try_for_each(|(_, r)| r)
 }
 
 /// The figures' label for the survey: the log's file name.
