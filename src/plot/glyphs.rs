@@ -27,12 +27,22 @@ use std::sync::OnceLock;
 /// blend at alpha 0 changes nothing).
 type Coverage = Rc<[(i32, i32, f32)]>;
 
-/// Glyphs kept per thread before the cache starts over: a report uses a
-/// few hundred (some 80 characters at half a dozen sizes).
-const MOST_GLYPHS: usize = 4096;
+/// Covered pixels kept per thread before the cache starts over (12 bytes
+/// each, so 12 MB): a report's few hundred glyphs (some 80 characters at
+/// half a dozen sizes) hold about a tenth of it, but a title shrunk to fit
+/// takes a size of its own, and a process that draws many reports must not
+/// keep every one.
+const MOST_PIXELS: usize = 1 << 20;
+
+/// The glyphs of one thread, and how many pixels they hold.
+#[derive(Default)]
+struct Cache {
+    glyphs: HashMap<(bool, u32, char), Coverage>,
+    pixels: usize,
+}
 
 thread_local! {
-    static CACHE: RefCell<HashMap<(bool, u32, char), Coverage>> = RefCell::new(HashMap::new());
+    static CACHE: RefCell<Cache> = RefCell::new(Cache::default());
 }
 
 /// The two bundled faces, parsed once.
@@ -136,7 +146,7 @@ fn coverage(
     c: char,
 ) -> Coverage {
     let key = (is_bold, (size as f32).to_bits(), c);
-    if let Some(g) = CACHE.with(|m| m.borrow().get(&key).cloned()) {
+    if let Some(g) = CACHE.with(|m| m.borrow().glyphs.get(&key).cloned()) {
         return g;
     }
     let mut pixels = Vec::new();
@@ -151,10 +161,11 @@ fn coverage(
     let g: Coverage = pixels.into();
     CACHE.with(|m| {
         let mut m = m.borrow_mut();
-        if m.len() >= MOST_GLYPHS {
-            m.clear();
+        if m.pixels + g.len() > MOST_PIXELS {
+            *m = Cache::default();
         }
-        m.insert(key, g.clone());
+        m.pixels += g.len();
+        m.glyphs.insert(key, g.clone());
     });
     g
 }
@@ -240,6 +251,35 @@ mod tests {
         assert_eq!(cases, 60);
         // Some placements rotate the text off the bitmap; most must not.
         assert!(drew >= 36, "{drew} of the 48 non-empty cases drew");
+    }
+
+    #[test]
+    fn the_cache_stays_bounded() {
+        // Glyphs at ever new sizes (a title shrunk to fit in each of many
+        // reports): the cache starts over rather than growing past its
+        // bound by more than the glyph that crossed it.
+        std::thread::spawn(|| {
+            let (regular, _) = faces().unwrap();
+            let mut largest = 0;
+            for k in 0..400 {
+                let size = 40.0 + k as f64 * 0.25;
+                let scaled = regular.as_scaled(size as f32);
+                for c in "Wave Glider 0123456789".chars() {
+                    largest = largest.max(coverage(&scaled, false, size, c).len());
+                    let held = CACHE.with(|m| m.borrow().pixels);
+                    assert!(held <= MOST_PIXELS + largest, "{held} pixels held");
+                }
+            }
+            // It did start over, and what it holds is counted right.
+            CACHE.with(|m| {
+                let m = m.borrow();
+                let counted: usize = m.glyphs.values().map(|g| g.len()).sum();
+                assert_eq!(counted, m.pixels);
+                assert!(m.glyphs.len() < 400 * 16, "{} glyphs", m.glyphs.len());
+            });
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]
