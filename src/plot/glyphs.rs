@@ -28,10 +28,11 @@ use std::sync::OnceLock;
 type Coverage = Rc<[(i32, i32, f32)]>;
 
 /// Covered pixels kept per thread before the cache starts over (12 bytes
-/// each, so 12 MB): a report's few hundred glyphs (some 80 characters at
-/// half a dozen sizes) hold about a tenth of it, but a title shrunk to fit
-/// takes a size of its own, and a process that draws many reports must not
-/// keep every one.
+/// each, so 12 MB): room for a report's few hundred glyphs (some 80
+/// characters at half a dozen sizes, a few hundred to a few thousand
+/// pixels each at twice the size), but a title shrunk to fit takes a size
+/// of its own, and a process that draws many reports must not keep every
+/// one.
 const MOST_PIXELS: usize = 1 << 20;
 
 /// The glyphs of one thread, and how many pixels they hold.
