@@ -20,7 +20,8 @@
 //! every stage's options are built from; [`warning`] the report's warnings
 //! with their stable codes; [`repeat`] sets repeated surveys of one target
 //! against each other; [`simulate`] writes missions with known truth in
-//! the real formats (ingest's). The command line (clap, one file per
+//! the real formats (ingest's); [`queue`] shares independent jobs (the
+//! checks, the figures) out between threads. The command line (clap, one file per
 //! subcommand under `src/cmd/`) belongs to the binary: the library has no
 //! CLI dependency.
 #![warn(missing_docs)]
@@ -35,6 +36,7 @@ pub mod ingest;
 pub mod model;
 pub mod plot;
 pub mod progress;
+pub mod queue;
 pub mod repeat;
 pub mod report;
 pub mod simulate;

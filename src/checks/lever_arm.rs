@@ -122,17 +122,12 @@ fn flip_check(ctx: &Context, lever: [f64; 3]) -> Option<Finding> {
     })
 }
 
-/// Heading of the track fix nearest in time to `t_s`, degrees.
-pub fn heading_at(track: &Track, t_s: f64) -> Option<f64> {
-    let f = &track.fixes;
-    nearest_heading(f, t_s, f.partition_point(|x| x.t_s < t_s))
-}
-
-/// [`heading_at`] for times in increasing order: `cursor` is where the
-/// last time fell among the fixes (start at 0), and the search walks on
-/// from there rather than bisecting all of them again (a month's pings
-/// each bisected a million kept fixes: 7 % of the checks' time). The same
-/// fix is found: a time out of order, or far ahead, is bisected.
+/// Heading of the track fix nearest in time to `t_s`, degrees, for times
+/// in increasing order: `cursor` is where the last time fell among the
+/// fixes (start at 0), and the search walks on from there rather than
+/// bisecting all of them again (a month's pings each bisected a million
+/// kept fixes: 7 % of the checks' time). The same fix is found: a time out
+/// of order, or far ahead, is bisected.
 fn heading_from(fixes: &[Fix], t_s: f64, cursor: &mut usize) -> Option<f64> {
     // The fixes are in time order (`ingest::track::finish` sorts them), so
     // the partition point is the first fix not before `t_s`.
@@ -286,10 +281,9 @@ mod tests {
                 }
             })
             .collect();
-        let track = Track {
-            fixes: fixes.clone(),
-            ..Default::default()
-        };
+        // The bisection the walk must agree with.
+        let bisected =
+            |t_s: f64| nearest_heading(&fixes, t_s, fixes.partition_point(|x| x.t_s < t_s));
         let mut times: Vec<f64> = (0..400).map(|k| -3.0 + k as f64 * 0.37).collect();
         times.extend([
             fixes[10].t_s,
@@ -304,9 +298,9 @@ mod tests {
         times.extend((0..50).map(|k| 300.0 + k as f64 * 7.9));
         let mut cursor = 0;
         for &t_s in &times {
-            let want = heading_at(&track, t_s);
+            let want = bisected(t_s);
             assert_eq!(heading_from(&fixes, t_s, &mut cursor), want, "t {t_s}");
         }
-        assert!(times.iter().any(|&t| heading_at(&track, t).is_some()));
+        assert!(times.iter().any(|&t| bisected(t).is_some()));
     }
 }

@@ -210,41 +210,28 @@ pub fn run_all_with_drift(ctx: &Context) -> (Vec<Finding>, Option<drift::Drift>)
     // finishes first. Measured on a month (ms): the clock check 250-340,
     // the consistency check 150-230, the drift fit 85-145, the lever-arm
     // check 30-45. As two fixed pairs (lever and consistency, drift and
-    // clock) one thread waited 150-200 ms for the other.
-    use std::sync::OnceLock;
-    let (lever, moved) = (OnceLock::new(), OnceLock::new());
-    let (drift, clock) = (OnceLock::new(), OnceLock::new());
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let work = || loop {
-        match next.fetch_add(1, std::sync::atomic::Ordering::Relaxed) {
-            0 => {
-                let _ = clock.set(ctx.realign.and_then(|_| clock::check(ctx)));
-            }
-            1 => {
-                let _ = moved.set(consistency::check(ctx));
-            }
-            2 => {
-                let _ = drift.set(drift::fit(ctx));
-            }
-            3 => {
-                let found = ctx.lever_arm_m.map(|l| lever_arm::check(ctx, l));
-                let _ = lever.set(found.unwrap_or_default());
-            }
-            _ => break,
-        }
-    };
-    std::thread::scope(|s| {
-        let other = s.spawn(work);
-        // A check that cannot run says nothing (a panic included: the
-        // other thread goes on with the queue).
-        let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
-        let _ = (other.join(), mine);
+    // clock) one thread waited 150-200 ms for the other. A check that
+    // cannot run says nothing (a panic included: its `None` is dropped,
+    // and the other thread goes on with the queue).
+    let done = crate::queue::in_turn(4, 2, |k| match k {
+        0 => Done::Clock(ctx.realign.and_then(|_| clock::check(ctx))),
+        1 => Done::Moved(consistency::check(ctx)),
+        2 => Done::Drift(drift::fit(ctx)),
+        _ => Done::Lever(
+            ctx.lever_arm_m
+                .map(|l| lever_arm::check(ctx, l))
+                .unwrap_or_default(),
+        ),
     });
-    let (lever, moved) = (
-        lever.into_inner().unwrap_or_default(),
-        moved.into_inner().flatten(),
-    );
-    let (drift, clock) = (drift.into_inner().flatten(), clock.into_inner().flatten());
+    let (mut lever, mut moved, mut drift, mut clock) = (Vec::new(), None, None, None);
+    for d in done.into_iter().flatten() {
+        match d {
+            Done::Clock(f) => clock = f,
+            Done::Moved(f) => moved = f,
+            Done::Drift(d) => drift = d,
+            Done::Lever(f) => lever = f,
+        }
+    }
     let mut out = Vec::new();
     match (ctx.track_sanity, ctx.track) {
         (Some(made), _) => out.extend(made.iter().cloned()),
@@ -257,6 +244,14 @@ pub fn run_all_with_drift(ctx: &Context) -> (Vec<Finding>, Option<drift::Drift>)
     out.extend(clock);
     out.sort_by_key(|f| f.severity != Severity::Warning);
     (out, drift)
+}
+
+/// What one of the re-solving checks of [`run_all_with_drift`] found.
+enum Done {
+    Clock(Option<Finding>),
+    Moved(Option<Finding>),
+    Drift(Option<drift::Drift>),
+    Lever(Vec<Finding>),
 }
 
 /// Chi-square-type statistic Σ min(z², cap²) over `idx`, z = r/σ: the fit's

@@ -175,7 +175,7 @@ fn coverage(
 mod tests {
     use super::*;
     use plotters::backend::BitMapBackend;
-    use plotters::style::{FontDesc, FontTransform, TextStyle};
+    use plotters::style::{FontDesc, FontTransform, IntoFont, TextStyle};
     use plotters_backend::text_anchor::Pos;
 
     #[test]
@@ -290,6 +290,4 @@ mod tests {
         let style = TextStyle::from(("monospace", 12.0).into_font());
         assert!(draw_text(&mut b, "x", &style, (0, 0)).is_none());
     }
-
-    use plotters::style::IntoFont;
 }

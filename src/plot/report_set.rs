@@ -19,39 +19,33 @@ use std::path::Path;
 /// ~120 ms, the other three together ~70, so the fixed pair of series and
 /// map on one thread held the report back by a hundred milliseconds.
 pub fn report_figures(a: &Analysis, dir: &Path) -> Result<()> {
-    // In the order they are taken: the two largest canvases first, so
-    // each thread's canvas is sized once (`supersample::with_canvas`).
+    // In the order they are taken (`crate::queue`), the two largest
+    // canvases first, so each thread's canvas is sized once
+    // (`supersample::with_canvas`); with the rank of each in the order
+    // errors are reported in: histogram, Q-Q, budget, map, series.
     type Draw = fn(&Analysis, &Path) -> Result<()>;
-    const QUEUE: [Draw; 5] = [series, map, histogram, qq_plot, error_budget];
-    // The order errors are reported in: histogram, Q-Q, budget, map, series.
-    const REPORTED: [usize; 5] = [2, 3, 4, 1, 0];
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let work = || {
-        let mut done: Vec<(usize, Result<()>)> = Vec::new();
-        loop {
-            let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            let Some(draw) = QUEUE.get(k) else {
-                break done;
-            };
-            done.push((k, draw(a, dir)));
-        }
-    };
-    let mut results: Vec<(usize, Result<()>)> = std::thread::scope(|s| {
-        let h = s.spawn(work);
-        let mut mine = work();
-        let theirs = h.join().unwrap_or_else(|_| {
-            vec![(
-                usize::MAX,
+    const QUEUE: [(Draw, usize); 5] = [
+        (series, 4),
+        (map, 3),
+        (histogram, 0),
+        (qq_plot, 1),
+        (error_budget, 2),
+    ];
+    let done = crate::queue::in_turn(QUEUE.len(), 2, |k| (QUEUE[k].0)(a, dir));
+    let mut ranked: Vec<(usize, Result<()>)> = QUEUE
+        .iter()
+        .zip(done)
+        .map(|(&(_, rank), r)| {
+            let r = r.unwrap_or_else(|| {
                 Err(crate::error::Error::Internal(
-                    "a figure thread panicked".into(),
-                )),
-            )]
-        });
-        mine.extend(theirs);
-        mine
-    });
-    results.sort_by_key(|(k, _)| REPORTED.iter().position(|r| r == k).unwrap_or(usize::MAX));
-    results.into_iter().try_for_each(|(_, r)| r)
+                    "a figure's drawing panicked".into(),
+                ))
+            });
+            (rank, r)
+        })
+        .collect();
+    ranked.sort_by_key(|&(rank, _)| rank);
+    ranked.into_iter().try_for_each(|(_, r)| r)
 }
 
 /// The figures' label for the survey: the log's file name.

@@ -121,14 +121,17 @@ impl<'a> Supersampled<'a> {
         (x1, y1): BackendCoord,
         c: BackendColor,
     ) -> Result<(), Error> {
-        let (w, h) = (self.size.0 as i32 * K, self.size.1 as i32 * K);
-        // An opaque fill of the whole bitmap paints over every stale pixel
-        // (plotters writes an opaque fill, it does not blend it).
-        let paints_all = c.alpha >= 1.0 && x0 <= 0 && y0 <= 0 && x1 >= w && y1 >= h;
-        if paints_all {
-            self.stale = false;
-        } else {
-            self.settle()?;
+        if self.stale {
+            // An opaque fill of the whole bitmap paints over every stale
+            // pixel (plotters writes an opaque fill, it does not blend it).
+            // Asked only while stale: this runs for every pixel of a
+            // one-pixel line.
+            let (w, h) = (self.size.0 as i32 * K, self.size.1 as i32 * K);
+            if c.alpha >= 1.0 && x0 <= 0 && y0 <= 0 && x1 >= w && y1 >= h {
+                self.stale = false;
+            } else {
+                self.settle()?;
+            }
         }
         self.inner.draw_rect((x0, y0), (x1, y1), &c, true)
     }

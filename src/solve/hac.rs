@@ -83,9 +83,8 @@ impl Rows {
 /// in row order.
 fn lagged_sum(w: &[f64], p: usize, l: usize) -> DMatrix<f64> {
     let mut m = vec![0.0; p * p];
-    let rows: Vec<&[f64]> = w.chunks_exact(p.max(1)).collect();
-    for i in 0..rows.len().saturating_sub(l) {
-        let (later, earlier) = (rows[i + l], rows[i]);
+    let rows = || w.chunks_exact(p.max(1));
+    for (later, earlier) in rows().skip(l).zip(rows()) {
         for j in 0..p {
             for k in 0..p {
                 m[j * p + k] += later[j] * earlier[k];
