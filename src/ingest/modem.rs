@@ -148,6 +148,16 @@ enum TxClock {
 /// Parse a modem log held in memory (the path is only used in messages).
 /// Never panics, whatever the bytes.
 pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLog> {
+    parse_log_in(bytes, path, opts, PIECE_BYTES)
+}
+
+/// [`parse_log`], classifying in pieces of about `piece_bytes`.
+fn parse_log_in(
+    bytes: &[u8],
+    path: &Path,
+    opts: &LogOptions,
+    piece_bytes: usize,
+) -> Result<ModemLog> {
     let c_mps = opts.modem_sound_speed_mps;
     if !(c_mps.is_finite() && c_mps > 0.0) {
         return Err(Error::Usage(format!(
@@ -179,38 +189,168 @@ pub fn parse_log(bytes: &[u8], path: &Path, opts: &LogOptions) -> Result<ModemLo
         prev_sod: None,
         day_offset: 0,
     };
-    for (line_no, raw) in lines(body) {
-        r.ledger.lines_total += 1;
-        let (raw_head, overlong) = head(raw);
-        let text_cow = utf8_lossy(raw_head);
-        let text: &str = &text_cow;
-        let (stamp, rest) = match parse_prefix(text, style) {
-            Some((t, r)) => (Some(t), r),
-            None => (None, text),
-        };
-        if stamp.is_some() {
-            r.last_stamp_s = stamp;
-        }
-        let rest = rest.trim_matches(|c| c == ' ' || c == '\t');
-        let mut kind = classify(rest, c_mps);
-        if overlong {
-            let note = format!(
-                "line of {} bytes, longer than {MAX_LINE_BYTES}: only its start was read",
-                raw.len()
-            );
-            if matches!(kind, LineKind::Range(_)) {
-                kind = LineKind::Range(Err(note));
-            } else {
-                r.skip(line_no, note);
+    let mut line_base = 0;
+    let mut step = |r: &mut Reader, piece: Vec<Classified>| -> Result<()> {
+        let lines_in_piece = piece.len();
+        for c in piece {
+            r.ledger.lines_total += 1;
+            if c.stamp.is_some() {
+                r.last_stamp_s = c.stamp;
             }
+            let line_no = line_base + c.line;
+            let rest = c.text.get(c.rest.clone()).unwrap_or("");
+            let mut kind = c.kind;
+            if c.overlong {
+                let note = format!(
+                    "line of {} bytes, longer than {MAX_LINE_BYTES}: only its start was read",
+                    c.raw_len
+                );
+                if matches!(kind, LineKind::Range(_)) {
+                    kind = LineKind::Range(Err(note));
+                } else {
+                    r.skip(line_no, note);
+                }
+            }
+            r.line(line_no, c.stamp, rest, kind)?;
         }
-        r.line(line_no, stamp, rest, kind)?;
-    }
+        line_base += lines_in_piece;
+        Ok(())
+    };
+    classify_in_pieces(body, piece_bytes, style, c_mps, |piece| step(&mut r, piece))?;
     r.log.ledger = r.ledger;
     // Grown by doubling: up to half the room unused, 8 of 22 MB at 30 days,
     // held through the checks' re-alignments.
     r.log.ranges.shrink_to_fit();
     Ok(r.log)
+}
+
+/// A line classified on its own (what does not depend on the lines before
+/// it): its text, prefix time and kind, for the reader to take in order.
+struct Classified<'a> {
+    /// 1-based line number within its piece.
+    line: usize,
+    /// The line's length in bytes, and whether only its head was read.
+    raw_len: usize,
+    overlong: bool,
+    /// The head of the line as text, and the byte range in it of what
+    /// follows the prefix, trimmed.
+    text: Cow<'a, str>,
+    rest: std::ops::Range<usize>,
+    stamp: Option<f64>,
+    kind: LineKind,
+}
+
+/// Classifies the lines of `body` and hands them to `take` in order, in
+/// pieces of about `piece_bytes` ([`PIECE_BYTES`]). A log of several pieces is classified
+/// on two threads: this one takes the even pieces and a helper the odd
+/// ones, while the reader's state (which reply the statistics and transmit
+/// times go to) advances here, in order. Classifying is nearly all of a
+/// line's cost (its time prefix, its kind and its numbers), and on a
+/// month's log (343,000 lines, 22 MB) it was 0.1-0.15 s on one core while
+/// the track's parsers waited for the pings' times. The lines and what they
+/// give are the same however the log is cut: a piece starts just after a
+/// `\n`, which always ends a line in [`lines`].
+fn classify_in_pieces<'a>(
+    body: &'a [u8],
+    piece_bytes: usize,
+    style: PrefixStyle,
+    c_mps: f64,
+    mut take: impl FnMut(Vec<Classified<'a>>) -> Result<()>,
+) -> Result<()> {
+    let pieces = cut_pieces(body, piece_bytes);
+    if pieces.len() < 2 {
+        return take(classify_piece(body, style, c_mps));
+    }
+    std::thread::scope(|sc| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Classified<'a>>>(2);
+        let odd: Vec<&'a [u8]> = pieces.iter().skip(1).step_by(2).copied().collect();
+        let helper = sc.spawn(move || {
+            for piece in odd {
+                if tx.send(classify_piece(piece, style, c_mps)).is_err() {
+                    // The reader stopped at an error.
+                    return;
+                }
+            }
+        });
+        let mut out = Ok(());
+        for (k, piece) in pieces.iter().enumerate() {
+            let classified = if k % 2 == 0 {
+                classify_piece(piece, style, c_mps)
+            } else {
+                match rx.recv() {
+                    Ok(c) => c,
+                    // The helper panicked: classify it here (a panic
+                    // there would recur here and be reported as one).
+                    Err(_) => classify_piece(piece, style, c_mps),
+                }
+            };
+            out = take(classified);
+            if out.is_err() {
+                break;
+            }
+        }
+        drop(rx);
+        if helper.join().is_err() {
+            return Err(Error::Internal(
+                "the modem log's classifying thread panicked".into(),
+            ));
+        }
+        out
+    })
+}
+
+/// Bytes of log per piece of [`classify_in_pieces`] (about 4,000 lines).
+const PIECE_BYTES: usize = 256 << 10;
+
+/// `body` cut into pieces of about `piece_bytes`, each ending just after
+/// a `\n` (the last at the end); one piece when it is shorter than two.
+fn cut_pieces(body: &[u8], piece_bytes: usize) -> Vec<&[u8]> {
+    let mut pieces = Vec::new();
+    let mut rest = body;
+    while rest.len() / 2 > piece_bytes {
+        match memchr::memchr(b'\n', rest.get(piece_bytes..).unwrap_or(&[])) {
+            Some(i) => {
+                let (piece, tail) = rest.split_at(piece_bytes + i + 1);
+                pieces.push(piece);
+                rest = tail;
+            }
+            None => break,
+        }
+    }
+    if !rest.is_empty() || pieces.is_empty() {
+        pieces.push(rest);
+    }
+    pieces
+}
+
+/// Classifies every line of `piece` (see [`Classified`]).
+fn classify_piece(piece: &[u8], style: PrefixStyle, c_mps: f64) -> Vec<Classified<'_>> {
+    lines(piece)
+        .map(|(line, raw)| {
+            let (raw_head, overlong) = head(raw);
+            let text = utf8_lossy(raw_head);
+            let after = match parse_prefix(&text, style) {
+                Some((t, r)) => (Some(t), r),
+                None => (None, &*text),
+            };
+            let (stamp, untrimmed) = after;
+            let start = text.len() - untrimmed.len();
+            let blank = |c: char| c == ' ' || c == '\t';
+            let lead = untrimmed.len() - untrimmed.trim_start_matches(blank).len();
+            let rest_text = untrimmed.trim_matches(blank);
+            let rest = start + lead..start + lead + rest_text.len();
+            let kind = classify(rest_text, c_mps);
+            Classified {
+                line,
+                raw_len: raw.len(),
+                overlong,
+                stamp,
+                rest,
+                kind,
+                text,
+            }
+        })
+        .collect()
 }
 
 /// The prefix style from the first non-blank lines. Only the start of each
@@ -646,21 +786,22 @@ fn is_stats_line(text: &str) -> bool {
 fn parse_stats(text: &str) -> (RxStats, Vec<String>) {
     let mut s = RxStats::default();
     let mut problems = Vec::new();
+    // Keys and values compared without case and without a lowercase copy
+    // (six allocations a line, a tenth of a month's log parse).
+    let is = |v: &str, words: &[&str]| words.iter().any(|w| v.eq_ignore_ascii_case(w));
     for token in KeyValues::new(text) {
         let (key, value) = token;
-        let key = key.to_ascii_lowercase();
-        if !STATS_KEYS.contains(&key.as_str()) {
+        let Some(&key) = STATS_KEYS.iter().find(|k| key.eq_ignore_ascii_case(k)) else {
             continue;
-        }
+        };
         if key == "crc" {
-            let v = value.to_ascii_lowercase();
-            s.crc_pass = match v.as_str() {
-                "pass" | "ok" | "good" => Some(true),
-                "fail" | "failed" | "bad" | "err" | "error" => Some(false),
-                _ => {
-                    problems.push(format!("unreadable CRC value '{}'", excerpt(value, 20)));
-                    None
-                }
+            s.crc_pass = if is(value, &["pass", "ok", "good"]) {
+                Some(true)
+            } else if is(value, &["fail", "failed", "bad", "err", "error"]) {
+                Some(false)
+            } else {
+                problems.push(format!("unreadable CRC value '{}'", excerpt(value, 20)));
+                None
             };
             continue;
         }
@@ -673,7 +814,7 @@ fn parse_stats(text: &str) -> (RxStats, Vec<String>) {
                 excerpt(value, 20)
             ));
         }
-        match key.as_str() {
+        match key {
             "mpd" => s.mpd_ms = v.into(),
             "snr" => s.snr_db = v.into(),
             "agc" => s.agc = v.into(),
@@ -814,6 +955,41 @@ mod tests {
 
     fn parse(s: &str) -> ModemLog {
         parse_log(s.as_bytes(), Path::new("t.log"), &LogOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn the_log_cut_into_pieces_reads_as_one() {
+        // Every kind of line, CR LF, lone CR and blank lines, a line that is
+        // not UTF-8 and one over the length limit, repeated so that pieces
+        // of a few bytes start on every kind of line and line end.
+        let mut body: Vec<u8> = Vec::new();
+        for k in 0..40 {
+            let t = format!("2016-03-14T18:{:02}:{:02}", k / 2, (k * 7) % 60);
+            for line in [
+                format!("{t}.100Z user:1>ATR2\r\n"),
+                format!("{t}.200Z TX time 18:{:02}:00.000\n", k / 2),
+                format!("{t}.300Z CRC:Pass MPD:03.{k} SNR:31.3 AGC:91 SPD:+00.1 CCERR:014\r"),
+                format!("{t}.400Z Range 1 to 2 : 14{k:02}.6 m (Round-trip 19{k:02}.5 ms) speed 0.0 m/s\n"),
+                "\n\r\n".to_string(),
+                format!("{t}.500Z Response Not Received\n"),
+                format!("{t}.600Z CRC:pass MPD:x SNR:1\n"),
+            ] {
+                body.extend_from_slice(line.as_bytes());
+            }
+            if k % 9 == 0 {
+                body.extend_from_slice(b"\xff\xfe Range 1 to 2 : 12\xff m\n");
+                body.extend(std::iter::repeat_n(b'a', MAX_LINE_BYTES + 5));
+                body.push(b'\n');
+            }
+        }
+        let opts = LogOptions::default();
+        let whole = parse_log_in(&body, Path::new("t.log"), &opts, usize::MAX).unwrap();
+        assert_eq!(whole.ranges.len(), 40);
+        for piece_bytes in [1, 7, 64, 1000, body.len() / 3] {
+            assert!(cut_pieces(&body, piece_bytes).len() > 1);
+            let cut = parse_log_in(&body, Path::new("t.log"), &opts, piece_bytes).unwrap();
+            assert_eq!(cut, whole, "pieces of {piece_bytes} bytes");
+        }
     }
 
     #[test]
