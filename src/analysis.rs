@@ -194,7 +194,7 @@ pub fn read_and_align_with(
     progress: &dyn crate::progress::Progress,
 ) -> Result<(Inputs, PingTable)> {
     cfg.validate()?;
-    let bytes = ingest::read_bounded_with(&cfg.log, progress)?;
+    let bytes = ingest::read_mapped_with(&cfg.log, progress)?;
     align_with(cfg, &bytes, None, warnings, progress)
 }
 
@@ -375,43 +375,28 @@ fn read_streamed(
     let Ok(track_opts) = cfg.track_options() else {
         return Ok(Streamed::Declined(None));
     };
-    // The log is parsed beside the track's first blocks, which wait for
-    // the pings' times (`align::retain::Deferred`). The checks re-align at
-    // the given offset (the lever-arm flips) and ± the clock probe's;
-    // nothing else is kept for.
+    // The log first, then the track against its pings' times. The log is
+    // classified on both cores (`parse_log`); parsed beside the track, it
+    // shared them with the track's parsers while the track's sink, the
+    // read's longest chain, waited for its times (a month: the times came
+    // at 150-220 ms instead of ~100). The checks re-align at the given
+    // offset (the lever-arm flips) and ± the clock probe's; nothing else
+    // is kept for.
     let probe_s = crate::checks::clock::PROBE_S;
-    let (times_tx, times_rx) = std::sync::mpsc::channel();
-    let mut sink = align::retain::Deferred::new(times_rx, &[0.0, -probe_s, probe_s]);
-    let (log, track) = std::thread::scope(|s| {
-        let log = s.spawn(move || {
-            let log = ingest::modem::parse_log(bytes, &cfg.log, &cfg.log_options());
-            let times = log.as_ref().ok().and_then(|log| {
-                let align_opts = cfg.align_options(log.tat_ms, 0.0);
-                align::retain::track_times(log, &align_opts)
-                    .ok()
-                    .filter(|t| !t.is_empty())
-            });
-            let timed = times.is_some();
-            // A track reader that has already stopped needs no times.
-            let _ = times_tx.send(times);
-            (log, timed)
-        });
-        let track =
-            ingest::track::read_track_streamed(track_path, &track_opts, progress, &mut sink);
-        let log = log
-            .join()
-            .map_err(|_| Error::Internal("the modem log's parser thread panicked".into()));
-        (log, track)
-    });
-    // As when the log was parsed first: its error, or no timed ping, comes
-    // before anything the track's read met.
-    let (log, timed) = match log? {
-        (Ok(log), timed) => (log, timed),
-        (Err(e), _) => return Ok(Streamed::Declined(Some(Err(e)))),
+    let log = match ingest::modem::parse_log(bytes, &cfg.log, &cfg.log_options()) {
+        Ok(log) => log,
+        Err(e) => return Ok(Streamed::Declined(Some(Err(e)))),
     };
-    if !timed {
+    let align_opts = cfg.align_options(log.tat_ms, 0.0);
+    let times = align::retain::track_times(&log, &align_opts)
+        .ok()
+        .filter(|t| !t.is_empty());
+    let Some(times) = times else {
         return Ok(Streamed::Declined(Some(Ok(log))));
-    }
+    };
+    let mut sink = align::retain::Retainer::new(&times, &[0.0, -probe_s, probe_s]);
+    drop(times);
+    let track = ingest::track::read_track_streamed(track_path, &track_opts, progress, &mut sink);
     let Some(track) = track? else {
         return Ok(Streamed::Declined(Some(Ok(log))));
     };

@@ -43,53 +43,15 @@ const PIECE: usize = 4096;
 const OUTLINE_MAX_VERTICES: usize = 1 << 18;
 
 /// Keeps the fixes that bracket a set of times; see the module's text.
-///
-/// In two steps, so that a [`Deferred`] can take the first before the
-/// times are known: a [`Walker`] passes every fix through the summary and
-/// drops the repeated times, then a [`Selector`] keeps, of what is left,
-/// the fixes that bracket the times.
 pub struct Retainer {
-    walker: Walker,
-    selector: Selector,
-    /// The offsets the times were moved by (the summary's `offsets_s`).
+    /// The times to bracket, sorted.
+    times_s: Vec<f64>,
+    /// The offsets they were moved by (the summary's `offsets_s`).
     offsets_s: Vec<f64>,
-}
-
-impl Retainer {
-    /// A retainer for the pings' track times `times_s` (any order), each
-    /// also moved by every one of `offsets_s` (0 for the times themselves).
-    pub fn new(times_s: &[f64], offsets_s: &[f64]) -> Self {
-        Retainer {
-            walker: Walker::default(),
-            selector: Selector::new(times_s, offsets_s),
-            offsets_s: offsets_s.to_vec(),
-        }
-    }
-}
-
-impl FixSink for Retainer {
-    fn keep(&mut self, fixes: Vec<Fix>) -> Option<Vec<Fix>> {
-        let walked = self.walker.walk(fixes)?;
-        Some(self.selector.select(walked))
-    }
-
-    fn finish(&mut self, track: &mut Track, ledger: &mut TrackLedger) -> bool {
-        finish(
-            &mut self.walker,
-            &mut self.selector,
-            &self.offsets_s,
-            track,
-            ledger,
-        )
-    }
-}
-
-/// The first step of a [`Retainer`], which needs no times: every fix
-/// through the summary of the whole track, the repeated times dropped.
-#[derive(Default)]
-struct Walker {
-    /// The time and line of the last fix that went through.
-    last: Option<(f64, usize)>,
+    /// The first time not yet bracketed by a pair already seen.
+    next: usize,
+    /// The last fix read, and whether it was kept.
+    prev: Option<(Fix, bool)>,
     fixes_read: usize,
     /// Dropped fixes repeating the time of the one before: their line and
     /// the kept one's.
@@ -99,62 +61,26 @@ struct Walker {
     outline: Outline,
 }
 
-impl Walker {
-    /// The fixes that go on, in order, with the repeated times dropped (as
-    /// `ingest::track::finish` does: the first in file order stays); `None`
-    /// where the streaming gives up (see the module's text).
-    fn walk(&mut self, mut fixes: Vec<Fix>) -> Option<Vec<Fix>> {
-        let mut kept = 0;
-        for i in 0..fixes.len() {
-            let f = fixes[i];
-            if f.heading_deg.is_none() || f.lon_deg > 180.0 {
-                return None;
-            }
-            if let Some((t_s, line)) = self.last {
-                if f.t_s < t_s {
-                    return None;
-                }
-                if f.t_s == t_s {
-                    self.duplicates.push((f.line, line));
-                    continue;
-                }
-            }
-            self.last = Some((f.t_s, f.line));
-            self.fixes_read += 1;
-            self.origin.push(&f);
-            self.scan.push(&f);
-            self.outline.push(&f);
-            fixes[kept] = f;
-            kept += 1;
-        }
-        fixes.truncate(kept);
-        Some(fixes)
-    }
-}
-
-/// The second step of a [`Retainer`]: of the walked fixes, the pairs that
-/// bracket the times, the first fix and (at the end) the last.
-struct Selector {
-    /// The times to bracket, sorted.
-    times_s: Vec<f64>,
-    /// The first time not yet bracketed by a pair already seen.
-    next: usize,
-    /// The last fix walked, and whether it was kept.
-    prev: Option<(Fix, bool)>,
-}
-
-impl Selector {
-    fn new(times_s: &[f64], offsets_s: &[f64]) -> Self {
+impl Retainer {
+    /// A retainer for the pings' track times `times_s` (any order), each
+    /// also moved by every one of `offsets_s` (0 for the times themselves).
+    pub fn new(times_s: &[f64], offsets_s: &[f64]) -> Self {
         let mut moved: Vec<f64> = offsets_s
             .iter()
             .flat_map(|d| times_s.iter().map(move |t| t + d))
             .filter(|t| t.is_finite())
             .collect();
         moved.sort_by(f64::total_cmp);
-        Selector {
+        Retainer {
             times_s: moved,
+            offsets_s: offsets_s.to_vec(),
             next: 0,
             prev: None,
+            fixes_read: 0,
+            duplicates: Vec::new(),
+            origin: super::OriginSums::default(),
+            scan: WindowScan::default(),
+            outline: Outline::default(),
         }
     }
 
@@ -167,13 +93,26 @@ impl Selector {
         }
         self.next < self.times_s.len() && self.times_s[self.next] <= b_s
     }
+}
 
-    /// The fixes of `walked` (in time order, no time twice) to keep.
-    fn select(&mut self, walked: Vec<Fix>) -> Vec<Fix> {
+impl FixSink for Retainer {
+    fn keep(&mut self, fixes: Vec<Fix>) -> Option<Vec<Fix>> {
         let mut kept = Vec::new();
-        for f in walked {
+        for f in fixes {
+            if f.heading_deg.is_none() || f.lon_deg > 180.0 {
+                return None;
+            }
             let mut keep = self.prev.is_none();
             if let Some((p, p_kept)) = self.prev.take() {
+                if f.t_s < p.t_s {
+                    return None;
+                }
+                if f.t_s == p.t_s {
+                    // As `ingest::track::finish`: the first in file order stays.
+                    self.duplicates.push((f.line, p.line));
+                    self.prev = Some((p, p_kept));
+                    continue;
+                }
                 if self.brackets(p.t_s, f.t_s) {
                     if !p_kept {
                         kept.push(p);
@@ -181,163 +120,50 @@ impl Selector {
                     keep = true;
                 }
             }
+            self.fixes_read += 1;
+            self.origin.push(&f);
+            self.scan.push(&f);
+            self.outline.push(&f);
             if keep {
                 kept.push(f);
             }
             self.prev = Some((f, keep));
         }
-        kept
-    }
-}
-
-/// The end of a retainer's track: its last fix, the repeated times in the
-/// ledger and the skipped list, and the summary of the whole track.
-fn finish(
-    walker: &mut Walker,
-    selector: &mut Selector,
-    offsets_s: &[f64],
-    track: &mut Track,
-    ledger: &mut TrackLedger,
-) -> bool {
-    // The last fix ends the track.
-    if let Some((p, false)) = &selector.prev {
-        track.fixes.push(*p);
-    }
-    let file = track.path.display().to_string();
-    for &(line, first) in &walker.duplicates {
-        ledger.duplicates += 1;
-        ledger.fixes -= 1;
-        track.skipped.push(Skipped {
-            file: file.clone(),
-            line,
-            reason: format!("duplicate time of line {first} (first kept)"),
-        });
-    }
-    let Some(origin) = walker.origin.origin() else {
-        return true;
-    };
-    let (height_sum_m, heights_known) = walker.origin.heights();
-    let (windows, headings_within_2pi) = std::mem::take(&mut walker.scan).finish();
-    let outline = std::mem::take(&mut walker.outline);
-    track.summary = Some(Box::new(TrackSummary {
-        fixes_read: walker.fixes_read,
-        origin,
-        height_sum_m,
-        heights_known,
-        windows,
-        headings_within_2pi,
-        outline_tolerance_m: outline.tolerance_m(),
-        outline_lon_lat_deg: outline.finish(),
-        offsets_s: offsets_s.to_vec(),
-    }));
-    true
-}
-
-/// A [`Retainer`] whose times are still being made: the modem log is
-/// parsed on another thread while the track's first blocks are parsed.
-/// The blocks that arrive before the times are walked at once (the
-/// summary, the outline, the repeated times: most of the sink's work) and
-/// wait, in order, for the selection once the times come. On two cores
-/// the log's parse no longer leaves the other core idle, nor does the
-/// sink's thread work alone through the waiting blocks once the times are
-/// in while the parsers wait for it; what is kept is the same, block for
-/// block, as a [`Retainer`] made first.
-pub struct Deferred {
-    /// The pings' track times, or `None` when the log gives none (it failed
-    /// to parse, or no ping can be timed): the streaming is then given up.
-    times_s: std::sync::mpsc::Receiver<Option<Vec<f64>>>,
-    offsets_s: Vec<f64>,
-    walker: Walker,
-    state: Waiting,
-}
-
-/// Most fixes that wait for the times (12 MB): past them the parser waits
-/// too. A month's log takes as long to parse as about 650,000 fixes, which
-/// would be 40 MB held at once; this many let the log's parse overlap the
-/// track's for most of the gain while the read stays below the checks'
-/// peak (issue 15).
-const MAX_WAITING_FIXES: usize = 192 * 1024;
-
-/// Where a [`Deferred`] is.
-enum Waiting {
-    /// No times yet: the walked blocks so far.
-    Blocks(Vec<Vec<Fix>>),
-    Ready(Box<Selector>),
-    GaveUp,
-}
-
-impl Deferred {
-    /// A retainer for the times that `times_s` will give, each also moved
-    /// by every one of `offsets_s` (as [`Retainer::new`]).
-    pub fn new(times_s: std::sync::mpsc::Receiver<Option<Vec<f64>>>, offsets_s: &[f64]) -> Self {
-        Deferred {
-            times_s,
-            offsets_s: offsets_s.to_vec(),
-            walker: Walker::default(),
-            state: Waiting::Blocks(Vec::new()),
-        }
-    }
-
-    /// Takes the times (waiting for them when `wait`): the waiting blocks
-    /// then go through the selection, and their kept fixes are returned.
-    /// `Some(empty)` while the times are not there and `wait` is false;
-    /// `None` when the streaming is given up.
-    fn start(&mut self, wait: bool) -> Option<Vec<Fix>> {
-        let Waiting::Blocks(blocks) = &mut self.state else {
-            return matches!(self.state, Waiting::Ready(_)).then(Vec::new);
-        };
-        let times = if wait {
-            self.times_s.recv().ok().flatten()
-        } else {
-            match self.times_s.try_recv() {
-                Err(std::sync::mpsc::TryRecvError::Empty) => return Some(Vec::new()),
-                other => other.ok().flatten(),
-            }
-        };
-        let blocks = std::mem::take(blocks);
-        self.state = Waiting::GaveUp;
-        let mut selector = Box::new(Selector::new(&times?, &self.offsets_s));
-        let mut kept = Vec::new();
-        for b in blocks {
-            kept.extend(selector.select(b));
-        }
-        self.state = Waiting::Ready(selector);
-        Some(kept)
-    }
-}
-
-impl FixSink for Deferred {
-    fn keep(&mut self, fixes: Vec<Fix>) -> Option<Vec<Fix>> {
-        if matches!(self.state, Waiting::GaveUp) {
-            return None;
-        }
-        let walked = self.walker.walk(fixes)?;
-        let waiting = match &self.state {
-            Waiting::Blocks(blocks) => blocks.iter().map(Vec::len).sum(),
-            _ => 0,
-        };
-        let mut kept = self.start(waiting + walked.len() > MAX_WAITING_FIXES)?;
-        match &mut self.state {
-            Waiting::Blocks(blocks) => blocks.push(walked),
-            Waiting::Ready(selector) => kept.extend(selector.select(walked)),
-            Waiting::GaveUp => return None,
-        }
         Some(kept)
     }
 
     fn finish(&mut self, track: &mut Track, ledger: &mut TrackLedger) -> bool {
-        // Every block kept so far returned nothing while the times were
-        // awaited, so the waiting blocks' fixes come after those kept.
-        match self.start(true) {
-            Some(kept) => track.fixes.extend(kept),
-            None => return false,
+        // The last fix ends the track.
+        if let Some((p, false)) = &self.prev {
+            track.fixes.push(*p);
         }
-        match &mut self.state {
-            Waiting::Ready(selector) => {
-                finish(&mut self.walker, selector, &self.offsets_s, track, ledger)
-            }
-            _ => false,
+        let file = track.path.display().to_string();
+        for &(line, first) in &self.duplicates {
+            ledger.duplicates += 1;
+            ledger.fixes -= 1;
+            track.skipped.push(Skipped {
+                file: file.clone(),
+                line,
+                reason: format!("duplicate time of line {first} (first kept)"),
+            });
         }
+        let Some(origin) = self.origin.origin() else {
+            return true;
+        };
+        let (height_sum_m, heights_known) = self.origin.heights();
+        let (windows, headings_within_2pi) = std::mem::take(&mut self.scan).finish();
+        track.summary = Some(Box::new(TrackSummary {
+            fixes_read: self.fixes_read,
+            origin,
+            height_sum_m,
+            heights_known,
+            windows,
+            headings_within_2pi,
+            outline_tolerance_m: self.outline.tolerance_m(),
+            outline_lon_lat_deg: std::mem::take(&mut self.outline).finish(),
+            offsets_s: self.offsets_s.clone(),
+        }));
+        true
     }
 }
 
@@ -511,81 +337,5 @@ mod tests {
             track.skipped.iter().map(|s| s.line).collect::<Vec<_>>(),
             vec![3]
         );
-    }
-
-    /// The fixes a sink keeps of `blocks` and the summary it makes (None
-    /// when it gives up), with `before(k)` run before block k.
-    fn run(
-        sink: &mut dyn FixSink,
-        blocks: &[Vec<Fix>],
-        mut before: impl FnMut(usize),
-    ) -> Option<(Vec<f64>, usize, TrackLedger)> {
-        let mut track = Track::default();
-        for (k, b) in blocks.iter().enumerate() {
-            before(k);
-            track.fixes.extend(sink.keep(b.clone())?);
-        }
-        before(blocks.len());
-        let mut ledger = TrackLedger {
-            fixes: blocks.iter().map(Vec::len).sum(),
-            ..Default::default()
-        };
-        sink.finish(&mut track, &mut ledger).then_some(())?;
-        let s = track.summary?;
-        Some((
-            track.fixes.iter().map(|f| f.t_s).collect(),
-            s.fixes_read + s.outline_lon_lat_deg.len(),
-            ledger,
-        ))
-    }
-
-    #[test]
-    fn a_deferred_retainer_keeps_what_a_retainer_keeps_whenever_the_times_come() {
-        let times = [10.5, 10.7, 20.0, 33.0, 250_000.5, 250_001.0];
-        // Three blocks, the last long enough to pass the waiting bound, and
-        // a duplicate time.
-        let mut all: Vec<Fix> = (0..300_000).map(|k| fix(k as f64, k + 2)).collect();
-        all.insert(21, fix(20.0, 99));
-        let blocks = vec![all[..15].to_vec(), all[15..40].to_vec(), all[40..].to_vec()];
-        let want = run(&mut Retainer::new(&times, &[0.0, 5.0]), &blocks, |_| ()).unwrap();
-        assert_eq!(want.2.duplicates, 1);
-        // The times come before block `at`.
-        for at in 0..=2 {
-            let (tx, rx) = std::sync::mpsc::channel();
-            let mut tx = Some(tx);
-            let mut d = Deferred::new(rx, &[0.0, 5.0]);
-            let got = run(&mut d, &blocks, |k| {
-                if k == at {
-                    tx.take().unwrap().send(Some(times.to_vec())).unwrap();
-                }
-            });
-            assert_eq!(got.as_ref(), Some(&want), "times before block {at}");
-        }
-        // They come late, from the log's thread, so the long block (past
-        // the waiting bound) waits for them.
-        let (tx, rx) = std::sync::mpsc::channel();
-        let late = std::thread::spawn(move || {
-            std::thread::sleep(std::time::Duration::from_millis(50));
-            tx.send(Some(times.to_vec())).unwrap();
-        });
-        let got = run(&mut Deferred::new(rx, &[0.0, 5.0]), &blocks, |_| ());
-        late.join().unwrap();
-        assert_eq!(got.as_ref(), Some(&want), "times late");
-        // A log that gives no times gives the streaming up, at once or when
-        // a block waits; so does one whose thread has gone.
-        for at in [0, 2] {
-            let (tx, rx) = std::sync::mpsc::channel();
-            let mut tx = Some(tx);
-            let mut d = Deferred::new(rx, &[0.0]);
-            let got = run(&mut d, &blocks, |k| {
-                if k == at {
-                    tx.take().unwrap().send(None).unwrap();
-                }
-            });
-            assert!(got.is_none(), "no times before block {at}");
-        }
-        let (tx, rx) = std::sync::mpsc::channel::<Option<Vec<f64>>>();
-        drop(tx);
-        assert!(run(&mut Deferred::new(rx, &[0.0]), &blocks, |_| ()).is_none());
     }
 }

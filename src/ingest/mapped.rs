@@ -36,6 +36,8 @@ pub(crate) struct Mapped {
     len: usize,
     /// Bytes from the start already handed back to the kernel.
     released: usize,
+    /// The `SIGBUS` handler's slot naming this map's file.
+    slot: Option<usize>,
 }
 
 impl Mapped {
@@ -101,58 +103,140 @@ fn map(file: &File, len: usize, path: &Path) -> Option<Mapped> {
     if ptr == libc::MAP_FAILED {
         return None;
     }
-    bus::arm(path.display().to_string());
+    let slot = bus::arm(ptr as usize, len, path.display().to_string());
     // SAFETY: advice on the mapping just made; a failure changes nothing.
     unsafe { libc::madvise(ptr, len, libc::MADV_SEQUENTIAL) };
     Some(Mapped {
         ptr,
         len,
         released: 0,
+        slot,
     })
 }
 
 /// The `SIGBUS` handler of a mapped file that shrank; see the module's text.
+///
+/// Several files can be mapped at once (the modem log while the track is
+/// read), so each map has a slot with its address range and its message,
+/// and the handler names the file whose page faulted (the signal's
+/// address); past [`SLOTS`] maps at once, or for an address in none of
+/// them, it names the file mapped last.
 #[cfg(target_os = "linux")]
 mod bus {
-    use std::sync::atomic::{AtomicPtr, AtomicUsize, Ordering};
+    use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicUsize, Ordering};
     use std::sync::Once;
 
-    /// The message the handler writes: set before the handler can run for
+    /// A message the handler writes: set before the handler can run for
     /// the map it names, never freed (one short string per map made).
-    static MESSAGE: AtomicPtr<u8> = AtomicPtr::new(std::ptr::null_mut());
-    static MESSAGE_LEN: AtomicUsize = AtomicUsize::new(0);
+    struct Message {
+        ptr: AtomicPtr<u8>,
+        len: AtomicUsize,
+    }
+
+    impl Message {
+        const fn new() -> Self {
+            Message {
+                ptr: AtomicPtr::new(std::ptr::null_mut()),
+                len: AtomicUsize::new(0),
+            }
+        }
+
+        /// The length first, then the pointer: the handler reads the
+        /// pointer and then the length, so it never reads past a message.
+        fn set(&self, msg: &'static [u8]) {
+            self.len.store(0, Ordering::SeqCst);
+            self.ptr.store(msg.as_ptr().cast_mut(), Ordering::SeqCst);
+            self.len.store(msg.len(), Ordering::SeqCst);
+        }
+    }
+
+    /// One live map: its address range (`len` 0 when the slot is free for
+    /// the handler) and message.
+    struct Slot {
+        taken: AtomicBool,
+        start: AtomicUsize,
+        len: AtomicUsize,
+        message: Message,
+    }
+
+    /// Maps named by their own address range at once.
+    const SLOTS: usize = 8;
+
+    static MAPS: [Slot; SLOTS] = [const {
+        Slot {
+            taken: AtomicBool::new(false),
+            start: AtomicUsize::new(0),
+            len: AtomicUsize::new(0),
+            message: Message::new(),
+        }
+    }; SLOTS];
+    static LAST: Message = Message::new();
     static INSTALL: Once = Once::new();
 
-    /// Prepares the message naming `path` and installs the handler once.
-    pub(super) fn arm(path: String) {
-        let msg = format!(
-            "rangefit: {path}: the file shrank while it was being read (another program truncated or rewrote it); run again on the complete file\n"
-        )
-        .into_bytes()
-        .into_boxed_slice();
-        let len = msg.len();
-        let ptr = Box::leak(msg).as_mut_ptr();
-        // The length first, then the pointer: the handler reads the pointer
-        // and then the length, so it never reads past a message.
-        MESSAGE_LEN.store(0, Ordering::SeqCst);
-        MESSAGE.store(ptr, Ordering::SeqCst);
-        MESSAGE_LEN.store(len, Ordering::SeqCst);
+    /// Prepares the message naming `path` for the map of `len` bytes at
+    /// `start` and installs the handler once; the slot taken, if one was
+    /// free, for [`disarm`].
+    pub(super) fn arm(start: usize, len: usize, path: String) -> Option<usize> {
+        let msg: &'static [u8] = Box::leak(
+            format!(
+                "rangefit: {path}: the file shrank while it was being read (another program truncated or rewrote it); run again on the complete file\n"
+            )
+            .into_bytes()
+            .into_boxed_slice(),
+        );
+        LAST.set(msg);
+        let slot = MAPS
+            .iter()
+            .position(|s| !s.taken.swap(true, Ordering::SeqCst));
+        if let Some(k) = slot {
+            let s = &MAPS[k];
+            s.message.set(msg);
+            s.start.store(start, Ordering::SeqCst);
+            s.len.store(len, Ordering::SeqCst);
+        }
         INSTALL.call_once(|| {
-            // SAFETY: a zeroed sigaction with a plain handler and an empty
-            // mask is a valid argument; the handler only calls write(2) and
-            // _exit(2), both async-signal-safe.
+            // SAFETY: a zeroed sigaction with a three-argument handler
+            // (SA_SIGINFO) and an empty mask is a valid argument; the
+            // handler only reads atomics and calls write(2) and _exit(2),
+            // all async-signal-safe.
             unsafe {
                 let mut sa: libc::sigaction = std::mem::zeroed();
-                sa.sa_sigaction = on_bus as extern "C" fn(libc::c_int) as usize;
+                sa.sa_sigaction = on_bus
+                    as extern "C" fn(libc::c_int, *mut libc::siginfo_t, *mut libc::c_void)
+                    as usize;
+                sa.sa_flags = libc::SA_SIGINFO;
                 libc::sigemptyset(&mut sa.sa_mask);
                 libc::sigaction(libc::SIGBUS, &sa, std::ptr::null_mut());
             }
         });
+        slot
     }
 
-    extern "C" fn on_bus(_sig: libc::c_int) {
-        let ptr = MESSAGE.load(Ordering::SeqCst);
-        let len = MESSAGE_LEN.load(Ordering::SeqCst);
+    /// Frees the slot of a map about to be unmapped.
+    pub(super) fn disarm(slot: usize) {
+        if let Some(s) = MAPS.get(slot) {
+            s.len.store(0, Ordering::SeqCst);
+            s.taken.store(false, Ordering::SeqCst);
+        }
+    }
+
+    extern "C" fn on_bus(_sig: libc::c_int, info: *mut libc::siginfo_t, _ctx: *mut libc::c_void) {
+        // SAFETY: the kernel passes a valid siginfo_t to an SA_SIGINFO
+        // handler; for SIGBUS its address field is the faulting address.
+        let addr = if info.is_null() {
+            0
+        } else {
+            unsafe { (*info).si_addr() as usize }
+        };
+        let message = MAPS
+            .iter()
+            .find(|s| {
+                let (start, len) = (s.start.load(Ordering::SeqCst), s.len.load(Ordering::SeqCst));
+                len > 0 && addr >= start && addr - start < len
+            })
+            .map_or(&LAST, |s| &s.message);
+        let ptr = message.ptr.load(Ordering::SeqCst);
+        let len = message.len.load(Ordering::SeqCst);
         // SAFETY: `ptr` is null or a leaked message of at least `len` bytes;
         // write(2) and _exit(2) are async-signal-safe.
         unsafe {
@@ -171,11 +255,16 @@ fn map(_file: &File, _len: usize, _path: &Path) -> Option<Mapped> {
 
 impl Drop for Mapped {
     fn drop(&mut self) {
-        // SAFETY: unmaps exactly the mapping `map` made; no slice of it
-        // outlives `self` (`bytes` borrows it).
         #[cfg(target_os = "linux")]
-        unsafe {
-            libc::munmap(self.ptr, self.len);
+        {
+            if let Some(slot) = self.slot {
+                bus::disarm(slot);
+            }
+            // SAFETY: unmaps exactly the mapping `map` made; no slice of it
+            // outlives `self` (`bytes` borrows it).
+            unsafe {
+                libc::munmap(self.ptr, self.len);
+            }
         }
     }
 }
@@ -245,6 +334,8 @@ mod tests {
             err.contains("shrunk.csv: the file shrank while it was being read"),
             "{err}"
         );
+        // The file mapped after it is not the one named.
+        assert!(!err.contains("later.csv"), "{err}");
     }
 
     /// The child of the test above (ignored, so that a plain run does not
@@ -258,6 +349,10 @@ mod tests {
         }
         let (dir, path) = scratch("cut", "shrunk.csv", &vec![b'x'; 4 * PAGE]);
         let m = Mapped::new(&File::open(&path).unwrap(), &path).unwrap();
+        // Another file mapped after it, as a track is after the log.
+        let later = dir.join("later.csv");
+        std::fs::write(&later, vec![b'y'; 2 * PAGE]).unwrap();
+        let _later = Mapped::new(&File::open(&later).unwrap(), &later).unwrap();
         std::fs::OpenOptions::new()
             .write(true)
             .open(&path)

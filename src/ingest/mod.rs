@@ -297,6 +297,50 @@ pub fn read_bounded_with(
     Ok(buf)
 }
 
+/// A file's bytes: mapped where the file can be (see [`read_mapped_with`]),
+/// else read.
+pub struct FileBytes(Held);
+
+enum Held {
+    Read(Vec<u8>),
+    Mapped(mapped::Mapped),
+}
+
+impl std::ops::Deref for FileBytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match &self.0 {
+            Held::Read(v) => v,
+            Held::Mapped(m) => m.bytes(),
+        }
+    }
+}
+
+/// [`read_bounded_with`] without the copy: a regular file shorter than
+/// [`MAX_UNBROKEN_BYTES`] (which then cannot break the bound) is mapped
+/// read-only, as a long track is (`mapped`: a file shrunk under the map
+/// ends the process with a message naming it). A month's modem log
+/// (22 MB) took 29 ms to read into a fresh buffer, on one core, before
+/// anything else could start; mapped, its pages fault in as its lines are
+/// parsed. Anything else is read as [`read_bounded_with`] reads it.
+pub fn read_mapped_with(
+    path: &std::path::Path,
+    progress: &dyn crate::progress::Progress,
+) -> crate::error::Result<FileBytes> {
+    use crate::error::Error;
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = crate::progress::file_len(&f);
+    if usize::try_from(len).is_ok_and(|n| n <= MAX_UNBROKEN_BYTES) {
+        if let Some(m) = mapped::Mapped::new(&f, path) {
+            progress.begin(path, len);
+            progress.advance(len);
+            return Ok(FileBytes(Held::Mapped(m)));
+        }
+    }
+    drop(f);
+    read_bounded_with(path, progress).map(|v| FileBytes(Held::Read(v)))
+}
+
 /// Appends the rest of `f` to `buf`, which may already hold the file's
 /// first bytes (a format sniff), under the same [`MAX_UNBROKEN_BYTES`]
 /// limit as [`read_bounded`], counted from the start of the file.

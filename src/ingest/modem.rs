@@ -242,9 +242,9 @@ struct Classified<'a> {
 
 /// Classifies the lines of `body` and hands them to `take` in order, in
 /// pieces of about `piece_bytes` ([`PIECE_BYTES`]). A log of several pieces is classified
-/// on two threads: this one takes the even pieces and a helper the odd
-/// ones, while the reader's state (which reply the statistics and transmit
-/// times go to) advances here, in order. Classifying is nearly all of a
+/// on two threads: this one and a helper take the next piece in turn, and
+/// the reader's state (which reply the statistics and transmit times go
+/// to) advances here, in order. Classifying is nearly all of a
 /// line's cost (its time prefix, its kind and its numbers), and on a
 /// month's log (343,000 lines, 22 MB) it was 0.1-0.15 s on one core while
 /// the track's parsers waited for the pings' times. The lines and what they
@@ -261,27 +261,47 @@ fn classify_in_pieces<'a>(
     if pieces.len() < 2 {
         return take(classify_piece(body, style, c_mps));
     }
+    let n = pieces.len();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let claim = || next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let classify_k = |k: usize| classify_piece(pieces[k], style, c_mps);
     std::thread::scope(|sc| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Classified<'a>>>(2);
-        let odd: Vec<&'a [u8]> = pieces.iter().skip(1).step_by(2).copied().collect();
-        let helper = sc.spawn(move || {
-            for piece in odd {
-                if tx.send(classify_piece(piece, style, c_mps)).is_err() {
-                    // The reader stopped at an error.
-                    return;
-                }
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<Classified<'a>>)>(2);
+        let helper = sc.spawn(move || loop {
+            let k = claim();
+            if k >= n || tx.send((k, classify_k(k))).is_err() {
+                // All claimed, or the reader stopped at an error.
+                return;
             }
         });
+        // Pieces classified ahead of the one the reader wants: a few at
+        // most (the helper holds two finished pieces before it waits).
+        let mut ahead = std::collections::BTreeMap::new();
         let mut out = Ok(());
-        for (k, piece) in pieces.iter().enumerate() {
-            let classified = if k % 2 == 0 {
-                classify_piece(piece, style, c_mps)
-            } else {
+        for want in 0..n {
+            let classified = loop {
+                while let Ok((k, c)) = rx.try_recv() {
+                    ahead.insert(k, c);
+                }
+                if let Some(c) = ahead.remove(&want) {
+                    break c;
+                }
+                let k = claim();
+                if k < n {
+                    let c = classify_k(k);
+                    if k == want {
+                        break c;
+                    }
+                    ahead.insert(k, c);
+                    continue;
+                }
                 match rx.recv() {
-                    Ok(c) => c,
-                    // The helper panicked: classify it here (a panic
-                    // there would recur here and be reported as one).
-                    Err(_) => classify_piece(piece, style, c_mps),
+                    Ok((k, c)) => {
+                        ahead.insert(k, c);
+                    }
+                    // The helper panicked with this piece: classify it
+                    // here (a panic there recurs here, and is reported).
+                    Err(_) => break classify_k(want),
                 }
             };
             out = take(classified);
