@@ -136,12 +136,47 @@ impl DriftProblem<'_> {
 
     /// Scaled residuals, and the scaled Jacobian when asked.
     fn rows(&self, with_jacobian: bool) -> (DVector<f64>, Option<DMatrix<f64>>) {
+        let n = self.obs.len();
+        let mut r = DVector::zeros(n);
+        if !with_jacobian {
+            let (s, v) = (self.state(), self.velocity());
+            for i in 0..n {
+                r[i] = self.moved(i, v).residual_m(&s) * self.scale[i];
+            }
+            return (r, None);
+        }
+        let mut j = DMatrix::zeros(n, self.n_unknowns());
+        self.each_row(|i, ri, row| {
+            r[i] = ri;
+            for (k, v) in row.iter().enumerate() {
+                j[(i, k)] = *v;
+            }
+        });
+        (r, Some(j))
+    }
+
+    /// Unknowns: the layout's, and the velocity's two when drifting.
+    fn n_unknowns(&self) -> usize {
+        self.layout.n_params() + 2 * self.drifting as usize
+    }
+
+    /// The normal equations at the problem's `x`, summed row by row in
+    /// ping order (the same sums as from [`Self::rows`]' Jacobian, without
+    /// the n × p matrix: a month's 84,000 pings made it 5 MB, written and
+    /// read across its columns at every evaluation).
+    fn normal(&self) -> Normal {
+        let mut ne = Normal::new(self.n_unknowns());
+        self.each_row(|_, ri, row| ne.add(ri, row));
+        ne
+    }
+
+    /// Each ping's scaled residual and scaled Jacobian row, in order.
+    fn each_row(&self, mut take: impl FnMut(usize, f64, &[f64])) {
         let (s, v) = (self.state(), self.velocity());
         let p = self.layout.n_params();
-        let np = p + 2 * self.drifting as usize;
-        let mut r = DVector::zeros(self.obs.len());
-        let mut j = with_jacobian.then(|| DMatrix::zeros(self.obs.len(), np));
+        let np = self.n_unknowns();
         let mut g = vec![0.0; np.max(3)];
+        let mut row = vec![0.0; np];
         // One leg's gradient by the target position: the two-leg model of a
         // ping whose legs both start at that leg's transducer, less its 1/2.
         let raw = Layout {
@@ -158,13 +193,9 @@ impl DriftProblem<'_> {
         for i in 0..self.obs.len() {
             let o = self.moved(i, v);
             let w = self.scale[i];
-            let Some(j) = j.as_mut() else {
-                r[i] = o.residual_m(&s) * w;
-                continue;
-            };
-            r[i] = o.residual_and_gradient(&s, &self.layout, &mut g) * w;
+            let ri = o.residual_and_gradient(&s, &self.layout, &mut g) * w;
             for k in 0..p {
-                j[(i, k)] = g[k] * w;
+                row[k] = g[k] * w;
             }
             if self.drifting {
                 let mut leg = [0.0; 2];
@@ -179,31 +210,20 @@ impl DriftProblem<'_> {
                     leg[0] += 0.5 * g[0] * d;
                     leg[1] += 0.5 * g[1] * d;
                 }
-                j[(i, p)] = leg[0] * w;
-                j[(i, p + 1)] = leg[1] * w;
+                row[p] = leg[0] * w;
+                row[p + 1] = leg[1] * w;
             }
+            take(i, ri, &row);
         }
-        (r, j)
     }
 }
 
 /// Minimises from `x0` ([`marquardt::minimise`], the solver's own); the
 /// weighted RSS and the problem at the minimum.
 fn minimise(mut problem: DriftProblem<'_>, x0: Vec<f64>) -> Option<(f64, DriftProblem<'_>)> {
-    let np = x0.len();
     let x = marquardt::minimise(&x0, 200, |x| {
         problem.x = DVector::from_column_slice(x);
-        let (r, j) = problem.rows(true);
-        let j = j?;
-        let mut ne = Normal::new(np);
-        let mut row = vec![0.0; np];
-        for (i, &ri) in r.iter().enumerate() {
-            for (k, v) in row.iter_mut().enumerate() {
-                *v = j[(i, k)];
-            }
-            ne.add(ri, &row);
-        }
-        Some(ne)
+        Some(problem.normal())
     })
     .ok()?;
     problem.x = DVector::from_vec(x);
@@ -418,7 +438,16 @@ mod tests {
             drifting: true,
             x: x.clone(),
         };
-        let j = p.rows(true).1.unwrap();
+        let (r, j) = p.rows(true);
+        let j = j.unwrap();
+        // The normal equations summed row by row are those of the matrix,
+        // to the bit.
+        let mut from_matrix = Normal::new(x.len());
+        for i in 0..obs.len() {
+            let row: Vec<f64> = (0..x.len()).map(|k| j[(i, k)]).collect();
+            from_matrix.add(r[i], &row);
+        }
+        assert_eq!(format!("{:?}", p.normal()), format!("{from_matrix:?}"));
         for k in 0..x.len() {
             let h = if k >= 4 { 1e-7 } else { 1e-4 };
             let mut xp = x.clone();
