@@ -96,7 +96,7 @@ pub fn transducer_enu_m(
     if local == [0.0; 3] {
         return *antenna_enu_m;
     }
-    let at = LocalFrame::new(frame.to_geodetic(antenna_enu_m)).rotation_enu_rows();
+    let at = LocalFrame::rotation_at(&frame.to_geodetic(antenna_enu_m));
     // ECEF vector of the offset: Rᵀ·local (rows of R are the local axes).
     let mut ecef = [0.0; 3];
     for (axis, v) in at.iter().zip(local) {

@@ -143,18 +143,32 @@ pub struct LocalFrame {
 impl LocalFrame {
     /// The ENU frame at `origin`.
     pub fn new(origin: Geodetic) -> Self {
-        let (lat, lon) = (origin.lat_deg.to_radians(), origin.lon_deg.to_radians());
-        let (sl, cl) = lat.sin_cos();
-        let (so, co) = lon.sin_cos();
         LocalFrame {
             origin,
             origin_ecef: origin.to_ecef(),
-            rot: [
-                [-so, co, 0.0],
-                [-sl * co, -sl * so, cl],
-                [cl * co, cl * so, sl],
-            ],
+            rot: Self::rotation_at(&origin),
         }
+    }
+
+    /// The rotation of the frame at `origin` ([`Self::rotation_enu_rows`])
+    /// without the frame: what rotating a vector into a point's own east,
+    /// north and up needs, without the origin's ECEF position (a third of
+    /// the trigonometry of [`Self::new`]; the aligner asks it twice a ping).
+    ///
+    /// ```
+    /// use rangefit::geodesy::{Geodetic, LocalFrame};
+    /// let g = Geodetic::new(36.7, -122.4, 0.0);
+    /// assert_eq!(LocalFrame::rotation_at(&g), LocalFrame::new(g).rotation_enu_rows());
+    /// ```
+    pub fn rotation_at(origin: &Geodetic) -> [[f64; 3]; 3] {
+        let (lat, lon) = (origin.lat_deg.to_radians(), origin.lon_deg.to_radians());
+        let (sl, cl) = lat.sin_cos();
+        let (so, co) = lon.sin_cos();
+        [
+            [-so, co, 0.0],
+            [-sl * co, -sl * so, cl],
+            [cl * co, cl * so, sl],
+        ]
     }
 
     /// East, north, up (metres) of an ECEF point.
