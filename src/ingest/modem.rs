@@ -3,8 +3,10 @@
 //! Every line lands in exactly one ledger bucket: a range reply that
 //! parsed, a timeout, a malformed range reply (listed in `skipped` with its
 //! reason), or `other`. The parser works line by line on borrowed bytes, so
-//! a file costs its own size in memory plus at most one lossy copy of one
-//! line (only when that line is not valid UTF-8), and time linear in its size.
+//! a file costs its own size in memory plus the few pieces of classified
+//! lines in flight (a piece is about 4,000 lines, see `classify_in_pieces`;
+//! a lossy copy of a line only when it is not valid UTF-8), and time
+//! linear in its size.
 //!
 //! ## Which statistics belong to which reply
 //!
