@@ -364,6 +364,28 @@ mod tests {
         panic!("read {b} past the end without SIGBUS");
     }
 
+    /// `read_mapped_with` (in `ingest`) gives the bytes `read_bounded`
+    /// gives, mapped or not.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_mapped_read_gives_the_bytes_read() {
+        let body: Vec<u8> = (0..5 * PAGE + 3).map(|i| (i % 253) as u8).collect();
+        let (dir, path) = scratch("same", "m.log", &body);
+        let p = crate::progress::Silent;
+        let mapped = super::super::read_mapped_with(&path, &p).unwrap();
+        assert!(matches!(mapped.0, super::super::Held::Mapped(_)));
+        assert_eq!(&*mapped, &body[..]);
+        assert_eq!(&*mapped, &super::super::read_bounded(&path).unwrap()[..]);
+        let (_, empty) = scratch("same", "empty.log", b"");
+        let e = super::super::read_mapped_with(&empty, &p).unwrap();
+        assert!(matches!(e.0, super::super::Held::Read(_)) && e.is_empty());
+        let null = Path::new("/dev/null");
+        if null.exists() {
+            assert!(super::super::read_mapped_with(null, &p).unwrap().is_empty());
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn an_empty_file_or_a_pipe_is_not_mapped() {
         let (dir, path) = scratch("empty", "empty.csv", b"");

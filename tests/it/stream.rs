@@ -504,3 +504,49 @@ fn a_streamed_tracks_sanity_findings_are_the_whole_reads() {
     assert_eq!(s.checks.findings, w.checks.findings);
     assert!(summary(&s).expect("streamed").windows.is_empty());
 }
+
+#[test]
+fn a_log_that_fails_or_times_no_ping_streams_as_it_reads_whole() {
+    // The streamed read parses the log first and reads the track only for
+    // a log whose pings have times: a log that fails, or gives no timed
+    // ping, must end as the whole read ends, with the same error.
+    let f = files(&square(7));
+    let no_pings: String = f
+        .log
+        .lines()
+        .filter(|l| !l.contains("Range"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    for (what, log) in [
+        ("an empty log", String::new()),
+        ("a log without replies", no_pings),
+        (
+            "a log of garbage",
+            "\u{1}\u{2} not a modem log\n".repeat(50),
+        ),
+    ] {
+        let g = Files {
+            log,
+            track: f.track.clone(),
+            truth_enu_m: f.truth_enu_m,
+            sc: f.sc.clone(),
+        };
+        let s = run_on_disk(&config(&g), &g, true)
+            .map(|_| ())
+            .map_err(|e| e.to_string());
+        let w = run_on_disk(&config(&g), &g, false)
+            .map(|_| ())
+            .map_err(|e| e.to_string());
+        assert!(s.is_err(), "{what}: streamed gave an analysis");
+        // The scratch folders differ: compare the messages past the path.
+        let tail = |r: &Result<(), String>| {
+            r.as_ref()
+                .unwrap_err()
+                .split("mission.log")
+                .last()
+                .unwrap_or("")
+                .to_string()
+        };
+        assert_eq!(tail(&s), tail(&w), "{what}");
+    }
+}
