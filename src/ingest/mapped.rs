@@ -1,6 +1,7 @@
-//! A long track read through a read-only memory map instead of `read(2)`
-//! (issue 15): the parser works on the page cache's own pages, so the
-//! kernel no longer copies every byte of the file into a buffer first.
+//! A long track, and the modem log of an analysis, read through a
+//! read-only memory map instead of `read(2)` (issue 15): the parser works
+//! on the page cache's own pages, so the kernel no longer copies every
+//! byte of the file into a buffer first (the log: `ingest::read_mapped_with`).
 //!
 //! On the 2 GB benchmark track the copy was 14 % of the run's CPU
 //! (`_copy_to_iter`, 1.1-1.2 s of system time for 2 GB at about
@@ -25,7 +26,7 @@
 //! other failed read does (the handler may only do async-signal-safe work:
 //! `write(2)` of a message prepared when the file was mapped, then
 //! `_exit(2)`). A program using rangefit as a library gets the same
-//! handler once it reads a long track.
+//! handler once it analyses a log from a file or reads a long track.
 
 use std::fs::File;
 use std::path::Path;
