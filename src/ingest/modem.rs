@@ -243,15 +243,15 @@ struct Classified<'a> {
 }
 
 /// Classifies the lines of `body` and hands them to `take` in order, in
-/// pieces of about `piece_bytes` ([`PIECE_BYTES`]). A log of several pieces is classified
-/// on two threads: this one and a helper take the next piece in turn, and
-/// the reader's state (which reply the statistics and transmit times go
-/// to) advances here, in order. Classifying is nearly all of a
-/// line's cost (its time prefix, its kind and its numbers), and on a
-/// month's log (343,000 lines, 22 MB) it was 0.1-0.15 s on one core while
-/// the track's parsers waited for the pings' times. The lines and what they
-/// give are the same however the log is cut: a piece starts just after a
-/// `\n`, which always ends a line in [`lines`].
+/// pieces of about `piece_bytes` ([`PIECE_BYTES`]). A log of several
+/// pieces is classified on two threads: this one and a helper take the
+/// next piece in turn, and the reader's state (which reply the statistics
+/// and transmit times go to) advances here, in order. Classifying is
+/// nearly all of a line's cost (its time prefix, its kind and its
+/// numbers); on one core a month's log (343,000 lines, 22 MB) took
+/// 0.1-0.15 s, and a long track's read waits for its pings' times. The
+/// lines and what they give are the same however the log is cut: a piece
+/// starts just after a `\n`, which always ends a line in [`lines`].
 fn classify_in_pieces<'a>(
     body: &'a [u8],
     piece_bytes: usize,
