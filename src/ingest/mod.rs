@@ -289,8 +289,19 @@ pub fn read_bounded_with(
     progress: &dyn crate::progress::Progress,
 ) -> crate::error::Result<Vec<u8>> {
     use crate::error::Error;
-    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let len = crate::progress::file_len(&f);
+    read_open_bounded(f, len, path, progress)
+}
+
+/// The body of [`read_bounded_with`] once `f` is open and its length
+/// `len` known (0 when it has none, such as a pipe's).
+fn read_open_bounded(
+    mut f: std::fs::File,
+    len: u64,
+    path: &std::path::Path,
+    progress: &dyn crate::progress::Progress,
+) -> crate::error::Result<Vec<u8>> {
     progress.begin(path, len);
     let mut buf: Vec<u8> = Vec::with_capacity(len as usize);
     read_rest_bounded(&mut f, &mut buf, path, progress)?;
@@ -337,8 +348,7 @@ pub fn read_mapped_with(
             return Ok(FileBytes(Held::Mapped(m)));
         }
     }
-    drop(f);
-    read_bounded_with(path, progress).map(|v| FileBytes(Held::Read(v)))
+    read_open_bounded(f, len, path, progress).map(|v| FileBytes(Held::Read(v)))
 }
 
 /// Appends the rest of `f` to `buf`, which may already hold the file's
