@@ -10,7 +10,7 @@
 //! far below GPS noise. Heights are interpolated with the rest of the point.
 
 use crate::error::{Error, Result};
-use crate::geodesy::{Geodetic, LocalFrame};
+use crate::geodesy::{wrap_360, Geodetic, LocalFrame};
 use crate::ingest::Track;
 
 /// A horizontal step shorter than this (metres) gives no usable course over
@@ -134,14 +134,14 @@ pub fn course_deg(a: &[f64; 3], b: &[f64; 3]) -> Option<f64> {
     if de.hypot(dn) < MIN_COG_STEP_M {
         return None;
     }
-    Some(de.atan2(dn).to_degrees().rem_euclid(360.0))
+    Some(wrap_360(de.atan2(dn).to_degrees()))
 }
 
 /// Heading a fraction `frac` of the way from `h0_deg` to `h1_deg` along the
 /// shorter arc, in [0, 360): 350° → 10° passes through 0°, not 180°.
 pub fn interpolate_heading_deg(h0_deg: f64, h1_deg: f64, frac: f64) -> f64 {
-    let d = (h1_deg - h0_deg + 180.0).rem_euclid(360.0) - 180.0;
-    (h0_deg + frac * d).rem_euclid(360.0)
+    let d = wrap_360(h1_deg - h0_deg + 180.0) - 180.0;
+    wrap_360(h0_deg + frac * d)
 }
 
 /// The first segment `k ≥ i` whose end is not before `t_s`
@@ -264,10 +264,7 @@ impl<'a> TrackModel<'a> {
 
     /// Heading of fix `k` from the track, degrees in [0, 360), if given.
     pub fn fix_heading_deg(&self, k: usize) -> Option<f64> {
-        self.track.fixes[k]
-            .heading_deg
-            .get()
-            .map(|h| h.rem_euclid(360.0))
+        self.track.fixes[k].heading_deg.get().map(wrap_360)
     }
 
     /// Course over ground of segment `i → i+1` relative to true north *at

@@ -116,7 +116,7 @@ pub fn check(track: &Track) -> Vec<Finding> {
     if moving < MIN_WINDOWS {
         return out;
     }
-    let diff = |a: f64| (a + 540.0).rem_euclid(360.0) - 180.0;
+    let diff = |a: f64| crate::geodesy::wrap_360(a + 540.0) - 180.0;
     let Some(given) = reading(&w, |h, g| diff(h - g)) else {
         return out;
     };

@@ -36,8 +36,9 @@ pub const MEAN_EARTH_RADIUS_M: f64 = 6_371_008.8;
 
 /// An angle in degrees brought to [0, 360): `x.rem_euclid(360.0)`, to the
 /// bit, without the division when `x` is already there (the headings of
-/// every fix of a track are, and a longitude difference moved by 540° is
-/// below 720°; `fmod` was a percent of a 2 GB track's CPU).
+/// every fix of a track are, a longitude difference moved by 540° is
+/// below 720°, and a heading difference moved by 540° below 1080°; `fmod`
+/// was a percent of a 2 GB track's CPU and 3 % of a simulated mission's).
 ///
 /// ```
 /// use rangefit::geodesy::wrap_360;
@@ -53,6 +54,14 @@ pub fn wrap_360(x: f64) -> f64 {
     } else if (360.0..720.0).contains(&x) {
         // Exact (Sterbenz: x is within a factor 2 of 360), as `fmod` is.
         x - 360.0
+    } else if (720.0..1080.0).contains(&x) {
+        // Exact too (x is within a factor 2 of 720).
+        x - 720.0
+    } else if -360.0 < x && x < 0.0 {
+        // `fmod` gives x itself here, and `rem_euclid` adds 360 with one
+        // rounding, as this does (not at −360 itself, which `fmod` takes
+        // to −0).
+        x + 360.0
     } else {
         x.rem_euclid(360.0)
     }
@@ -229,6 +238,10 @@ mod tests {
             359.999_999_999_999_94,
             719.999_999_999_999_9,
             720.0,
+            1079.999_999_999_999_8,
+            1080.0,
+            -359.999_999_999_999_94,
+            -1e-13,
             f64::NAN,
             f64::INFINITY,
             -1e-300,

@@ -100,7 +100,7 @@ pub fn fit(
         sigma_enu_m_per_yr: sigma,
         sigma_scaled_enu_m_per_yr: sigma.map(|x| x * s),
         horizontal_m_per_yr: v[0].hypot(v[1]),
-        azimuth_deg: v[0].atan2(v[1]).to_degrees().rem_euclid(360.0),
+        azimuth_deg: crate::geodesy::wrap_360(v[0].atan2(v[1]).to_degrees()),
         misfit,
     })
 }

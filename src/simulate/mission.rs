@@ -508,7 +508,15 @@ pub(crate) fn physics(sc: &Scenario, seed: u64, fast: bool) -> Result<Physics<'_
     let mut rp = rng(seed, STREAM_PINGS);
     let mut rs = rng(seed, STREAM_STATS);
     let first_s = round_ms(start_s + sc.track_lead_s.max(2.0));
-    let mut exchanges: Vec<Exchange> = Vec::new();
+    // The exchanges expected (a few more for timeouts), so that the vector
+    // of these large records is not copied as it grows; bounded, for a
+    // scenario that asks for a huge number.
+    let expected = match (sc.n_pings, sc.duration_s) {
+        (Some(n), _) => n.saturating_add(n / 8),
+        (None, Some(d)) => (d / sc.ping_interval_s).max(0.0) as usize,
+        (None, None) => 0,
+    };
+    let mut exchanges: Vec<Exchange> = Vec::with_capacity(expected.saturating_add(2).min(1 << 16));
     let mut replies = 0usize;
     for k in 0usize.. {
         let since_s = k as f64 * sc.ping_interval_s;
@@ -583,6 +591,7 @@ fn all_targets(sc: &Scenario, frame: &LocalFrame, first: Geodetic) -> Vec<(u32, 
 /// Step 2 of a mission: the log as typed lines (line numbers fall out of
 /// the order), and the truth of each reply (positions still in ECEF).
 pub(crate) struct Layout {
+    /// Empty when [`layout`] was told not to keep them.
     pub(crate) lines: Vec<LogLine>,
     pub(crate) pings: Vec<PingTruth>,
     /// Line, transmit time and target address of each timeout.
@@ -592,10 +601,45 @@ pub(crate) struct Layout {
     pub(crate) ping_stats: Vec<RxStats>,
 }
 
-pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
+/// The log's lines as [`layout`] lays them out: kept for the files, only
+/// counted for a planning run, which needs the line numbers and not the
+/// lines (a tenth of a planned mission's time went to growing and copying
+/// them).
+struct Lines {
+    kept: Vec<LogLine>,
+    count: usize,
+    keep: bool,
+}
+
+impl Lines {
+    fn push(&mut self, line: LogLine) {
+        self.count += 1;
+        if self.keep {
+            self.kept.push(line);
+        }
+    }
+
+    /// Lines laid out so far: the number of the last one.
+    fn len(&self) -> usize {
+        self.count
+    }
+}
+
+/// Lays out the mission's log; `keep_lines` false leaves
+/// [`Layout::lines`] empty with every line number as it would be.
+pub(crate) fn layout(sc: &Scenario, ph: &Physics, keep_lines: bool) -> Layout {
     let (exchanges, first_s) = (&ph.exchanges, ph.first_s);
     let off = sc.log_clock_offset_s;
-    let mut lines: Vec<LogLine> = Vec::new();
+    // Up to five lines an exchange, and the console's.
+    let mut lines = Lines {
+        kept: Vec::with_capacity(if keep_lines {
+            5 * exchanges.len() + 8
+        } else {
+            0
+        }),
+        count: 0,
+        keep: keep_lines,
+    };
     let console = [
         "user:1>".to_string(),
         "@Verbose=3".to_string(),
@@ -611,10 +655,10 @@ pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
             kind: LineKind::Console(text),
         });
     }
-    let mut pings = Vec::new();
+    let mut pings = Vec::with_capacity(exchanges.len());
     let mut timeouts = Vec::new();
-    let mut tx_rx_ecef = Vec::new();
-    let mut ping_stats = Vec::new();
+    let mut tx_rx_ecef = Vec::with_capacity(exchanges.len());
+    let mut ping_stats = Vec::with_capacity(exchanges.len());
     let several = ph.targets.len() > 1;
     for ex in exchanges {
         let addr = ph.targets[ex.target].0;
@@ -705,7 +749,7 @@ pub(crate) fn layout(sc: &Scenario, ph: &Physics) -> Layout {
     }
 
     Layout {
-        lines,
+        lines: lines.kept,
         pings,
         timeouts,
         tx_rx_ecef,
@@ -755,7 +799,12 @@ impl FixGrid {
 
     /// Whether grid fix `k` exists: not past the track's end.
     pub(crate) fn exists(&self, k: usize) -> bool {
-        self.time_s(k) <= self.end_s
+        self.ends_by(self.time_s(k))
+    }
+
+    /// Whether a grid fix at `t_s` exists: not past the track's end.
+    pub(crate) fn ends_by(&self, t_s: f64) -> bool {
+        t_s <= self.end_s
     }
 
     /// Whether a fix at `t_s` is removed by a gap.
@@ -763,18 +812,27 @@ impl FixGrid {
         self.gaps_utc_s.iter().any(|g| g[0] <= t_s && t_s < g[1])
     }
 
-    /// The first grid fix later than `t_s` (it may lie past the track's end).
-    pub(crate) fn first_after(&self, t_s: f64) -> usize {
+    /// The first grid fix later than `t_s` (it may lie past the track's
+    /// end), with its time and the time of the fix before it (NaN when it
+    /// is the first): the times the caller would work out next, each two
+    /// roundings (a tenth of a planned mission went to them).
+    pub(crate) fn first_after(&self, t_s: f64) -> (usize, f64, f64) {
         let guess = ((t_s - self.start_s) / self.interval_s).floor();
         let mut k = if guess > 0.0 { guess as usize } else { 0 };
         // The guess is off by at most one either way (grid rounding).
-        while k > 0 && self.time_s(k - 1) > t_s {
-            k -= 1;
+        let mut at_k = self.time_s(k);
+        let mut before = f64::NAN;
+        while k > 0 {
+            before = self.time_s(k - 1);
+            if before <= t_s {
+                break;
+            }
+            (k, at_k, before) = (k - 1, before, f64::NAN);
         }
-        while self.time_s(k) <= t_s {
-            k += 1;
+        while at_k <= t_s {
+            (k, before, at_k) = (k + 1, at_k, self.time_s(k + 1));
         }
-        k
+        (k, before, at_k)
     }
 }
 
@@ -838,7 +896,7 @@ pub fn generate(sc: &Scenario, seed: u64) -> Result<Mission> {
         timeouts,
         tx_rx_ecef,
         ping_stats,
-    } = layout(sc, &ph);
+    } = layout(sc, &ph, true);
     let tat_s = sc.tat_ms / 1000.0;
 
     // 3. The GPS fixes, the gaps, and the noise.

@@ -354,7 +354,7 @@ pub fn simulate_pings_in_memory(scenario: &Scenario, seed: u64) -> Result<(PingT
         let i = times.partition_point(|&x| x <= t).clamp(1, times.len() - 1);
         let (a, b) = (&fixes[i - 1], &fixes[i]);
         let w = ((t - a.2) / (b.2 - a.2)).clamp(0.0, 1.0);
-        let dh = (b.1 - a.1 + 540.0).rem_euclid(360.0) - 180.0;
+        let dh = crate::geodesy::wrap_360(b.1 - a.1 + 540.0) - 180.0;
         let h = a.1 + w * dh;
         let l = lever_arm_local_enu_m(&sc.lever_arm_m, h);
         [

@@ -216,7 +216,7 @@ impl Path {
 /// Compass heading of an (east, north) direction, degrees in [0, 360).
 pub fn heading_deg_of(d: [f64; 2]) -> f64 {
     let h = d[0].atan2(d[1]).to_degrees();
-    let h = h.rem_euclid(360.0) + 0.0; // no negative zero
+    let h = crate::geodesy::wrap_360(h) + 0.0; // no negative zero
     if h >= 360.0 {
         0.0
     } else {

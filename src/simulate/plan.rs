@@ -66,17 +66,17 @@ pub struct PlanTruth {
 /// either side, or `None` when the written track would not bracket it with
 /// fixes ≤ 1.5 intervals apart (the rule of [`mission::bracketed`]).
 fn bracket(grid: &mission::FixGrid, t_s: f64) -> Option<(usize, usize)> {
-    let j = grid.first_after(t_s);
-    if j == 0 || grid.in_gap(grid.time_s(j - 1)) {
+    let (j, prev_s, at_j_s) = grid.first_after(t_s);
+    if j == 0 || grid.in_gap(prev_s) {
         return None;
     }
-    let prev_s = grid.time_s(j - 1);
     // The next fix that is written, if any.
-    let mut k = j;
-    while grid.exists(k) && grid.in_gap(grid.time_s(k)) {
+    let (mut k, mut at_k_s) = (j, at_j_s);
+    while grid.ends_by(at_k_s) && grid.in_gap(at_k_s) {
         k += 1;
+        at_k_s = grid.time_s(k);
     }
-    if !grid.exists(k) {
+    if !grid.ends_by(at_k_s) {
         // No fix after: bracketed only exactly on the last one.
         return (prev_s == t_s).then_some((j - 1, j - 1));
     }
@@ -187,7 +187,7 @@ pub fn plan_pings(sc: &Scenario, seed: u64) -> Result<(PingTable, PlanTruth)> {
         ping_stats,
         timeouts,
         ..
-    } = mission::layout(sc, &ph);
+    } = mission::layout(sc, &ph, false);
     let grid = mission::FixGrid::new(sc, seed, &ph);
     check_two_fixes(&grid)?;
     let tat_s = sc.tat_ms / 1000.0;
@@ -209,7 +209,7 @@ pub fn plan_pings(sc: &Scenario, seed: u64) -> Result<(PingTable, PlanTruth)> {
         } else {
             ((t_s - a.0) / (b.0 - a.0)).clamp(0.0, 1.0)
         };
-        let dh = (b.3 - a.3 + 540.0).rem_euclid(360.0) - 180.0;
+        let dh = crate::geodesy::wrap_360(b.3 - a.3 + 540.0) - 180.0;
         let l = crate::align::lever_arm_local_enu_m(&sc.lever_arm_m, a.3 + w * dh);
         let (pa, pb) = (enu[ia], enu[ib]);
         Some([

@@ -96,7 +96,7 @@ pub fn mission_log(sc: &Scenario, m: &Mission) -> String {
 
 /// A heading as written (0.1°, in [0, 360)).
 pub fn written_heading_deg(h: f64) -> f64 {
-    let r = (h.rem_euclid(360.0) * 10.0).round() / 10.0 + 0.0;
+    let r = (crate::geodesy::wrap_360(h) * 10.0).round() / 10.0 + 0.0;
     if r >= 360.0 {
         r - 360.0
     } else {
