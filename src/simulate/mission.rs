@@ -603,8 +603,8 @@ pub(crate) struct Layout {
 
 /// The log's lines as [`layout`] lays them out: kept for the files, only
 /// counted for a planning run, which needs the line numbers and not the
-/// lines (a tenth of a planned mission's time went to growing and copying
-/// them).
+/// lines (growing and copying them was 5 % of a planned mission's
+/// instructions).
 struct Lines {
     kept: Vec<LogLine>,
     count: usize,
@@ -814,8 +814,8 @@ impl FixGrid {
 
     /// The first grid fix later than `t_s` (it may lie past the track's
     /// end), with its time and the time of the fix before it (NaN when it
-    /// is the first): the times the caller would work out next, each two
-    /// roundings (a tenth of a planned mission went to them).
+    /// is the first): the times the caller would otherwise work out again,
+    /// two roundings each.
     pub(crate) fn first_after(&self, t_s: f64) -> (usize, f64, f64) {
         let guess = ((t_s - self.start_s) / self.interval_s).floor();
         let mut k = if guess > 0.0 { guess as usize } else { 0 };
