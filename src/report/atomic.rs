@@ -7,6 +7,13 @@
 //! - `--force` replaces only a folder rangefit wrote (it holds [`MARKER`], or
 //!   a `result.json` whose `tool.name` is `rangefit`) or an empty one;
 //!   anything else is refused, naming what is there.
+//! - Even then, it replaces the folder only while it holds nothing but what
+//!   rangefit wrote: the marker lists every file and folder of the report
+//!   (written when the report is committed), and a folder holding anything
+//!   else (notes added to a report, another tool's output) is refused,
+//!   naming what would have been lost. A report written before the list
+//!   existed may hold only the names rangefit's reports have
+//!   ([`LEGACY_NAMES`]) and report folders of its own.
 //! - The finished folder is swapped onto `NAME` in one step with Linux
 //!   `renameat2(RENAME_EXCHANGE)`, so there is no moment when `NAME` holds no
 //!   report; the old report, now at the temporary name, is removed after.
@@ -31,6 +38,44 @@ use std::time::Duration;
 /// The marker file in every folder rangefit writes: `--force` replaces only
 /// folders that hold it (or an old report's `result.json`).
 pub const MARKER: &str = ".rangefit-report";
+
+/// The marker's first line; the paths rangefit wrote follow it, one a line,
+/// folders ending in `/`.
+const MARKER_NOTE: &str = "This folder was written by rangefit; `--force` may replace it.";
+
+/// The files of a report, a comparison and a multi-target index: what a
+/// report folder whose marker lists nothing (written before the list
+/// existed, or a run killed before its commit) may hold for `--force` to
+/// replace it.
+pub const LEGACY_NAMES: &[&str] = &[
+    MARKER,
+    "result.json",
+    "residuals.csv",
+    "skipped.csv",
+    "track.geojson",
+    "report.md",
+    "report.html",
+    "config.toml",
+    "compare.md",
+    "compare.json",
+    "index.json",
+    "index.md",
+    "index.html",
+    "residual_histogram.png",
+    "residual_histogram.svg",
+    "qq.png",
+    "qq.svg",
+    "residual_series.png",
+    "residual_series.svg",
+    "track.png",
+    "track.svg",
+    "error_budget.png",
+    "error_budget.svg",
+    "compare_residuals.png",
+    "compare_residuals.svg",
+    "compare_standardised.png",
+    "compare_standardised.svg",
+];
 
 /// How long a run waits for another run on the same destination to finish.
 pub const LOCK_WAIT: Duration = Duration::from_secs(120);
@@ -108,8 +153,9 @@ pub fn is_rangefit_folder(dir: &Path) -> bool {
     compact.starts_with("{\"tool\":{\"name\":\"rangefit\"")
 }
 
-/// Refuses to replace `dir` unless it is absent, empty, or rangefit's.
-/// The refusal names what is there, so the user sees what was protected.
+/// Refuses to replace `dir` unless it is absent, empty, or rangefit's and
+/// holding nothing rangefit did not write (see the module notes). The
+/// refusal names what is there, so the user sees what was protected.
 pub fn check_replaceable(dir: &Path) -> Result<()> {
     let shown = || crate::report::escape::terminal(&dir.display().to_string());
     let meta = match std::fs::symlink_metadata(dir) {
@@ -130,9 +176,21 @@ pub fn check_replaceable(dir: &Path) -> Result<()> {
         )));
     }
     if is_rangefit_folder(dir) {
-        return Ok(());
+        let mut foreign = Vec::new();
+        not_written(dir, "", &mut foreign)?;
+        if foreign.is_empty() {
+            return Ok(());
+        }
+        return Err(Error::Usage(format!(
+            "{} is a rangefit report but holds {}: --force would delete {}; move {} out of \
+             the folder, or choose another --out",
+            shown(),
+            listing(foreign.clone()),
+            if foreign.len() == 1 { "it" } else { "them" },
+            if foreign.len() == 1 { "it" } else { "them" }
+        )));
     }
-    let mut names: Vec<String> = std::fs::read_dir(dir)
+    let names: Vec<String> = std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, e))?
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().to_string())
@@ -140,21 +198,131 @@ pub fn check_replaceable(dir: &Path) -> Result<()> {
     if names.is_empty() {
         return Ok(());
     }
+    Err(Error::Usage(format!(
+        "{} holds {}: --force replaces only a report folder rangefit wrote or an empty folder; \
+         choose another --out",
+        shown(),
+        listing(names)
+    )))
+}
+
+/// "3 entries rangefit did not write (a, b, c)": the count, and the first
+/// five names sorted, escaped for the terminal.
+fn listing(mut names: Vec<String>) -> String {
     names.sort();
     let n = names.len();
-    let listed: Vec<String> = names
+    let shown: Vec<String> = names
         .iter()
         .take(5)
         .map(|s| crate::report::escape::terminal(s))
         .collect();
-    Err(Error::Usage(format!(
-        "{} holds {n} entr{} rangefit did not write ({}{}): --force replaces only a report folder \
-         rangefit wrote or an empty folder; choose another --out",
-        shown(),
+    format!(
+        "{n} entr{} rangefit did not write ({}{})",
         if n == 1 { "y" } else { "ies" },
-        listed.join(", "),
+        shown.join(", "),
         if n > 5 { ", …" } else { "" }
-    )))
+    )
+}
+
+/// What rangefit wrote into a report folder, from its marker: the paths
+/// after [`MARKER_NOTE`]. `None` for a marker that lists nothing (a report
+/// written before the list existed, or a run killed before its commit), or
+/// no marker at all.
+fn written_list(dir: &Path) -> Option<std::collections::HashSet<String>> {
+    use std::io::Read;
+    let f = File::open(dir.join(MARKER)).ok()?;
+    // A marker is a line a file; a report of a hundred targets lists a few
+    // thousand. Anything past this is not one rangefit wrote.
+    let mut text = String::new();
+    f.take(MAX_MARKER_BYTES).read_to_string(&mut text).ok()?;
+    let mut lines = text.lines();
+    if lines.next() != Some(MARKER_NOTE) {
+        return None;
+    }
+    let listed: std::collections::HashSet<String> = lines
+        .filter(|l| !l.is_empty())
+        .map(str::to_string)
+        .collect();
+    (!listed.is_empty()).then_some(listed)
+}
+
+/// Largest marker read: 4 MB.
+const MAX_MARKER_BYTES: u64 = 4 << 20;
+
+/// Collects into `out` (shown under `prefix`) what the rangefit folder
+/// `dir` holds that rangefit did not write: anything its marker does not
+/// list, or, for a marker that lists nothing, any file not among
+/// [`LEGACY_NAMES`] and any folder that is not a rangefit folder holding
+/// only its own. A folder not listed is named, not walked.
+fn not_written(dir: &Path, prefix: &str, out: &mut Vec<String>) -> Result<()> {
+    let listed = written_list(dir);
+    let mut stack = vec![(dir.to_path_buf(), String::new())];
+    while let Some((d, rel)) = stack.pop() {
+        for e in std::fs::read_dir(&d).map_err(|e| Error::io(&d, e))? {
+            let e = e.map_err(|e| Error::io(&d, e))?;
+            let is_dir = e.file_type().map_err(|x| Error::io(e.path(), x))?.is_dir();
+            let name = format!(
+                "{rel}{}{}",
+                e.file_name().to_string_lossy(),
+                if is_dir { "/" } else { "" }
+            );
+            if rel.is_empty() && name == MARKER {
+                continue;
+            }
+            match &listed {
+                Some(l) if l.contains(&name) => {
+                    if is_dir {
+                        stack.push((e.path(), name));
+                    }
+                }
+                Some(_) => out.push(format!("{prefix}{name}")),
+                None if !is_dir && LEGACY_NAMES.contains(&name.as_str()) => {}
+                None if is_dir && is_rangefit_folder(&e.path()) => {
+                    not_written(&e.path(), &format!("{prefix}{name}"), out)?;
+                }
+                None => out.push(format!("{prefix}{name}")),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every path under `dir`, relative, folders ending in `/` (not following
+/// symbolic links), sorted: what the marker lists.
+fn written_under(dir: &Path) -> Result<Vec<String>> {
+    let mut all = Vec::new();
+    let mut stack = vec![(dir.to_path_buf(), String::new())];
+    while let Some((d, rel)) = stack.pop() {
+        for e in std::fs::read_dir(&d).map_err(|e| Error::io(&d, e))? {
+            let e = e.map_err(|e| Error::io(&d, e))?;
+            let is_dir = e.file_type().map_err(|x| Error::io(e.path(), x))?.is_dir();
+            let name = format!("{rel}{}", e.file_name().to_string_lossy());
+            if rel.is_empty() && name == MARKER {
+                continue;
+            }
+            if is_dir {
+                let name = format!("{name}/");
+                stack.push((e.path(), name.clone()));
+                all.push(name);
+            } else {
+                all.push(name);
+            }
+        }
+    }
+    all.sort();
+    Ok(all)
+}
+
+/// Writes the marker of the folder `dir` (being written, not yet in
+/// place): the note, then every path in it.
+fn write_marker(dir: &Path) -> Result<()> {
+    let mut text = format!("{MARKER_NOTE}\n");
+    for p in written_under(dir)? {
+        text.push_str(&p);
+        text.push('\n');
+    }
+    let marker = dir.join(MARKER);
+    std::fs::write(&marker, text).map_err(|e| Error::io(&marker, e))
 }
 
 /// The parent folder and the file name of a destination.
@@ -201,11 +369,7 @@ impl ReportDir {
         signals::register(&tmp_dir);
         std::fs::create_dir(&tmp_dir).map_err(|e| Error::io(&tmp_dir, e))?;
         let marker = tmp_dir.join(MARKER);
-        std::fs::write(
-            &marker,
-            "This folder was written by rangefit; `--force` may replace it.\n",
-        )
-        .map_err(|e| Error::io(&marker, e))?;
+        std::fs::write(&marker, format!("{MARKER_NOTE}\n")).map_err(|e| Error::io(&marker, e))?;
         Ok(ReportDir {
             final_dir: dir.to_path_buf(),
             tmp_dir,
@@ -233,6 +397,7 @@ impl ReportDir {
 
     /// Moves the finished report into place (see the module notes).
     pub fn commit(mut self) -> Result<PathBuf> {
+        write_marker(&self.tmp_dir)?;
         let exists = std::fs::symlink_metadata(&self.final_dir).is_ok();
         if exists {
             // Checked again under the lock: the folder may have changed
@@ -658,6 +823,75 @@ mod tests {
         assert!(check_replaceable(&old).is_ok());
         std::fs::write(old.join("result.json"), "{\"tool\": {\"name\": \"other\"}}").unwrap();
         assert!(check_replaceable(&old).is_err());
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn force_keeps_what_a_user_added_to_a_report() {
+        let base = base("added");
+        let dir = base.join("r");
+        let r = ReportDir::create(&dir, false, &[]).unwrap();
+        r.write("result.json", b"{}").unwrap();
+        let nested = ReportDir::create(&r.file("t2"), false, &[]).unwrap();
+        nested.write("report.md", b"#").unwrap();
+        nested.commit().unwrap();
+        r.commit().unwrap();
+        let marker = std::fs::read_to_string(dir.join(MARKER)).unwrap();
+        assert!(marker.starts_with(MARKER_NOTE), "{marker}");
+        for listed in ["result.json", "t2/", "t2/report.md", "t2/.rangefit-report"] {
+            assert!(marker.lines().any(|l| l == listed), "{listed} in {marker}");
+        }
+        assert!(check_replaceable(&dir).is_ok());
+        // Notes and photos added to the report, and a file in the nested one.
+        std::fs::write(dir.join("notes.txt"), b"mine").unwrap();
+        std::fs::create_dir(dir.join("photos")).unwrap();
+        std::fs::write(dir.join("photos").join("rov.jpg"), b"jpg").unwrap();
+        std::fs::write(dir.join("t2").join("thesis.tex"), b"mine").unwrap();
+        let e = ReportDir::create(&dir, true, &[]).unwrap_err().to_string();
+        assert!(
+            e.contains("3 entries") && e.contains("notes.txt") && e.contains("photos/"),
+            "{e}"
+        );
+        assert!(e.contains("t2/thesis.tex") && !e.contains("rov.jpg"), "{e}");
+        std::fs::remove_dir_all(dir.join("photos")).unwrap();
+        std::fs::remove_file(dir.join("notes.txt")).unwrap();
+        assert!(
+            check_replaceable(&dir).is_err(),
+            "the nested file is still there"
+        );
+        std::fs::remove_file(dir.join("t2").join("thesis.tex")).unwrap();
+        // A file rangefit wrote, replaced by a folder, is not rangefit's.
+        std::fs::remove_file(dir.join("result.json")).unwrap();
+        std::fs::create_dir(dir.join("result.json")).unwrap();
+        assert!(check_replaceable(&dir).is_err());
+        std::fs::remove_dir(dir.join("result.json")).unwrap();
+        let r = ReportDir::create(&dir, true, &[]).unwrap();
+        r.write("b.txt", b"2").unwrap();
+        r.commit().unwrap();
+        assert!(dir.join("b.txt").exists() && !dir.join("t2").exists());
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn a_report_whose_marker_lists_nothing_may_hold_only_report_files() {
+        let base = base("legacy");
+        let dir = base.join("r");
+        std::fs::create_dir_all(dir.join("compare")).unwrap();
+        std::fs::write(dir.join(MARKER), format!("{MARKER_NOTE}\n")).unwrap();
+        for f in ["result.json", "qq.png", "report.md", "index.json"] {
+            std::fs::write(dir.join(f), b"x").unwrap();
+        }
+        std::fs::write(dir.join("compare").join(MARKER), b"").unwrap();
+        std::fs::write(dir.join("compare").join("compare.json"), b"{}").unwrap();
+        assert!(check_replaceable(&dir).is_ok());
+        std::fs::write(dir.join("compare").join("notes.txt"), b"mine").unwrap();
+        std::fs::write(dir.join("thesis.tex"), b"mine").unwrap();
+        std::fs::create_dir(dir.join("data")).unwrap();
+        let e = check_replaceable(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("compare/notes.txt") && e.contains("thesis.tex") && e.contains("data/"),
+            "{e}"
+        );
         std::fs::remove_dir_all(&base).unwrap();
     }
 

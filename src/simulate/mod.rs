@@ -307,8 +307,17 @@ pub fn simulate_to(scenario: &Scenario, out_dir: &Path, force: bool) -> Result<T
     let truth = truth_of(scenario, &m);
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let paths: Vec<_> = truth.files.iter().map(|f| out_dir.join(f)).collect();
-    for p in &paths {
+    let simulated = simulated_files(out_dir);
+    for (p, name) in paths.iter().zip(&truth.files) {
         crate::report::atomic::check_free(p, force)?;
+        if p.exists() && !simulated.contains(name) {
+            return Err(Error::Usage(format!(
+                "{} exists and was not written by `rangefit simulate` (the folder's truth.json \
+                 does not list it): rangefit will not overwrite it, even with --force; choose \
+                 another --out",
+                crate::report::escape::terminal(&p.display().to_string())
+            )));
+        }
     }
     let json = serde_json::to_string_pretty(&truth)
         .map_err(|e| Error::Usage(format!("cannot serialise the truth: {e}")))?;
@@ -321,6 +330,34 @@ pub fn simulate_to(scenario: &Scenario, out_dir: &Path, force: bool) -> Result<T
         crate::report::atomic::write_file(p, t.as_bytes(), force)?;
     }
     Ok(truth)
+}
+
+/// The files an earlier `rangefit simulate` wrote into `dir`, as its
+/// `truth.json` lists them (`files`): the only ones `--force` overwrites, so
+/// that a real mission's `mission.log` in the folder is never lost. Empty
+/// when there is no such truth (missing, not rangefit's, over 64 MB).
+fn simulated_files(dir: &Path) -> Vec<String> {
+    use std::io::Read;
+    let Ok(f) = std::fs::File::open(dir.join("truth.json")) else {
+        return Vec::new();
+    };
+    let mut text = String::new();
+    if f.take(64 << 20).read_to_string(&mut text).is_err() {
+        return Vec::new();
+    }
+    #[derive(Deserialize)]
+    struct Listed {
+        files: Vec<String>,
+        target: serde::de::IgnoredAny,
+        scenario: serde::de::IgnoredAny,
+    }
+    match serde_json::from_str::<Listed>(&text) {
+        Ok(l) => {
+            let _ = (l.target, l.scenario);
+            l.files
+        }
+        Err(_) => Vec::new(),
+    }
 }
 
 /// The ping table an ideal aligner builds from the files [`simulate`]

@@ -327,7 +327,8 @@ fn existing_report_needs_force_and_inputs_are_never_outputs() {
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("notes.txt"), b"the user's own file").unwrap();
     // A report folder (rangefit's marker) the user put a file into: --force
-    // may replace it; a folder without the marker is refused (tests/safety.rs).
+    // refuses to delete the file; a folder without the marker is refused
+    // too (tests/safety.rs).
     std::fs::write(out.join(".rangefit-report"), b"").unwrap();
     let r = run(&analyse_args(&bad, &out, false), Duration::from_secs(120));
     assert_eq!(r.code, 2, "{}", r.stderr);
@@ -343,11 +344,28 @@ fn existing_report_needs_force_and_inputs_are_never_outputs() {
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(out.join("notes.txt").exists());
     assert_no_partial_report(&dir, "failed --force");
-    // A good one with --force replaces it whole.
+    // A good one with --force refuses while the user's file is there,
+    // naming it, and replaces the folder whole once it is gone.
+    let r = run(&analyse_args(&bad, &out, true), Duration::from_secs(120));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("notes.txt"), "{}", r.stderr);
+    assert_eq!(
+        std::fs::read(out.join("notes.txt")).unwrap(),
+        b"the user's own file"
+    );
+    assert_no_partial_report(&dir, "--force over a user's file");
+    std::fs::remove_file(out.join("notes.txt")).unwrap();
     let r = run(&analyse_args(&bad, &out, true), Duration::from_secs(120));
     assert_eq!(r.code, 0, "{}", r.stderr);
-    assert!(out.join("result.json").exists() && !out.join("notes.txt").exists());
+    assert!(out.join("result.json").exists());
     assert_no_partial_report(&dir, "--force");
+    // A file added to the report now is named too, and kept.
+    std::fs::write(out.join("photo.jpg"), b"jpg").unwrap();
+    let r = run(&analyse_args(&bad, &out, true), Duration::from_secs(120));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("photo.jpg"), "{}", r.stderr);
+    assert!(out.join("photo.jpg").exists() && out.join("result.json").exists());
+    std::fs::remove_file(out.join("photo.jpg")).unwrap();
 
     // An output that is an input, or holds one, is refused, even with --force.
     let inputs = dir.join("mission");

@@ -420,7 +420,8 @@ fn existing_out_needs_force() {
     std::fs::create_dir_all(w.path("rep")).unwrap();
     w.write("rep/keep.txt", "mine");
     // A report folder (rangefit's marker) with a user's file in it: --force
-    // may replace it; one without the marker is refused (tests/safety.rs).
+    // refuses to delete the file; one without the marker is refused too
+    // (tests/safety.rs).
     w.write("rep/.rangefit-report", "");
     let mut args: Vec<String> = [
         "analyse",
@@ -442,8 +443,15 @@ fn existing_out_needs_force() {
     );
     assert!(!w.path("rep/result.json").exists());
     args.push("--force".into());
+    let o = w.run(&args);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("keep.txt"), "{o}");
+    assert_eq!(w.read("rep/keep.txt"), "mine");
+    std::fs::remove_file(w.path("rep/keep.txt")).unwrap();
     w.ok(&args);
     w.json("rep/result.json");
+    // Run again over its own report: replaced.
+    w.ok(&args);
 }
 
 #[test]

@@ -55,6 +55,25 @@ fn refuses_to_overwrite_without_force() {
     assert_eq!(with("m", "2", true).code, Some(0));
     assert_eq!(with("fresh", "2", false).code, Some(0));
     assert_eq!(bytes(&w, "m"), bytes(&w, "fresh"));
+    // A real mission's files, in a folder simulate did not write: --force
+    // does not overwrite them.
+    std::fs::create_dir_all(w.path("cruise")).unwrap();
+    w.write("cruise/mission.log", "the only copy of a real log");
+    let o = with("cruise", "2", true);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(
+        o.stderr.contains("mission.log") && o.stderr.contains("not written by"),
+        "{o}"
+    );
+    assert_eq!(w.read("cruise/mission.log"), "the only copy of a real log");
+    assert!(
+        !w.path("cruise/track.csv").exists(),
+        "nothing is written on a refusal"
+    );
+    // Nor when the folder's truth.json is another program's.
+    w.write("cruise/truth.json", "{\"files\": []}");
+    assert_eq!(with("cruise", "2", true).code, Some(2));
+    assert_eq!(w.read("cruise/mission.log"), "the only copy of a real log");
     // Bad values are usage errors.
     for bad in [
         &["--prefix-style", "roman"][..],
