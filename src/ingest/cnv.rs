@@ -37,6 +37,9 @@ pub fn looks_like_cnv(body: &[u8]) -> bool {
 struct Header {
     /// `(column index, short name)` from `# name` lines.
     names: Vec<(usize, String)>,
+    /// The first `# name` line whose column is past [`MAX_COLUMNS`], and
+    /// its column.
+    too_far: Option<(usize, String)>,
     bad_flag: Option<f64>,
     lat_deg: Option<f64>,
     /// Line of `*END*`.
@@ -70,14 +73,29 @@ fn latitude(s: &str) -> Option<f64> {
     (v.abs() <= 90.0 && (0.0..60.0).contains(&min)).then_some(v)
 }
 
-/// One header line into `h`.
-fn header_line(t: &str, h: &mut Header) {
+/// Most columns a `.cnv` may name: SBE Data Processing writes a few dozen,
+/// and the data lines are read against a slot per column, so a header
+/// naming column 99,999,999,999 must be refused, not allocated.
+const MAX_COLUMNS: usize = 10_000;
+
+/// One header line (line `line_no`) into `h`.
+fn header_line(t: &str, line_no: usize, h: &mut Header) {
     let value = |t: &str| t.split_once(['=', ':']).map(|(_, v)| v.trim().to_string());
     if let Some(rest) = t.strip_prefix("# name ") {
         if let Some((n, v)) = rest.split_once('=') {
             let short = v.split(':').next().unwrap_or("").trim().to_string();
-            if let Ok(i) = n.trim().parse::<usize>() {
-                h.names.push((i, short));
+            let n = n.trim();
+            // Digits past usize are a column past the bound too.
+            let digits = !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit());
+            match n.parse::<usize>() {
+                Ok(i) if i < MAX_COLUMNS => h.names.push((i, short)),
+                Ok(_) => {
+                    h.too_far.get_or_insert((line_no, n.to_string()));
+                }
+                Err(_) if digits => {
+                    h.too_far.get_or_insert((line_no, n.to_string()));
+                }
+                Err(_) => {}
             }
         }
     } else if starts_with_ci(t, "# bad_flag") {
@@ -86,6 +104,14 @@ fn header_line(t: &str, h: &mut Header) {
         && h.lat_deg.is_none()
     {
         h.lat_deg = value(t).and_then(|v| latitude(&v));
+    }
+}
+
+/// At most 24 characters of `s`, for a message.
+fn clip(s: &str) -> String {
+    match s.char_indices().nth(24) {
+        Some((i, _)) => format!("{}…", &s[..i]),
+        None => s.to_string(),
     }
 }
 
@@ -100,7 +126,17 @@ pub(crate) fn parse_cnv(body: &[u8], path: &Path) -> Result<RawCast> {
             h.end_line = line_no;
             break;
         }
-        header_line(t, &mut h);
+        header_line(t, line_no, &mut h);
+    }
+    if let Some((line, n)) = &h.too_far {
+        return Err(Error::input(
+            path,
+            *line,
+            format!(
+                "'# name {}' names a column past the {MAX_COLUMNS} a .cnv can have",
+                crate::report::escape::terminal(&clip(n))
+            ),
+        ));
     }
     if h.end_line == 0 {
         return Err(Error::input(path, 0, "Sea-Bird .cnv without an *END* line"));

@@ -124,6 +124,21 @@ fn cnv_errors_name_file_and_line() {
             ":2:",
             "sound_speed",
         ),
+        // A column number that no cast has (it was allocated: 100 GB).
+        (
+            "far.cnv",
+            "# name 0 = depSM: Depth [m]\n# name 99999999999 = svCM: Sound Velocity [m/s]\n*END*\n0 1500\n"
+                .to_string(),
+            ":2:",
+            "past the 10000",
+        ),
+        (
+            "past_usize.cnv",
+            "# name 0 = depSM: Depth [m]\n# name 18446744073709551617 = svCM: x\n*END*\n0 1500\n"
+                .to_string(),
+            ":2:",
+            "past the 10000",
+        ),
     ];
     for (name, text, line, what) in cases {
         let path = dir.join(name);
