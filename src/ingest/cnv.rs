@@ -107,7 +107,8 @@ fn header_line(t: &str, line_no: usize, h: &mut Header) {
     }
 }
 
-/// At most 24 characters of `s`, for a message.
+/// At most 24 characters of `s`, for a message (the column is digits, or
+/// a `+` and digits, so nothing in it needs escaping).
 fn clip(s: &str) -> String {
     match s.char_indices().nth(24) {
         Some((i, _)) => format!("{}…", &s[..i]),
@@ -134,7 +135,7 @@ pub(crate) fn parse_cnv(body: &[u8], path: &Path) -> Result<RawCast> {
             *line,
             format!(
                 "'# name {}' names a column past the {MAX_COLUMNS} a .cnv can have",
-                crate::report::escape::terminal(&clip(n))
+                clip(n)
             ),
         ));
     }

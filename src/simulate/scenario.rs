@@ -555,9 +555,169 @@ impl Scenario {
         }
         crate::simulate::path::Path::new(&self.path)?;
         self.start_unix_s()?;
+        self.validate_bounds()
+    }
+
+    /// The physical bounds of a scenario, so that a hostile or mistyped
+    /// value is refused by name rather than simulated into an infinite
+    /// exchange, a track of billions of fixes or dates past year 9999.
+    /// Generous: every real deployment is far inside them.
+    fn validate_bounds(&self) -> Result<()> {
+        let within = |name: &str, v: f64, lo: f64, hi: f64, why: &str| -> Result<()> {
+            if (lo..=hi).contains(&v) {
+                return Ok(());
+            }
+            // 1e300 as 1e300, not as 301 digits.
+            let got = if v.is_finite() && (v.abs() >= 1e9 || (v != 0.0 && v.abs() < 1e-6)) {
+                format!("{v:e}")
+            } else {
+                format!("{v}")
+            };
+            Err(Error::Usage(format!(
+                "{name} must be in [{lo}, {hi}] ({why}), got {got}"
+            )))
+        };
+        let deepest = "the deepest ocean is 10,935 m";
+        within(
+            "target_depth_m",
+            self.target_depth_m,
+            0.0,
+            12_000.0,
+            deepest,
+        )?;
+        for t in &self.extra_targets {
+            within("extra_targets.depth_m", t.depth_m, 0.0, 12_000.0, deepest)?;
+            within("extra_targets.east_m", t.east_m, -1e5, 1e5, "100 km")?;
+            within("extra_targets.north_m", t.north_m, -1e5, 1e5, "100 km")?;
+        }
+        let sea = "sound in seawater is 1,400-1,600 m/s";
+        within("sound_speed_mps", self.sound_speed_mps, 1000.0, 2000.0, sea)?;
+        within(
+            "modem_sound_speed_mps",
+            self.modem_sound_speed_mps,
+            1000.0,
+            2000.0,
+            sea,
+        )?;
+        within(
+            "antenna_height_m",
+            self.antenna_height_m,
+            -1000.0,
+            1000.0,
+            "at the sea surface",
+        )?;
+        within(
+            "glider_speed_mps",
+            self.glider_speed_mps,
+            0.0,
+            20.0,
+            "a ship's speed at most",
+        )?;
+        within("tat_ms", self.tat_ms, 0.0, 10_000.0, "a modem's turnaround")?;
+        within("gps_sigma_m", self.gps_sigma_m, 0.0, 1000.0, "a GPS fix")?;
+        within(
+            "heading_sigma_deg",
+            self.heading_sigma_deg,
+            0.0,
+            360.0,
+            "a compass",
+        )?;
+        within(
+            "float_heading_sigma_deg",
+            self.float_heading_sigma_deg,
+            0.0,
+            360.0,
+            "a compass",
+        )?;
+        within(
+            "multipath_extra_m[1]",
+            self.multipath_extra_m[1],
+            0.0,
+            10_000.0,
+            "10 km",
+        )?;
+        for (name, s) in &self.range_sigma_terms_m {
+            within(
+                &format!("range_sigma_terms_m[{name}]"),
+                *s,
+                0.0,
+                1000.0,
+                "1 km",
+            )?;
+        }
+        within(
+            "log_clock_offset_s",
+            self.log_clock_offset_s,
+            -3.2e7,
+            3.2e7,
+            "a year",
+        )?;
+        within("track_lead_s", self.track_lead_s, 0.0, 86_400.0, "a day")?;
+        for (i, v) in self.lever_arm_m.iter().enumerate() {
+            within(
+                &format!("lever_arm_m[{i}]"),
+                *v,
+                -100.0,
+                100.0,
+                "on the vehicle",
+            )?;
+        }
+        for (i, v) in self.center_offset_m.iter().enumerate() {
+            within(&format!("center_offset_m[{i}]"), *v, -1e5, 1e5, "100 km")?;
+        }
+        // How far the path reaches from its centre, from points along a lap.
+        let path = crate::simulate::path::Path::new(&self.path)?;
+        let reach_m = (0..=1000)
+            .map(|k| path.at(path.length_m() * k as f64 / 1000.0).0)
+            .map(|[e, n]| e.hypot(n))
+            .fold(0.0, f64::max);
+        within(
+            "the path's reach from its centre, m",
+            reach_m,
+            0.0,
+            1e5,
+            "100 km: no modem ranges farther",
+        )?;
+        // The track's length: the exchanges (a timeout costs an interval
+        // too) and the lead before and after.
+        let exchanges = match (self.n_pings, self.duration_s) {
+            (Some(n), _) => n as f64 / (1.0 - self.timeout_probability),
+            (None, Some(d)) => d / self.ping_interval_s + 1.0,
+            (None, None) => 0.0,
+        };
+        let span_s = 2.0 * self.track_lead_s.max(2.0) + exchanges * self.ping_interval_s + 60.0;
+        let fixes = span_s / self.fix_interval_s;
+        if !(fixes <= MAX_FIXES) {
+            return Err(Error::Usage(format!(
+                "the track would have about {fixes:.3e} fixes (the pings' span / fix_interval_s); \
+                 at most {MAX_FIXES:.1e}: fewer pings, a longer ping_interval_s or fix_interval_s"
+            )));
+        }
+        within("gps_gaps", self.gps_gaps as f64, 0.0, 10_000.0, "10,000")?;
+        within(
+            "gps_gap_duration_s",
+            self.gps_gap_duration_s,
+            0.0,
+            1e7,
+            "116 days",
+        )?;
+        // The writers print dates from the GPS epoch to year 9999.
+        let start_s = self.start_unix_s()?;
+        let (first, last) = (315_964_800.0, 253_402_300_799.0);
+        if !(first <= start_s && start_s + span_s <= last) {
+            return Err(Error::Usage(format!(
+                "start_utc {:?} puts the mission outside 1980-01-06 (the GPS epoch) to 9999-12-31",
+                self.start_utc
+            )));
+        }
         Ok(())
     }
 }
+
+/// Most fixes a simulated track may have: 25 million, a month at 10 Hz
+/// (the benchmark's 2 GB track has 20.7 million); the file path holds
+/// them all in memory.
+const MAX_FIXES: f64 = 2.5e7;
 
 /// A TOML error at its line.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
@@ -612,5 +772,48 @@ mod tests {
         let mut sc = Scenario::paper_deep();
         sc.start_utc = "yesterday".into();
         assert!(sc.validate().is_err());
+    }
+
+    #[test]
+    fn values_past_the_physical_bounds_are_refused_by_name() {
+        // Each was simulated before (an infinite exchange, a track of 1e11
+        // fixes, a panic, or dates past year 9999), found by a fuzz.
+        let cases: Vec<(&str, fn(&mut Scenario))> = vec![
+            ("target_depth_m", |s| s.target_depth_m = 1e12),
+            ("sound_speed_mps", |s| s.sound_speed_mps = 5e-324),
+            ("antenna_height_m", |s| s.antenna_height_m = 1e300),
+            ("log_clock_offset_s", |s| s.log_clock_offset_s = 1e300),
+            ("track_lead_s", |s| s.track_lead_s = 1e8),
+            ("gps_gaps", |s| s.gps_gaps = usize::MAX),
+            ("gps_gap_duration_s", |s| s.gps_gap_duration_s = 1e300),
+            ("reach", |s| s.path = PathSpec::Circle { radius_m: 1e300 }),
+            ("fixes", |s| {
+                s.n_pings = Some(1_000_000);
+                s.ping_interval_s = 1e5;
+            }),
+            ("fixes", |s| {
+                s.n_pings = None;
+                s.duration_s = Some(1e11);
+                s.ping_interval_s = 1e6;
+            }),
+            ("start_utc", |s| s.start_utc = "9999-12-31T23:59:00Z".into()),
+            ("start_utc", |s| s.start_utc = "1970-01-01T00:00:00Z".into()),
+        ];
+        for (key, set) in cases {
+            let mut sc = Scenario::paper_deep();
+            set(&mut sc);
+            let e = sc.validate().unwrap_err().to_string();
+            assert!(e.contains(key), "{key}: {e}");
+            assert!(e.len() < 300, "{key}: a short message: {e}");
+        }
+        // The benchmark's month at 8 Hz (20.7 million fixes) is inside them.
+        let mut sc = Scenario::paper_deep();
+        sc.n_pings = None;
+        sc.duration_s = Some(2_592_000.0);
+        sc.ping_interval_s = 30.0;
+        sc.fix_interval_s = 0.125;
+        sc.track_format = TrackFormat::WgmsApi;
+        sc.path = PathSpec::Circle { radius_m: 1000.0 };
+        sc.validate().unwrap();
     }
 }
