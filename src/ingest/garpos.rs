@@ -47,6 +47,10 @@ pub struct GarposIni {
 const ATTITUDE: [&str; 4] = ["pitch0", "roll0", "pitch1", "roll1"];
 
 /// The columns a shot table must have.
+/// Farthest an antenna offset (`ant_e0` … `ant_u1`) may be from the
+/// array's centre, m: 100 km, past any acoustic range.
+const MAX_OFFSET_M: f64 = 1e5;
+
 const NEEDED: [&str; 15] = [
     "MT", "TT", "flag", "ST", "ant_e0", "ant_n0", "ant_u0", "head0", "RT", "ant_e1", "ant_n1",
     "ant_u1", "head1", "SET", "LN",
@@ -302,6 +306,19 @@ fn shot(
             .ok()
             .filter(|x| x.is_finite())
             .ok_or_else(|| format!("{} '{}' is not a number", NEEDED[k], excerpt(c, 20)))?;
+    }
+    // The antenna's offsets from the array's centre: a Wave Glider ranges
+    // within a few kilometres of it, and a coordinate of 1e15 m would pass
+    // as a number and end as a "straight line" refusal naming no line.
+    for k in [4, 5, 6, 9, 10, 11] {
+        if v[k].abs() > MAX_OFFSET_M {
+            return Err(format!(
+                "{} {:e} m is more than {} km from the array's centre",
+                NEEDED[k],
+                v[k],
+                MAX_OFFSET_M / 1000.0
+            ));
+        }
     }
     let [_, tt, _, st, e0, n0, u0, h0, rt, e1, n1, u1, h1, _, _] = v;
     let mut att = [0.0f64; 4];

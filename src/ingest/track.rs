@@ -1509,11 +1509,25 @@ fn row_fix(
             )),
         }
     }
+    if let Some(h) = ecef_height_m.filter(|h| h.abs() > MAX_SURFACE_HEIGHT_M) {
+        return Err(format!(
+            "the ECEF position is {:e} m from the ellipsoid, not at the sea surface",
+            h
+        ));
+    }
     let height_m = match cols.height.map(get) {
         _ if ecef_height_m.is_some() => ecef_height_m,
         None | Some("") => None,
         Some(f) => match parse_f64(f) {
-            Ok(h) if h.is_finite() => Some(h),
+            Ok(h) if h.abs() <= MAX_SURFACE_HEIGHT_M => Some(h),
+            Ok(h) if h.is_finite() => {
+                notes.push(format!(
+                    "height {h:e} m is not at the sea surface (more than {} km from the \
+                     ellipsoid; fix kept without height)",
+                    MAX_SURFACE_HEIGHT_M / 1000.0
+                ));
+                None
+            }
             _ => {
                 notes.push(format!(
                     "unreadable height '{}' (fix kept without height)",
@@ -1579,6 +1593,10 @@ fn position(
     }
     Ok((lat_deg, lon_deg, None))
 }
+
+/// Farthest a surface antenna may be from the ellipsoid, m: the geoid is
+/// within ±110 m of it, so 10 km is a mistyped or corrupt height.
+pub const MAX_SURFACE_HEIGHT_M: f64 = 10_000.0;
 
 /// A finite number from a field, or why not.
 fn number(f: &str, what: &str) -> std::result::Result<f64, String> {

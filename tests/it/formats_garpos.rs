@@ -118,6 +118,35 @@ fn shots_become_pings_with_known_geometry() {
 }
 
 #[test]
+fn an_antenna_far_from_the_array_is_skipped_at_its_line() {
+    // One shot's ant_n1 corrupted to 1e15 m: skipped with its line and
+    // column, not solved into a "straight line" refusal naming no line.
+    let (obs, _) = obs_csv();
+    let mut lines: Vec<String> = obs.lines().map(str::to_string).collect();
+    let mut cells: Vec<String> = lines[3].split(',').map(str::to_string).collect();
+    cells[18] = "1e15".into();
+    lines[3] = cells.join(",");
+    let ini = parse_garpos_ini(INI, Path::new("t-initcfg.ini")).unwrap();
+    let text = lines.join("\n") + "\n";
+    let t = parse_garpos(
+        text.as_bytes(),
+        Path::new("t-obs.csv"),
+        Some(&ini),
+        Some("M11"),
+    )
+    .unwrap();
+    let far: Vec<_> = t.skipped.iter().filter(|s| s.line == 4).collect();
+    assert_eq!(far.len(), 1, "{:?}", t.skipped);
+    assert!(
+        far[0].reason.contains("ant_n1") && far[0].reason.contains("100 km"),
+        "{:?}",
+        far[0]
+    );
+    assert_eq!(t.ledger.malformed, 2);
+    assert!(t.table.pings.iter().all(|p| p.line != 4));
+}
+
+#[test]
 fn several_transponders_need_a_choice_and_errors_name_the_file() {
     let (obs, _) = obs_csv();
     let ini = parse_garpos_ini(INI, Path::new("t.ini")).unwrap();

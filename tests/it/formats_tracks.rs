@@ -144,6 +144,33 @@ fn gnss_csv_spellings_and_0_360_longitudes() {
 }
 
 #[test]
+fn a_height_far_from_the_sea_surface_is_dropped_at_its_line() {
+    // A corrupted height of 1e30 m: the fix is kept without it, said at
+    // its line; before, it was used and the solve refused the whole run
+    // with a message naming no line.
+    let text = "Time,Latitude,Longitude,Height\n\
+                2016/03/14 18:22:10.000,36.875,237.975,-37.30\n\
+                2016/03/14 18:22:11.000,36.875,237.975,1e30\n\
+                2016/03/14 18:22:12.000,36.875,237.975,-9999.5\n";
+    let t = parse_track(
+        text.as_bytes(),
+        Path::new("h.csv"),
+        &TrackOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(t.fixes.len(), 3);
+    assert_eq!(t.fixes[1].height_m.get(), None);
+    assert_eq!(t.fixes[2].height_m.get(), Some(-9999.5));
+    assert!(
+        t.skipped
+            .iter()
+            .any(|s| s.line == 3 && s.reason.contains("1e30") && s.reason.contains("sea surface")),
+        "{:?}",
+        t.skipped
+    );
+}
+
+#[test]
 fn other_header_spellings() {
     let cases = [
         "timestamp,latitude_deg,longitude_deg,yaw\n1457979730,36.5,-122.5,10\n",
