@@ -612,6 +612,15 @@ struct Lines {
 }
 
 impl Lines {
+    /// Room for `capacity` lines when they are kept.
+    fn new(keep: bool, capacity: usize) -> Lines {
+        Lines {
+            kept: Vec::with_capacity(if keep { capacity } else { 0 }),
+            count: 0,
+            keep,
+        }
+    }
+
     fn push(&mut self, line: LogLine) {
         self.count += 1;
         if self.keep {
@@ -625,21 +634,9 @@ impl Lines {
     }
 }
 
-/// Lays out the mission's log; `keep_lines` false leaves
-/// [`Layout::lines`] empty with every line number as it would be.
-pub(crate) fn layout(sc: &Scenario, ph: &Physics, keep_lines: bool) -> Layout {
-    let (exchanges, first_s) = (&ph.exchanges, ph.first_s);
-    let off = sc.log_clock_offset_s;
-    // Up to five lines an exchange, and the console's.
-    let mut lines = Lines {
-        kept: Vec::with_capacity(if keep_lines {
-            5 * exchanges.len() + 8
-        } else {
-            0
-        }),
-        count: 0,
-        keep: keep_lines,
-    };
+/// The modem's console output before the first interrogation, 0.1 s
+/// apart from `from_s` (UTC), on the logger's clock (`off_s` ahead).
+fn console_lines(sc: &Scenario, from_s: f64, off_s: f64, lines: &mut Lines) {
     let console = [
         "user:1>".to_string(),
         "@Verbose=3".to_string(),
@@ -651,10 +648,20 @@ pub(crate) fn layout(sc: &Scenario, ph: &Physics, keep_lines: bool) -> Layout {
     ];
     for (i, text) in console.into_iter().enumerate() {
         lines.push(LogLine {
-            logger_s: first_s - 1.5 + 0.1 * i as f64 + off,
+            logger_s: from_s + 0.1 * i as f64 + off_s,
             kind: LineKind::Console(text),
         });
     }
+}
+
+/// Lays out the mission's log; `keep_lines` false leaves
+/// [`Layout::lines`] empty with every line number as it would be.
+pub(crate) fn layout(sc: &Scenario, ph: &Physics, keep_lines: bool) -> Layout {
+    let (exchanges, first_s) = (&ph.exchanges, ph.first_s);
+    let off = sc.log_clock_offset_s;
+    // Up to five lines an exchange, and the console's.
+    let mut lines = Lines::new(keep_lines, 5 * exchanges.len() + 8);
+    console_lines(sc, first_s - 1.5, off, &mut lines);
     let mut pings = Vec::with_capacity(exchanges.len());
     let mut timeouts = Vec::new();
     let mut tx_rx_ecef = Vec::with_capacity(exchanges.len());

@@ -563,120 +563,89 @@ impl Scenario {
     /// exchange, a track of billions of fixes or dates past year 9999.
     /// Generous: every real deployment is far inside them.
     fn validate_bounds(&self) -> Result<()> {
-        let within = |name: &str, v: f64, lo: f64, hi: f64, why: &str| -> Result<()> {
-            if (lo..=hi).contains(&v) {
-                return Ok(());
-            }
-            // 1e300 as 1e300, not as 301 digits.
-            let got = if v.is_finite() && (v.abs() >= 1e9 || (v != 0.0 && v.abs() < 1e-6)) {
-                format!("{v:e}")
-            } else {
-                format!("{v}")
-            };
-            Err(Error::Usage(format!(
-                "{name} must be in [{lo}, {hi}] ({why}), got {got}"
-            )))
-        };
-        let deepest = "the deepest ocean is 10,935 m";
-        within(
-            "target_depth_m",
-            self.target_depth_m,
-            0.0,
-            12_000.0,
-            deepest,
-        )?;
+        let (deepest, sea, compass) = (
+            "the deepest ocean is 10,935 m",
+            "sound in seawater is 1,400-1,600 m/s",
+            "a compass",
+        );
+        // One bound a line, as a table (rustfmt would spread each over seven).
+        #[rustfmt::skip]
+        let mut bounds: Vec<(String, f64, f64, f64, &str)> = vec![
+            ("target_depth_m".into(), self.target_depth_m, 0.0, 12_000.0, deepest),
+            ("sound_speed_mps".into(), self.sound_speed_mps, 1000.0, 2000.0, sea),
+            ("modem_sound_speed_mps".into(), self.modem_sound_speed_mps, 1000.0, 2000.0, sea),
+            ("antenna_height_m".into(), self.antenna_height_m, -1000.0, 1000.0, "at the sea surface"),
+            ("glider_speed_mps".into(), self.glider_speed_mps, 0.0, 20.0, "a ship's speed at most"),
+            ("tat_ms".into(), self.tat_ms, 0.0, 10_000.0, "a modem's turnaround"),
+            ("gps_sigma_m".into(), self.gps_sigma_m, 0.0, 1000.0, "a GPS fix"),
+            ("heading_sigma_deg".into(), self.heading_sigma_deg, 0.0, 360.0, compass),
+            ("float_heading_sigma_deg".into(), self.float_heading_sigma_deg, 0.0, 360.0, compass),
+            ("multipath_extra_m[1]".into(), self.multipath_extra_m[1], 0.0, 10_000.0, "10 km"),
+            ("log_clock_offset_s".into(), self.log_clock_offset_s, -3.2e7, 3.2e7, "a year"),
+            ("track_lead_s".into(), self.track_lead_s, 0.0, 86_400.0, "a day"),
+            ("gps_gaps".into(), self.gps_gaps as f64, 0.0, 10_000.0, "10,000"),
+            ("gps_gap_duration_s".into(), self.gps_gap_duration_s, 0.0, 1e7, "116 days"),
+        ];
         for t in &self.extra_targets {
-            within("extra_targets.depth_m", t.depth_m, 0.0, 12_000.0, deepest)?;
-            within("extra_targets.east_m", t.east_m, -1e5, 1e5, "100 km")?;
-            within("extra_targets.north_m", t.north_m, -1e5, 1e5, "100 km")?;
+            bounds.push((
+                "extra_targets.depth_m".into(),
+                t.depth_m,
+                0.0,
+                12_000.0,
+                deepest,
+            ));
+            bounds.push(("extra_targets.east_m".into(), t.east_m, -1e5, 1e5, "100 km"));
+            bounds.push((
+                "extra_targets.north_m".into(),
+                t.north_m,
+                -1e5,
+                1e5,
+                "100 km",
+            ));
         }
-        let sea = "sound in seawater is 1,400-1,600 m/s";
-        within("sound_speed_mps", self.sound_speed_mps, 1000.0, 2000.0, sea)?;
-        within(
-            "modem_sound_speed_mps",
-            self.modem_sound_speed_mps,
-            1000.0,
-            2000.0,
-            sea,
-        )?;
-        within(
-            "antenna_height_m",
-            self.antenna_height_m,
-            -1000.0,
-            1000.0,
-            "at the sea surface",
-        )?;
-        within(
-            "glider_speed_mps",
-            self.glider_speed_mps,
-            0.0,
-            20.0,
-            "a ship's speed at most",
-        )?;
-        within("tat_ms", self.tat_ms, 0.0, 10_000.0, "a modem's turnaround")?;
-        within("gps_sigma_m", self.gps_sigma_m, 0.0, 1000.0, "a GPS fix")?;
-        within(
-            "heading_sigma_deg",
-            self.heading_sigma_deg,
-            0.0,
-            360.0,
-            "a compass",
-        )?;
-        within(
-            "float_heading_sigma_deg",
-            self.float_heading_sigma_deg,
-            0.0,
-            360.0,
-            "a compass",
-        )?;
-        within(
-            "multipath_extra_m[1]",
-            self.multipath_extra_m[1],
-            0.0,
-            10_000.0,
-            "10 km",
-        )?;
-        for (name, s) in &self.range_sigma_terms_m {
-            within(
-                &format!("range_sigma_terms_m[{name}]"),
-                *s,
+        for (name, v) in &self.range_sigma_terms_m {
+            bounds.push((
+                format!("range_sigma_terms_m[{name}]"),
+                *v,
                 0.0,
                 1000.0,
                 "1 km",
-            )?;
+            ));
         }
-        within(
-            "log_clock_offset_s",
-            self.log_clock_offset_s,
-            -3.2e7,
-            3.2e7,
-            "a year",
-        )?;
-        within("track_lead_s", self.track_lead_s, 0.0, 86_400.0, "a day")?;
         for (i, v) in self.lever_arm_m.iter().enumerate() {
-            within(
-                &format!("lever_arm_m[{i}]"),
+            bounds.push((
+                format!("lever_arm_m[{i}]"),
                 *v,
                 -100.0,
                 100.0,
                 "on the vehicle",
-            )?;
+            ));
         }
         for (i, v) in self.center_offset_m.iter().enumerate() {
-            within(&format!("center_offset_m[{i}]"), *v, -1e5, 1e5, "100 km")?;
+            bounds.push((format!("center_offset_m[{i}]"), *v, -1e5, 1e5, "100 km"));
         }
+        for (name, v, lo, hi, why) in bounds {
+            within(&name, v, lo, hi, why)?;
+        }
+        self.validate_extent()
+    }
+
+    /// The mission's extent: the path's reach, the track's number of fixes
+    /// and its dates.
+    fn validate_extent(&self) -> Result<()> {
         // How far the path reaches from its centre, from points along a lap.
         let path = crate::simulate::path::Path::new(&self.path)?;
         let reach_m = (0..=1000)
             .map(|k| path.at(path.length_m() * k as f64 / 1000.0).0)
             .map(|[e, n]| e.hypot(n))
             .fold(0.0, f64::max);
+        let why = "100 km: no modem ranges farther";
         within(
             "the path's reach from its centre, m",
             reach_m,
             0.0,
             1e5,
-            "100 km: no modem ranges farther",
+            why,
         )?;
         // The track's length: the exchanges (a timeout costs an interval
         // too) and the lead before and after.
@@ -693,14 +662,6 @@ impl Scenario {
                  at most {MAX_FIXES:.1e}: fewer pings, a longer ping_interval_s or fix_interval_s"
             )));
         }
-        within("gps_gaps", self.gps_gaps as f64, 0.0, 10_000.0, "10,000")?;
-        within(
-            "gps_gap_duration_s",
-            self.gps_gap_duration_s,
-            0.0,
-            1e7,
-            "116 days",
-        )?;
         // The writers print dates from the GPS epoch to year 9999.
         let start_s = self.start_unix_s()?;
         let (first, last) = (315_964_800.0, 253_402_300_799.0);
@@ -712,6 +673,23 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// `Ok` when `v` is in `[lo, hi]`, else a usage error naming `name`, the
+/// bounds and `why` they are what they are.
+fn within(name: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
+    if (lo..=hi).contains(&v) {
+        return Ok(());
+    }
+    // 1e300 as 1e300, not as 301 digits.
+    let got = if v.is_finite() && (v.abs() >= 1e9 || (v != 0.0 && v.abs() < 1e-6)) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    };
+    Err(Error::Usage(format!(
+        "{name} must be in [{lo}, {hi}] ({why}), got {got}"
+    )))
 }
 
 /// Most fixes a simulated track may have: 25 million, a month at 10 Hz
