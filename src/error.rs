@@ -7,7 +7,7 @@
 //! |---|---|---|
 //! | 0 | success | |
 //! | 1 | the data were read but cannot give a trustworthy answer | [`Error::Analysis`] |
-//! | 2 | bad input or usage: the user can fix it | [`Error::Input`], [`Error::Usage`], [`Error::Io`] on a missing file |
+//! | 2 | bad input or usage: the user can fix it | [`Error::Input`], [`Error::Usage`], [`Error::Io`] on a missing file, a folder given for a file (or the reverse), or a file in the way |
 //! | 3 | an I/O failure (disk full, permission) or an internal failure | [`Error::Io`], [`Error::Internal`] |
 //!
 //! A panic (exit 101) is always a bug.
@@ -70,12 +70,23 @@ impl Error {
     }
 
     /// The process exit code for this error (see the module's table): 2 for
-    /// bad input or usage (a missing input file included), 1 for an
-    /// analysis that cannot be trusted, 3 for other I/O and internal failures.
+    /// bad input or usage (a missing input file included, and a path that
+    /// names a folder where a file is wanted, a file where a folder is, or
+    /// something that must not exist yet: the user's path, not a failing
+    /// disk), 1 for an analysis that cannot be trusted, 3 for other I/O and
+    /// internal failures.
     pub fn exit_code(&self) -> i32 {
+        use std::io::ErrorKind as K;
         match self {
             Error::Input { .. } | Error::Usage(_) => EXIT_USAGE,
-            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => EXIT_USAGE,
+            Error::Io { source, .. }
+                if matches!(
+                    source.kind(),
+                    K::NotFound | K::IsADirectory | K::NotADirectory | K::AlreadyExists
+                ) =>
+            {
+                EXIT_USAGE
+            }
             Error::Analysis(_) => EXIT_UNTRUSTWORTHY,
             Error::Io { .. } | Error::Internal(_) => EXIT_IO_INTERNAL,
         }

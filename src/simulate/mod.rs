@@ -305,6 +305,12 @@ pub fn simulate(scenario: &Scenario, out_dir: &Path) -> Result<Truth> {
 pub fn simulate_to(scenario: &Scenario, out_dir: &Path, force: bool) -> Result<Truth> {
     let m = mission::generate(scenario, scenario.seed)?;
     let truth = truth_of(scenario, &m);
+    if std::fs::metadata(out_dir).is_ok_and(|m| !m.is_dir()) {
+        return Err(Error::Usage(format!(
+            "{} exists and is not a folder: choose another --out",
+            crate::report::escape::terminal(&out_dir.display().to_string())
+        )));
+    }
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let paths: Vec<_> = truth.files.iter().map(|f| out_dir.join(f)).collect();
     let simulated = simulated_files(out_dir);

@@ -320,6 +320,30 @@ fn analyse_args(bad: &Path, out: &Path, force: bool) -> Vec<String> {
 }
 
 #[test]
+fn a_folder_where_a_file_belongs_is_a_usage_error() {
+    // Exit 2 (the user's path), not 3 (a failing disk).
+    let bad = bad_dir();
+    let dir = scratch("folder_for_file");
+    let mut a = analyse_args(&bad, &dir.join("out"), false);
+    a.extend(["--ctd".into(), dir.display().to_string()]);
+    let r = run(&a, Duration::from_secs(120));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains(&dir.display().to_string()),
+        "{}",
+        r.stderr
+    );
+    // A file where the report's parent folder should be.
+    std::fs::write(dir.join("reports"), b"mine").unwrap();
+    let r = run(
+        &analyse_args(&bad, &dir.join("reports").join("m"), false),
+        Duration::from_secs(120),
+    );
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert_eq!(std::fs::read(dir.join("reports")).unwrap(), b"mine");
+}
+
+#[test]
 fn existing_report_needs_force_and_inputs_are_never_outputs() {
     let bad = bad_dir();
     let dir = scratch("force");

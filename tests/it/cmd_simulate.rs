@@ -74,6 +74,14 @@ fn refuses_to_overwrite_without_force() {
     w.write("cruise/truth.json", "{\"files\": []}");
     assert_eq!(with("cruise", "2", true).code, Some(2));
     assert_eq!(w.read("cruise/mission.log"), "the only copy of a real log");
+    // An --out that is a file is a usage error (exit 2), not an I/O one.
+    w.write("a-file", "mine");
+    for force in [false, true] {
+        let o = with("a-file", "2", force);
+        assert_eq!(o.code, Some(2), "{o}");
+        assert!(o.stderr.contains("not a folder"), "{o}");
+    }
+    assert_eq!(w.read("a-file"), "mine");
     // Bad values are usage errors.
     for bad in [
         &["--prefix-style", "roman"][..],
