@@ -93,10 +93,11 @@ fn exit_codes_tell_usage_data_and_io_apart() {
     assert_eq!(o.code, Some(2), "{o}");
     // The mission itself analyses: 0.
     w.ok(&analyse_args(&truth, &["--json"]));
-    // A log that is a folder cannot be read: an I/O failure, 3.
+    // A log that is a folder: the user's path, fixable, so 2 like a
+    // missing file (it was 3, an I/O failure, which a disk's is).
     std::fs::create_dir_all(w.path("a_folder")).unwrap();
     let o = w.run(&["analyse", "a_folder", "sim/track.csv", "--json"]);
-    assert_eq!(o.code, Some(3), "{o}");
+    assert_eq!(o.code, Some(2), "{o}");
     assert!(o.stderr.contains("a_folder"), "{o}");
     let help = w.run(&["--help"]);
     assert!(
