@@ -244,6 +244,29 @@ mod tests {
     }
 
     #[test]
+    fn the_reach_is_the_farthest_point_of_a_lap() {
+        for spec in [
+            PathSpec::Circle { radius_m: 50.0 },
+            PathSpec::Circles {
+                radii_m: vec![100.0, 300.0, 200.0],
+            },
+            PathSpec::Square { side_m: 100.0 },
+            PathSpec::Spiral {
+                r_start_m: 400.0,
+                r_end_m: 100.0,
+                turns: 3.0,
+            },
+        ] {
+            let p = Path::new(&spec).unwrap();
+            let far_m = (0..=4000)
+                .map(|k| p.at(p.length_m() * k as f64 / 4000.0).0)
+                .map(|[e, n]| e.hypot(n))
+                .fold(0.0, f64::max);
+            assert!((far_m - spec.reach_m()).abs() < 1e-6, "{spec:?}: {far_m}");
+        }
+    }
+
+    #[test]
     fn circles_join_and_close() {
         let p = Path::new(&PathSpec::Circles {
             radii_m: vec![100.0, 200.0],

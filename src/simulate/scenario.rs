@@ -47,6 +47,24 @@ pub enum PathSpec {
     },
 }
 
+impl PathSpec {
+    /// The farthest the path goes from its centre, m: concentric circles
+    /// reach their largest radius, a (centred) square half its diagonal, a
+    /// spiral its larger radius. From the numbers alone, so that a
+    /// scenario is checked without laying its path out (a planning run
+    /// checks each of its thousands of missions).
+    pub fn reach_m(&self) -> f64 {
+        match self {
+            PathSpec::Circle { radius_m } => *radius_m,
+            PathSpec::Circles { radii_m } => radii_m.iter().copied().fold(0.0, f64::max),
+            PathSpec::Square { side_m } => side_m * std::f64::consts::FRAC_1_SQRT_2,
+            PathSpec::Spiral {
+                r_start_m, r_end_m, ..
+            } => r_start_m.max(*r_end_m),
+        }
+    }
+}
+
 /// Which firmware's range reply the log carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -633,13 +651,8 @@ impl Scenario {
     /// The mission's extent: the path's reach, the track's number of fixes
     /// and its dates.
     fn validate_extent(&self) -> Result<()> {
-        // How far the path reaches from its centre, from points along a lap.
-        let path = crate::simulate::path::Path::new(&self.path)?;
-        let reach_m = (0..=1000)
-            .map(|k| path.at(path.length_m() * k as f64 / 1000.0).0)
-            .map(|[e, n]| e.hypot(n))
-            .fold(0.0, f64::max);
         let why = "100 km: no modem ranges farther";
+        let reach_m = self.path.reach_m();
         within(
             "the path's reach from its centre, m",
             reach_m,
