@@ -35,7 +35,8 @@ pub struct ModelArgs {
     /// Also draw the error budget (the paper's Fig. 2) as DIR/error_budget.png and .svg.
     #[arg(long, value_name = "DIR", help_heading = "Output")]
     pub out: Option<PathBuf>,
-    /// Replace an existing DIR/error_budget.png or .svg.
+    /// Replace an existing DIR/error_budget.png or .svg that rangefit wrote (the folder's
+    /// .rangefit-files or report marker lists it); a file of anyone else's is never replaced.
     #[arg(long, help_heading = "Output")]
     pub force: bool,
     /// Find the value of this parameter (e.g. spread_ms) that explains --observed-sigma,
@@ -220,24 +221,60 @@ fn parse_enum<T: serde::de::DeserializeOwned>(flag: &str, s: &str) -> Result<T> 
         .map_err(|e| Error::Usage(format!("{flag} {s:?}: {e}")))
 }
 
+/// Refuses `--out DIR` before anything is printed or drawn when a figure
+/// would go over one of the run's inputs, over an existing file without
+/// `--force`, or over a file rangefit has no record of writing (even with
+/// `--force`: see [`rangefit::report::atomic::wrote_file`]).
+fn check_out(args: &ModelArgs, dir: &std::path::Path) -> Result<()> {
+    let inputs: Vec<&std::path::Path> = [&args.params, &args.ctd]
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_path())
+        .collect();
+    for name in FIGURE_FILES {
+        let f = dir.join(name);
+        let shown = || rangefit::report::escape::terminal(&f.display().to_string());
+        if rangefit::report::atomic::check_not_input(&f, &inputs).is_err() {
+            return Err(Error::Usage(format!(
+                "{} is one of this run's inputs: rangefit never writes over an input; \
+                 choose another --out",
+                shown()
+            )));
+        }
+        if f.exists() && !args.force {
+            return Err(Error::Usage(format!(
+                "{} exists: rangefit does not replace a file without --force",
+                shown()
+            )));
+        }
+        if f.exists() && !rangefit::report::atomic::wrote_file(dir, name) {
+            return Err(Error::Usage(format!(
+                "{} exists and rangefit has no record of writing it (the folder's {} does \
+                 not list it): rangefit will not overwrite it, even with --force; move it \
+                 or choose another --out",
+                shown(),
+                rangefit::report::atomic::FILES_RECORD
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The files `rangefit model --out DIR` writes into DIR.
+const FIGURE_FILES: [&str; 2] = ["error_budget.png", "error_budget.svg"];
+
 /// Run `rangefit model`: print [`output`] (nothing with `quiet`), and
 /// draw the budget into `--out`, never over a figure already there
 /// without `--force`.
 pub fn run(args: &ModelArgs, quiet: bool) -> Result<()> {
     let text = output(args)?;
+    if let Some(dir) = &args.out {
+        check_out(args, dir)?;
+    }
     if !quiet {
         print!("{text}");
     }
     if let Some(dir) = &args.out {
-        for ext in ["png", "svg"] {
-            let f = dir.join(format!("error_budget.{ext}"));
-            if f.exists() && !args.force {
-                return Err(Error::Usage(format!(
-                    "{} exists: rangefit does not replace a file without --force",
-                    f.display()
-                )));
-            }
-        }
         let p = args.params()?;
         let b = model::budget(&p, p.range_m);
         let terms: Vec<(String, f64)> = b
@@ -257,6 +294,7 @@ pub fn run(args: &ModelArgs, quiet: bool) -> Result<()> {
                 args.preset, p.range_m
             ),
         )?;
+        rangefit::report::atomic::record_files(dir, &FIGURE_FILES)?;
         if !quiet {
             eprintln!(
                 "figure written to {}",

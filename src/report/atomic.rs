@@ -229,14 +229,21 @@ fn listing(mut names: Vec<String>) -> String {
 /// written before the list existed, or a run killed before its commit), or
 /// no marker at all.
 fn written_list(dir: &Path) -> Option<std::collections::HashSet<String>> {
+    listed_after(&dir.join(MARKER), MARKER_NOTE)
+}
+
+/// The non-empty lines of the file `path` after its first line, when that
+/// line is `note` (a list rangefit wrote); `None` when the file is missing,
+/// not rangefit's, over [`MAX_MARKER_BYTES`] or lists nothing.
+fn listed_after(path: &Path, note: &str) -> Option<std::collections::HashSet<String>> {
     use std::io::Read;
-    let f = File::open(dir.join(MARKER)).ok()?;
+    let f = File::open(path).ok()?;
     // A marker is a line a file; a report of a hundred targets lists a few
     // thousand. Anything past this is not one rangefit wrote.
     let mut text = String::new();
     f.take(MAX_MARKER_BYTES).read_to_string(&mut text).ok()?;
     let mut lines = text.lines();
-    if lines.next() != Some(MARKER_NOTE) {
+    if lines.next() != Some(note) {
         return None;
     }
     let listed: std::collections::HashSet<String> = lines
@@ -248,6 +255,45 @@ fn written_list(dir: &Path) -> Option<std::collections::HashSet<String>> {
 
 /// Largest marker read: 4 MB.
 const MAX_MARKER_BYTES: u64 = 4 << 20;
+
+/// The record, in a folder that is not a report, of the loose files rangefit
+/// wrote into it (`rangefit model --out DIR`'s figures): `--force`
+/// overwrites only files this record, or a report folder's marker, lists,
+/// so a user's own `error_budget.png` is never lost to a flag.
+pub const FILES_RECORD: &str = ".rangefit-files";
+
+/// The record's first line; the file names follow it, one a line.
+const FILES_NOTE: &str =
+    "rangefit wrote the files listed below into this folder; `--force` may overwrite them.";
+
+/// Whether rangefit wrote the file `name` in `dir`, as far as rangefit can
+/// know: [`FILES_RECORD`] lists it, or `dir` is a report folder whose marker
+/// lists it (or, for a marker that lists nothing, a report's own name from
+/// [`LEGACY_NAMES`]). What `--force` may overwrite outside a report folder.
+pub fn wrote_file(dir: &Path, name: &str) -> bool {
+    if listed_after(&dir.join(FILES_RECORD), FILES_NOTE).is_some_and(|l| l.contains(name)) {
+        return true;
+    }
+    match written_list(dir) {
+        Some(l) => l.contains(name),
+        None => is_rangefit_folder(dir) && LEGACY_NAMES.contains(&name),
+    }
+}
+
+/// Adds `names` to `dir`'s [`FILES_RECORD`] (written atomically, the names
+/// sorted), after rangefit has written those files there.
+pub fn record_files(dir: &Path, names: &[&str]) -> Result<()> {
+    let mut listed = listed_after(&dir.join(FILES_RECORD), FILES_NOTE).unwrap_or_default();
+    listed.extend(names.iter().map(|n| n.to_string()));
+    let mut sorted: Vec<String> = listed.into_iter().collect();
+    sorted.sort();
+    let mut text = format!("{FILES_NOTE}\n");
+    for n in sorted {
+        text.push_str(&n);
+        text.push('\n');
+    }
+    write_file(&dir.join(FILES_RECORD), text.as_bytes(), true)
+}
 
 /// Collects into `out` (shown under `prefix`) what the rangefit folder
 /// `dir` holds that rangefit did not write: anything its marker does not
@@ -787,6 +833,34 @@ mod tests {
         assert!(dir.join("b.txt").exists() && !dir.join("a.txt").exists());
         assert!(dir.join(MARKER).exists());
         std::fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn a_loose_file_counts_as_rangefit_s_only_where_a_record_lists_it() {
+        let base = base("wrote");
+        let plain = base.join("figs");
+        std::fs::create_dir_all(&plain).unwrap();
+        std::fs::write(plain.join("error_budget.png"), b"mine").unwrap();
+        assert!(!wrote_file(&plain, "error_budget.png"));
+        // A record written by someone else (another first line) counts for nothing.
+        std::fs::write(plain.join(FILES_RECORD), "note\nerror_budget.png\n").unwrap();
+        assert!(!wrote_file(&plain, "error_budget.png"));
+        std::fs::remove_file(plain.join(FILES_RECORD)).unwrap();
+        record_files(&plain, &["error_budget.svg"]).unwrap();
+        record_files(&plain, &["error_budget.png", "error_budget.svg"]).unwrap();
+        assert!(wrote_file(&plain, "error_budget.png"));
+        assert!(!wrote_file(&plain, "notes.txt"));
+        let record = std::fs::read_to_string(plain.join(FILES_RECORD)).unwrap();
+        assert_eq!(record.lines().count(), 3, "{record}");
+        // A report folder: what its marker lists; a legacy marker, a report's names.
+        let r = ReportDir::create(&base.join("r"), false, &[]).unwrap();
+        r.write("error_budget.png", b"1").unwrap();
+        let dir = r.commit().unwrap();
+        assert!(wrote_file(&dir, "error_budget.png"));
+        assert!(!wrote_file(&dir, "error_budget.svg"));
+        std::fs::write(dir.join(MARKER), format!("{MARKER_NOTE}\n")).unwrap();
+        assert!(wrote_file(&dir, "error_budget.svg"));
+        assert!(!wrote_file(&dir, "notes.txt"));
     }
 
     #[test]

@@ -179,10 +179,65 @@ fn model_out_does_not_replace_a_file_without_force() {
     assert_eq!(o.code, Some(2), "{o}");
     assert!(o.stderr.contains("--force"), "{o}");
     assert_eq!(w.read("fig/error_budget.png"), "my own figure");
-    w.ok(&["model", "--mc-trials", "0", "--out", "fig", "--force"]);
-    assert!(std::fs::read(w.path("fig/error_budget.png"))
-        .unwrap()
-        .starts_with(b"\x89PNG"));
+    // --force replaces only what rangefit wrote: a user's own figure of the
+    // same name is refused by name, and left as it was.
+    let o = w.run(&["model", "--mc-trials", "0", "--out", "fig", "--force"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(
+        o.stderr.contains("error_budget.png") && o.stderr.contains("even with --force"),
+        "{o}"
+    );
+    assert_eq!(w.read("fig/error_budget.png"), "my own figure");
+    assert!(!w.path("fig/error_budget.svg").exists());
+    std::fs::remove_file(w.path("fig/error_budget.png")).unwrap();
+    w.ok(&["model", "--mc-trials", "0", "--out", "fig"]);
+    let first = std::fs::read(w.path("fig/error_budget.png")).unwrap();
+    assert!(first.starts_with(b"\x89PNG"));
+    // Its own figures, recorded in the folder, it may replace on request.
+    let o = w.run(&["model", "--mc-trials", "0", "--out", "fig"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    w.ok(&[
+        "model",
+        "--mc-trials",
+        "0",
+        "--out",
+        "fig",
+        "--force",
+        "--preset",
+        "shallow",
+    ]);
+    assert_ne!(
+        std::fs::read(w.path("fig/error_budget.png")).unwrap(),
+        first
+    );
+    let record = w.read("fig/.rangefit-files");
+    assert!(
+        record
+            .lines()
+            .skip(1)
+            .eq(["error_budget.png", "error_budget.svg"]),
+        "{record}"
+    );
+}
+
+#[test]
+fn model_out_never_writes_over_its_own_input() {
+    let w = Workdir::new("model-out-input");
+    std::fs::create_dir_all(w.path("fig")).unwrap();
+    w.write("fig/error_budget.svg", "spread_ms = 5.0\n");
+    let o = w.run(&[
+        "model",
+        "--mc-trials",
+        "0",
+        "--params",
+        "fig/error_budget.svg",
+        "--out",
+        "fig",
+        "--force",
+    ]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("input"), "{o}");
+    assert_eq!(w.read("fig/error_budget.svg"), "spread_ms = 5.0\n");
 }
 
 #[test]
