@@ -119,6 +119,17 @@ fn read_residuals(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
                 .ok_or_else(|| Error::input(&cp, i + 2, format!("bad {what}")))
         };
         let (r, s) = (num(ci, "residual_m")?, num(cs, "sigma_model_m")?);
+        // A used residual is a finite number with a positive sigma: a NaN or
+        // a zero sigma would turn every statistic of the comparison to NaN.
+        if !r.is_finite() || !(s > 0.0 && s.is_finite()) {
+            return Err(Error::input(
+                &cp,
+                i + 2,
+                format!(
+                    "a used ping needs a finite residual_m and a sigma_model_m > 0, got {r} and {s}"
+                ),
+            ));
+        }
         res.push(r);
         std.push(r / s);
     }

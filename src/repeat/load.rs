@@ -104,9 +104,67 @@ pub fn utc(unix_s: f64) -> String {
         .unwrap_or_else(|| format!("{unix_s} s"))
 }
 
-/// The report in `dir` as a survey labelled `label`.
+/// Refuses a result.json whose numbers no survey could have: an origin off
+/// the globe or over 10 km from the ellipsoid, a position not finite or
+/// over 20,000 km from its origin, a covariance not finite, not symmetric
+/// or with a negative variance. Such a file was edited or damaged, and the
+/// common frame and the χ² of the repeat analysis would be built on it.
+fn check_result(p: &Path, r: &ResultJson) -> Result<()> {
+    let bad = |what: String| Err(Error::input(p, 0, what));
+    let o = &r.origin;
+    if !(-90.0..=90.0).contains(&o.lat_deg) || !(-360.0..=360.0).contains(&o.lon_deg) {
+        return bad(format!(
+            "origin ({}, {}) is not a latitude and longitude in degrees",
+            o.lat_deg, o.lon_deg
+        ));
+    }
+    if !(o.height_m.abs() <= 1e4) {
+        return bad(format!(
+            "origin height_m {} is over 10 km from the ellipsoid",
+            o.height_m
+        ));
+    }
+    let enu = [r.target.east_m, r.target.north_m, r.target.up_m];
+    if !enu.iter().all(|x| x.abs() <= 2e7) {
+        return bad(format!(
+            "target east_m, north_m, up_m {enu:?} are not finite distances on Earth"
+        ));
+    }
+    let c = &r.uncertainty.cov_enu_m2;
+    for i in 0..3 {
+        if !(c[i][i] >= 0.0) || !c[i].iter().all(|x| x.is_finite()) {
+            return bad(format!(
+                "uncertainty.cov_enu_m2 row {} {:?} is not finite with a variance ≥ 0",
+                i + 1,
+                c[i]
+            ));
+        }
+        for j in 0..i {
+            let scale = (c[i][i] * c[j][j]).sqrt().max(f64::MIN_POSITIVE);
+            if (c[i][j] - c[j][i]).abs() > 1e-6 * scale || c[i][j].abs() > 1.000001 * scale {
+                return bad(format!(
+                    "uncertainty.cov_enu_m2 is not a covariance: entries ({}, {}) and ({}, {}) \
+                     are {} and {} against variances {} and {}",
+                    i + 1,
+                    j + 1,
+                    j + 1,
+                    i + 1,
+                    c[i][j],
+                    c[j][i],
+                    c[i][i],
+                    c[j][j]
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The report in `dir` as a survey labelled `label`, its numbers checked
+/// ([`check_result`]).
 pub fn read_survey(dir: &Path, label: String) -> Result<Survey> {
     let r = read_result(dir)?;
+    check_result(&dir.join("result.json"), &r)?;
     Ok(Survey {
         label,
         origin: r.origin,

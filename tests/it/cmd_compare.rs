@@ -114,3 +114,75 @@ fn deep_against_shallow() {
     assert_eq!(o.code, Some(2), "{o}");
     assert!(o.stderr.contains("result.json"), "{o}");
 }
+
+/// Copies the report folder `from` to `to` with `edit` applied to one of
+/// its files.
+fn edited_copy(w: &Workdir, from: &str, to: &str, file: &str, edit: impl Fn(&str) -> String) {
+    std::fs::create_dir_all(w.path(to)).unwrap();
+    for e in std::fs::read_dir(w.path(from)).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_file() {
+            std::fs::copy(e.path(), w.path(to).join(e.file_name())).unwrap();
+        }
+    }
+    let text = w.read(&format!("{to}/{file}"));
+    let edited = edit(&text);
+    assert_ne!(edited, text, "the edit changed nothing");
+    w.write(&format!("{to}/{file}"), &edited);
+}
+
+#[test]
+fn damaged_numbers_in_a_report_are_refused_at_their_file_and_line() {
+    let w = Workdir::new("compare-damaged");
+    mission(&w, "deep", &["--n-pings", "30"]);
+    // A used residual turned to NaN on the first data line (line 2).
+    edited_copy(&w, "deep", "nan", "residuals.csv", |t| {
+        let mut lines: Vec<String> = t.lines().map(str::to_string).collect();
+        let h: Vec<&str> = lines[0].split(',').collect();
+        let (ir, iu) = (
+            h.iter().position(|c| *c == "residual_m").unwrap(),
+            h.iter().position(|c| *c == "used").unwrap(),
+        );
+        let row = lines
+            .iter()
+            .position(|l| l.split(',').nth(iu) == Some("true"))
+            .unwrap();
+        let mut f: Vec<String> = lines[row].split(',').map(str::to_string).collect();
+        f[ir] = "NaN".into();
+        lines[row] = f.join(",");
+        lines.join("\n") + "\n"
+    });
+    let o = w.run(&["compare", "deep", "nan", "--out", "c1"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(
+        o.stderr.contains("nan/residuals.csv:") && o.stderr.contains("finite"),
+        "{o}"
+    );
+    assert!(!w.path("c1").exists());
+    // An origin off the globe: the repeat analysis's common frame is built on it.
+    edited_copy(&w, "deep", "lat", "result.json", |t| {
+        let v: Value = serde_json::from_str(t).unwrap();
+        let lat = num(at(&v, "origin"), "lat_deg");
+        t.replacen(&format!("\"lat_deg\": {lat}"), "\"lat_deg\": 95.0", 1)
+    });
+    let o = w.run(&["compare", "deep", "lat", "--out", "c2"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(
+        o.stderr.contains("lat/result.json") && o.stderr.contains("latitude"),
+        "{o}"
+    );
+    // A covariance with a negative variance.
+    edited_copy(&w, "deep", "cov", "result.json", |t| {
+        let mut v: Value = serde_json::from_str(t).unwrap();
+        v["uncertainty"]["cov_enu_m2"][1][1] = (-1.0).into();
+        serde_json::to_string_pretty(&v).unwrap()
+    });
+    let o = w.run(&["compare", "deep", "cov", "--out", "c3"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(
+        o.stderr.contains("cov/result.json") && o.stderr.contains("cov_enu_m2"),
+        "{o}"
+    );
+    // The untouched copies compare.
+    w.ok(&["compare", "deep", "deep", "--out", "c4"]);
+}
