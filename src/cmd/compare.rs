@@ -32,8 +32,8 @@ pub const EXAMPLES: &str = "Examples:
 /// Options of `rangefit compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// Report folders (two or more).
-    #[arg(required = true, num_args = 2..)]
+    /// Report folders (two or more; options may come between them).
+    #[arg(required = true, num_args = 1..)]
     pub reports: Vec<PathBuf>,
     /// Output folder.
     #[arg(
@@ -336,6 +336,12 @@ fn write_outputs(
 
 /// Runs `rangefit compare`.
 pub fn run(args: &CompareArgs, quiet: bool) -> Result<()> {
+    if args.reports.len() < 2 {
+        return Err(Error::Usage(format!(
+            "compare needs two or more report folders, got one ({})",
+            rangefit::report::escape::terminal(&args.reports[0].display().to_string())
+        )));
+    }
     let (out, md) = compare(args, labels(args)?, true)?;
     if !quiet {
         let shown = rangefit::report::escape::terminal_message;

@@ -183,6 +183,12 @@ fn damaged_numbers_in_a_report_are_refused_at_their_file_and_line() {
         o.stderr.contains("cov/result.json") && o.stderr.contains("cov_enu_m2"),
         "{o}"
     );
-    // The untouched copies compare.
+    // The untouched copies compare, options between the folders or not;
+    // one folder alone is a usage error saying so.
     w.ok(&["compare", "deep", "deep", "--out", "c4"]);
+    w.ok(&["compare", "deep", "--out", "c5", "deep"]);
+    assert_eq!(w.read("c5/compare.md"), w.read("c4/compare.md"));
+    let o = w.run(&["compare", "deep", "--out", "c6"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("two or more report folders"), "{o}");
 }
