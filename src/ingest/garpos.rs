@@ -46,11 +46,11 @@ pub struct GarposIni {
 /// empty counts as level.
 const ATTITUDE: [&str; 4] = ["pitch0", "roll0", "pitch1", "roll1"];
 
-/// The columns a shot table must have.
 /// Farthest an antenna offset (`ant_e0` … `ant_u1`) may be from the
 /// array's centre, m: 100 km, past any acoustic range.
 const MAX_OFFSET_M: f64 = 1e5;
 
+/// The columns a shot table must have.
 const NEEDED: [&str; 15] = [
     "MT", "TT", "flag", "ST", "ant_e0", "ant_n0", "ant_u0", "head0", "RT", "ant_e1", "ant_n1",
     "ant_u1", "head1", "SET", "LN",

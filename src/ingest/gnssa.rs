@@ -181,6 +181,15 @@ pub fn parse_ping_table(bytes: &[u8], path: &Path) -> Result<PingTableFile> {
     })
 }
 
+/// Farthest a row's transducer may be from the table's origin, horizontally.
+const MAX_FROM_ORIGIN_M: f64 = 1e5;
+
+/// Largest position sigma a row may carry.
+const MAX_SIGMA_M: f64 = 1e4;
+
+/// Longest TWTT a row may carry.
+const MAX_TWTT_S: f64 = 200.0;
+
 /// One row into a ping; the reason when it is not one.
 fn parse_row(t: &str, t_epoch: f64, line: usize) -> std::result::Result<Ping, String> {
     let mut v = [0.0f64; N_COLUMNS];
@@ -212,6 +221,31 @@ fn parse_row(t: &str, t_epoch: f64, line: usize) -> std::result::Result<Ping, St
     }
     if [sn0, se0, su0, sn1, se1, su1].iter().any(|s| *s < 0.0) {
         return Err("negative position sigma".into());
+    }
+    // Bounds no survey reaches, so a damaged row is named here rather than
+    // steering the solve: a transducer over 100 km from the frame's origin
+    // or 10 km off its surface, a sigma over 10 km, a TWTT over 200 s (a
+    // 150 km path).
+    let far = [n0, e0, n1, e1].iter().any(|x| x.abs() > MAX_FROM_ORIGIN_M)
+        || [u0, u1]
+            .iter()
+            .any(|x| x.abs() > crate::ingest::track::MAX_SURFACE_HEIGHT_M);
+    if far {
+        return Err(format!(
+            "transducer at ({n0}, {e0}, {u0}) / ({n1}, {e1}, {u1}) m is over {} km from the \
+             origin or {} km off the surface",
+            MAX_FROM_ORIGIN_M / 1000.0,
+            crate::ingest::track::MAX_SURFACE_HEIGHT_M / 1000.0
+        ));
+    }
+    if [sn0, se0, su0, sn1, se1, su1]
+        .iter()
+        .any(|s| *s > MAX_SIGMA_M)
+    {
+        return Err(format!("position sigma over {} km", MAX_SIGMA_M / 1000.0));
+    }
+    if twtt_s > MAX_TWTT_S {
+        return Err(format!("TWTT {twtt_s} s is over {MAX_TWTT_S} s"));
     }
     Ok(Ping {
         line,
@@ -284,6 +318,41 @@ mod tests {
         // 2020-01-01T00:00:10Z = 1577836810.
         assert_eq!(p.t0_s, 1_577_836_810.0);
         assert_eq!(t.skipped[0].line, 4);
+    }
+
+    #[test]
+    fn rows_past_any_survey_are_skipped_at_their_line() {
+        let good = "10.0 1 2 3 0.1 0.2 0.3 10.5 4 5 6 0.4 0.5 0.6 0.3";
+        let bad = [
+            (
+                "10.0 1 2e5 3 0.1 0.2 0.3 10.5 4 5 6 0.4 0.5 0.6 0.3",
+                "km from",
+            ),
+            (
+                "10.0 1 2 3 0.1 0.2 0.3 10.5 4 5 -2e4 0.4 0.5 0.6 0.3",
+                "off the surface",
+            ),
+            (
+                "10.0 1 2 3 0.1 0.2 2e4 10.5 4 5 6 0.4 0.5 0.6 0.3",
+                "sigma over",
+            ),
+            ("10.0 1 2 3 0.1 0.2 0.3 310.5 4 5 6 0.4 0.5 0.6 300", "TWTT"),
+        ];
+        for (row, why) in bad {
+            let text = format!("{HEAD} {good}\n{row}\n");
+            let t = parse_ping_table(text.as_bytes(), Path::new("p.txt")).unwrap();
+            assert_eq!((t.ledger.ranges, t.ledger.malformed), (1, 1), "{row}");
+            assert_eq!(t.skipped[0].line, 4, "{row}");
+            assert!(
+                t.skipped[0].reason.contains(why),
+                "{row}: {}",
+                t.skipped[0].reason
+            );
+        }
+        // Just inside every bound, the row is a ping.
+        let edge = "10.0 1e5 -1e5 1e4 1e4 0 0 10.5 4 5 -1e4 0 0 0 200";
+        let t = parse_ping_table(format!("{HEAD} {edge}\n").as_bytes(), Path::new("p")).unwrap();
+        assert_eq!(t.ledger.ranges, 1);
     }
 
     #[test]
