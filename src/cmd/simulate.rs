@@ -6,7 +6,7 @@
 
 use rangefit::error::{Error, Result};
 use rangefit::simulate::{self, ExtraTarget, PathSpec, PrefixStyle, Scenario, TrackFormat};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `rangefit simulate`.
 #[derive(Debug, Clone, clap::Args)]
@@ -185,7 +185,27 @@ pub const EXAMPLES: &str = "Examples:
 /// (nothing with `quiet`).
 pub fn run(args: &SimulateArgs, quiet: bool) -> Result<()> {
     let sc = args.scenario()?;
-    let truth = simulate::simulate_to(&sc, &args.out, args.force)?;
+    let truth = simulate::simulate_to(&sc, &args.out, args.force).map_err(|e| match e {
+        // A mission the physics cannot lay out names its key; with a file
+        // given, the message says where the scenario came from.
+        Error::Usage(m)
+            if args.scenario.is_some() && !m.contains("--out") && !m.contains("--force") =>
+        {
+            Error::Usage(format!(
+                "the scenario ({} preset, {} and the flags over it): {m}",
+                args.preset,
+                rangefit::report::escape::terminal(
+                    &args
+                        .scenario
+                        .as_deref()
+                        .unwrap_or(Path::new(""))
+                        .display()
+                        .to_string()
+                )
+            ))
+        }
+        e => e,
+    })?;
     if quiet {
         return Ok(());
     }

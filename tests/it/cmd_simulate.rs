@@ -186,3 +186,25 @@ fn every_prefix_style_and_track_format_solves_to_the_truth() {
         round_trip(&w, p, tracks[i % tracks.len()], &(20 + i).to_string());
     }
 }
+
+#[test]
+fn a_mission_the_physics_refuses_names_its_scenario_file_and_key() {
+    let w = Workdir::new("sim-physics");
+    w.write("fast.toml", "ping_interval_s = 1\nduration_s = 60\n");
+    let o = w.run(&["simulate", "--scenario", "fast.toml", "--out", "m"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(
+        o.stderr.contains("fast.toml") && o.stderr.contains("ping_interval_s 1 is too short"),
+        "{o}"
+    );
+    assert!(!w.path("m/mission.log").exists());
+    // A folder mistake is the folder's, not the scenario's.
+    w.write("m2", "a file");
+    w.write("ok.toml", "ping_interval_s = 30\nduration_s = 600\n");
+    let o = w.run(&["simulate", "--scenario", "ok.toml", "--out", "m2"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(
+        o.stderr.contains("not a folder") && !o.stderr.contains("ok.toml"),
+        "{o}"
+    );
+}
