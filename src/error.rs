@@ -125,3 +125,13 @@ impl std::error::Error for Error {
 
 /// Result alias used throughout rangefit.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// A number as an error message shows it: 1e300 as `1e300`, not as its 301
+/// digits, and 1e-9 as `1e-9`; ordinary values as Rust prints them.
+pub fn shown_number(v: f64) -> String {
+    if v.is_finite() && (v.abs() >= 1e9 || (v != 0.0 && v.abs() < 1e-6)) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}

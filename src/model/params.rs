@@ -264,11 +264,53 @@ impl Params {
             if !v.is_finite() || v < 0.0 || (!zero_ok && v == 0.0) {
                 let need = if zero_ok { ">= 0" } else { "> 0" };
                 return Err(Error::Usage(format!(
-                    "{name} must be finite and {need}, got {v}"
+                    "{name} must be finite and {need}, got {}",
+                    crate::error::shown_number(v)
+                )));
+            }
+        }
+        // Ceilings past any deployment of an acoustic modem: a value beyond
+        // them is a typo or a damaged file, and would turn the budget and its
+        // figure infinite (a sigma of 1e308 m hung the budget's axes).
+        let ceilings = [
+            ("wind_speed_mps", self.wind_speed_mps, 100.0),
+            ("range_m", self.range_m, 1e5),
+            ("carrier_frequency_hz", self.carrier_frequency_hz, 1e6),
+            ("spreading_coefficient", self.spreading_coefficient, 3.0),
+            ("transmit_power_w", self.transmit_power_w, 1e5),
+            ("spread_ms", self.spread_ms, 1000.0),
+            ("transmission_time_s", self.transmission_time_s, 3600.0),
+            ("temperature_error_c", self.temperature_error_c, 50.0),
+            ("salinity_error_psu", self.salinity_error_psu, 50.0),
+            ("depth_error_m", self.depth_error_m, 11_000.0),
+            (
+                "modem_resolution_short_m",
+                self.modem_resolution_short_m,
+                1000.0,
+            ),
+            (
+                "modem_resolution_long_m",
+                self.modem_resolution_long_m,
+                1000.0,
+            ),
+            (
+                "modem_resolution_switch_m",
+                self.modem_resolution_switch_m,
+                1e5,
+            ),
+            ("gps_precision_m", self.gps_precision_m, 1000.0),
+            ("relative_speed_mps", self.relative_speed_mps.abs(), 100.0),
+        ];
+        for (name, v, hi) in ceilings {
+            if v > hi {
+                return Err(Error::Usage(format!(
+                    "{name} must be at most {hi} (past any deployment), got {}",
+                    crate::error::shown_number(v)
                 )));
             }
         }
         let ranges = [
+            ("sound_speed_mps", self.sound_speed_mps, 1000.0, 2000.0),
             ("shipping_activity", self.shipping_activity, 0.0, 1.0),
             ("temperature_c", self.temperature_c, -2.5, 40.0),
             ("salinity_psu", self.salinity_psu, 0.0, 42.0),
@@ -285,7 +327,8 @@ impl Params {
         for (name, v, lo, hi) in ranges {
             if !(lo..=hi).contains(&v) {
                 return Err(Error::Usage(format!(
-                    "{name} must be within [{lo}, {hi}], got {v}"
+                    "{name} must be within [{lo}, {hi}], got {}",
+                    crate::error::shown_number(v)
                 )));
             }
         }
@@ -368,6 +411,30 @@ fn find_key_line(text: &str, key: &str) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn values_past_any_deployment_are_refused_by_name() {
+        for (key, v) in [
+            ("gps_precision_m", 1e308),
+            ("spread_ms", 1001.0),
+            ("wind_speed_mps", 1e308),
+            ("sound_speed_mps", 1e5),
+            ("relative_speed_mps", -101.0),
+        ] {
+            let p = Params::deep().with(key, v).unwrap();
+            let e = p.validate().unwrap_err().to_string();
+            assert!(e.contains(key), "{key}: {e}");
+            assert!(!e.contains("00000000000"), "{key}: {e}");
+        }
+        // Table I and the shallow preset, and the ceilings themselves, pass.
+        Params::deep().validate().unwrap();
+        Params::shallow().validate().unwrap();
+        let edge = Params::deep()
+            .with("gps_precision_m", 1000.0)
+            .and_then(|p| p.with("spread_ms", 1000.0))
+            .unwrap();
+        edge.validate().unwrap();
+    }
 
     #[test]
     fn toml_subset_overrides_and_errors_name_the_line() {

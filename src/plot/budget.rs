@@ -15,6 +15,9 @@ pub(crate) struct Budget {
     notes: Vec<String>,
 }
 
+/// Largest sigma the budget figure draws, m.
+const MAX_DRAWN_SIGMA_M: f64 = 1e9;
+
 impl Budget {
     pub(crate) fn new(terms: &[(&str, f64)], total_sigma_m: f64, title: &str) -> Self {
         let mut notes = Vec::new();
@@ -71,6 +74,11 @@ impl Figure for Budget {
             .fold(0.0, f64::max);
         if widest <= 0.0 || widest.is_nan() {
             return placeholder(&body, "no error source with a positive, finite sigma");
+        }
+        // Axes over a million kilometres have no ticks to draw (an infinite
+        // span never finished laying them out).
+        if widest > MAX_DRAWN_SIGMA_M {
+            return placeholder(&body, "an error source over 10^9 m: not drawn");
         }
         // x spans ±4 of the widest sigma (the total, normally).
         let half = 4.0 * widest;

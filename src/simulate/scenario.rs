@@ -694,12 +694,7 @@ fn within(name: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
     if (lo..=hi).contains(&v) {
         return Ok(());
     }
-    // 1e300 as 1e300, not as 301 digits.
-    let got = if v.is_finite() && (v.abs() >= 1e9 || (v != 0.0 && v.abs() < 1e-6)) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    };
+    let got = crate::error::shown_number(v);
     Err(Error::Usage(format!(
         "{name} must be in [{lo}, {hi}] ({why}), got {got}"
     )))

@@ -423,6 +423,15 @@ fn awkward_inputs_still_give_figures() {
     )
     .unwrap();
     plot::error_budget(&d.join("budget_empty"), &[], nan, "empty budget").unwrap();
+    // A sigma whose axes would span past f64 (4 × 1e308) ends in a note, not
+    // in an endless layout of ticks.
+    plot::error_budget(
+        &d.join("budget_huge"),
+        &[("a", 1e308), ("b", 1.0)],
+        1e308,
+        "huge",
+    )
+    .unwrap();
     plot::error_budget(
         &d.join("budget_odd"),
         &[("a", 0.0), ("b", nan), ("c", 1e-6)],
