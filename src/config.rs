@@ -492,7 +492,7 @@ impl Config {
     /// `ctd`, `params`) are taken relative to the file's own folder, so a
     /// mission folder can be moved whole.
     pub fn from_toml_file(path: &Path) -> Result<Config> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::ingest::read_text_bounded(path, crate::ingest::MAX_SETTINGS_BYTES)?;
         let mut c: Config = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()

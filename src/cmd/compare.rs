@@ -156,7 +156,7 @@ fn dominant_key(terms: &rangefit::model::Terms) -> (String, f64) {
 /// [`ResultSummary`] (the types that wrote it), its `residuals.csv`.
 pub fn read_report(dir: &Path, label: String) -> Result<Deployment> {
     let jp = dir.join("result.json");
-    let text = std::fs::read_to_string(&jp).map_err(|e| Error::io(&jp, e))?;
+    let text = rangefit::ingest::read_text_bounded(&jp, rangefit::ingest::MAX_RESULT_BYTES)?;
     let r: ResultSummary = serde_json::from_str(&text)
         .map_err(|e| Error::input(&jp, e.line(), format!("not a rangefit result.json: {e}")))?;
     if r.tool.name != "rangefit" {

@@ -143,7 +143,7 @@ pub fn read_garpos(obs_path: &Path, transponder: Option<&str>) -> Result<PingTab
 /// [`read_garpos`]), for a caller that holds the table's bytes already.
 pub fn ini_for(obs_path: &Path) -> Result<GarposIni> {
     let ini_path = find_ini(obs_path)?;
-    let text = std::fs::read_to_string(&ini_path).map_err(|e| Error::io(&ini_path, e))?;
+    let text = crate::ingest::read_text_bounded(&ini_path, crate::ingest::MAX_SETTINGS_BYTES)?;
     parse_garpos_ini(&text, &ini_path)
 }
 

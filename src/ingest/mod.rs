@@ -275,6 +275,67 @@ pub struct Track {
 /// memory runs out.
 pub const MAX_UNBROKEN_BYTES: usize = 128 << 20;
 
+/// Opens an input for reading, refusing a character or block device
+/// (`/dev/urandom`, a disk, a terminal): a device has no end, and one that
+/// sends line ends passes the line bound and is read until memory runs out.
+/// Files and pipes (`<(zcat log.gz)`) are opened as they are.
+pub fn open_input(path: &std::path::Path) -> crate::error::Result<std::fs::File> {
+    use crate::error::Error;
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let kind = f.metadata().map_err(|e| Error::io(path, e))?.file_type();
+        // /dev/null is a device too, but ends at once: it is read (and then
+        // found empty), as before.
+        let null =
+            std::fs::canonicalize(path).is_ok_and(|p| p == std::path::Path::new("/dev/null"));
+        if (kind.is_char_device() || kind.is_block_device()) && !null {
+            return Err(Error::Usage(format!(
+                "{} is a device, not a file: rangefit reads its inputs from files or pipes",
+                crate::report::escape::terminal(&path.display().to_string())
+            )));
+        }
+    }
+    Ok(f)
+}
+
+/// A whole settings or report file as text (a parameter TOML, a scenario,
+/// a mission config, a `result.json`), refusing a device, a file over
+/// `max_bytes` (such a file is not one of these; reading it whole could
+/// take all the memory) and bytes that are not UTF-8.
+pub fn read_text_bounded(path: &std::path::Path, max_bytes: u64) -> crate::error::Result<String> {
+    use crate::error::Error;
+    use std::io::Read;
+    let f = open_input(path)?;
+    let mut bytes = Vec::new();
+    f.take(max_bytes + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(Error::input(
+            path,
+            0,
+            format!(
+                "over {} MiB: too large for this kind of file",
+                max_bytes >> 20
+            ),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = 1 + e.as_bytes()[..at].iter().filter(|b| **b == b'\n').count();
+        Error::input(path, line, "not UTF-8 text")
+    })
+}
+
+/// Largest settings file read ([`read_text_bounded`]): a parameter TOML,
+/// a mission config, a scenario, a GARPOS settings file.
+pub const MAX_SETTINGS_BYTES: u64 = 16 << 20;
+
+/// Largest `result.json` read back (`compare`, the repeat analysis).
+pub const MAX_RESULT_BYTES: u64 = 256 << 20;
+
 /// Reads a whole input file, refusing one that holds more than
 /// [`MAX_UNBROKEN_BYTES`] without a line end, with an error naming the
 /// file and the line where it happened.
@@ -288,8 +349,7 @@ pub fn read_bounded_with(
     path: &std::path::Path,
     progress: &dyn crate::progress::Progress,
 ) -> crate::error::Result<Vec<u8>> {
-    use crate::error::Error;
-    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let f = open_input(path)?;
     let len = crate::progress::file_len(&f);
     read_open_bounded(f, len, path, progress)
 }
@@ -338,8 +398,7 @@ pub fn read_mapped_with(
     path: &std::path::Path,
     progress: &dyn crate::progress::Progress,
 ) -> crate::error::Result<FileBytes> {
-    use crate::error::Error;
-    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let f = open_input(path)?;
     let len = crate::progress::file_len(&f);
     if usize::try_from(len).is_ok_and(|n| n <= MAX_UNBROKEN_BYTES) {
         if let Some(m) = mapped::Mapped::new(&f, path) {

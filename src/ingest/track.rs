@@ -239,7 +239,7 @@ fn read_csv_or_nmea<'s>(
     progress: &dyn crate::progress::Progress,
     sink: Option<&mut (dyn FixSink + 's)>,
 ) -> Result<Option<Track>> {
-    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut file = crate::ingest::open_input(path)?;
     let file_bytes = crate::progress::file_len(&file);
     progress.begin(path, file_bytes);
     // Enough to recognise NMEA (it looks at the first 16 KiB after the BOM).

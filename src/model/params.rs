@@ -179,7 +179,7 @@ impl Params {
     /// does not mention. Errors name the file and the line.
     pub fn from_toml_file_over(path: impl AsRef<Path>, base: &Params) -> Result<Params> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::ingest::read_text_bounded(path, crate::ingest::MAX_SETTINGS_BYTES)?;
         Params::from_toml_str_over(&text, base).map_err(|(line, msg)| Error::input(path, line, msg))
     }
 

@@ -44,7 +44,7 @@ struct Mission {
 
 fn read_result(dir: &Path) -> Result<ResultJson> {
     let p = dir.join("result.json");
-    let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
+    let text = crate::ingest::read_text_bounded(&p, crate::ingest::MAX_RESULT_BYTES)?;
     serde_json::from_str(&text).map_err(|e| {
         Error::input(
             &p,

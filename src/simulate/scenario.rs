@@ -423,7 +423,7 @@ impl Scenario {
 
     /// Reads a TOML scenario file laid over `base` (see [`Scenario::from_toml_str`]).
     pub fn from_toml_file(path: &Path, base: &Scenario) -> Result<Scenario> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::ingest::read_text_bounded(path, crate::ingest::MAX_SETTINGS_BYTES)?;
         Scenario::from_toml_str(&text, base, path)
     }
 

@@ -411,3 +411,45 @@ fn existing_report_needs_force_and_inputs_are_never_outputs() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_device_given_as_any_input_is_refused_by_name() {
+    // /dev/urandom sends line ends, so the line bound never stops it: read
+    // whole it had ended in a 4 GB allocation abort.
+    let dev = "/dev/urandom";
+    if !Path::new(dev).exists() {
+        return;
+    }
+    let w = crate::common::Workdir::new("device-input");
+    w.simulate("m", &["--preset", "shallow", "--n-pings", "20"]);
+    let cases: [&[&str]; 6] = [
+        &["analyse", dev, "m/track.csv", "--out", "r"],
+        &["analyse", "m/mission.log", dev, "--out", "r"],
+        &[
+            "analyse",
+            "m/mission.log",
+            "m/track.csv",
+            "--params",
+            dev,
+            "--out",
+            "r",
+        ],
+        &["analyse", "--config", dev, "--out", "r"],
+        &["model", "--params", dev],
+        &["simulate", "--scenario", dev, "--out", "s"],
+    ];
+    for args in cases {
+        let o = w.run(args);
+        assert_eq!(o.code, Some(2), "{args:?}: {o}");
+        assert!(
+            o.stderr.contains("/dev/urandom is a device"),
+            "{args:?}: {o}"
+        );
+    }
+    assert!(!w.path("r").exists() && !w.path("s").exists());
+    // A settings file that is not text is named with its line.
+    std::fs::write(w.path("p.toml"), b"spread_ms = 1.0\n\xff\xfe\n").unwrap();
+    let o = w.run(&["model", "--params", "p.toml"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("p.toml:2: not UTF-8"), "{o}");
+}
