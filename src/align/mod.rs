@@ -112,6 +112,48 @@ pub fn transducer_enu_m(
     out
 }
 
+/// Farthest a given frame origin may lie from the track's mean position,
+/// horizontally, m.
+pub const MAX_ORIGIN_FROM_TRACK_M: f64 = 1e5;
+
+/// Refuses a frame origin (`--origin`) over [`MAX_ORIGIN_FROM_TRACK_M`]
+/// from the track or over 10 km from the ellipsoid. The East-North-Up
+/// frame's "up" is up only near its origin: on the far side of the Earth
+/// the solve's "below the surface" was the mirror image, and a target at
+/// 40 m depth came out 26 m above the sea with exit 0.
+fn check_origin_at_site(origin: &Geodetic, track_mean: &Geodetic) -> Result<()> {
+    let a = origin.to_ecef();
+    let enu = LocalFrame::new(*track_mean).ecef_to_enu(&a);
+    let horizontal_m = enu[0].hypot(enu[1]);
+    let far = !(horizontal_m <= MAX_ORIGIN_FROM_TRACK_M) || enu[2] < -MAX_ORIGIN_FROM_TRACK_M;
+    if far {
+        let chord_m = (0..3)
+            .map(|k| (a[k] - track_mean.to_ecef()[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        return Err(Error::Usage(format!(
+            "--origin ({:.6}, {:.6}) is {:.0} km from the track's mean position ({:.6}, {:.6}): \
+             the East-North-Up frame belongs at the site, where its up is up; give an origin \
+             within {:.0} km, or leave --origin out",
+            origin.lat_deg,
+            origin.lon_deg,
+            chord_m / 1000.0,
+            track_mean.lat_deg,
+            track_mean.lon_deg,
+            MAX_ORIGIN_FROM_TRACK_M / 1000.0
+        )));
+    }
+    if !(origin.height_m.abs() <= crate::ingest::track::MAX_SURFACE_HEIGHT_M) {
+        return Err(Error::Usage(format!(
+            "--origin height {} m is over {:.0} km from the ellipsoid: the frame's origin belongs \
+             near the sea surface",
+            crate::error::shown_number(origin.height_m),
+            crate::ingest::track::MAX_SURFACE_HEIGHT_M / 1000.0
+        )));
+    }
+    Ok(())
+}
+
 /// The default frame origin: the mean of the fixes' ECEF positions, put
 /// back on the ellipsoid's normal (latitude and longitude of the mean
 /// point), at the mean antenna height (0 m when the track has none).
@@ -516,7 +558,10 @@ impl<'a> PreparedTrack<'a> {
     /// `opts.max_gap_s`; errors as [`align`]'s for the track.
     pub fn new(track: &'a Track, opts: &AlignOptions) -> Result<Self> {
         let origin = match opts.origin {
-            Some(o) => o,
+            Some(o) => {
+                check_origin_at_site(&o, &mean_track_origin(track)?)?;
+                o
+            }
             None => mean_track_origin(track)?,
         };
         let frame = LocalFrame::new(origin);

@@ -453,3 +453,46 @@ fn a_device_given_as_any_input_is_refused_by_name() {
     assert_eq!(o.code, Some(2), "{o}");
     assert!(o.stderr.contains("p.toml:2: not UTF-8"), "{o}");
 }
+
+#[test]
+fn an_origin_away_from_the_site_is_refused_and_one_near_it_gives_the_same_target() {
+    let w = crate::common::Workdir::new("origin-far");
+    let truth = w.simulate("m", &["--preset", "shallow", "--seed", "1"]);
+    let args = |origin: &str, out: &str| -> Vec<String> {
+        [
+            "analyse",
+            "m/mission.log",
+            "m/track.csv",
+            "--lever-arm",
+            "0,0,7",
+            "--sound-speed",
+            "1490",
+            "--origin",
+            origin,
+            "--out",
+            out,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    };
+    let run = |a: Vec<String>| w.run(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    // The far side of the Earth: its "up" points down here, and the target
+    // had come out above the sea surface with exit 0.
+    for far in ["0,0", "-36.7,57.6", "46.7,-122.4", "36.7,-122.4,1e300"] {
+        let o = run(args(far, "r"));
+        assert_eq!(o.code, Some(2), "{far}: {o}");
+        assert!(o.stderr.contains("--origin"), "{far}: {o}");
+        assert!(!w.path("r").exists());
+    }
+    // 2 km north of the target: the frame is still the site's, and the
+    // target lies at its true depth (within the shallow case's metre).
+    let lat = crate::common::num(&truth, "target.lat_deg") + 0.018;
+    let lon = crate::common::num(&truth, "target.lon_deg");
+    let o = run(args(&format!("{lat},{lon}"), "near"));
+    assert_eq!(o.code, Some(0), "{o}");
+    let near = w.json("near/result.json");
+    let depth = crate::common::num(&near, "target.depth_m");
+    let want = crate::common::num(&truth, "target.depth_m");
+    assert!((depth - want).abs() < 1.0, "depth {depth} against {want}");
+}
