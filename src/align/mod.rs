@@ -122,6 +122,14 @@ pub const MAX_ORIGIN_FROM_TRACK_M: f64 = 1e5;
 /// the solve's "below the surface" was the mirror image, and a target at
 /// 40 m depth came out 26 m above the sea with exit 0.
 fn check_origin_at_site(origin: &Geodetic, track_mean: &Geodetic) -> Result<()> {
+    if !(origin.height_m.abs() <= crate::ingest::track::MAX_SURFACE_HEIGHT_M) {
+        return Err(Error::Usage(format!(
+            "--origin height {} m is over {:.0} km from the ellipsoid: the frame's origin belongs \
+             near the sea surface",
+            crate::error::shown_number(origin.height_m),
+            crate::ingest::track::MAX_SURFACE_HEIGHT_M / 1000.0
+        )));
+    }
     let a = origin.to_ecef();
     let enu = LocalFrame::new(*track_mean).ecef_to_enu(&a);
     let horizontal_m = enu[0].hypot(enu[1]);
@@ -141,14 +149,6 @@ fn check_origin_at_site(origin: &Geodetic, track_mean: &Geodetic) -> Result<()> 
             track_mean.lat_deg,
             track_mean.lon_deg,
             MAX_ORIGIN_FROM_TRACK_M / 1000.0
-        )));
-    }
-    if !(origin.height_m.abs() <= crate::ingest::track::MAX_SURFACE_HEIGHT_M) {
-        return Err(Error::Usage(format!(
-            "--origin height {} m is over {:.0} km from the ellipsoid: the frame's origin belongs \
-             near the sea surface",
-            crate::error::shown_number(origin.height_m),
-            crate::ingest::track::MAX_SURFACE_HEIGHT_M / 1000.0
         )));
     }
     Ok(())

@@ -157,6 +157,9 @@ impl SimulateArgs {
                 "model".into()
             }
         });
+        // The flags' values first, by their names: the model's noise terms
+        // at an impossible depth would be refused for being infinite.
+        sc.validate()?;
         match (self.sigma_m, noise.as_str()) {
             (Some(s), _) => sc.range_sigma_terms_m = vec![("total".into(), s)],
             (None, "model") => {

@@ -603,6 +603,15 @@ impl Scenario {
             ("track_lead_s".into(), self.track_lead_s, 0.0, 86_400.0, "a day"),
             ("gps_gaps".into(), self.gps_gaps as f64, 0.0, 10_000.0, "10,000"),
             ("gps_gap_duration_s".into(), self.gps_gap_duration_s, 0.0, 1e7, "116 days"),
+            ("stats.snr_db_mean".into(), self.stats.snr_db_mean, -50.0, 100.0, "a modem's SNR"),
+            ("stats.snr_db_sigma".into(), self.stats.snr_db_sigma, 0.0, 50.0, "a modem's SNR"),
+            ("stats.mpd_ms_mean".into(), self.stats.mpd_ms_mean, 0.0, 1000.0, "a second"),
+            ("stats.mpd_ms_sigma".into(), self.stats.mpd_ms_sigma, 0.0, 1000.0, "a second"),
+            ("stats.mpd_outlier_ms[0]".into(), self.stats.mpd_outlier_ms[0], 0.0, 1000.0, "a second"),
+            ("stats.mpd_outlier_ms[1]".into(), self.stats.mpd_outlier_ms[1], self.stats.mpd_outlier_ms[0], 1000.0, "a second"),
+            ("stats.agc_mean".into(), self.stats.agc_mean, 0.0, 255.0, "the AGC's range"),
+            ("stats.ccerr_mean".into(), self.stats.ccerr_mean, 0.0, 1e6, "a count"),
+            ("stats.spd_sigma_kn".into(), self.stats.spd_sigma_kn, 0.0, 100.0, "a ship's speed"),
         ];
         for t in &self.extra_targets {
             bounds.push((
@@ -784,6 +793,11 @@ mod tests {
             }),
             ("start_utc", |s| s.start_utc = "9999-12-31T23:59:00Z".into()),
             ("start_utc", |s| s.start_utc = "1970-01-01T00:00:00Z".into()),
+            // It had written `SPD:+0inf` into the log it called valid.
+            ("stats.spd_sigma_kn", |s| s.stats.spd_sigma_kn = 1e308),
+            ("stats.mpd_outlier_ms", |s| {
+                s.stats.mpd_outlier_ms = [5.0, 1e300]
+            }),
         ];
         for (key, set) in cases {
             let mut sc = Scenario::paper_deep();

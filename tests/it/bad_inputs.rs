@@ -496,3 +496,34 @@ fn an_origin_away_from_the_site_is_refused_and_one_near_it_gives_the_same_target
     let want = crate::common::num(&truth, "target.depth_m");
     assert!((depth - want).abs() < 1.0, "depth {depth} against {want}");
 }
+
+#[test]
+fn flags_past_any_survey_are_refused_by_their_own_name() {
+    // Each had been accepted, then refused for something else ("all pings
+    // come from one spot", "sound speed NaN", "pings from  to ,").
+    let w = crate::common::Workdir::new("flags-bounds");
+    w.simulate("m", &["--preset", "shallow", "--n-pings", "20"]);
+    let cases: [(&[&str], &str); 5] = [
+        (&["--lever-arm", "1e300,0,7"], "--lever-arm-m"),
+        (
+            &["--temperature-c", "1e300", "--salinity-psu", "35"],
+            "--temperature-c",
+        ),
+        (&["--tat-ms", "1e300"], "--tat-ms"),
+        (&["--clock-offset-s", "1e300"], "--clock-offset-s"),
+        (&["--sound-speed", "1e300"], "sound"),
+    ];
+    for (extra, name) in cases {
+        let mut args = vec!["analyse", "m/mission.log", "m/track.csv", "--out", "r"];
+        args.extend_from_slice(extra);
+        let o = w.run(&args);
+        assert_eq!(o.code, Some(2), "{extra:?}: {o}");
+        assert!(
+            o.stderr.contains(name) && o.stderr.contains("1e300"),
+            "{extra:?}: {o}"
+        );
+    }
+    let o = w.run(&["simulate", "--depth-m", "1e7", "--out", "s"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("target_depth_m"), "{o}");
+}
