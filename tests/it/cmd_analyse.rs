@@ -586,6 +586,26 @@ fn survey_acceptance(scale: &str) {
     assert_eq!(csv_rows.len(), rows);
 }
 
+/// The real survey with an impossible epoch in its header (month 13, day
+/// 45) is refused with exit 2, naming the file and the header's line 2,
+/// instead of being read against the 2020-01-01 default.
+#[test]
+fn survey_with_an_impossible_epoch_is_refused_at_its_line() {
+    let w = Workdir::new("analyse_survey_bad_epoch");
+    let text = std::fs::read_to_string(SURVEY).unwrap();
+    let header = "after 2020-1-1 00:00:00";
+    assert!(text.lines().nth(1).unwrap().contains(header));
+    w.write(
+        "gnssa_bad_epoch.txt",
+        &text.replacen(header, "after 2020-13-45 00:00:00", 1),
+    );
+    let o = w.run(&["analyse", "--pings", "gnssa_bad_epoch.txt", "--out", "rep"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("gnssa_bad_epoch.txt:2:"), "{o}");
+    assert!(o.stderr.contains("month 13"), "{o}");
+    assert!(!w.path("rep").exists(), "{o}");
+}
+
 #[test]
 fn survey_acceptance_mad() {
     survey_acceptance("mad");

@@ -419,3 +419,36 @@ fn real_gnssa_ping_table() {
     let log_bytes = std::fs::read(data("ingest_log_iso.log")).unwrap();
     assert_eq!(detect_log_kind(&log_bytes), LogKind::ModemLog);
 }
+
+/// The real survey with its header's epoch moved to 2019-1-1: every ping's
+/// transmit and receive time moves back by the seconds from 2019-01-01 to
+/// 2020-01-01, 365 × 86400 = 31536000 s (Python:
+/// `(datetime(2020,1,1) - datetime(2019,1,1)).total_seconds()`), and
+/// nothing else changes.
+#[test]
+fn real_gnssa_header_epoch_is_read() {
+    let real = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("data/sfg_gnssa_sw/gnssa_data_20210723.txt");
+    let text = std::fs::read_to_string(&real).unwrap();
+    let header = "seconds after 2020-1-1 00:00:00 (UTC)";
+    assert!(text.lines().nth(1).unwrap().contains(header));
+    let w = crate::common::Workdir::new("gnssa_epoch_2019");
+    let moved = w.write(
+        "gnssa_2019.txt",
+        &text.replacen(header, "seconds after 2019-1-1 00:00:00 (UTC)", 1),
+    );
+    let (a, b) = (
+        read_ping_table(&real).unwrap(),
+        read_ping_table(&moved).unwrap(),
+    );
+    assert_eq!(a.table.pings.len(), 555);
+    assert_eq!(a.table.pings.len(), b.table.pings.len());
+    for (p, q) in a.table.pings.iter().zip(&b.table.pings) {
+        assert_eq!(p.t0_s - q.t0_s, 31_536_000.0, "line {}", p.line);
+        assert_eq!(p.t1_s - q.t1_s, 31_536_000.0, "line {}", p.line);
+        assert_eq!(
+            (p.line, p.twtt_s, p.tx_enu_m),
+            (q.line, q.twtt_s, q.tx_enu_m)
+        );
+    }
+}
