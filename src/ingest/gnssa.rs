@@ -144,6 +144,11 @@ fn header_epoch_unix_s(line: &str) -> Option<std::result::Result<f64, String>> {
             if c.eat_any(b":=").is_some() {
                 c.skip_ws();
             }
+            // An epoch starts with its year: "seconds after transmission"
+            // in a column's description declares none, and is left alone.
+            if !c.peek().is_some_and(|b| b.is_ascii_digit()) {
+                continue;
+            }
             return Some(parse_epoch_unix_s(c.rest()));
         }
     }
@@ -569,6 +574,10 @@ mod tests {
         assert_eq!(y2019, (1_546_300_810.0, 1_546_300_810.5));
         // An epoch line below the rows holds for them too.
         assert_eq!(read("", "# seconds after 2019-1-1 00:00:00\n"), y2019);
+        // A column described in "seconds after" something that is not a
+        // date declares no epoch.
+        let described = read("# TWTT: seconds after the transmit\n", "");
+        assert_eq!(described, default);
     }
 
     /// A declared epoch that is not a date, a time of day or UTC is an input
@@ -586,7 +595,6 @@ mod tests {
             ("2020-1-1 09:00:00+09:00", "unexpected '+09:00'"),
             ("2020-1-1 12:00", "expected a time"),
             ("1-1-2020 00:00:00", "expected a date"),
-            ("the transmit", "expected a date"),
         ];
         for (epoch, why) in cases {
             let text = format!("{HEAD}# times in seconds after {epoch}\n{ROW}");
