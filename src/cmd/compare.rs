@@ -91,6 +91,11 @@ pub struct Deployment {
     pub standardised: Vec<f64>,
 }
 
+/// Largest residual or sigma a used ping of a report may carry, m: no
+/// acoustic range is off by 100 km, and 1e308 had squared to an infinite
+/// spread with a verdict built on it.
+const MAX_RESIDUAL_M: f64 = 1e5;
+
 /// The used residuals of a report's `residuals.csv` and the same divided
 /// by their sigma.
 fn read_residuals(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
@@ -121,12 +126,14 @@ fn read_residuals(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
         let (r, s) = (num(ci, "residual_m")?, num(cs, "sigma_model_m")?);
         // A used residual is a finite number with a positive sigma: a NaN or
         // a zero sigma would turn every statistic of the comparison to NaN.
-        if !r.is_finite() || !(s > 0.0 && s.is_finite()) {
+        if !(r.abs() <= MAX_RESIDUAL_M) || !(s > 0.0 && s <= MAX_RESIDUAL_M) {
             return Err(Error::input(
                 &cp,
                 i + 2,
                 format!(
-                    "a used ping needs a finite residual_m and a sigma_model_m > 0, got {r} and {s}"
+                    "a used ping needs |residual_m| and sigma_model_m within 100 km (sigma > 0), got {} and {}",
+                    rangefit::error::shown_number(r),
+                    rangefit::error::shown_number(s)
                 ),
             ));
         }
@@ -196,6 +203,15 @@ pub struct VarianceTests {
     pub brown_forsythe: stats::normality::TestResult,
 }
 
+/// A sigma in metres to four decimals, `n/a` when the report had none.
+fn metres(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.4}")
+    } else {
+        "n/a".into()
+    }
+}
+
 fn p(v: Option<f64>) -> String {
     v.map_or("n/a".into(), pval)
 }
@@ -233,7 +249,7 @@ fn compare_md(deps: &[Deployment], tests: &VarianceTests) -> String {
     for d in deps {
         let _ = writeln!(
             md,
-            "| {} | {:.1} | {} of {} | {:.4} [{:.4}, {:.4}] | {:.4} | {} ({:.3} m) | {} | {} | {} | {} | {} | {:.3} | {:.3} |",
+            "| {} | {:.1} | {} of {} | {:.4} [{:.4}, {:.4}] | {} | {} ({:.3} m) | {} | {} | {} | {} | {} | {:.3} | {:.3} |",
             d.label,
             d.depth_m,
             d.n_used,
@@ -241,7 +257,7 @@ fn compare_md(deps: &[Deployment], tests: &VarianceTests) -> String {
             d.std_m,
             d.std_ci95_m.0,
             d.std_ci95_m.1,
-            d.predicted_sigma_m,
+            metres(d.predicted_sigma_m),
             d.dominant_label,
             d.dominant_source.1,
             p(d.p_values[0]),
