@@ -336,6 +336,7 @@ pub fn read_bytes_with(
         ingest::skipped::warning(&[&log.skipped, &track.skipped])
             .map(|m| Warning::new(WarningCode::SkippedListCut, m)),
     );
+    warnings.extend(tat_warning(cfg, &log));
     Ok((Inputs::LogAndTrack { log, track }, None))
 }
 
@@ -404,6 +405,7 @@ fn read_streamed(
         ingest::skipped::warning(&[&log.skipped, &track.skipped])
             .map(|m| Warning::new(WarningCode::SkippedListCut, m)),
     );
+    warnings.extend(tat_warning(cfg, &log));
     Ok(Streamed::Read(Inputs::LogAndTrack { log, track }))
 }
 
@@ -1129,6 +1131,26 @@ fn apply_clock_estimate(
         ));
     }
     Ok(Some(est))
+}
+
+/// A warning when the turn-around time comes from the log (no `--tat-ms`)
+/// and an `@TAT` line of it could not be read: the skipped list names the
+/// line, but a turn-around time of 0 ms taken in silence moves every
+/// ping's receive time and the target with it.
+fn tat_warning(cfg: &Config, log: &ModemLog) -> Option<Warning> {
+    let line = log.tat_unreadable_line.filter(|_| cfg.tat_ms.is_none())?;
+    let used = match log.tat_ms {
+        Some(ms) => format!("the {ms} ms of an earlier @TAT line is used"),
+        None => "no other @TAT line gives it, so 0 ms is used".to_string(),
+    };
+    Some(Warning::new(
+        WarningCode::TatUnreadable,
+        format!(
+            "the @TAT line at {}:{line} could not be read (see the skipped lines): \
+             {used} as the turn-around time; give the target's with --tat-ms",
+            log.path.display()
+        ),
+    ))
 }
 
 /// A warning when the sound speed was not given by the user.

@@ -61,6 +61,10 @@ pub enum WarningCode {
     TrackSpeedImplausible,
     /// Exact duplicate rows of a ping table were dropped into their own ledger bucket.
     DuplicateRows,
+    /// An `@TAT` line of the log could not be read (its value or its
+    /// time-stamp) and no `--tat-ms` was given: the turn-around time used
+    /// (0 ms when no other `@TAT` line gives one) may not be the log's.
+    TatUnreadable,
     /// A warning of the align stage (track, timing, lever arm, target
     /// selection), until that stage gives each its own code.
     Alignment,
@@ -93,6 +97,7 @@ impl WarningCode {
             WarningCode::HeadingUnrelatedToCourse => "heading_unrelated_to_course",
             WarningCode::TrackSpeedImplausible => "track_speed_implausible",
             WarningCode::DuplicateRows => "duplicate_rows",
+            WarningCode::TatUnreadable => "tat_unreadable",
             WarningCode::Alignment => "alignment",
             WarningCode::Solve => "solve",
         }
@@ -187,6 +192,7 @@ mod tests {
             WarningCode::HeadingUnrelatedToCourse,
             WarningCode::TrackSpeedImplausible,
             WarningCode::DuplicateRows,
+            WarningCode::TatUnreadable,
             WarningCode::Alignment,
             WarningCode::Solve,
         ] {

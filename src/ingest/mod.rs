@@ -154,7 +154,9 @@ pub struct LogLedger {
     pub ranges: usize,
     /// Timeouts (lost pings).
     pub timeouts: usize,
-    /// Lines that looked like a range reply but did not parse.
+    /// Lines that looked like a range reply but did not parse, and lines
+    /// rangefit reads (a reply, `TX time`, statistics, `@TAT`, ...) behind
+    /// a time-stamp prefix that does not parse (neither is used).
     pub malformed: usize,
     /// Everything else (TX time, statistics, console traffic, blank lines).
     pub other: usize,
@@ -194,6 +196,12 @@ pub struct ModemLog {
     pub timeouts: Vec<Timeout>,
     /// Turn-around time read from `@TAT=` (milliseconds), when present.
     pub tat_ms: Option<f64>,
+    /// The line of an `@TAT` line that could not be read (its value or its
+    /// time-stamp) after the last one that could: the turn-around time the
+    /// log sets may then not be `tat_ms`, and the analysis warns
+    /// (`tat_unreadable`) when it uses one no option gave.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tat_unreadable_line: Option<usize>,
     /// `@LocalAddr=` when present.
     pub local_addr: Option<u32>,
     /// Line accounting.

@@ -1,7 +1,8 @@
 //! Teledyne Benthos modem logs (docs/FORMATS.md §1) into a [`ModemLog`].
 //!
 //! Every line lands in exactly one ledger bucket: a range reply that
-//! parsed, a timeout, a malformed range reply (listed in `skipped` with its
+//! parsed, a timeout, a malformed line (a range reply that did not parse,
+//! or a line behind an unreadable time-stamp; listed in `skipped` with its
 //! reason), or `other`. The parser works line by line on borrowed bytes, so
 //! a file costs its own size in memory plus the few pieces of classified
 //! lines in flight (a piece is about 4,000 lines, see `classify_in_pieces`;
@@ -36,6 +37,21 @@
 //! addresses and ignore these lines; every such line counts as `other` (of
 //! it `address_lines`).
 //!
+//! ## Unreadable time-stamps
+//!
+//! In a log with prefixes, a line without one is read whole, as the modem
+//! printed it (a reply, a `TX time`, or console text). A line that starts
+//! with a time-stamp of the log's style that does not parse (Feb 30, month
+//! 13, hour 25, a 5-digit year, offset `+99:99`: the shape of
+//! [`prefix_shape`]) is judged by what follows it: when that is a line
+//! rangefit reads (a reply, a timeout, `TX time`, statistics, `@TAT`,
+//! `@LocalAddr`, an interrogation or an ATM-88x address), the line is
+//! malformed, listed with the time-stamp named, and not used; a reply,
+//! timeout, `TX time` or interrogation still ends its exchange. Behind it
+//! console text stays `other`. An `@TAT` lost so (or with an unreadable
+//! value) after the last one read is kept in
+//! [`ModemLog::tat_unreadable_line`], for the analysis's warning.
+//!
 //! ## Transmit times
 //!
 //! A `TX time hh:mm:ss[.fff]` line carries the modem clock at transmission of
@@ -50,7 +66,7 @@ use super::text::{
     excerpt, head, lines, starts_with_ci, strip_bom, utf8_lossy, Scan, MAX_LINE_BYTES,
 };
 use super::timestamp::{
-    detect_prefix_style, parse_prefix, roll_to, scan_clock, unix_day, PrefixStyle,
+    detect_prefix_style, parse_prefix, prefix_shape, roll_to, scan_clock, unix_day, PrefixStyle,
 };
 use super::{LogLedger, ModemLog, RangeRecord, ReplyKind, RxStats, Skipped, Timeout};
 use crate::error::{Error, Result};
@@ -213,7 +229,12 @@ fn parse_log_in(
                     r.skip(line_no, note);
                 }
             }
-            r.line(line_no, c.stamp, rest, kind)?;
+            match &c.bad_stamp {
+                Some(at) => {
+                    r.unreadable_stamp(line_no, c.text.get(at.clone()).unwrap_or(""), rest, kind)
+                }
+                None => r.line(line_no, c.stamp, rest, kind)?,
+            }
         }
         line_base += lines_in_piece;
         Ok(())
@@ -239,6 +260,10 @@ struct Classified<'a> {
     text: Cow<'a, str>,
     rest: std::ops::Range<usize>,
     stamp: Option<f64>,
+    /// Where in `text` a time-stamp stands that has the prefix's shape but
+    /// does not parse, when what follows it is a line rangefit reads (see
+    /// [`prefix_shape`]); `kind` is then that of the text after it.
+    bad_stamp: Option<std::ops::Range<usize>>,
     kind: LineKind,
 }
 
@@ -351,28 +376,45 @@ fn classify_piece(piece: &[u8], style: PrefixStyle, c_mps: f64) -> Vec<Classifie
         .map(|(line, raw)| {
             let (raw_head, overlong) = head(raw);
             let text = utf8_lossy(raw_head);
-            let after = match parse_prefix(&text, style) {
+            let parsed = parse_prefix(&text, style);
+            let (stamp, untrimmed) = match parsed {
                 Some((t, r)) => (Some(t), r),
                 None => (None, &*text),
             };
-            let (stamp, untrimmed) = after;
-            let start = text.len() - untrimmed.len();
-            let blank = |c: char| c == ' ' || c == '\t';
-            let lead = untrimmed.len() - untrimmed.trim_start_matches(blank).len();
-            let rest_text = untrimmed.trim_matches(blank);
-            let rest = start + lead..start + lead + rest_text.len();
-            let kind = classify(rest_text, c_mps);
+            let (mut rest, mut kind) = classify_after(&text, untrimmed, c_mps);
+            let mut bad_stamp = None;
+            // A line without a prefix is read whole, as it always was,
+            // unless it starts with a damaged time-stamp in front of text
+            // that counts (a console line behind one stays `other`).
+            if let (None, Some((at, after))) = (parsed, prefix_shape(&text, style)) {
+                let (after_rest, after_kind) = classify_after(&text, after, c_mps);
+                if !matches!(after_kind, LineKind::Blank | LineKind::Other) {
+                    (rest, kind, bad_stamp) = (after_rest, after_kind, Some(at));
+                }
+            }
             Classified {
                 line,
                 raw_len: raw.len(),
                 overlong,
                 stamp,
                 rest,
+                bad_stamp,
                 kind,
                 text,
             }
         })
         .collect()
+}
+
+/// The byte range in `text` of `untrimmed` (a tail of it) without its
+/// blanks, and what that is.
+fn classify_after(text: &str, untrimmed: &str, c_mps: f64) -> (std::ops::Range<usize>, LineKind) {
+    let start = text.len() - untrimmed.len();
+    let blank = |c: char| c == ' ' || c == '\t';
+    let lead = untrimmed.len() - untrimmed.trim_start_matches(blank).len();
+    let rest_text = untrimmed.trim_matches(blank);
+    let rest = start + lead..start + lead + rest_text.len();
+    (rest, classify(rest_text, c_mps))
 }
 
 /// The prefix style from the first non-blank lines. Only the start of each
@@ -453,11 +495,17 @@ impl Reader<'_> {
             LineKind::Tat(v) => {
                 self.ledger.other += 1;
                 match v {
-                    Some(ms) => self.log.tat_ms = Some(ms),
-                    None => self.skip(
-                        line_no,
-                        format!("unreadable turn-around time: '{}'", excerpt(rest, 80)),
-                    ),
+                    Some(ms) => {
+                        self.log.tat_ms = Some(ms);
+                        self.log.tat_unreadable_line = None;
+                    }
+                    None => {
+                        self.log.tat_unreadable_line = Some(line_no);
+                        self.skip(
+                            line_no,
+                            format!("unreadable turn-around time: '{}'", excerpt(rest, 80)),
+                        );
+                    }
                 }
             }
             LineKind::LocalAddr(v) => {
@@ -491,6 +539,71 @@ impl Reader<'_> {
             LineKind::Blank | LineKind::Other => self.ledger.other += 1,
         }
         Ok(())
+    }
+
+    /// A line rangefit reads (`kind`, of `rest`) behind a time-stamp
+    /// `stamp` of the prefix's shape that does not parse (Feb 30, month
+    /// 13, hour 25, ...): malformed, listed with the time-stamp named, and
+    /// not used. The prefix was damaged, so the text after it may be too;
+    /// and a reply, `TX time` or statistics line without its time would be
+    /// dated from other lines. A reply, `TX time`, timeout or interrogation
+    /// still ends its exchange, so that the transmit time and statistics
+    /// of the lost line's exchange go to no other reply.
+    fn unreadable_stamp(&mut self, line_no: usize, stamp: &str, rest: &str, kind: LineKind) {
+        self.ledger.malformed += 1;
+        let stamp = format!("unreadable time-stamp '{}'", excerpt(stamp, 64));
+        let line = excerpt(rest, 80);
+        let (what, lost) = match kind {
+            LineKind::Range(parsed) => {
+                let also = parsed.err().map_or(String::new(), |e| format!(", and {e}"));
+                self.end_exchange();
+                self.skip(
+                    line_no,
+                    format!("malformed range reply ({stamp}{also}): '{line}'"),
+                );
+                return;
+            }
+            LineKind::TxTime(_) => {
+                self.end_exchange();
+                ("a `TX time` line", "the next reply gets no transmit time")
+            }
+            LineKind::Timeout => {
+                self.end_exchange();
+                ("a timeout", "not counted as a lost ping")
+            }
+            LineKind::Interrogation(_) => {
+                self.end_exchange();
+                ("an interrogation", "a timeout after it names no target")
+            }
+            LineKind::Stats(..) => ("a statistics line", "no reply takes its fields"),
+            LineKind::Tat(_) => {
+                self.log.tat_unreadable_line = Some(line_no);
+                (
+                    "an `@TAT` line",
+                    "the turn-around time is not taken from it",
+                )
+            }
+            LineKind::LocalAddr(_) => (
+                "an `@LocalAddr` line",
+                "the own address is not taken from it",
+            ),
+            LineKind::Address(..) => ("an address line", "no reply takes its address"),
+            LineKind::Blank | LineKind::Other => ("a console line", "it carries nothing read"),
+        };
+        self.skip(
+            line_no,
+            format!("{stamp} on {what} (not read: {lost}): '{line}'"),
+        );
+    }
+
+    /// The end of an exchange whose line was lost: its transmit time,
+    /// statistics, addresses and target go to no later reply.
+    fn end_exchange(&mut self) {
+        self.pending_tx = None;
+        self.pending_stats = None;
+        self.open_reply = None;
+        self.last_dst = None;
+        self.end_exchange_addresses();
     }
 
     /// A range reply: it takes the pending `TX time` and statistics.
@@ -995,6 +1108,11 @@ mod tests {
                 "\n\r\n".to_string(),
                 format!("{t}.500Z Response Not Received\n"),
                 format!("{t}.600Z CRC:pass MPD:x SNR:1\n"),
+                // Unreadable time-stamps: a reply's, a `TX time`'s, and a
+                // console line's (which stays `other`).
+                format!("2016-02-30T18:00:{:02}.700Z Range 1 to 2 : 1.5 m (Round-trip 2 ms)\n", k % 60),
+                format!("2016-13-14T18:00:00.800Z TX time 18:{:02}:00.000\r\n", k / 2),
+                "2016-03-14T25:00:00.900Z OK\n".to_string(),
             ] {
                 body.extend_from_slice(line.as_bytes());
             }
@@ -1007,11 +1125,138 @@ mod tests {
         let opts = LogOptions::default();
         let whole = parse_log_in(&body, Path::new("t.log"), &opts, usize::MAX).unwrap();
         assert_eq!(whole.ranges.len(), 40);
+        assert_eq!(whole.ledger.malformed, 80);
         for piece_bytes in [1, 7, 64, 1000, body.len() / 3] {
             assert!(cut_pieces(&body, piece_bytes).len() > 1);
             let cut = parse_log_in(&body, Path::new("t.log"), &opts, piece_bytes).unwrap();
             assert_eq!(cut, whole, "pieces of {piece_bytes} bytes");
         }
+    }
+
+    /// The ledger's buckets, checked to partition the lines, and its
+    /// finer counts: lines, ranges, timeouts, malformed, other, `TX time`,
+    /// statistics.
+    fn buckets(log: &ModemLog) -> [usize; 7] {
+        let l = &log.ledger;
+        assert_eq!(l.ranges + l.timeouts + l.malformed + l.other, l.lines_total);
+        [
+            l.lines_total,
+            l.ranges,
+            l.timeouts,
+            l.malformed,
+            l.other,
+            l.tx_time_lines,
+            l.stats_lines,
+        ]
+    }
+
+    #[test]
+    fn unreadable_time_stamps_are_listed_at_their_lines() {
+        // An ISO log (detected from its good prefixes) in which an @TAT, a
+        // TX time, a statistics, a reply, a timeout and a second
+        // statistics line carry a time-stamp that does not parse; a
+        // console line behind one is `other`, and a reply without any
+        // prefix is read as it always was.
+        let text = "2016-03-14T18:00:08.800Z @LocalAddr=1\n\
+                    2016-02-30T18:00:08.900Z @TAT=500\n\
+                    2016-03-14T18:00:09.950Z user:1>ATR2\n\
+                    2016-13-14T18:00:10.002Z TX time 18:00:10.000\n\
+                    2016-03-14T25:00:10.150Z CRC:Pass MPD:03.9 SNR:31.5\n\
+                    20160-03-14T18:00:10.160Z Range 1 to 2 : 67.8 m (Round-trip 90.4 ms)\n\
+                    2016-03-14T18:00:11.000+99:99 OK\n\
+                    2016-03-14T18:00:29.097Z TX time 18:00:29.095\n\
+                    -2016-03-14T18:00:29.261Z CRC:Pass MPD:37.1\n\
+                    2016-03-14T18:00:29.271Z Range 1 to 2 : 79.6 m (Round-trip 106.1 ms)\n\
+                    [2016-03-14T18:00:30.000-24:00] Response Not Received.\n\
+                    Range 1 to 2 : 65.8 m (Round-trip 87.7 ms)\n";
+        let log = parse(text);
+        assert_eq!(log.prefix_style, "iso");
+        assert_eq!(buckets(&log), [12, 2, 0, 6, 4, 1, 0]);
+        let lines: Vec<usize> = log.skipped.iter().map(|s| s.line).collect();
+        assert_eq!(lines, [2, 4, 5, 6, 9, 11]);
+        for (s, (stamp, what)) in log.skipped.iter().zip([
+            ("2016-02-30T18:00:08.900Z", "on an `@TAT` line"),
+            ("2016-13-14T18:00:10.002Z", "on a `TX time` line"),
+            ("2016-03-14T25:00:10.150Z", "on a statistics line"),
+            ("20160-03-14T18:00:10.160Z", ""),
+            ("-2016-03-14T18:00:29.261Z", "on a statistics line"),
+            ("2016-03-14T18:00:30.000-24:00", "on a timeout"),
+        ]) {
+            let named = format!("unreadable time-stamp '{stamp}' {what}");
+            assert!(s.reason.contains(named.trim_end()), "{}", s.reason);
+        }
+        let reply = &log.skipped[3].reason;
+        assert!(
+            reply.starts_with(
+                "malformed range reply (unreadable time-stamp '20160-03-14T18:00:10.160Z'): \
+                 'Range 1 to 2 : 67.8 m"
+            ),
+            "{reply}"
+        );
+        // The lost @TAT is not 0 ms in silence: the log says which line.
+        assert_eq!((log.tat_ms, log.tat_unreadable_line), (None, Some(2)));
+        assert_eq!(log.local_addr, Some(1));
+        // The reply at line 10 has its own TX time and no statistics (its
+        // exchange's were lost); the one without a prefix has neither.
+        let r: Vec<_> = log.ranges.iter().map(|r| r.line).collect();
+        assert_eq!(r, [10, 12]);
+        assert!(log.ranges[0].tx_time_s.is_some() && log.ranges[0].reply_time_s.is_some());
+        assert_eq!(log.ranges[0].stats, RxStats::default());
+        assert!(log.ranges[1].tx_time_s.is_none() && log.ranges[1].reply_time_s.is_none());
+    }
+
+    #[test]
+    fn unreadable_time_stamps_in_every_prefix_style() {
+        // One good line for detection, then a reply behind a time-stamp
+        // of the same style that does not parse.
+        let reply = "Range 1 to 2 : 1.5 m (Round-trip 2 ms)";
+        for (good, bad) in [
+            ("2016-03-14 18:22:10.530 OK", "2016-03-14 18:61:10.530"),
+            ("[2016-03-14T18:22:10Z] OK", "[2016-02-30 18:22:10Z]"),
+            ("2016/03/14 18:22:10.530 OK", "2016/13/14 18:22:10.530"),
+            ("1457979730.530 OK", "14579797300.530"),
+            ("1457979730.530,OK", "1457979730.5.30,"),
+            (
+                "1888,152547,1457979730,2016/03/14 18:22:10.530 OK",
+                "1888,152547,1457979730,2016/02/30 18:22:10.530",
+            ),
+        ] {
+            let log = parse(&format!("{good}\n{bad} {reply}\n"));
+            assert_eq!(buckets(&log), [2, 0, 0, 1, 1, 0, 0], "{bad}");
+            let stamp = bad.trim_matches(['[', ']', ',']);
+            let want =
+                format!("malformed range reply (unreadable time-stamp '{stamp}'): '{reply}'");
+            assert_eq!(log.skipped[0].reason, want);
+            assert_eq!(log.skipped[0].line, 2);
+        }
+        // A reply that is bad beyond its time-stamp names both.
+        let log = parse("2016-03-14T18:22:10Z OK\n2016-03-14T24:22:10Z Range 1 to 2 : x m\n");
+        let reason = &log.skipped[0].reason;
+        assert!(
+            reason
+                .contains("(unreadable time-stamp '2016-03-14T24:22:10Z', and no range in metres"),
+            "{reason}"
+        );
+        // Without prefixes (none detected), such a line is console text as
+        // before, and a reply that starts the line is a reply.
+        let log = parse(&format!("2016-02-30T18:00:08.900Z @TAT=500\n{reply}\n"));
+        assert_eq!(log.prefix_style, "none");
+        assert_eq!(buckets(&log), [2, 1, 0, 0, 1, 0, 0]);
+        assert_eq!((log.tat_ms, log.tat_unreadable_line), (None, None));
+    }
+
+    #[test]
+    fn an_unreadable_tat_after_a_read_one_is_remembered() {
+        let at = |text: &str| {
+            let log = parse(text);
+            (log.tat_ms, log.tat_unreadable_line)
+        };
+        let good = "2016-03-14T18:00:00Z @TAT=500\n";
+        let bad_stamp = "2016-03-14T18:00:00+25:00 @TAT=400\n";
+        let bad_value = "2016-03-14T18:00:00Z @TAT=x\n";
+        assert_eq!(at(&[good, bad_stamp].concat()), (Some(50.0), Some(2)));
+        assert_eq!(at(&[bad_value, good].concat()), (Some(50.0), None));
+        assert_eq!(at(&[good, good, bad_value].concat()), (Some(50.0), Some(3)));
     }
 
     #[test]

@@ -238,6 +238,140 @@ pub fn parse_prefix(line: &str, style: PrefixStyle) -> Option<(f64, &str)> {
     Some((t_s, rest))
 }
 
+/// Where a line that [`parse_prefix`] refused starts with something of the
+/// shape of a `style` prefix all the same (`2016-02-30T18:00:08.900Z`,
+/// month 13, hour 25, a 5-digit or negative year, offset `+99:99`, a Unix
+/// time of 11 digits): the byte range of that time-stamp in `line` and the
+/// rest of the line after it and its separator. `None` when the line does
+/// not start so (a console line without a prefix, and always for
+/// [`PrefixStyle::None`]).
+///
+/// The shape is looser than the prefix on purpose: it is how the modem
+/// reader tells a damaged time-stamp in front of a reply, `TX time`,
+/// statistics or `@TAT` (listed, with the time-stamp named) from a line
+/// that has no prefix at all (read as before). Only the separators of the
+/// date are checked, not the values; the time-stamp runs on to a blank, a
+/// comma, a semicolon or a `]`.
+///
+/// ```
+/// use rangefit::ingest::timestamp::{prefix_shape, PrefixStyle};
+/// let line = "2016-02-30T18:00:08.900Z @TAT=500";
+/// let (at, rest) = prefix_shape(line, PrefixStyle::Iso).unwrap();
+/// assert_eq!((&line[at], rest), ("2016-02-30T18:00:08.900Z", "@TAT=500"));
+/// assert!(prefix_shape("Range 1 to 2 : 1.5 m", PrefixStyle::Iso).is_none());
+/// ```
+pub fn prefix_shape(line: &str, style: PrefixStyle) -> Option<(std::ops::Range<usize>, &str)> {
+    let mut c = Scan::new(line);
+    c.skip_ws();
+    let bracketed = c.eat(b'[');
+    let start = c.pos;
+    let shaped = match style {
+        PrefixStyle::Iso | PrefixStyle::IsoSpace => loose_date_time(&mut c, b'-'),
+        PrefixStyle::Slashed => loose_date_time(&mut c, b'/'),
+        PrefixStyle::Unix | PrefixStyle::UnixComma => loose_unix(&mut c),
+        PrefixStyle::Sv2 => loose_sv2(&mut c),
+        PrefixStyle::None => false,
+    };
+    if !shaped {
+        return None;
+    }
+    let end = c.pos;
+    if bracketed {
+        c.eat(b']');
+    }
+    c.skip_ws();
+    if c.eat_any(b",;").is_some() {
+        c.skip_ws();
+    }
+    Some((start..end, c.rest()))
+}
+
+/// Skips ASCII digits; how many.
+fn skip_digits(c: &mut Scan) -> usize {
+    let start = c.pos;
+    while matches!(c.peek(), Some(b'0'..=b'9')) {
+        c.pos += 1;
+    }
+    c.pos - start
+}
+
+/// Skips to the end of a time-stamp's token: a blank, a comma, a
+/// semicolon, a `]` or the end of the line (always a char boundary: the
+/// stops are ASCII).
+fn skip_token(c: &mut Scan) {
+    while !matches!(c.peek(), None | Some(b' ' | b'\t' | b',' | b';' | b']')) {
+        c.pos += 1;
+    }
+}
+
+/// The shape of a date-time: `[+-]digits sep digits sep digits`, then the
+/// rest of its token (`T18:00:08.900Z`, or garbage), or else, after
+/// blanks, a clock token (`18:00:08.900`). Whether it was there (the
+/// cursor then after it).
+fn loose_date_time(c: &mut Scan, sep: u8) -> bool {
+    let save = c.pos;
+    c.eat_any(b"+-");
+    let date =
+        skip_digits(c) > 0 && c.eat(sep) && skip_digits(c) > 0 && c.eat(sep) && skip_digits(c) > 0;
+    if !date {
+        c.pos = save;
+        return false;
+    }
+    let date_end = c.pos;
+    skip_token(c);
+    if c.pos == date_end {
+        // A blank parts the date from its clock (`2016-03-14 18:22:10`).
+        let mut d = *c;
+        if d.skip_ws() > 0 && skip_digits(&mut d) > 0 && d.peek() == Some(b':') {
+            skip_token(&mut d);
+            *c = d;
+        }
+    }
+    true
+}
+
+/// The shape of Unix seconds: a token that starts with a digit (after a
+/// sign).
+fn loose_unix(c: &mut Scan) -> bool {
+    let save = c.pos;
+    c.eat_any(b"+-");
+    if !matches!(c.peek(), Some(b'0'..=b'9')) {
+        c.pos = save;
+        return false;
+    }
+    skip_token(c);
+    true
+}
+
+/// The shape of an SV2 prefix: a week number and two more comma-separated
+/// fields, then a slashed date-time when there is one.
+fn loose_sv2(c: &mut Scan) -> bool {
+    let save = c.pos;
+    c.eat_any(b"+-");
+    if skip_digits(c) == 0 {
+        c.pos = save;
+        return false;
+    }
+    for k in 0..3 {
+        c.skip_ws();
+        if !c.eat(b',') {
+            c.pos = save;
+            return false;
+        }
+        if k < 2 {
+            // The seconds of week, then the Unix seconds.
+            c.skip_ws();
+            skip_token(c);
+        }
+    }
+    let mut d = *c;
+    d.skip_ws();
+    if loose_date_time(&mut d, b'/') {
+        *c = d;
+    }
+    true
+}
+
 /// `week,sow,unix,YYYY/MM/DD hh:mm:ss.fff`. The UTC date-time is used
 /// because it carries the milliseconds; when it is missing the Unix field is.
 fn scan_sv2(c: &mut Scan) -> Option<f64> {
@@ -516,6 +650,99 @@ mod tests {
         assert!(parse_prefix("2016-02-30T00:00:00Z x", PrefixStyle::Iso).is_none());
         assert!(parse_prefix("2016-03-14T25:00:00Z x", PrefixStyle::Iso).is_none());
         assert!(parse_prefix("anything", PrefixStyle::None).is_none());
+    }
+
+    #[test]
+    fn damaged_prefixes_keep_their_shape() {
+        // Each refused by `parse_prefix`, each with the shape of its
+        // style: the time-stamp and the rest of the line.
+        for (style, line, stamp, rest) in [
+            (
+                PrefixStyle::Iso,
+                "2016-02-30T18:00:08.900Z @TAT=500",
+                "2016-02-30T18:00:08.900Z",
+                "@TAT=500",
+            ),
+            (
+                PrefixStyle::Iso,
+                "2016-13-14T18:00:10Z,TX time",
+                "2016-13-14T18:00:10Z",
+                "TX time",
+            ),
+            (
+                PrefixStyle::Iso,
+                "20160-03-14T18:00:10Z x",
+                "20160-03-14T18:00:10Z",
+                "x",
+            ),
+            (
+                PrefixStyle::Iso,
+                "-2016-03-14T18:00:10Z x",
+                "-2016-03-14T18:00:10Z",
+                "x",
+            ),
+            (
+                PrefixStyle::Iso,
+                "2016-03-14T18:00:10+99:99 x",
+                "2016-03-14T18:00:10+99:99",
+                "x",
+            ),
+            (
+                PrefixStyle::Iso,
+                "2016-03-14T18:00:10Zjunk x",
+                "2016-03-14T18:00:10Zjunk",
+                "x",
+            ),
+            (
+                PrefixStyle::IsoSpace,
+                " 2016-03-14 25:00:10 x",
+                "2016-03-14 25:00:10",
+                "x",
+            ),
+            (
+                PrefixStyle::Iso,
+                "[2016-03-14 18:00:99] x",
+                "2016-03-14 18:00:99",
+                "x",
+            ),
+            (PrefixStyle::Iso, "2016-02-30 x", "2016-02-30", "x"),
+            (
+                PrefixStyle::Slashed,
+                "2016/13/14 18:22:10.530 x",
+                "2016/13/14 18:22:10.530",
+                "x",
+            ),
+            (PrefixStyle::Unix, "14579797300.5 x", "14579797300.5", "x"),
+            (PrefixStyle::UnixComma, "1457979730x,x", "1457979730x", "x"),
+            (
+                PrefixStyle::Sv2,
+                "1888,152547,1457979730,2016/02/30 18:22:10.530 x",
+                "1888,152547,1457979730,2016/02/30 18:22:10.530",
+                "x",
+            ),
+            (
+                PrefixStyle::Sv2,
+                "1888, 1.5 ,14579797300, x",
+                "1888, 1.5 ,14579797300,",
+                "x",
+            ),
+        ] {
+            assert!(parse_prefix(line, style).is_none(), "{line}");
+            let (at, r) = prefix_shape(line, style).unwrap_or_else(|| panic!("{line}"));
+            assert_eq!((&line[at], r), (stamp, rest), "{line}");
+        }
+        // Lines that start otherwise: no prefix at all.
+        for (style, line) in [
+            (PrefixStyle::Iso, "Range 1 to 2 : 1.5 m"),
+            (PrefixStyle::Iso, "2016-03 TX time 18:00:00"),
+            (PrefixStyle::Iso, "2016/03/14 18:00:00 x"),
+            (PrefixStyle::Slashed, "2016-03-14 18:00:00 x"),
+            (PrefixStyle::Unix, "@TAT=500"),
+            (PrefixStyle::Sv2, "1888,152547 x"),
+            (PrefixStyle::None, "2016-02-30T18:00:08.900Z @TAT=500"),
+        ] {
+            assert!(prefix_shape(line, style).is_none(), "{line}");
+        }
     }
 
     #[test]

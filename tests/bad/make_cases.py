@@ -213,3 +213,26 @@ for k, i in enumerate((range_idx[1], range_idx[3], range_idx[5])):
         " Range 1 to 2 : ``` <script>alert(1)</script> | # *x* m",
     ][k]
 w("hostile_text.log", lf(bad))
+
+# --- unreadable logger time-stamps (a hostile-input fuzz) ---------------
+# Impossible prefixes on the @TAT line (Feb 30), on one exchange's TX time
+# (month 13), statistics (hour 25) and reply (a 5-digit year), on a
+# timeout (offset +99:99) and on a console line (year -2016). Each but the
+# console line is malformed and listed with its time-stamp; with the @TAT
+# line lost, the report warns that 0 ms is used.
+bad = list(log_lines)
+tat = next(i for i, l in enumerate(bad) if l.split(" ", 1)[1].startswith("@TAT="))
+timeout = next(i for i, l in enumerate(bad) if "Response Not Received" in l)
+r = range_idx[3]
+assert "TX time" in bad[r - 2] and "CRC:" in bad[r - 1]
+for i, old, new in (
+    (tat, "2016-03-14", "2016-02-30"),
+    (r - 2, "2016-03-14", "2016-13-14"),
+    (r - 1, "T18:", "T25:"),
+    (r, "2016-", "20160-"),
+    (timeout, "Z ", "+99:99 "),
+    (6, "2016-", "-2016-"),
+):
+    assert old in bad[i].split(" ", 1)[0] + " "
+    bad[i] = bad[i].replace(old, new, 1)
+w("bad_prefixes.log", lf(bad))
