@@ -131,7 +131,7 @@ fn read_residuals(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
                 &cp,
                 i + 2,
                 format!(
-                    "a used ping needs |residual_m| and sigma_model_m within 100 km (sigma > 0), got {} and {}",
+                    "a used ping needs a finite |residual_m| ≤ 100 km and 0 < sigma_model_m ≤ 100 km, got {} and {}",
                     rangefit::error::shown_number(r),
                     rangefit::error::shown_number(s)
                 ),

@@ -159,6 +159,13 @@ fn damaged_numbers_in_a_report_are_refused_at_their_file_and_line() {
         "{o}"
     );
     assert!(!w.path("c1").exists());
+    // A finite residual no range has: 1e308 had squared to an infinite
+    // spread, with an F test built on it.
+    let text = w.read("nan/residuals.csv").replacen(",NaN,", ",1e308,", 1);
+    w.write("nan/residuals.csv", &text);
+    let o = w.run(&["compare", "deep", "nan", "--out", "c1"]);
+    assert_eq!(o.code, Some(2), "{o}");
+    assert!(o.stderr.contains("1e308"), "{o}");
     // An origin off the globe: the repeat analysis's common frame is built on it.
     edited_copy(&w, "deep", "lat", "result.json", |t| {
         let v: Value = serde_json::from_str(t).unwrap();
