@@ -892,6 +892,12 @@ fn none_placed(log: &ModemLog, track: &Track, opts: &AlignOptions, pings: &[Ping
         track.fixes.first().map_or(f64::NAN, |f| f.t_s),
         track.fixes.last().map_or(f64::NAN, |f| f.t_s),
     );
+    // A time no calendar holds (a TAT of 1e20 s) as its seconds, not as
+    // nothing.
+    let shown = |t_s: f64| match crate::time::iso_utc(t_s) {
+        s if s.is_empty() => format!("{} s after 1970", crate::error::shown_number(t_s)),
+        s => s,
+    };
     Error::input(
         &track.path,
         0,
@@ -901,10 +907,10 @@ fn none_placed(log: &ModemLog, track: &Track, opts: &AlignOptions, pings: &[Ping
              and clock (--date, --clock-offset-s), --track-gps-time and --max-gap-s",
             pings.len(),
             log.path.display(),
-            crate::time::iso_utc(t_first),
-            crate::time::iso_utc(t_last),
-            crate::time::iso_utc(f_first),
-            crate::time::iso_utc(f_last),
+            shown(t_first),
+            shown(t_last),
+            shown(f_first),
+            shown(f_last),
             opts.max_gap_s
         ),
     )

@@ -808,7 +808,13 @@ fn classify(text: &str, c_mps: f64) -> LineKind {
     }
     let mut c = Scan::new(text);
     if c.keyword_ci("@tat") {
-        return LineKind::Tat(setting_value(c).filter(|v| *v >= 0.0).map(|v| v / 10.0));
+        // In tenths of a millisecond; a turn-around over 10 s (1e20 was
+        // taken, and moved every ping past the track) is unreadable.
+        return LineKind::Tat(
+            setting_value(c)
+                .filter(|v| (0.0..=100_000.0).contains(v))
+                .map(|v| v / 10.0),
+        );
     }
     let mut c = Scan::new(text);
     if c.keyword_ci("@localaddr") {
@@ -1257,6 +1263,11 @@ mod tests {
         assert_eq!(at(&[good, bad_stamp].concat()), (Some(50.0), Some(2)));
         assert_eq!(at(&[bad_value, good].concat()), (Some(50.0), None));
         assert_eq!(at(&[good, good, bad_value].concat()), (Some(50.0), Some(3)));
+        // A turn-around past 10 s is no modem's: unreadable, not taken.
+        let huge = "2016-03-14T18:00:00Z @TAT=1e20\n";
+        assert_eq!(at(&[good, huge].concat()), (Some(50.0), Some(2)));
+        let edge = "2016-03-14T18:00:00Z @TAT=100000\n";
+        assert_eq!(at(edge), (Some(10_000.0), None));
     }
 
     #[test]
