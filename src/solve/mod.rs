@@ -418,6 +418,57 @@ impl Need {
     }
 }
 
+/// The error for too few usable pings, saying what kept the others out: a
+/// sigma that is zero or not finite (an error-model parameter, a table's
+/// position sigmas, a modem statistic past any reading), an exclusion
+/// upstream (outside the track, a gap), or a position or TWTT not finite.
+fn too_few_usable(table: &PingTable, sigma_m: &[f64], usable: usize, n_params: usize) -> Error {
+    let (mut excluded, mut unplaced, mut no_sigma) = (0usize, 0usize, 0usize);
+    for (p, s) in table.pings.iter().zip(sigma_m) {
+        let placed = p.tx_enu_m.iter().chain(&p.rx_enu_m).all(|v| v.is_finite())
+            && p.twtt_s.is_finite()
+            && p.twtt_s > 0.0;
+        if p.excluded.is_some() {
+            excluded += 1;
+        } else if !placed {
+            unplaced += 1;
+        } else if !(s.is_finite() && *s > 0.0) {
+            no_sigma += 1;
+        }
+    }
+    let mut why = Vec::new();
+    if no_sigma > 0 {
+        why.push(format!(
+            "{no_sigma} have a predicted sigma that is zero or not finite (the error model's \
+             parameters, the table's position sigmas or the modem's statistics)"
+        ));
+    }
+    if excluded > 0 {
+        why.push(format!(
+            "{excluded} were excluded before the fit (see the skipped pings)"
+        ));
+    }
+    if unplaced > 0 {
+        why.push(format!(
+            "{unplaced} have a position or TWTT that is not finite"
+        ));
+    }
+    let because = if why.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Of the table's {} pings, {}.",
+            table.pings.len(),
+            why.join("; ")
+        )
+    };
+    Error::Analysis(format!(
+        "{usable} usable pings for {n_params} unknowns: at least {} are needed, and many more \
+         for an honest uncertainty.{because}",
+        n_params + 1
+    ))
+}
+
 fn solve_for(
     table: &PingTable,
     sigma_m: &[f64],
@@ -440,6 +491,9 @@ fn solve_for(
         .iter()
         .map(|o| [0.5 * (o.x0[0] + o.x1[0]), 0.5 * (o.x0[1] + o.x1[1])])
         .collect();
+    if obs.len() < full.n_params() + 1 {
+        return Err(too_few_usable(table, sigma_m, obs.len(), full.n_params()));
+    }
     geometry::check(&horiz, full.n_params(), typical_range)?;
 
     let warm = warm
