@@ -299,10 +299,11 @@ pub fn open_input(path: &std::path::Path) -> crate::error::Result<std::fs::File>
         let null =
             std::fs::canonicalize(path).is_ok_and(|p| p == std::path::Path::new("/dev/null"));
         if (kind.is_char_device() || kind.is_block_device()) && !null {
-            return Err(Error::Usage(format!(
-                "{} is a device, not a file: rangefit reads its inputs from files or pipes",
-                crate::report::escape::terminal(&path.display().to_string())
-            )));
+            return Err(Error::input(
+                path,
+                0,
+                "is a device, not a file: rangefit reads its inputs from files or pipes",
+            ));
         }
     }
     Ok(f)
@@ -474,4 +475,34 @@ pub(crate) fn unbroken(path: &std::path::Path, line: usize) -> crate::error::Err
             MAX_UNBROKEN_BYTES >> 20
         ),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Read;
+
+    /// A pipe of zeros (what `/dev/zero` was before devices were refused)
+    /// stops at the line bound, at line 1; one line end per MiB passes.
+    #[test]
+    fn a_stream_without_line_ends_stops_at_the_bound() {
+        let path = std::path::Path::new("pipe");
+        let mut zeros = std::io::repeat(0).take(MAX_UNBROKEN_BYTES as u64 + 2);
+        let mut buf = Vec::new();
+        let e = read_rest_bounded(&mut zeros, &mut buf, path, &crate::progress::Silent)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("pipe:1: more than 128 MiB without a line end"),
+            "{e}"
+        );
+        assert!(buf.len() <= MAX_UNBROKEN_BYTES, "{}", buf.len());
+        let mut lines = std::io::repeat(0)
+            .take((1 << 20) - 1)
+            .chain(&b"\n"[..])
+            .chain(std::io::repeat(0).take(1 << 20));
+        let mut buf = Vec::new();
+        read_rest_bounded(&mut lines, &mut buf, path, &crate::progress::Silent).unwrap();
+        assert_eq!(buf.len(), 2 << 20);
+    }
 }

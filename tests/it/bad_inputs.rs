@@ -442,7 +442,7 @@ fn a_device_given_as_any_input_is_refused_by_name() {
         let o = w.run(args);
         assert_eq!(o.code, Some(2), "{args:?}: {o}");
         assert!(
-            o.stderr.contains("/dev/urandom is a device"),
+            o.stderr.contains("/dev/urandom: is a device"),
             "{args:?}: {o}"
         );
     }
