@@ -372,6 +372,50 @@ impl Config {
         }
     }
 
+    /// The first value past any survey's bounds, if any (part of
+    /// [`Config::invalid`]).
+    fn out_of_bounds(&self) -> Option<Invalid> {
+        // Bounds past any survey: a value beyond them is a typo (1e300 for
+        // 1300), and had been refused later for something else ("all pings
+        // come from one spot", "sound speed NaN").
+        let bounded = [
+            ("temperature_c", self.temperature_c, -2.5, 40.0),
+            ("salinity_psu", self.salinity_psu, 0.0, 42.0),
+            ("tat_ms", self.tat_ms, 0.0, 10_000.0),
+            ("depth_m", self.depth_m, 0.0, 12_000.0),
+            ("sound_speed_mps", self.sound_speed_mps, 1000.0, 2000.0),
+            (
+                "sound_speed_sigma_mps",
+                self.sound_speed_sigma_mps,
+                0.0,
+                100.0,
+            ),
+            ("lever_arm_m", Some(self.lever_arm_m[0]), -100.0, 100.0),
+            ("lever_arm_m", Some(self.lever_arm_m[1]), -100.0, 100.0),
+            ("lever_arm_m", Some(self.lever_arm_m[2]), -100.0, 100.0),
+            ("clock_offset_s", Some(self.clock_offset_s), -3.2e7, 3.2e7),
+            ("latency_s", Some(self.latency_s), -3600.0, 3600.0),
+            (
+                "modem_sound_speed_mps",
+                Some(self.modem_sound_speed_mps),
+                1000.0,
+                2000.0,
+            ),
+        ];
+        for (key, v, lo, hi) in bounded {
+            if let Some(v) = v.filter(|v| !(lo..=hi).contains(v)) {
+                return Some(Invalid {
+                    key,
+                    message: format!(
+                        "{} is outside [{lo}, {hi}], past any survey",
+                        crate::error::shown_number(v)
+                    ),
+                });
+            }
+        }
+        None
+    }
+
     /// The first invalid value, if any (see [`Config::validate`]).
     pub fn invalid(&self) -> Option<Invalid> {
         let bad = |key: &'static str, message: String| Some(Invalid { key, message });
@@ -432,43 +476,8 @@ impl Config {
                 format!("{k} is not a finite number (expected F,S,D metres)"),
             );
         }
-        // Bounds past any survey: a value beyond them is a typo (1e300 for
-        // 1300), and had been refused later for something else ("all pings
-        // come from one spot", "sound speed NaN").
-        let bounded = [
-            ("temperature_c", self.temperature_c, -2.5, 40.0),
-            ("salinity_psu", self.salinity_psu, 0.0, 42.0),
-            ("tat_ms", self.tat_ms, 0.0, 10_000.0),
-            ("depth_m", self.depth_m, 0.0, 12_000.0),
-            ("sound_speed_mps", self.sound_speed_mps, 1000.0, 2000.0),
-            (
-                "sound_speed_sigma_mps",
-                self.sound_speed_sigma_mps,
-                0.0,
-                100.0,
-            ),
-            ("lever_arm_m", Some(self.lever_arm_m[0]), -100.0, 100.0),
-            ("lever_arm_m", Some(self.lever_arm_m[1]), -100.0, 100.0),
-            ("lever_arm_m", Some(self.lever_arm_m[2]), -100.0, 100.0),
-            ("clock_offset_s", Some(self.clock_offset_s), -3.2e7, 3.2e7),
-            ("latency_s", Some(self.latency_s), -3600.0, 3600.0),
-            (
-                "modem_sound_speed_mps",
-                Some(self.modem_sound_speed_mps),
-                1000.0,
-                2000.0,
-            ),
-        ];
-        for (key, v, lo, hi) in bounded {
-            if let Some(v) = v.filter(|v| !(lo..=hi).contains(v)) {
-                return bad(
-                    key,
-                    format!(
-                        "{} is outside [{lo}, {hi}], past any survey",
-                        crate::error::shown_number(v)
-                    ),
-                );
-            }
+        if let Some(i) = self.out_of_bounds() {
+            return Some(i);
         }
         let e = finite("clock_offset_s", self.clock_offset_s)
             .or_else(|| finite("latency_s", self.latency_s))
