@@ -777,6 +777,18 @@ fn collides(a: &RxStats, b: &RxStats) -> bool {
 /// The receive-statistics keys.
 const STATS_KEYS: [&str; 6] = ["crc", "mpd", "snr", "agc", "spd", "ccerr"];
 
+/// The values each of [`STATS_KEYS`] may take (CRC's unused): MPD in ms
+/// (the ATM-900 prints up to 99.9), SNR in dB, AGC, SPD in knots, CCERR a
+/// count; each far past what a modem prints.
+const STATS_BOUNDS: [(f64, f64); 6] = [
+    (0.0, 0.0),
+    (0.0, 1000.0),
+    (-100.0, 200.0),
+    (-1e6, 1e6),
+    (-1000.0, 1000.0),
+    (0.0, 1e9),
+];
+
 /// What the text of a line (prefix removed, trimmed) is.
 fn classify(text: &str, c_mps: f64) -> LineKind {
     if text.is_empty() {
@@ -948,13 +960,28 @@ fn parse_stats(text: &str) -> (RxStats, Vec<String>) {
         }
         let mut c = Scan::new(value);
         let v = c.number().filter(|v| v.is_finite() && c.at_end());
-        if v.is_none() {
-            problems.push(format!(
-                "unreadable {} value '{}'",
-                key.to_ascii_uppercase(),
-                excerpt(value, 20)
-            ));
-        }
+        // Past any reading the modem prints (MPD:1e308 made every sigma
+        // infinite): unreadable, not taken.
+        let (lo, hi) = STATS_BOUNDS[STATS_KEYS.iter().position(|k| *k == key).unwrap_or(0)];
+        let v = match v {
+            Some(x) if !(lo..=hi).contains(&x) => {
+                problems.push(format!(
+                    "{} value {} is past any reading ({lo} to {hi})",
+                    key.to_ascii_uppercase(),
+                    crate::error::shown_number(x)
+                ));
+                None
+            }
+            Some(x) => Some(x),
+            None => {
+                problems.push(format!(
+                    "unreadable {} value '{}'",
+                    key.to_ascii_uppercase(),
+                    excerpt(value, 20)
+                ));
+                None
+            }
+        };
         match key {
             "mpd" => s.mpd_ms = v.into(),
             "snr" => s.snr_db = v.into(),
@@ -1354,6 +1381,39 @@ mod tests {
         let e = parse_log(b"", Path::new("e.log"), &LogOptions::default()).unwrap_err();
         assert!(e.to_string().contains("empty file"), "{e}");
         assert!(parse_log(b"\xEF\xBB\xBF", Path::new("e.log"), &LogOptions::default()).is_err());
+    }
+
+    #[test]
+    fn a_statistic_past_any_reading_is_listed_and_not_taken() {
+        let text = "Range 1 to 2 : 1.5 m (Round-trip 2 ms)\nMPD:1e308 SNR:-1e308 AGC:91\n\
+                    Range 1 to 2 : 1.5 m (Round-trip 2 ms)\nMPD:1000 SNR:200 SPD:-1000\n";
+        let opts = LogOptions {
+            date: NaiveDate::from_ymd_opt(2016, 3, 14),
+            ..LogOptions::default()
+        };
+        let log = parse_log(text.as_bytes(), Path::new("s"), &opts).unwrap();
+        let s0 = &log.ranges[0].stats;
+        assert_eq!(
+            (s0.mpd_ms.get(), s0.snr_db.get(), s0.agc.get()),
+            (None, None, Some(91.0))
+        );
+        let s1 = &log.ranges[1].stats;
+        assert_eq!(
+            (s1.mpd_ms.get(), s1.snr_db.get()),
+            (Some(1000.0), Some(200.0))
+        );
+        assert_eq!(s1.spd_kn.get(), Some(-1000.0));
+        let reasons: Vec<(usize, &str)> = log
+            .skipped
+            .iter()
+            .map(|s| (s.line, s.reason.as_str()))
+            .collect();
+        assert_eq!(reasons.len(), 2, "{reasons:?}");
+        assert!(
+            reasons[0].0 == 2 && reasons[0].1.contains("MPD value 1e308 is past"),
+            "{reasons:?}"
+        );
+        assert!(reasons[1].1.contains("SNR value -1e308"), "{reasons:?}");
     }
 
     #[test]
