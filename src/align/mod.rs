@@ -135,10 +135,8 @@ fn check_origin_at_site(origin: &Geodetic, track_mean: &Geodetic) -> Result<()> 
     let horizontal_m = enu[0].hypot(enu[1]);
     let far = !(horizontal_m <= MAX_ORIGIN_FROM_TRACK_M) || enu[2] < -MAX_ORIGIN_FROM_TRACK_M;
     if far {
-        let chord_m = (0..3)
-            .map(|k| (a[k] - track_mean.to_ecef()[k]).powi(2))
-            .sum::<f64>()
-            .sqrt();
+        // ENU is a rotation of the ECEF difference: its length is the chord.
+        let chord_m = horizontal_m.hypot(enu[2]);
         return Err(Error::Usage(format!(
             "--origin ({:.6}, {:.6}) is {:.0} km from the track's mean position ({:.6}, {:.6}): \
              the East-North-Up frame belongs at the site, where its up is up; give an origin \

@@ -944,9 +944,10 @@ fn parse_stats(text: &str) -> (RxStats, Vec<String>) {
     let is = |v: &str, words: &[&str]| words.iter().any(|w| v.eq_ignore_ascii_case(w));
     for token in KeyValues::new(text) {
         let (key, value) = token;
-        let Some(&key) = STATS_KEYS.iter().find(|k| key.eq_ignore_ascii_case(k)) else {
+        let Some(k) = STATS_KEYS.iter().position(|k| key.eq_ignore_ascii_case(k)) else {
             continue;
         };
+        let key = STATS_KEYS[k];
         if key == "crc" {
             s.crc_pass = if is(value, &["pass", "ok", "good"]) {
                 Some(true)
@@ -962,7 +963,7 @@ fn parse_stats(text: &str) -> (RxStats, Vec<String>) {
         let v = c.number().filter(|v| v.is_finite() && c.at_end());
         // Past any reading the modem prints (MPD:1e308 made every sigma
         // infinite): unreadable, not taken.
-        let (lo, hi) = STATS_BOUNDS[STATS_KEYS.iter().position(|k| *k == key).unwrap_or(0)];
+        let (lo, hi) = STATS_BOUNDS[k];
         let v = match v {
             Some(x) if !(lo..=hi).contains(&x) => {
                 problems.push(format!(

@@ -425,12 +425,9 @@ impl Need {
 fn too_few_usable(table: &PingTable, sigma_m: &[f64], usable: usize, n_params: usize) -> Error {
     let (mut excluded, mut unplaced, mut no_sigma) = (0usize, 0usize, 0usize);
     for (p, s) in table.pings.iter().zip(sigma_m) {
-        let placed = p.tx_enu_m.iter().chain(&p.rx_enu_m).all(|v| v.is_finite())
-            && p.twtt_s.is_finite()
-            && p.twtt_s > 0.0;
         if p.excluded.is_some() {
             excluded += 1;
-        } else if !placed {
+        } else if !rows::placed(p) {
             unplaced += 1;
         } else if !(s.is_finite() && *s > 0.0) {
             no_sigma += 1;

@@ -28,20 +28,24 @@ pub(crate) fn usable_pings(table: &PingTable, sigma_m: &[f64]) -> Usable {
         sig: Vec::with_capacity(n),
     };
     for (i, p) in table.pings.iter().enumerate() {
-        let finite = p
-            .tx_enu_m
-            .iter()
-            .chain(p.rx_enu_m.iter())
-            .all(|v| v.is_finite())
-            && p.twtt_s.is_finite()
-            && p.twtt_s > 0.0;
-        if p.excluded.is_none() && finite && sigma_m[i].is_finite() && sigma_m[i] > 0.0 {
+        if p.excluded.is_none() && placed(p) && sigma_m[i].is_finite() && sigma_m[i] > 0.0 {
             u.idx.push(i);
             u.obs.push(Obs::from(p));
             u.sig.push(sigma_m[i]);
         }
     }
     u
+}
+
+/// Whether a ping has finite positions at both ends and a positive finite
+/// TWTT: one of the conditions of [`usable_pings`].
+pub(crate) fn placed(p: &crate::align::Ping) -> bool {
+    p.tx_enu_m
+        .iter()
+        .chain(p.rx_enu_m.iter())
+        .all(|v| v.is_finite())
+        && p.twtt_s.is_finite()
+        && p.twtt_s > 0.0
 }
 
 /// What the rows need to know of the fit.
